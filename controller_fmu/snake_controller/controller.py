@@ -1,0 +1,117 @@
+"""Hierarchical controller of Fig. 10/11: gait generator T, inner loop C_phi, outer loops C_v, C_xi.
+
+Pure numpy, no FMI. One instance holds the controller state: the gait phase Phi and the PID
+memories. Outputs are a function of the current inputs and that state (direct feedthrough),
+so a master that sets the plant's outputs and then reads u gets u(t_k) = C(y(t_k)) without
+delay; ``advance`` moves the state from t_k to t_k + h with every signal held over the step.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from .gait import gait_reference
+from .pid import PID
+
+#: Sign of the heading loop. A positive offset gamma makes every phi_i = theta_i - theta_{i+1}
+#: positive on average, so each link ahead points clockwise of the one behind: the body bends
+#: clockwise toward the head and the snake turns clockwise, xi decreasing (the open-loop turning
+#: gait of Fig. 9 with gamma = +10 deg circles clockwise; tests/ssp check it). To turn toward
+#: xi* > xi we therefore need gamma < gamma0: gamma = gamma0 - C_xi(xi* - xi).
+HEADING_SIGN = -1.0
+
+
+def wrap_angle(a):
+    """Map an angle to [-pi, pi): the heading error takes the short way round."""
+    return (a + np.pi) % (2.0 * np.pi) - np.pi
+
+
+@dataclass
+class ControllerSettings:
+    """Tunable parameters; defaults are the paper's (Section IV/V)."""
+
+    alpha: float = np.pi / 6          # gait amplitude [rad]
+    beta: float = np.pi / 3           # phase lag between joints [rad]
+    omega0: float = 3.0               # nominal gait frequency [rad/s]
+    gamma0: float = 0.0               # nominal offset [rad]
+    v_ref: float = 1.0                # speed set-point v* [m/s]
+    xi_ref: float = np.pi / 4         # heading set-point xi* [rad]
+    Kp_phi: float = 39.5789           # C_phi, Kp1 [N.m/rad]
+    Ki_phi: float = 0.0               # [N.m/(rad.s)]
+    Kd_phi: float = 9.1405            # Kd1 [N.m.s/rad]
+    Kp_v: float = 25.9837             # C_v, Kp2 [(rad/s)/(m/s)]
+    Ki_v: float = 0.0
+    Kd_v: float = 10.1197             # Kd2
+    Kp_xi: float = 0.79193            # C_xi, Kp3 [rad/rad]
+    Ki_xi: float = 0.0
+    Kd_xi: float = 0.3998             # Kd3
+    T_f: float = 0.01                 # outer-loop derivative filter [s] (Simulink PID default N = 100)
+    outer_loop: bool = True           # False: open-loop gait omega = omega0, gamma = gamma0
+
+    @classmethod
+    def names(cls):
+        return [f.name for f in fields(cls)]
+
+
+class HierarchicalController:
+    """u = C_phi(phi* - phi), phi* from the gait with omega = omega0 + C_v(v* - v) and
+    gamma = gamma0 + HEADING_SIGN * C_xi(wrap(xi* - xi)) when the outer loop is on."""
+
+    def __init__(self, n_joints: int, settings: ControllerSettings | None = None):
+        self.n_joints = n_joints
+        self.settings = settings or ControllerSettings()
+        self.inner = PID(size=n_joints)
+        self.speed = PID()
+        self.heading = PID()
+        self.reset()
+
+    def reset(self):
+        self.phase = 0.0
+        for pid in (self.inner, self.speed, self.heading):
+            pid.reset()
+        self._phi_ref = np.zeros(self.n_joints)
+        self._phi_dot_ref = np.zeros(self.n_joints)
+
+    def _sync_gains(self):
+        s = self.settings
+        for pid, kp, ki, kd in ((self.inner, s.Kp_phi, s.Ki_phi, s.Kd_phi),
+                                (self.speed, s.Kp_v, s.Ki_v, s.Kd_v),
+                                (self.heading, s.Kp_xi, s.Ki_xi, s.Kd_xi)):
+            pid.Kp, pid.Ki, pid.Kd = kp, ki, kd
+        self.speed.T_f = self.heading.T_f = s.T_f
+
+    def outer(self, xi, v):
+        """(omega, gamma, e_v, e_xi) at the current sample."""
+        s = self.settings
+        e_v = s.v_ref - v
+        e_xi = wrap_angle(s.xi_ref - xi)
+        if not s.outer_loop:
+            return s.omega0, s.gamma0, e_v, e_xi
+        omega = s.omega0 + self.speed.output(e_v)
+        gamma = s.gamma0 + HEADING_SIGN * self.heading.output(e_xi)
+        return omega, gamma, e_v, e_xi
+
+    def evaluate(self, phi, phi_dot, xi, v):
+        """Outputs at the current sample: (u, phi_ref, omega, gamma) and the errors used.
+
+        Inner loop: e = phi* - phi, e_dot = phi_dot* - phi_dot (measured joint rates).
+        """
+        self._sync_gains()
+        s = self.settings
+        omega, gamma, e_v, e_xi = self.outer(xi, v)
+        phi_ref, phi_dot_ref = gait_reference(self.phase, s.alpha, s.beta, gamma, omega,
+                                              self.n_joints, self._phi_ref, self._phi_dot_ref)
+        e = phi_ref - phi
+        e_dot = phi_dot_ref - phi_dot
+        u = self.inner.output(e, e_dot)
+        return u, phi_ref, omega, gamma, (e, e_dot, e_v, e_xi)
+
+    def advance(self, phi, phi_dot, xi, v, h):
+        """Move the controller state over [t, t + h] with the inputs of time t held."""
+        _, _, omega, _, (e, e_dot, e_v, e_xi) = self.evaluate(phi, phi_dot, xi, v)
+        self.inner.advance(e, h, e_dot)
+        if self.settings.outer_loop:
+            self.speed.advance(e_v, h)
+            self.heading.advance(e_xi, h)
+        self.phase += omega * h      # dPhi/dt = omega, exact for omega held over the step

@@ -1,0 +1,168 @@
+"""FMI 2.0 co-simulation slave of the snake plant: a thin shell over ``snake_plant.model``.
+
+Built by ``plant_fmu/build.py`` (pythonfmu); the number of links n is fixed at build time and
+read from ``resources/snake_plant_build.json``. Integration: classical RK4 inside ``do_step``
+with ceil(h / max_step) equal sub-steps, the torques u held over the communication step.
+"""
+import json
+import math
+import os
+
+import numpy as np
+from pythonfmu import Fmi2Slave
+
+from snake_plant import fmu_runtime as rt
+from snake_plant.model import ModelInputError, SnakeModel, SnakeParameters, check_link_count
+
+BUILD_CONFIG = "snake_plant_build.json"
+
+
+class SnakePlant(Fmi2Slave):
+    author = "snake-cosim developers"
+    description = ("Planar n-link snake robot with anisotropic viscous ground friction "
+                   "(Saito, Fukaya, Iwasaki 2002), eq. (1)-(8)")
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        with open(os.path.join(self.resources, BUILD_CONFIG)) as f:
+            config = json.load(f)
+        n = self.n = check_link_count(config["n_links"])
+        self.version = config.get("version")
+        self._u = np.zeros(n - 1)
+        self._par = {"m": np.full(n, 1.0), "l": np.full(n, 1.0),
+                     "c_t": np.full(n, 0.1), "c_n": np.full(n, 10.0)}
+        self._start = {"theta": np.zeros(n), "theta_dot": np.zeros(n),
+                       "w": np.zeros(2), "w_dot": np.zeros(2)}
+        self.max_step = 0.01
+        self._model = SnakeModel(SnakeParameters(**self._par))
+        self._q = self._model.initial_state()
+        self._update_outputs()
+        self._declare_variables()
+
+    # ------------------------------------------------------------------ interface
+    def _declare_variables(self):
+        n, d = self.n, rt.declare
+        for i in range(n - 1):
+            d(self, "Real", f"u[{i + 1}]", "input", (lambda i=i: self._u[i]),
+              (lambda v, i=i: self._set_input(i, v)), start=0.0, unit="N.m",
+              description=f"motor torque of joint {i + 1} (+ on link {i + 1}, - on link {i + 2})")
+        for key, unit, text in (("theta", "rad", "absolute angle of link {k} to the x axis"),
+                                ("theta_dot", "rad/s", "angular velocity of link {k}")):
+            for i in range(n):
+                d(self, "Real", f"{key}[{i + 1}]", "output",
+                  (lambda key=key, i=i: self._out[key][i]), unit=unit,
+                  description=text.format(k=i + 1), depends_on=[])
+        for key, unit, text in (("phi", "rad", "relative angle theta_{k} - theta_{k1} of joint {k}"),
+                                ("phi_dot", "rad/s", "relative angular velocity of joint {k}")):
+            for i in range(n - 1):
+                d(self, "Real", f"{key}[{i + 1}]", "output",
+                  (lambda key=key, i=i: self._out[key][i]), unit=unit,
+                  description=text.format(k=i + 1, k1=i + 2), depends_on=[])
+        for key, unit, text in (("xi", "rad", "heading xi = mean(theta)"),
+                                ("v", "m/s", "forward speed v = w_x_dot cos(xi) + w_y_dot sin(xi)"),
+                                ("w_x", "m", "x of the centre of mass"),
+                                ("w_y", "m", "y of the centre of mass"),
+                                ("w_x_dot", "m/s", "x velocity of the centre of mass"),
+                                ("w_y_dot", "m/s", "y velocity of the centre of mass")):
+            d(self, "Real", key, "output", (lambda key=key: self._out[key]), unit=unit,
+              description=text, depends_on=[])
+        for key in ("x", "y"):
+            for i in range(n):
+                d(self, "Real", f"{key}[{i + 1}]", "output",
+                  (lambda key=key, i=i: self._out[key][i]), unit="m",
+                  description=f"{key} of the centre of link {i + 1}", depends_on=[])
+        d(self, "Real", "power", "output", self._power, unit="W",
+          description="mechanical power of the motors, sum u_i phi_dot_i",
+          depends_on=[f"u[{i + 1}]" for i in range(n - 1)])
+        for key, unit, lo, strict, default, text in (
+                ("m", "kg", 0.0, True, 1.0, "mass of link {k}"),
+                ("l", "m", 0.0, True, 1.0, "HALF length of link {k}"),
+                ("c_t", "1/s", 0.0, False, 0.1, "tangential viscous friction per unit mass, link {k}"),
+                ("c_n", "1/s", 0.0, False, 10.0, "normal viscous friction per unit mass, link {k}")):
+            for i in range(n):
+                d(self, "Real", f"{key}[{i + 1}]", "parameter",
+                  (lambda key=key, i=i: self._par[key][i]),
+                  (lambda v, key=key, i=i, lo=lo, strict=strict: self._set_parameter(
+                      key, i, v, lo, strict)),
+                  start=default, unit=unit, min=lo, variability="fixed",
+                  description=text.format(k=i + 1))
+        for key, size, unit, text in (("theta", n, "rad", "initial theta[{k}]"),
+                                      ("theta_dot", n, "rad/s", "initial theta_dot[{k}]")):
+            for i in range(size):
+                d(self, "Real", f"{key}_start[{i + 1}]", "parameter",
+                  (lambda key=key, i=i: self._start[key][i]),
+                  (lambda v, key=key, i=i: self._set_start(key, i, v)),
+                  start=0.0, unit=unit, variability="fixed", description=text.format(k=i + 1))
+        for key, j, unit, text in (("w", 0, "m", "initial x of the centre of mass"),
+                                   ("w", 1, "m", "initial y of the centre of mass"),
+                                   ("w_dot", 0, "m/s", "initial x velocity of the centre of mass"),
+                                   ("w_dot", 1, "m/s", "initial y velocity of the centre of mass")):
+            name = {"w": f"w_{'xy'[j]}_start", "w_dot": f"w_{'xy'[j]}_dot_start"}[key]
+            d(self, "Real", name, "parameter", (lambda key=key, j=j: self._start[key][j]),
+              (lambda v, key=key, j=j, name=name: self._set_start(key, j, v, name)),
+              start=0.0, unit=unit, variability="fixed", description=text)
+        d(self, "Real", "max_step", "parameter", lambda: self.max_step, self._set_max_step,
+          start=0.01, unit="s", min=1e-6, variability="fixed",
+          description="largest RK4 sub-step inside doStep; a step h takes ceil(h/max_step) sub-steps")
+
+    # ------------------------------------------------------------------ setters (checked)
+    def _set_input(self, i, value):
+        self._u[i] = rt.checked_real(f"u[{i + 1}]", value)
+
+    def _set_parameter(self, key, i, value, lower, strict):
+        self._par[key][i] = rt.checked_real(f"{key}[{i + 1}]", value, lower=lower,
+                                            lower_inclusive=not strict)
+
+    def _set_start(self, key, j, value, name=None):
+        self._start[key][j] = rt.checked_real(name or f"{key}_start[{j + 1}]", value)
+
+    def _set_max_step(self, value):
+        self.max_step = rt.checked_real("max_step", value, lower=0.0, lower_inclusive=False)
+
+    # ------------------------------------------------------------------ FMI calls
+    @rt.never_raise
+    def exit_initialization_mode(self):
+        if rt.invalid_settings(self, "initialize"):
+            return False
+        try:
+            self._model = SnakeModel(SnakeParameters(**{k: v.copy() for k, v in self._par.items()}))
+        except ModelInputError as exc:
+            self.invalid["parameters"] = str(exc)
+            rt.report_error(self, str(exc))
+            return False
+        s = self._start
+        self._q = self._model.initial_state(s["theta"], s["theta_dot"], s["w"], s["w_dot"])
+        self._update_outputs()
+        return True
+
+    @rt.never_raise
+    def do_step(self, current_time, step_size):
+        if not rt.check_step(self, current_time, step_size):
+            return False
+        substeps = max(1, math.ceil(step_size / self.max_step - 1e-9))
+        q = self._model.step(self._q, self._u, step_size, substeps)
+        if not np.all(np.isfinite(q)):
+            rt.report_error(self, f"state became non-finite in the step from t={current_time!r} "
+                                  f"(h={step_size!r}); inputs u={self._u.tolist()!r}; "
+                                  "the state is kept at the start of the step")
+            return False
+        self._q = q
+        self._update_outputs()
+        return True
+
+    # ------------------------------------------------------------------ outputs
+    def _update_outputs(self):
+        model = self._model
+        theta, theta_dot, w, w_dot = model.split(self._q)
+        x, y = model.link_positions(theta, w)
+        xi = float(np.mean(theta))
+        self._out = {
+            "theta": theta.copy(), "theta_dot": theta_dot.copy(),
+            "phi": model.D @ theta, "phi_dot": model.D @ theta_dot,
+            "xi": xi, "v": float(w_dot[0] * math.cos(xi) + w_dot[1] * math.sin(xi)),
+            "w_x": float(w[0]), "w_y": float(w[1]),
+            "w_x_dot": float(w_dot[0]), "w_y_dot": float(w_dot[1]), "x": x, "y": y,
+        }
+
+    def _power(self):
+        return float(self._u @ self._out["phi_dot"])

@@ -1,0 +1,161 @@
+"""Generate ``system.ssp`` (SSP 1.0) from the declarations in :mod:`ssp.wiring` and two FMUs.
+
+Archive layout::
+
+    SystemStructure.ssd                 the system of Fig. 11
+    resources/SnakePlant.fmu            the FMUs
+    resources/SnakeController.fmu
+    resources/<set>_<component>.ssv     one ParameterSet per scenario and component
+
+Parameter sets follow the convention of libcosim and ecos: the ParameterBindings of a
+component are alternative named sets (the ssv's ParameterSet name), the first being the
+default. The SSD carries DefaultExperiment and the communication step, also as the OSP
+annotation libcosim reads.
+"""
+from __future__ import annotations
+
+import os
+import tempfile
+import zipfile
+from pathlib import Path
+
+from fmpy import read_model_description
+from lxml import etree
+
+from . import wiring
+from .fmu_build import UNITS
+
+NS = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+    "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+}
+SSD, SSC, SSV, OSP = (f"{{{NS[k]}}}" for k in ("ssd", "ssc", "ssv", "osp"))
+
+
+def _fmt(x: float) -> str:
+    return f"{float(x):.17g}"
+
+
+def fmu_connectors(md):
+    """(name, kind, type, unit) for every input and output of a model description."""
+    out = []
+    for v in md.modelVariables:
+        if v.causality in ("input", "output"):
+            out.append((v.name, v.causality, v.type, v.unit))
+    return out
+
+
+def n_links_of(plant_md) -> int:
+    return 1 + sum(1 for v in plant_md.modelVariables
+                   if v.causality == "input" and v.name.startswith("u["))
+
+
+def _value_element(parent, ns, vtype, value):
+    attrs = {"value": ("true" if value else "false") if vtype == "Boolean" else _fmt(value)}
+    etree.SubElement(parent, f"{ns}{vtype}", attrs)
+
+
+def parameter_set_xml(name: str, values: dict, md) -> bytes:
+    """One ssv file: the ParameterSet ``name`` for the component described by ``md``."""
+    variables = {v.name: v for v in md.modelVariables}
+    root = etree.Element(f"{SSV}ParameterSet", nsmap={"ssv": NS["ssv"], "ssc": NS["ssc"]},
+                         version="1.0", name=name)
+    params = etree.SubElement(root, f"{SSV}Parameters")
+    for var_name, value in values.items():
+        var = variables.get(var_name)
+        if var is None or var.causality != "parameter":
+            raise KeyError(f"parameter set {name!r}: {md.modelName} has no parameter {var_name!r}")
+        p = etree.SubElement(params, f"{SSV}Parameter", name=var_name)
+        _value_element(p, SSV, var.type, value)
+    return etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
+
+
+def system_structure_xml(mds: dict, n_links: int, step_size: float) -> bytes:
+    """SystemStructure.ssd for the components of :data:`wiring.COMPONENTS`."""
+    root = etree.Element(f"{SSD}SystemStructureDescription",
+                         nsmap={"ssd": NS["ssd"], "ssc": NS["ssc"], "ssv": NS["ssv"], "osp": NS["osp"]},
+                         version="1.0", name=wiring.SYSTEM_NAME,
+                         generationTool="snake-cosim ssp.package")
+    system = etree.SubElement(root, f"{SSD}System", name=wiring.SYSTEM_NAME,
+                              description="Snake robot with hierarchical PID control (paper Fig. 11)")
+    elements = etree.SubElement(system, f"{SSD}Elements")
+    units = set()
+    for comp, identifier in wiring.COMPONENTS.items():
+        md = mds[comp]
+        c = etree.SubElement(elements, f"{SSD}Component", name=comp,
+                             type="application/x-fmu-sharedlibrary",
+                             source=f"resources/{identifier}.fmu")
+        conns = etree.SubElement(c, f"{SSD}Connectors")
+        for name, kind, vtype, unit in fmu_connectors(md):
+            con = etree.SubElement(conns, f"{SSD}Connector", name=name, kind=kind)
+            attrs = {"unit": unit} if unit else {}
+            etree.SubElement(con, f"{SSC}{vtype}", attrs)
+            if unit:
+                units.add(unit)
+        bindings = etree.SubElement(c, f"{SSD}ParameterBindings")
+        for set_name in wiring.PARAMETER_SETS:
+            etree.SubElement(bindings, f"{SSD}ParameterBinding",
+                             type="application/x-ssp-parameter-set",
+                             source=f"resources/{set_name}_{comp}.ssv")
+    wires = etree.SubElement(system, f"{SSD}Connections")
+    for w in wiring.connections(n_links):
+        etree.SubElement(wires, f"{SSD}Connection", startElement=w.start_element,
+                         startConnector=w.start_connector, endElement=w.end_element,
+                         endConnector=w.end_connector)
+    # ssd:Units (after System, before DefaultExperiment)
+    if units:
+        units_el = etree.SubElement(root, f"{SSD}Units")
+        for unit in sorted(units):
+            u = etree.SubElement(units_el, f"{SSC}Unit", name=unit)
+            etree.SubElement(u, f"{SSC}BaseUnit", {k: str(v) for k, v in UNITS[unit].items()})
+    exp = etree.SubElement(root, f"{SSD}DefaultExperiment", startTime=_fmt(wiring.START_TIME),
+                           stopTime=_fmt(wiring.STOP_TIME))
+    annotations = etree.SubElement(exp, f"{SSD}Annotations")
+    ann = etree.SubElement(annotations, f"{SSC}Annotation", type="com.opensimulationplatform")
+    algo = etree.SubElement(ann, f"{OSP}Algorithm")
+    etree.SubElement(algo, f"{OSP}FixedStepAlgorithm", baseStepSize=_fmt(step_size))
+    return etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
+
+
+def build_system_ssp(plant_fmu, controller_fmu, dest="build/system.ssp",
+                     step_size: float = wiring.STEP_SIZE) -> Path:
+    """Write the SSP archive atomically and return its path."""
+    fmus = {"plant": Path(plant_fmu), "controller": Path(controller_fmu)}
+    mds = {comp: read_model_description(str(path)) for comp, path in fmus.items()}
+    for comp, identifier in wiring.COMPONENTS.items():
+        got = mds[comp].coSimulation.modelIdentifier
+        if got != identifier:
+            raise ValueError(f"{fmus[comp]} has modelIdentifier {got!r}, expected {identifier!r}")
+    n = n_links_of(mds["plant"])
+    dest = Path(dest)
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    fd, partial = tempfile.mkstemp(dir=dest.parent, prefix=f".{dest.name}.", suffix=".part")
+    os.close(fd)
+    try:
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
+            z.writestr("SystemStructure.ssd", system_structure_xml(mds, n, step_size))
+            for comp, identifier in wiring.COMPONENTS.items():
+                z.write(fmus[comp], f"resources/{identifier}.fmu")
+            for set_name in wiring.PARAMETER_SETS:
+                for comp, values in wiring.parameter_set_values(set_name, n).items():
+                    z.writestr(f"resources/{set_name}_{comp}.ssv",
+                               parameter_set_xml(set_name, values, mds[comp]))
+        os.replace(partial, dest)
+    except BaseException:
+        if os.path.exists(partial):
+            os.unlink(partial)
+        raise
+    return dest
+
+
+def build_all(out_dir="build", n_links: int = 6) -> dict[str, Path]:
+    """Build both FMUs and system.ssp into ``out_dir``."""
+    from controller_fmu.build import build_controller_fmu
+    from plant_fmu.build import build_plant_fmu
+    out = Path(out_dir)
+    plant = build_plant_fmu(out / "SnakePlant.fmu", n_links)
+    controller = build_controller_fmu(out / "SnakeController.fmu", n_links)
+    return {"plant": plant, "controller": controller,
+            "ssp": build_system_ssp(plant, controller, out / "system.ssp")}

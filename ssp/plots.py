@@ -1,0 +1,62 @@
+"""The figure of the main job: v(t), xi(t), phi(t) and the centre-of-mass path."""
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+
+def joint_count(result) -> int:
+    return sum(1 for name in result.dtype.names if name.startswith("plant.phi["))
+
+
+def plot_closed_loop(result, path, v_ref=None, xi_ref=None, title="") -> Path:
+    """Four panels: v with v*, xi with xi*, phi_i with phi*_i, and the CoM path with the body
+    drawn at a few instants. Written atomically as PNG."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = result["time"]
+    fig, ax = plt.subplots(2, 2, figsize=(12, 8))
+    ax[0, 0].plot(t, result["plant.v"], label="v")
+    if v_ref is not None:
+        ax[0, 0].axhline(v_ref, color="k", ls="--", label="v*")
+    ax[0, 0].set(xlabel="t [s]", ylabel="v [m/s]", title="forward speed (Fig. 12)")
+    ax[0, 1].plot(t, result["plant.xi"], label="xi")
+    if xi_ref is not None:
+        ax[0, 1].axhline(xi_ref, color="k", ls="--", label="xi*")
+    ax[0, 1].set(xlabel="t [s]", ylabel="xi [rad]", title="heading (Fig. 13)")
+    for i in range(1, joint_count(result) + 1):
+        line, = ax[1, 0].plot(t, result[f"plant.phi[{i}]"], lw=1, label=f"phi{i}")
+        if f"controller.phi_ref[{i}]" in result.dtype.names:
+            ax[1, 0].plot(t, result[f"controller.phi_ref[{i}]"], lw=0.7, ls=":", color=line.get_color())
+    ax[1, 0].set(xlabel="t [s]", ylabel="phi [rad]", title="joint angles (Fig. 14; dotted: phi*)")
+    ax[1, 1].plot(result["plant.w_x"], result["plant.w_y"], "k-", lw=1, label="centre of mass")
+    n_links = joint_count(result) + 1
+    for k in np.linspace(0, len(t) - 1, 6).astype(int):
+        xs = [result[f"plant.x[{i}]"][k] for i in range(1, n_links + 1)]
+        ys = [result[f"plant.y[{i}]"][k] for i in range(1, n_links + 1)]
+        ax[1, 1].plot(xs, ys, "o-", ms=3, lw=1.5)
+    ax[1, 1].set(xlabel="x [m]", ylabel="y [m]", title="path and body (Fig. 15; dots: link centres)")
+    ax[1, 1].axis("equal")
+    for a in ax.flat:
+        a.grid(True, alpha=0.3)
+    ax[0, 0].legend(); ax[0, 1].legend(); ax[1, 1].legend(loc="best")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".png")
+    os.close(fd)
+    try:
+        fig.savefig(tmp, dpi=110)
+        os.replace(tmp, path)
+    finally:
+        plt.close(fig)
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return path

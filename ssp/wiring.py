@@ -1,0 +1,65 @@
+"""The system of Fig. 11, declared once: components, connections, parameter sets, experiment.
+
+Everything else (the SSD, the .ssv files, the master's transfer order, the README's scenario
+table) is generated from these declarations.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+SYSTEM_NAME = "SnakeRobot"
+START_TIME = 0.0
+STOP_TIME = 20.0
+STEP_SIZE = 0.01   # communication step [s]; tests/ssp show < 0.5 % change when halved
+
+#: component name -> FMU model identifier (resources/<identifier>.fmu)
+COMPONENTS = {"plant": "SnakePlant", "controller": "SnakeController"}
+
+
+@dataclass(frozen=True)
+class Connection:
+    start_element: str
+    start_connector: str
+    end_element: str
+    end_connector: str
+
+
+def connections(n_links: int) -> list[Connection]:
+    """Fig. 11: u from C_phi to the plant; phi, phi_dot, xi, v from the plant to the controller."""
+    joints = range(1, n_links)
+    wires = [Connection("controller", f"u[{i}]", "plant", f"u[{i}]") for i in joints]
+    for key in ("phi", "phi_dot"):
+        wires += [Connection("plant", f"{key}[{i}]", "controller", f"{key}[{i}]") for i in joints]
+    wires += [Connection("plant", "xi", "controller", "xi"), Connection("plant", "v", "controller", "v")]
+    return wires
+
+
+#: The paper's plant (Section III-V): applies to every scenario.
+PAPER_PLANT = {"m": 1.0, "l": 1.0, "c_t": 0.1, "c_n": 10.0}
+
+#: Parameter sets, bound in the SSD in this order (the first is the default, as in libcosim).
+#: Values are for the controller unless the name says ``plant.``.
+PARAMETER_SETS = {
+    "closed_loop": {"outer_loop": True, "v_ref": 1.0, "xi_ref": math.pi / 4,
+                    "alpha": math.pi / 6, "beta": math.pi / 3, "omega0": 3.0, "gamma0": 0.0},
+    "straight_gait": {"outer_loop": False, "alpha": math.pi / 6, "beta": math.pi / 3,
+                      "omega0": 3.0, "gamma0": 0.0},
+    "turning_gait": {"outer_loop": False, "alpha": math.pi / 6, "beta": math.pi / 3,
+                     "omega0": 3.0, "gamma0": math.radians(10.0)},
+}
+
+SCENARIO_DESCRIPTIONS = {
+    "closed_loop": "paper Fig. 12-15: speed and heading loops on, v* = 1 m/s, xi* = pi/4",
+    "straight_gait": "paper Fig. 8: open-loop gait, omega = 3 rad/s, gamma = 0 (straight line)",
+    "turning_gait": "paper Fig. 9: open-loop gait, omega = 3 rad/s, gamma = 10 deg (circle)",
+}
+
+
+def parameter_set_values(name: str, n_links: int) -> dict[str, dict[str, object]]:
+    """{component: {variable: value}} of a parameter set, plant parameters expanded per link."""
+    if name not in PARAMETER_SETS:
+        raise KeyError(f"parameter set {name!r} is unknown; known: {', '.join(PARAMETER_SETS)}")
+    plant = {f"{key}[{i}]": value for key, value in PAPER_PLANT.items()
+             for i in range(1, n_links + 1)}
+    return {"plant": plant, "controller": dict(PARAMETER_SETS[name])}

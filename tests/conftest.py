@@ -1,0 +1,17 @@
+"""Shared fixtures: the FMUs and system.ssp are built once per test session into a temp dir."""
+from __future__ import annotations
+
+import pytest
+
+from ssp.package import build_all
+
+
+@pytest.fixture(scope="session")
+def built(tmp_path_factory):
+    """{'plant', 'controller', 'ssp'} -> paths of a fresh 6-link build."""
+    return build_all(tmp_path_factory.mktemp("build"), n_links=6)
+
+
+@pytest.fixture(scope="session")
+def ssp_path(built):
+    return built["ssp"]
