@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import itertools
 import json
 import math
 import os
@@ -50,6 +51,25 @@ _free = _libc.free
 _free.argtypes = [ctypes.c_void_p]
 
 STATUS_NAMES = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending"}
+
+_instance_keys = itertools.count(1)
+_live_instances: dict = {}
+
+
+def _dispatch_log(env, _instance_name, status, _category, message):
+    inst = _live_instances.get(env)
+    text = message.decode("utf-8", "replace") if message else ""
+    if inst is not None:
+        inst.receive_log(status, text)
+
+
+_LOGGER = fmi2CallbackLoggerTYPE(_dispatch_log)
+_ALLOCATE = fmi2CallbackAllocateMemoryTYPE(_calloc)
+_FREE = fmi2CallbackFreeMemoryTYPE(_free)
+try:
+    from fmpy.logging import addLoggerProxy as _add_logger_proxy
+except Exception:  # pragma: no cover - fmpy without its native logging proxy
+    _add_logger_proxy = None
 
 
 class SimulationError(RuntimeError):
@@ -145,27 +165,27 @@ class FmuInstance:
         self.unzipdir = extract(str(fmu_path), unzipdir=os.path.join(workdir, name))
         self.messages = []
         self._errors = []
-
-        def log(_env, _instance, status, category, message):
-            text = message.decode("utf-8", "replace") if message else ""
-            self.messages.append((status, text))
-            if status >= 3:
-                self._errors.append(text)
-
+        # fmpy's native logger proxy keeps ONE Python logger per process, so every instance
+        # shares _dispatch_log and is told apart by its componentEnvironment value.
+        self._key = next(_instance_keys)
+        _live_instances[self._key] = self
         self.callbacks = fmi2CallbackFunctions()
-        self.callbacks.logger = fmi2CallbackLoggerTYPE(log)
-        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_calloc)
-        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(_free)
-        try:
-            from fmpy.logging import addLoggerProxy
-            addLoggerProxy(ctypes.byref(self.callbacks))
-        except Exception:  # pragma: no cover - fmpy without its logging proxy
-            pass
+        self.callbacks.logger = _LOGGER
+        self.callbacks.allocateMemory = _ALLOCATE
+        self.callbacks.freeMemory = _FREE
+        self.callbacks.componentEnvironment = self._key
+        if _add_logger_proxy is not None:
+            _add_logger_proxy(ctypes.byref(self.callbacks))
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzipdir,
                              modelIdentifier=self.md.coSimulation.modelIdentifier,
                              instanceName=name)
         self.fmu.instantiate(callbacks=self.callbacks, loggingOn=True)
         self.alive = True
+
+    def receive_log(self, status, text):
+        self.messages.append((status, text))
+        if status >= 3:
+            self._errors.append(text)
 
     def raise_errors(self, what, time=None):
         if self._errors:
@@ -220,6 +240,7 @@ class FmuInstance:
                 self.fmu.terminate()
             with contextlib.suppress(Exception):
                 self.fmu.freeInstance()
+            _live_instances.pop(self._key, None)
 
 
 def _as_real(name, value) -> float:

@@ -1,0 +1,56 @@
+"""system.ssp: SSP 1.0 structure generated from ssp/wiring.py."""
+from __future__ import annotations
+
+import math
+import zipfile
+
+import pytest
+from fmpy.ssp.ssd import read_ssd
+from lxml import etree
+
+from ssp import wiring
+from ssp.master import read_system
+from ssp.package import NS
+
+
+def test_ssd_passes_schema_validation_and_has_fig11_wiring(ssp_path):
+    ssd = read_ssd(str(ssp_path))            # raises on schema violations
+    assert ssd.version == "1.0"
+    names = {e.name: e for e in ssd.system.elements}
+    assert set(names) == {"plant", "controller"}
+    got = {(c.startElement, c.startConnector, c.endElement, c.endConnector) for c in ssd.system.connections}
+    want = {("controller", f"u[{i}]", "plant", f"u[{i}]") for i in range(1, 6)}
+    want |= {("plant", f"{k}[{i}]", "controller", f"{k}[{i}]") for k in ("phi", "phi_dot") for i in range(1, 6)}
+    want |= {("plant", "xi", "controller", "xi"), ("plant", "v", "controller", "v")}
+    assert got == want and len(ssd.system.connections) == 17
+    for comp in names.values():           # every connector of a connection is declared
+        declared = {c.name for c in comp.connectors}
+        assert {c.endConnector for c in ssd.system.connections if c.endElement == comp.name} <= declared
+        assert {c.startConnector for c in ssd.system.connections if c.startElement == comp.name} <= declared
+
+
+def test_archive_layout_experiment_and_step(ssp_path):
+    with zipfile.ZipFile(ssp_path) as z:
+        entries = set(z.namelist())
+        root = etree.fromstring(z.read("SystemStructure.ssd"))
+    assert {"SystemStructure.ssd", "resources/SnakePlant.fmu", "resources/SnakeController.fmu"} <= entries
+    assert all(e == "SystemStructure.ssd" or e.startswith("resources/") for e in entries)
+    exp = root.find("ssd:DefaultExperiment", NS)
+    assert (float(exp.get("startTime")), float(exp.get("stopTime"))) == (0.0, 20.0)
+    step = root.find("ssd:DefaultExperiment/ssd:Annotations/ssc:Annotation/osp:Algorithm/osp:FixedStepAlgorithm", NS)
+    assert float(step.get("baseStepSize")) == wiring.STEP_SIZE
+
+
+def test_three_parameter_sets_are_bound(ssp_path):
+    system = read_system(ssp_path)
+    assert system.parameter_set_names == ["closed_loop", "straight_gait", "turning_gait"]
+    ctrl = {name: {p: v for p, _, v in values}
+            for name, values in system.components["controller"].parameter_sets.items()}
+    assert ctrl["straight_gait"]["outer_loop"] == "false" and float(ctrl["straight_gait"]["gamma0"]) == 0.0
+    assert ctrl["turning_gait"]["outer_loop"] == "false"
+    assert float(ctrl["turning_gait"]["gamma0"]) == pytest.approx(math.radians(10), rel=1e-15)
+    assert ctrl["closed_loop"]["outer_loop"] == "true"
+    assert float(ctrl["closed_loop"]["v_ref"]) == 1.0
+    assert float(ctrl["closed_loop"]["xi_ref"]) == pytest.approx(math.pi / 4, rel=1e-15)
+    plant = {p: float(v) for p, _, v in system.components["plant"].parameter_sets["closed_loop"]}
+    assert plant["m[6]"] == 1.0 and plant["l[1]"] == 1.0 and plant["c_t[2]"] == 0.1 and plant["c_n[4]"] == 10.0
