@@ -1,0 +1,15 @@
+"""Regenerate the README's interface tables from built FMUs (default: build/*.fmu)."""
+import argparse
+import sys
+
+from ssp.docs import update_readme
+
+if __name__ == "__main__":
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("--plant", default="build/SnakePlant.fmu")
+    p.add_argument("--controller", default="build/SnakeController.fmu")
+    p.add_argument("--readme", default="README.md")
+    a = p.parse_args()
+    changed = update_readme(a.readme, a.plant, a.controller)
+    print(f"{a.readme}: {'updated' if changed else 'already up to date'}")
+    sys.exit(0)
