@@ -5,9 +5,10 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: setup run build test clean
+.PHONY: setup run build test cross-tool clean
 
 $(STAMP): pyproject.toml
+	bash scripts/install_system_deps.sh
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[test]'
@@ -23,6 +24,10 @@ build: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest -q
+
+cross-tool: $(STAMP)
+	$(PY) -m ssp build --out-dir build
+	$(PY) scripts/cross_tool.py build/system.ssp
 
 clean:
 	rm -rf build

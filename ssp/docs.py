@@ -51,17 +51,17 @@ def interface_table(fmu_path) -> str:
     return "\n".join(lines)
 
 
-def interface_tables(plant_fmu, controller_fmu) -> str:
-    return "\n\n".join([interface_table(plant_fmu), interface_table(controller_fmu)])
+def interface_tables(*fmus) -> str:
+    return "\n\n".join(interface_table(f) for f in fmus)
 
 
-def update_readme(readme, plant_fmu, controller_fmu) -> bool:
+def update_readme(readme, *fmus) -> bool:
     """Replace the generated section of ``readme``; return True if it changed."""
     path = Path(readme)
     text = path.read_text()
     head, _, rest = text.partition(BEGIN)
     _, _, tail = rest.partition(END)
-    new = f"{head}{BEGIN}\n{interface_tables(plant_fmu, controller_fmu)}\n{END}{tail}"
+    new = f"{head}{BEGIN}\n{interface_tables(*fmus)}\n{END}{tail}"
     if new != text:
         path.write_text(new)
     return new != text

@@ -50,6 +50,7 @@ _calloc.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
 _free = _libc.free
 _free.argtypes = [ctypes.c_void_p]
 
+ALGORITHMS = ("gauss-seidel", "jacobi")
 STATUS_NAMES = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending"}
 
 _instance_keys = itertools.count(1)
@@ -290,17 +291,23 @@ def _feedthrough_order(system, instances):
 
 def simulate(ssp_path, parameter_set: str | None = None, start_values: dict | None = None,
              step_size: float | None = None, start_time: float | None = None,
-             stop_time: float | None = None, output: str | os.PathLike | None = None) -> np.ndarray:
+             stop_time: float | None = None, output: str | os.PathLike | None = None,
+             algorithm: str = "gauss-seidel") -> np.ndarray:
     """Run the system and return a structured array: ``time`` and every connector as
     ``component.variable``, one row per communication point (t_0 ... t_end).
 
     ``parameter_set``: name of the ssv ParameterSet to apply (default: the first bound one);
     ``start_values``: {"component.variable": value} applied after it; ``step_size``,
-    ``start_time``, ``stop_time`` override the SSD's. ``output``: also write CSV (atomically)
+    ``start_time``, ``stop_time`` override the SSD's. ``algorithm``: "gauss-seidel" (default,
+    see the module docstring) or "jacobi" (all outputs read, then all inputs set, as libcosim's
+    and ecos's fixed-step masters do: the feedback then sees the plant one step late).
+    ``output``: also write CSV (atomically)
     with a ``.meta.json`` side-car holding units, descriptions and the run settings.
     Raises ValueError (bad arguments or archive) or SimulationError (an FMU refused a value or
     a step; ``.partial`` holds the rows computed so far).
     """
+    if algorithm not in ALGORITHMS:
+        raise ValueError(f"algorithm={algorithm!r} is unknown; use one of {', '.join(ALGORITHMS)}")
     system = read_system(ssp_path)
     exp = system.experiment
     start = exp.start_time if start_time is None else start_time
@@ -385,15 +392,24 @@ def simulate(ssp_path, parameter_set: str | None = None, start_values: dict | No
         data = np.full((n_steps + 1, 1 + len(columns)), np.nan)
         fmus = [instances[c] for c in order]
 
+        def deliver(src, out_buf, dests, t):
+            for dst, in_vrs, in_buf, picks in dests:
+                for j, p in enumerate(picks):
+                    in_buf[j] = out_buf[p]
+                dst.fmu.fmi2SetReal(dst.fmu.component, in_vrs, len(in_vrs), in_buf)
+                dst.raise_errors(f"setting inputs from {src.name}", t)
+
         def exchange_and_record(k):
             t = times[k]
-            for src, out_vrs, out_buf, dests in transfers:
-                src.fmu.fmi2GetReal(src.fmu.component, out_vrs, len(out_vrs), out_buf)
-                for dst, in_vrs, in_buf, picks in dests:
-                    for j, p in enumerate(picks):
-                        in_buf[j] = out_buf[p]
-                    dst.fmu.fmi2SetReal(dst.fmu.component, in_vrs, len(in_vrs), in_buf)
-                    dst.raise_errors(f"setting inputs from {src.name}", t)
+            if algorithm == "jacobi":          # read every output first, then set every input
+                for src, out_vrs, out_buf, _ in transfers:
+                    src.fmu.fmi2GetReal(src.fmu.component, out_vrs, len(out_vrs), out_buf)
+                for src, _, out_buf, dests in transfers:
+                    deliver(src, out_buf, dests, t)
+            else:                              # Gauss-Seidel along the signal flow
+                for src, out_vrs, out_buf, dests in transfers:
+                    src.fmu.fmi2GetReal(src.fmu.component, out_vrs, len(out_vrs), out_buf)
+                    deliver(src, out_buf, dests, t)
             data[k, 0] = t
             col = 1
             for comp in system.components:
@@ -431,6 +447,7 @@ def simulate(ssp_path, parameter_set: str | None = None, start_values: dict | No
         meta = {"ssp": str(system.path), "parameter_set": parameter_set,
                 "start_values": {k: v for k, v in (start_values or {}).items()},
                 "start_time": start, "stop_time": stop, "step_size": h, "order": order,
+                "algorithm": algorithm,
                 "units": {"time": "s", **_units(system, ssp_path)}}
         write_csv(result, output, meta)
     return result

@@ -120,8 +120,12 @@ def system_structure_xml(mds: dict, n_links: int, step_size: float) -> bytes:
 
 
 def build_system_ssp(plant_fmu, controller_fmu, dest="build/system.ssp",
-                     step_size: float = wiring.STEP_SIZE) -> Path:
-    """Write the SSP archive atomically and return its path."""
+                     step_size: float = wiring.STEP_SIZE, container_fmu=None) -> Path:
+    """Write the SSP archive atomically and return its path.
+
+    With ``container_fmu``, its entries (modelDescription.xml, binaries/, resources/) are added
+    at the archive root too, so that FMU tools (``fmpy simulate``) can run the archive as one
+    FMU; SSP tools ignore those extra root entries."""
     fmus = {"plant": Path(plant_fmu), "controller": Path(controller_fmu)}
     mds = {comp: read_model_description(str(path)) for comp, path in fmus.items()}
     for comp, identifier in wiring.COMPONENTS.items():
@@ -142,6 +146,13 @@ def build_system_ssp(plant_fmu, controller_fmu, dest="build/system.ssp",
                 for comp, values in wiring.parameter_set_values(set_name, n).items():
                     z.writestr(f"resources/{set_name}_{comp}.ssv",
                                parameter_set_xml(set_name, values, mds[comp]))
+            if container_fmu is not None:
+                with zipfile.ZipFile(container_fmu) as zc:
+                    taken = set(z.namelist())
+                    for item in zc.infolist():
+                        if item.filename in taken:
+                            raise ValueError(f"container entry {item.filename!r} clashes with the SSP")
+                        z.writestr(item, zc.read(item.filename))
         os.replace(partial, dest)
     except BaseException:
         if os.path.exists(partial):
@@ -151,11 +162,14 @@ def build_system_ssp(plant_fmu, controller_fmu, dest="build/system.ssp",
 
 
 def build_all(out_dir="build", n_links: int = 6) -> dict[str, Path]:
-    """Build both FMUs and system.ssp into ``out_dir``."""
+    """Build both FMUs, the container FMU and system.ssp (SSP + container at its root)."""
     from controller_fmu.build import build_controller_fmu
     from plant_fmu.build import build_plant_fmu
+
+    from .container import build_container_fmu
     out = Path(out_dir)
     plant = build_plant_fmu(out / "SnakePlant.fmu", n_links)
     controller = build_controller_fmu(out / "SnakeController.fmu", n_links)
-    return {"plant": plant, "controller": controller,
-            "ssp": build_system_ssp(plant, controller, out / "system.ssp")}
+    container = build_container_fmu(plant, controller, out / "SnakeRobot.fmu")
+    return {"plant": plant, "controller": controller, "container": container,
+            "ssp": build_system_ssp(plant, controller, out / "system.ssp", container_fmu=container)}

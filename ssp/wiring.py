@@ -26,12 +26,16 @@ class Connection:
 
 
 def connections(n_links: int) -> list[Connection]:
-    """Fig. 11: u from C_phi to the plant; phi, phi_dot, xi, v from the plant to the controller."""
+    """Fig. 11: phi, phi_dot, xi, v from the plant to the controller; u from C_phi to the plant.
+
+    Listed in signal-flow order (plant outputs first): a master that transfers connections one
+    by one in this order (fmpy's container does) gives u = C(y) of the same instant."""
     joints = range(1, n_links)
-    wires = [Connection("controller", f"u[{i}]", "plant", f"u[{i}]") for i in joints]
+    wires = []
     for key in ("phi", "phi_dot"):
         wires += [Connection("plant", f"{key}[{i}]", "controller", f"{key}[{i}]") for i in joints]
     wires += [Connection("plant", "xi", "controller", "xi"), Connection("plant", "v", "controller", "v")]
+    wires += [Connection("controller", f"u[{i}]", "plant", f"u[{i}]") for i in joints]
     return wires
 
 

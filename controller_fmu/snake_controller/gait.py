@@ -1,8 +1,17 @@
-"""Serpenoid curve and gait, eq. (9)-(15) of the paper. Pure numpy."""
+"""Serpenoid curve and gait, eq. (9)-(15) of the paper. Pure numpy.
+
+(No scipy here on purpose: this module runs inside the controller FMU, and an embedded
+interpreter that imported scipy crashed at exit in the non-Python ecos host.)
+"""
 from __future__ import annotations
 
 import numpy as np
-from scipy.integrate import cumulative_trapezoid
+
+
+def _cumulative_trapezoid(f, s):
+    out = np.zeros_like(f)
+    out[1:] = np.cumsum(0.5 * (f[1:] + f[:-1]) * np.diff(s))
+    return out
 
 
 def serpenoid_curve(a: float, b: float, c: float, s: np.ndarray):
@@ -11,8 +20,7 @@ def serpenoid_curve(a: float, b: float, c: float, s: np.ndarray):
     integrated with the trapezoidal rule."""
     s = np.asarray(s, dtype=float)
     angle = a * np.cos(b * s) + c * s
-    return (cumulative_trapezoid(np.cos(angle), s, initial=0.0),
-            cumulative_trapezoid(np.sin(angle), s, initial=0.0))
+    return _cumulative_trapezoid(np.cos(angle), s), _cumulative_trapezoid(np.sin(angle), s)
 
 
 def serpenoid_segments(a: float, b: float, c: float, n: int):

@@ -34,7 +34,9 @@ def test_archive_layout_experiment_and_step(ssp_path):
         entries = set(z.namelist())
         root = etree.fromstring(z.read("SystemStructure.ssd"))
     assert {"SystemStructure.ssd", "resources/SnakePlant.fmu", "resources/SnakeController.fmu"} <= entries
-    assert all(e == "SystemStructure.ssd" or e.startswith("resources/") for e in entries)
+    # SSP content, plus the container FMU's two root entries (ignored by SSP tools)
+    assert all(e in ("SystemStructure.ssd", "modelDescription.xml") or e.startswith(("resources/", "binaries/"))
+               for e in entries)
     exp = root.find("ssd:DefaultExperiment", NS)
     assert (float(exp.get("startTime")), float(exp.get("stopTime"))) == (0.0, 20.0)
     step = root.find("ssd:DefaultExperiment/ssd:Annotations/ssc:Annotation/osp:Algorithm/osp:FixedStepAlgorithm", NS)

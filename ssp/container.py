@@ -1,0 +1,191 @@
+"""The same system as one FMI 2.0 co-simulation FMU, built with fmpy's container
+(``fmpy.container_fmu``, a Rust master shipped in fmpy's wheel), so that the stock
+``fmpy simulate build/system.ssp`` runs the closed loop.
+
+fmpy 0.3.32's ``create_container_fmu`` needs three corrections for the container binary it
+ships (see ../shared/notes/fmi-toolchain.md), applied by :func:`_patch`:
+
+1. connections in ``resources/container.json`` must say ``"variableType": "Float64"``, not "Real";
+2. start values there must be JSON strings;
+3. the container numbers its variables from value reference 1 (0 is no variable), while
+   ``create_container_fmu`` writes them from 0: the modelDescription's value references are
+   shifted by one.
+
+Exposed: the scenario parameters (controller gains and gait, plant m, l, c_t, c_n) and the main
+outputs. The container's start values are the ``closed_loop`` parameter set, so its
+DefaultExperiment (0..20 s, step 0.01 s) is the paper's closed loop.
+"""
+from __future__ import annotations
+
+import copy
+import json
+import os
+import re
+import shutil
+import tempfile
+import uuid
+import zipfile
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+from fmpy import read_model_description
+from fmpy.container_fmu import Configuration
+from fmpy.container_fmu.cli import create_container_fmu
+from fmpy.container_fmu.config import Component, Connection
+from fmpy.model_description import CoSimulation, DefaultExperiment, ModelDescription
+
+from . import __version__, wiring
+from .fmu_build import UNITS, _fmt
+from .package import n_links_of
+
+CONTAINER_IDENTIFIER = "container_fmu"     # fixed by fmpy's container binary
+PLANT_OUTPUTS = ("v", "xi", "w_x", "w_y", "w_x_dot", "w_y_dot", "power")
+PLANT_INDEXED_OUTPUTS = ("phi", "x", "y")
+CONTROLLER_OUTPUTS = ("omega", "gamma")
+CONTROLLER_INDEXED_OUTPUTS = ("u", "phi_ref")
+PLANT_PARAMETERS = ("m", "l", "c_t", "c_n")
+
+
+def exposed_variables(mds: dict, n_links: int):
+    """[(component, variable name)] the container exposes, in order."""
+    ctrl_params = [v.name for v in mds["controller"].modelVariables if v.causality == "parameter"]
+    out = [("controller", p) for p in ctrl_params]
+    out += [("plant", f"{k}[{i}]") for k in PLANT_PARAMETERS for i in range(1, n_links + 1)]
+    out += [("plant", k) for k in PLANT_OUTPUTS]
+    out += [("plant", f"{k}[{i}]") for k in PLANT_INDEXED_OUTPUTS
+            for i in range(1, (n_links if k in ("x", "y") else n_links - 1) + 1)]
+    out += [("controller", k) for k in CONTROLLER_OUTPUTS]
+    out += [("controller", f"{k}[{i}]") for k in CONTROLLER_INDEXED_OUTPUTS for i in range(1, n_links)]
+    return out
+
+
+def build_container_fmu(plant_fmu, controller_fmu, dest, step_size=wiring.STEP_SIZE) -> Path:
+    """Write the container FMU of the system to ``dest`` (atomically)."""
+    paths = {"plant": Path(plant_fmu), "controller": Path(controller_fmu)}
+    mds = {c: read_model_description(str(p)) for c, p in paths.items()}
+    n = n_links_of(mds["plant"])
+    with tempfile.TemporaryDirectory(prefix="snake_container_") as tmp:
+        tmp = Path(tmp)
+        comps = {}
+        for c, p in paths.items():
+            # the container extracts each FMU to resources/<file stem>; keep the identifier
+            local = tmp / f"{mds[c].coSimulation.modelIdentifier}.fmu"
+            shutil.copy2(p, local)
+            comps[c] = Component(name=c, filename=local, modelDescription=mds[c])
+        byname = {c: {v.name: v for v in md.modelVariables} for c, md in mds.items()}
+        connections = [Connection(startElement=comps[w.start_element],
+                                  startConnectors=[byname[w.start_element][w.start_connector]],
+                                  endElement=comps[w.end_element],
+                                  endConnectors=[byname[w.end_element][w.end_connector]])
+                       for w in wiring.connections(n)]
+        closed = wiring.parameter_set_values("closed_loop", n)
+        variables, mappings = [], {}
+        for comp, name in exposed_variables(mds, n):
+            inner = byname[comp][name]
+            var = copy.copy(inner)
+            if var.causality == "parameter":
+                value = closed[comp].get(name, inner.start)
+                var.start = ("true" if value else "false") if var.type == "Boolean" and not isinstance(value, str) \
+                    else (value if isinstance(value, str) else _fmt(value))
+                var.variability = "tunable" if comp == "controller" else "fixed"
+            else:
+                var.start = None
+                var.initial = None
+            var.description = f"{comp}.{name}: {inner.description or ''}".strip()
+            variables.append(var)
+            mappings[var] = [(comps[comp], inner)]
+        md = ModelDescription()
+        md.fmiVersion = "2.0"
+        md.modelName = wiring.SYSTEM_NAME
+        md.description = ("Snake robot with hierarchical PID control (paper Fig. 11) as one FMU: "
+                          "fmpy container of SnakePlant and SnakeController")
+        md.guid = md.instantiationToken = "{" + str(uuid.uuid4()) + "}"
+        md.generationTool = f"snake-cosim {__version__} (fmpy.container_fmu)"
+        md.coSimulation = CoSimulation(modelIdentifier=CONTAINER_IDENTIFIER,
+                                       fixedInternalStepSize=step_size)
+        md.defaultExperiment = DefaultExperiment(startTime=_fmt(wiring.START_TIME),
+                                                 stopTime=_fmt(wiring.STOP_TIME),
+                                                 stepSize=_fmt(step_size))
+        md.modelVariables = variables
+        config = Configuration(parallelDoStep=False, modelDescription=md,
+                               components=[comps["plant"], comps["controller"]],
+                               connections=connections, variableMappings=mappings)
+        raw = tmp / "raw.fmu"
+        (tmp / "unzipped").mkdir()   # create_container_fmu deletes the folder it is given
+        create_container_fmu(config, tmp / "unzipped", raw)
+        dest = Path(dest)
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        fd, partial = tempfile.mkstemp(dir=dest.parent, prefix=f".{dest.name}.", suffix=".part")
+        os.close(fd)
+        try:
+            _patch(raw, partial, variables)
+            os.replace(partial, dest)
+        except BaseException:
+            if os.path.exists(partial):
+                os.unlink(partial)
+            raise
+    return dest
+
+
+def _patch(raw, out, variables):
+    """Apply the three corrections and complete the model description (units, structure)."""
+    with zipfile.ZipFile(raw) as zin, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "resources/container.json":
+                config = json.loads(data)
+                for c in config["connections"]:
+                    if c["variableType"] == "Real":
+                        c["variableType"] = "Float64"                      # correction 1
+                for v in config["variables"]:
+                    if "start" in v:
+                        v["start"] = [s if isinstance(s, str) else json.dumps(s) for s in v["start"]]  # 2
+                data = json.dumps(config, indent=1).encode()
+            elif item.filename == "modelDescription.xml":
+                data = _complete_container_xml(data, variables)
+            if item.is_dir() or item.filename == "Container.zip":   # make_archive zips its own stub
+                continue
+            zout.writestr(item.filename, data)
+
+
+def _complete_container_xml(data: bytes, variables) -> bytes:
+    root = ET.fromstring(data)
+    mvars = root.find("ModelVariables")
+    units = set()
+    for k, sv in enumerate(mvars):
+        sv.set("valueReference", str(k + 1))                              # correction 3
+        var = variables[k]
+        typ = sv[0]
+        if var.unit:
+            typ.set("unit", var.unit)
+            units.add(var.unit)
+        for key in ("min", "max"):
+            value = getattr(var, key)
+            if value is not None:
+                typ.set(key, str(value))
+        if var.description:
+            sv.set("description", var.description)
+    for old in root.findall("UnitDefinitions"):
+        root.remove(old)
+    if units:
+        defs = ET.Element("UnitDefinitions")
+        for unit in sorted(units):
+            u = ET.SubElement(defs, "Unit", name=unit)
+            ET.SubElement(u, "BaseUnit", {k: str(v) for k, v in UNITS[unit].items()})
+        root.insert(list(root).index(root.find("CoSimulation")) + 1, defs)
+    root.set("version", __version__)
+    structure = root.find("ModelStructure")
+    if structure is None:
+        structure = ET.SubElement(root, "ModelStructure")
+    for child in list(structure):
+        structure.remove(child)
+    outputs = [k + 1 for k, sv in enumerate(mvars) if sv.get("causality") == "output"]
+    if outputs:
+        node = ET.SubElement(structure, "Outputs")
+        for i in outputs:
+            ET.SubElement(node, "Unknown", index=str(i), dependencies="")
+        node = ET.SubElement(structure, "InitialUnknowns")
+        for i in outputs:
+            ET.SubElement(node, "Unknown", index=str(i))
+    ET.indent(root)
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
