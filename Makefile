@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: setup run build test cross-tool clean
+.PHONY: setup run build test cross-tool bench clean
 
 $(STAMP): pyproject.toml
 	bash scripts/install_system_deps.sh
@@ -28,6 +28,10 @@ test: $(STAMP)
 cross-tool: $(STAMP)
 	$(PY) -m ssp build --out-dir build
 	$(PY) scripts/cross_tool.py build/system.ssp
+
+bench: $(STAMP)
+	$(PY) -m ssp build --out-dir build
+	$(PY) scripts/bench.py --ssp build/system.ssp --json build/bench.json
 
 clean:
 	rm -rf build

@@ -51,12 +51,13 @@ class SnakeController(Fmi2Slave):
         k = self.n_joints = int(config["n_joints"])
         self.settings = ControllerSettings()
         self.controller = HierarchicalController(k, self.settings)
-        self._phi = np.zeros(k)
-        self._phi_dot = np.zeros(k)
-        self._xi = 0.0
-        self._v = 0.0
+        # inputs in value-reference order: phi[1..k], phi_dot[1..k], xi, v
+        self._in = np.zeros(2 * k + 2)
+        self._phi, self._phi_dot = self._in[:k], self._in[k:2 * k]
         self._dirty = True
+        self._cache = np.zeros(2 * k + 2)      # outputs: u[1..k], phi_ref[1..k], omega, gamma
         self._declare_variables()
+        self._y_vr0 = 2 * k + 2
 
     def _declare_variables(self):
         k, d = self.n_joints, rt.declare
@@ -66,25 +67,25 @@ class SnakeController(Fmi2Slave):
             for i in range(k):
                 name = f"{key}[{i + 1}]"
                 inputs.append(name)
-                d(self, "Real", name, "input", (lambda key=key, i=i: getattr(self, "_" + key)[i]),
-                  (lambda v, key=key, i=i, name=name: self._set_vector(key, i, v, name)),
+                d(self, "Real", name, "input", self._input_getter(len(inputs) - 1),
+                  self._input_setter(len(inputs) - 1, name),
                   start=0.0, unit=unit, description=text.format(j=i + 1))
         for key, unit, text in (("xi", "rad", "measured heading xi of the snake"),
                                 ("v", "m/s", "measured forward speed v of the snake")):
             inputs.append(key)
-            d(self, "Real", key, "input", (lambda key=key: getattr(self, "_" + key)),
-              (lambda v, key=key: self._set_scalar(key, v)), start=0.0, unit=unit, description=text)
+            d(self, "Real", key, "input", self._input_getter(len(inputs) - 1),
+              self._input_setter(len(inputs) - 1, key), start=0.0, unit=unit, description=text)
         for i in range(k):
-            d(self, "Real", f"u[{i + 1}]", "output", (lambda i=i: self._outputs()[0][i]),
+            d(self, "Real", f"u[{i + 1}]", "output", self._output_getter(i),
               unit="N.m", description=f"joint torque command u_{i + 1} = C_phi(phi*_{i + 1} - phi_{i + 1})",
               depends_on=inputs)
         for i in range(k):
-            d(self, "Real", f"phi_ref[{i + 1}]", "output", (lambda i=i: self._outputs()[1][i]),
+            d(self, "Real", f"phi_ref[{i + 1}]", "output", self._output_getter(k + i),
               unit="rad", description=f"gait reference phi*_{i + 1} of eq. (15)",
               depends_on=["xi", "v"])
-        d(self, "Real", "omega", "output", lambda: self._outputs()[2], unit="rad/s",
+        d(self, "Real", "omega", "output", self._output_getter(2 * k), unit="rad/s",
           description="gait frequency omega (output of C_v around omega0)", depends_on=["v"])
-        d(self, "Real", "gamma", "output", lambda: self._outputs()[3], unit="rad",
+        d(self, "Real", "gamma", "output", self._output_getter(2 * k + 1), unit="rad",
           description="gait offset gamma (output of C_xi around gamma0)", depends_on=["xi"])
         for name, (unit, text) in PARAMETERS.items():
             d(self, "Real", name, "parameter", (lambda name=name: getattr(self.settings, name)),
@@ -96,13 +97,17 @@ class SnakeController(Fmi2Slave):
           description="true: closed loop (C_v, C_xi active); false: open-loop gait omega0, gamma0")
 
     # ------------------------------------------------------------------ setters (checked)
-    def _set_vector(self, key, i, value, name):
-        getattr(self, "_" + key)[i] = rt.checked_real(name, value)
-        self._dirty = True
+    def _input_getter(self, j):
+        return lambda: self._in[j]
 
-    def _set_scalar(self, key, value):
-        setattr(self, "_" + key, rt.checked_real(key, value))
-        self._dirty = True
+    def _input_setter(self, j, name):
+        def setter(value):
+            self._in[j] = rt.checked_real(name, value)
+            self._dirty = True
+        return setter
+
+    def _output_getter(self, j):
+        return lambda: self._outputs()[j]
 
     def _set_parameter(self, name, value):
         setattr(self.settings, name,
@@ -115,12 +120,33 @@ class SnakeController(Fmi2Slave):
 
     # ------------------------------------------------------------------ FMI calls
     def _outputs(self):
+        """Outputs for the current inputs and state, computed once per change (feedthrough)."""
         if self._dirty:
-            u, phi_ref, omega, gamma, _ = self.controller.evaluate(
-                self._phi, self._phi_dot, self._xi, self._v)
-            self._cache = (u.copy(), phi_ref.copy(), float(omega), float(gamma))
+            k = self.n_joints
+            self._evaluated = self.controller.evaluate(
+                self._phi, self._phi_dot, self._in[2 * k], self._in[2 * k + 1])
+            u, phi_ref, omega, gamma, _ = self._evaluated
+            c = self._cache
+            c[:k], c[k:2 * k], c[2 * k], c[2 * k + 1] = u, phi_ref, omega, gamma
             self._dirty = False
         return self._cache
+
+    # ------------------------------------------------------------------ block get/set
+    def get_real(self, vrs):
+        idx = rt.block_indices(vrs, self._y_vr0, self._cache.size)
+        if idx is not None:
+            return self._outputs()[idx].tolist()
+        return super().get_real(vrs)
+
+    def set_real(self, vrs, values):
+        if not self.invalid:
+            idx = rt.block_indices(vrs, 0, self._in.size)
+            v = rt.finite_values(values) if idx is not None else None
+            if v is not None:
+                self._in[idx] = v
+                self._dirty = True
+                return
+        super().set_real(vrs, values)
 
     @rt.never_raise
     def exit_initialization_mode(self):
@@ -134,6 +160,9 @@ class SnakeController(Fmi2Slave):
     def do_step(self, current_time, step_size):
         if not rt.check_step(self, current_time, step_size):
             return False
-        self.controller.advance(self._phi, self._phi_dot, self._xi, self._v, step_size)
+        k = self.n_joints
+        self._outputs()                 # evaluates only if an input or parameter changed
+        self.controller.advance(self._phi, self._phi_dot, self._in[2 * k], self._in[2 * k + 1],
+                                step_size, self._evaluated)
         self._dirty = True
         return True

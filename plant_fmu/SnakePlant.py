@@ -34,10 +34,23 @@ class SnakePlant(Fmi2Slave):
         self._start = {"theta": np.zeros(n), "theta_dot": np.zeros(n),
                        "w": np.zeros(2), "w_dot": np.zeros(2)}
         self.max_step = 0.01
+        # every output, in value-reference order (see _declare_variables and _update_outputs)
+        self._layout = {}
+        offset = 0
+        for key, size in (("theta", n), ("theta_dot", n), ("phi", n - 1), ("phi_dot", n - 1),
+                          ("xi", 1), ("v", 1), ("w_x", 1), ("w_y", 1), ("w_x_dot", 1),
+                          ("w_y_dot", 1), ("x", n), ("y", n), ("power", 1)):
+            self._layout[key] = slice(offset, offset + size)
+            offset += size
+        self._y = np.zeros(offset)
+        self._build_linear_map()
         self._model = SnakeModel(SnakeParameters(**self._par))
         self._q = self._model.initial_state()
         self._update_outputs()
         self._declare_variables()
+        first = self.vars[next(vr for vr, v in self.vars.items() if v.name == "theta[1]")]
+        self._y_vr0 = first.value_reference
+        self._u_vr0 = 0
 
     # ------------------------------------------------------------------ interface
     def _declare_variables(self):
@@ -49,29 +62,26 @@ class SnakePlant(Fmi2Slave):
         for key, unit, text in (("theta", "rad", "absolute angle of link {k} to the x axis"),
                                 ("theta_dot", "rad/s", "angular velocity of link {k}")):
             for i in range(n):
-                d(self, "Real", f"{key}[{i + 1}]", "output",
-                  (lambda key=key, i=i: self._out[key][i]), unit=unit,
-                  description=text.format(k=i + 1), depends_on=[])
+                d(self, "Real", f"{key}[{i + 1}]", "output", self._output_getter(key, i),
+                  unit=unit, description=text.format(k=i + 1), depends_on=[])
         for key, unit, text in (("phi", "rad", "relative angle theta_{k} - theta_{k1} of joint {k}"),
                                 ("phi_dot", "rad/s", "relative angular velocity of joint {k}")):
             for i in range(n - 1):
-                d(self, "Real", f"{key}[{i + 1}]", "output",
-                  (lambda key=key, i=i: self._out[key][i]), unit=unit,
-                  description=text.format(k=i + 1, k1=i + 2), depends_on=[])
+                d(self, "Real", f"{key}[{i + 1}]", "output", self._output_getter(key, i),
+                  unit=unit, description=text.format(k=i + 1, k1=i + 2), depends_on=[])
         for key, unit, text in (("xi", "rad", "heading xi = mean(theta)"),
                                 ("v", "m/s", "forward speed v = w_x_dot cos(xi) + w_y_dot sin(xi)"),
                                 ("w_x", "m", "x of the centre of mass"),
                                 ("w_y", "m", "y of the centre of mass"),
                                 ("w_x_dot", "m/s", "x velocity of the centre of mass"),
                                 ("w_y_dot", "m/s", "y velocity of the centre of mass")):
-            d(self, "Real", key, "output", (lambda key=key: self._out[key]), unit=unit,
+            d(self, "Real", key, "output", self._output_getter(key, 0), unit=unit,
               description=text, depends_on=[])
         for key in ("x", "y"):
             for i in range(n):
-                d(self, "Real", f"{key}[{i + 1}]", "output",
-                  (lambda key=key, i=i: self._out[key][i]), unit="m",
-                  description=f"{key} of the centre of link {i + 1}", depends_on=[])
-        d(self, "Real", "power", "output", self._power, unit="W",
+                d(self, "Real", f"{key}[{i + 1}]", "output", self._output_getter(key, i),
+                  unit="m", description=f"{key} of the centre of link {i + 1}", depends_on=[])
+        d(self, "Real", "power", "output", self._output_getter("power", 0), unit="W",
           description="mechanical power of the motors, sum u_i phi_dot_i",
           depends_on=[f"u[{i + 1}]" for i in range(n - 1)])
         for key, unit, lo, strict, default, text in (
@@ -108,6 +118,7 @@ class SnakePlant(Fmi2Slave):
     # ------------------------------------------------------------------ setters (checked)
     def _set_input(self, i, value):
         self._u[i] = rt.checked_real(f"u[{i + 1}]", value)
+        self._update_power()
 
     def _set_parameter(self, key, i, value, lower, strict):
         self._par[key][i] = rt.checked_real(f"{key}[{i + 1}]", value, lower=lower,
@@ -151,18 +162,61 @@ class SnakePlant(Fmi2Slave):
         return True
 
     # ------------------------------------------------------------------ outputs
-    def _update_outputs(self):
-        model = self._model
-        theta, theta_dot, w, w_dot = model.split(self._q)
-        x, y = model.link_positions(theta, w)
-        xi = float(np.mean(theta))
-        self._out = {
-            "theta": theta.copy(), "theta_dot": theta_dot.copy(),
-            "phi": model.D @ theta, "phi_dot": model.D @ theta_dot,
-            "xi": xi, "v": float(w_dot[0] * math.cos(xi) + w_dot[1] * math.sin(xi)),
-            "w_x": float(w[0]), "w_y": float(w[1]),
-            "w_x_dot": float(w_dot[0]), "w_y_dot": float(w_dot[1]), "x": x, "y": y,
-        }
+    def _build_linear_map(self):
+        """Rows of the output array that are linear in the state q, and their matrix."""
+        n, lay = self.n, self._layout
+        D = np.eye(n)[:-1] - np.eye(n, k=1)[:-1]
+        blocks = {"theta": (slice(0, n), np.eye(n)), "theta_dot": (slice(n, 2 * n), np.eye(n)),
+                  "phi": (slice(0, n), D), "phi_dot": (slice(n, 2 * n), D),
+                  "xi": (slice(0, n), np.full((1, n), 1.0 / n)),
+                  "w_x": (slice(2 * n, 2 * n + 1), np.eye(1)), "w_y": (slice(2 * n + 1, 2 * n + 2), np.eye(1)),
+                  "w_x_dot": (slice(2 * n + 2, 2 * n + 3), np.eye(1)),
+                  "w_y_dot": (slice(2 * n + 3, 2 * n + 4), np.eye(1))}
+        rows, mats = [], []
+        for key, (cols, block) in blocks.items():
+            m = np.zeros((block.shape[0], 2 * n + 4))
+            m[:, cols] = block
+            rows.extend(range(lay[key].start, lay[key].stop))
+            mats.append(m)
+        self._linear_rows = np.array(rows)
+        self._linear_map = np.vstack(mats)
+        self._xi_index = lay["xi"].start
+        self._v_index = lay["v"].start
 
-    def _power(self):
-        return float(self._u @ self._out["phi_dot"])
+    def _output_getter(self, key, i):
+        k = self._layout[key].start + i
+        return lambda: self._y[k]
+
+    def _update_outputs(self):
+        """Fill the output array from the state: the outputs linear in the state (theta,
+        theta_dot, phi = D theta, phi_dot, xi = mean theta, w, w_dot) with one matrix product,
+        then x = e w_x - N cos(theta), y = e w_y - N sin(theta) and v."""
+        model, y, lay, q = self._model, self._y, self._layout, self._q
+        y[self._linear_rows] = self._linear_map @ q
+        n = self.n
+        theta = q[:n]
+        xi = y[self._xi_index]
+        y[self._v_index] = q[2 * n + 2] * math.cos(xi) + q[2 * n + 3] * math.sin(xi)
+        y[lay["x"]] = q[2 * n] - model.N @ np.cos(theta)
+        y[lay["y"]] = q[2 * n + 1] - model.N @ np.sin(theta)
+        self._update_power()
+
+    def _update_power(self):
+        self._y[self._layout["power"]] = self._u @ self._y[self._layout["phi_dot"]]
+
+    # ------------------------------------------------------------------ block get/set
+    def get_real(self, vrs):
+        idx = rt.block_indices(vrs, self._y_vr0, self._y.size)
+        if idx is not None:
+            return self._y[idx].tolist()
+        return super().get_real(vrs)
+
+    def set_real(self, vrs, values):
+        if not self.invalid:
+            idx = rt.block_indices(vrs, self._u_vr0, self._u.size)
+            v = rt.finite_values(values) if idx is not None else None
+            if v is not None:
+                self._u[idx] = v
+                self._update_power()
+                return
+        super().set_real(vrs, values)

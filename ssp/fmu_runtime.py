@@ -115,3 +115,24 @@ def never_raise(method):
             return False
     wrapper.__name__ = method.__name__
     return wrapper
+
+
+# ----------------------------------------------------------------------------- fast paths
+# pythonfmu's get_real/set_real call one Python getter/setter per variable; masters read and
+# write whole blocks every step. A slave keeps its outputs (and inputs) in one numpy array
+# laid out in value-reference order and serves such blocks with one indexing operation.
+import numpy as _np  # noqa: E402  (after the helpers that need only the standard library)
+
+
+def block_indices(vrs, lo, size):
+    """vrs - lo as an index array if every vr lies in [lo, lo + size), else None."""
+    idx = _np.asarray(vrs, dtype=_np.intp) - lo
+    if idx.size and idx.min() >= 0 and idx.max() < size:
+        return idx
+    return None
+
+
+def finite_values(values):
+    """values as a float array if all are finite, else None (the slow path then names them)."""
+    v = _np.asarray(values, dtype=float)
+    return v if _np.isfinite(v).all() else None

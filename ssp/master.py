@@ -29,6 +29,7 @@ import math
 import os
 import shutil
 import tempfile
+import time
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -182,6 +183,24 @@ class FmuInstance:
                              instanceName=name)
         self.fmu.instantiate(callbacks=self.callbacks, loggingOn=True)
         self.alive = True
+        # the raw ctypes functions (argtypes set by fmpy) for the stepping loop: fmpy's checked
+        # wrappers cost ~3 us a call; the loop checks the returned status itself
+        functions = self.fmu._functions
+        self.get_real_raw = functions["fmi2GetReal"]
+        self.set_real_raw = functions["fmi2SetReal"]
+        self.do_step_raw = functions["fmi2DoStep"]
+
+    def check_status(self, status, what, time=None):
+        """Raise SimulationError for a status above fmi2Warning, with the FMU's messages."""
+        if status > 1:
+            detail = "; ".join(self._errors) or "no message"
+            self._errors = []
+            at = "" if time is None else f" at t={time:.6g}"
+            raise SimulationError(f"{self.name}{at}: {what} failed "
+                                  f"({STATUS_NAMES.get(status, status)}): {detail}",
+                                  self.name, time)
+        if self._errors:
+            self.raise_errors(what, time)
 
     def receive_log(self, status, text):
         self.messages.append((status, text))
@@ -292,7 +311,7 @@ def _feedthrough_order(system, instances):
 def simulate(ssp_path, parameter_set: str | None = None, start_values: dict | None = None,
              step_size: float | None = None, start_time: float | None = None,
              stop_time: float | None = None, output: str | os.PathLike | None = None,
-             algorithm: str = "gauss-seidel") -> np.ndarray:
+             algorithm: str = "gauss-seidel", timings: dict | None = None) -> np.ndarray:
     """Run the system and return a structured array: ``time`` and every connector as
     ``component.variable``, one row per communication point (t_0 ... t_end).
 
@@ -301,7 +320,8 @@ def simulate(ssp_path, parameter_set: str | None = None, start_values: dict | No
     ``start_time``, ``stop_time`` override the SSD's. ``algorithm``: "gauss-seidel" (default,
     see the module docstring) or "jacobi" (all outputs read, then all inputs set, as libcosim's
     and ecos's fixed-step masters do: the feedback then sees the plant one step late).
-    ``output``: also write CSV (atomically)
+    ``timings``: a dict filled with the wall seconds spent in each component's doStep and in
+    the exchanges (``exchange``), and ``steps``. ``output``: also write CSV (atomically)
     with a ``.meta.json`` side-car holding units, descriptions and the run settings.
     Raises ValueError (bad arguments or archive) or SimulationError (an FMU refused a value or
     a step; ``.partial`` holds the rows computed so far).
@@ -365,71 +385,89 @@ def simulate(ssp_path, parameter_set: str | None = None, start_values: dict | No
                 inst.set_value(name, value)
             inst.call("fmi2ExitInitializationMode", inst.fmu.exitInitializationMode)
 
-        # -------- buffers (built once: value references, ctypes arrays)
-        columns = []
-        record = {}
-        for comp in system.components:
-            names = [n for n, k in system.components[comp].connectors
-                     if instances[comp].variables[n].type == "Real"]
-            record[comp] = (names, *instances[comp].reals(names)) if names else None
-            columns += [f"{comp}.{n}" for n in names]
-        transfers = []   # per source component in order: (source, out names, [(dest, in names)])
+        # -------- buffers (built once: value references, ctypes arrays and their numpy views)
+        columns, col = [], {}
+        for comp, info in system.components.items():
+            for name, _kind in info.connectors:
+                if instances[comp].variables[name].type == "Real":
+                    col[comp, name] = 1 + len(columns)
+                    columns.append(f"{comp}.{name}")
+        connected_outputs = {(se, sc) for (se, sc, _, _) in system.connections}
+        rank = {comp: i for i, comp in enumerate(order)}
+
+        def block(inst, names, cols):
+            vrs, buf = inst.reals(names)
+            return inst, vrs, buf, np.ctypeslib.as_array(buf), np.array(cols, dtype=np.intp)
+
+        reads, rereads, early, late = {}, {}, {}, {}
         for comp in order:
-            wires = [(ee, ec, sc) for (se, sc, ee, ec) in system.connections if se == comp]
-            if not wires:
-                continue
-            out_names = sorted({sc for (_, _, sc) in wires}, key=[n for n, _ in system.components[comp].connectors].index)
-            out_vrs, out_buf = instances[comp].reals(out_names)
-            pos = {n: i for i, n in enumerate(out_names)}
-            dests = []
-            for dest in order:
-                ins = [(ec, pos[sc]) for (ee, ec, sc) in wires if ee == dest]
-                if ins:
-                    in_vrs, in_buf = instances[dest].reals([ec for ec, _ in ins])
-                    dests.append((instances[dest], in_vrs, in_buf, [p for _, p in ins]))
-            transfers.append((instances[comp], out_vrs, out_buf, dests))
+            inst = instances[comp]
+            outs = [n for n, k in system.components[comp].connectors
+                    if k == "output" and (comp, n) in col]
+            if outs:
+                reads[comp] = block(inst, outs, [col[comp, n] for n in outs])
+            dependent = {u.variable.name for u in inst.md.outputs if u.dependencies != []}
+            again = [n for n in outs if n in dependent and (comp, n) not in connected_outputs]
+            if again:   # e.g. the plant's power = u . phi_dot, read once u is set
+                rereads[comp] = block(inst, again, [col[comp, n] for n in again])
+            wires = [(se, sc, ec) for (se, sc, ee, ec) in system.connections if ee == comp]
+            for group, keep in ((early, lambda se: algorithm == "gauss-seidel" and rank[se] < rank[comp]),
+                                (late, lambda se: not (algorithm == "gauss-seidel" and rank[se] < rank[comp]))):
+                chosen = [(se, sc, ec) for (se, sc, ec) in wires if keep(se)]
+                if chosen:
+                    b = block(inst, [ec for _, _, ec in chosen], [col[comp, ec] for _, _, ec in chosen])
+                    group[comp] = (*b, np.array([col[se, sc] for se, sc, _ in chosen], dtype=np.intp))
 
         data = np.full((n_steps + 1, 1 + len(columns)), np.nan)
         fmus = [instances[c] for c in order]
 
-        def deliver(src, out_buf, dests, t):
-            for dst, in_vrs, in_buf, picks in dests:
-                for j, p in enumerate(picks):
-                    in_buf[j] = out_buf[p]
-                dst.fmu.fmi2SetReal(dst.fmu.component, in_vrs, len(in_vrs), in_buf)
-                dst.raise_errors(f"setting inputs from {src.name}", t)
+        def read(entry, row):
+            inst, vrs, buf, view, cols = entry
+            inst.check_status(inst.get_real_raw(inst.fmu.component, vrs, len(vrs), buf),
+                              "fmi2GetReal", row[0])
+            row[cols] = view
+
+        def deliver(entry, row, t):
+            inst, vrs, buf, view, cols, source_cols = entry
+            view[:] = row[source_cols]
+            row[cols] = view
+            inst.check_status(inst.set_real_raw(inst.fmu.component, vrs, len(vrs), buf),
+                              "setting inputs", t)
 
         def exchange_and_record(k):
-            t = times[k]
-            if algorithm == "jacobi":          # read every output first, then set every input
-                for src, out_vrs, out_buf, _ in transfers:
-                    src.fmu.fmi2GetReal(src.fmu.component, out_vrs, len(out_vrs), out_buf)
-                for src, _, out_buf, dests in transfers:
-                    deliver(src, out_buf, dests, t)
-            else:                              # Gauss-Seidel along the signal flow
-                for src, out_vrs, out_buf, dests in transfers:
-                    src.fmu.fmi2GetReal(src.fmu.component, out_vrs, len(out_vrs), out_buf)
-                    deliver(src, out_buf, dests, t)
-            data[k, 0] = t
-            col = 1
-            for comp in system.components:
-                if record[comp] is None:
-                    continue
-                names, vrs, buf = record[comp]
-                inst = instances[comp]
-                inst.fmu.fmi2GetReal(inst.fmu.component, vrs, len(vrs), buf)
-                data[k, col:col + len(names)] = buf
-                col += len(names)
+            """Gauss-Seidel: per component in order, set the inputs whose sources were read
+            already, then read its outputs; Jacobi: read all, then set all. Then the remaining
+            inputs, and outputs that depend on them but feed nothing (power) are read again."""
+            t, row = times[k], data[k]
+            row[0] = t
+            for comp in order:
+                if comp in early:
+                    deliver(early[comp], row, t)
+                if comp in reads:
+                    read(reads[comp], row)
+            for comp in order:
+                if comp in late:
+                    deliver(late[comp], row, t)
+            for comp in order:
+                if comp in rereads and comp in late:
+                    read(rereads[comp], row)
 
-        # -------- stepping
+        # -------- stepping (wall time per FMU doStep and for the exchanges, for benchmarks)
+        clock = time.perf_counter
+        spent = {inst.name: 0.0 for inst in fmus}
+        spent["exchange"] = 0.0
         k = 0
         try:
             exchange_and_record(0)
             for k in range(n_steps):
                 t, dt = times[k], times[k + 1] - times[k]
                 for inst in fmus:
-                    inst.call("fmi2DoStep", inst.fmu.doStep, t, dt, time=t)
+                    t0 = clock()
+                    inst.check_status(inst.do_step_raw(inst.fmu.component, t, dt, 1), "fmi2DoStep", t)
+                    spent[inst.name] += clock() - t0
+                t0 = clock()
                 exchange_and_record(k + 1)
+                spent["exchange"] += clock() - t0
                 if not np.all(np.isfinite(data[k + 1])):
                     bad = [columns[j - 1] for j in np.flatnonzero(~np.isfinite(data[k + 1])) if j > 0]
                     raise SimulationError(f"non-finite output(s) at t={times[k + 1]:.6g}: "
@@ -438,6 +476,8 @@ def simulate(ssp_path, parameter_set: str | None = None, start_values: dict | No
             exc.partial = _structured(data[:k + 1], columns)
             raise
         result = _structured(data, columns)
+        if timings is not None:
+            timings.update(spent, steps=n_steps)
     finally:
         for inst in instances.values():
             inst.close()

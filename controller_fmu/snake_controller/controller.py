@@ -107,9 +107,14 @@ class HierarchicalController:
         u = self.inner.output(e, e_dot)
         return u, phi_ref, omega, gamma, (e, e_dot, e_v, e_xi)
 
-    def advance(self, phi, phi_dot, xi, v, h):
-        """Move the controller state over [t, t + h] with the inputs of time t held."""
-        _, _, omega, _, (e, e_dot, e_v, e_xi) = self.evaluate(phi, phi_dot, xi, v)
+    def advance(self, phi, phi_dot, xi, v, h, evaluated=None):
+        """Move the controller state over [t, t + h] with the inputs of time t held.
+
+        ``evaluated``: the result of :meth:`evaluate` for these inputs and the current state,
+        if the caller has it (the FMU does: it computed its outputs from it)."""
+        if evaluated is None:
+            evaluated = self.evaluate(phi, phi_dot, xi, v)
+        _, _, omega, _, (e, e_dot, e_v, e_xi) = evaluated
         self.inner.advance(e, h, e_dot)
         if self.settings.outer_loop:
             self.speed.advance(e_v, h)

@@ -21,6 +21,12 @@ import numpy as np
 MIN_LINKS = 2
 MAX_LINKS = 64
 
+try:  # numpy's solve gufunc without the Python-level checks of np.linalg.solve (4x faster
+    # for 6x6); F is symmetric positive definite, so the checks buy nothing here.
+    from numpy.linalg._umath_linalg import solve1 as _solve
+except ImportError:  # pragma: no cover - other numpy layouts
+    _solve = np.linalg.solve
+
 
 class ModelInputError(ValueError):
     """A model parameter or input is outside its physical domain (message names it)."""
@@ -114,6 +120,8 @@ class SnakeModel:
         self.ct_m = params.c_t * params.m           # diagonal of C_t M (eq. 3)
         self.cn_m = params.c_n * params.m           # diagonal of C_n M (eq. 3)
         self._J_diag = np.diag(self.J)
+        self._neg_ct_m = -self.ct_m
+        self._neg_cn_m = -self.cn_m
         # slices of the state vector
         self.i_theta = slice(0, n)
         self.i_theta_dot = slice(n, 2 * n)
@@ -166,38 +174,57 @@ class SnakeModel:
         return c * f_t - s * f_n, s * f_t + c * f_n
 
     # ----------------------------------------------------------------- dynamics
-    def accelerations(self, theta, theta_dot, w_dot, u):
-        """Solve eq. (6) for (theta_ddot, w_ddot) at torques u (n-1).
+    def _accelerations(self, theta, theta_dot, w_dot, u):
+        """Solve eq. (6) at torques u (n-1): returns theta_ddot and the friction forces f as
+        complex numbers f_x + i f_y (m w_ddot = E^T f = sum f, eq. 5).
 
         F theta_ddot + C theta_dot^2 = D^T u + tau + Fcal^T f   (eq. 4)
-        m w_ddot = E^T f                                        (eq. 5)
-        with tau = -D_tau theta_dot (eq. 2) and f from eq. (1). Forming R, S, Q of eq. (6)
-        explicitly is avoided: Fcal^T f is S_theta N^T f_x - C_theta N^T f_y.
+
+        The plane is written as complex numbers (z = x + i y, e = exp(i theta) = cos + i sin),
+        which turns the paper's paired S_theta/C_theta products into single operations; this is
+        the hot path (4 calls per RK4 step), so fewer numpy calls matter:
+
+        * z_dot = w_dot - i N (e theta_dot)                  (z_dot = Fcal theta_dot + E w_dot)
+        * conj(e) z_dot = v_t + i v_n; f = -e (C_t M v_t + i C_n M v_n)      (eq. 1, Omega D_f Omega^T)
+        * Fcal^T f - C theta_dot^2 = -Im(conj(e) (N^T f - H (e theta_dot^2)))
+          (S N^T f_x - C N^T f_y and S H C td^2 - C H S td^2 of eq. 4)
+        * tau = -D_tau theta_dot (eq. 2); F_ij = J_i delta_ij + H_ij Re(e_i conj(e_j)).
+
+        tests/plant_fmu/test_model.py checks this against the real matrix forms, a per-link
+        quadrature of the friction and an independent Newton-Euler solution.
         """
-        s, c = np.sin(theta), np.cos(theta)
-        xd = w_dot[0] + self.N @ (s * theta_dot)
-        yd = w_dot[1] - self.N @ (c * theta_dot)
-        f_t = -self.ct_m * (c * xd + s * yd)
-        f_n = -self.cn_m * (c * yd - s * xd)
-        fx = c * f_t - s * f_n
-        fy = s * f_t + c * f_n
-        generalized = s * (self.N_T @ fx) - c * (self.N_T @ fy) - self.D_tau * theta_dot
-        generalized[:-1] += u
-        generalized[1:] -= u
-        td2 = theta_dot * theta_dot
-        generalized -= s * (self.H @ (c * td2)) - c * (self.H @ (s * td2))   # C theta_dot^2
-        F = self._J_diag + self.H * (np.outer(s, s) + np.outer(c, c))
-        theta_ddot = np.linalg.solve(F, generalized)
-        w_ddot = np.array([fx.sum(), fy.sum()]) / self.mass
-        return theta_ddot, w_ddot
+        e = np.exp(1j * theta)
+        ec = e.conj()
+        z_dot = complex(w_dot[0], w_dot[1]) - 1j * (self.N @ (e * theta_dot))
+        v = ec * z_dot                                  # v_t + i v_n in each link's frame
+        f = e * (self._neg_ct_m * v.real + 1j * (self._neg_cn_m * v.imag))
+        X = self.N_T @ f - self.H @ (e * (theta_dot * theta_dot))
+        g = -(ec * X).imag
+        g -= self.D_tau * theta_dot                     # eq. (2)
+        g[:-1] += u                                     # D^T u
+        g[1:] -= u
+        F = self.H * (e[:, None] * ec).real             # F = J + S H S + C H C
+        F += self._J_diag
+        return _solve(F, g), f
+
+    def accelerations(self, theta, theta_dot, w_dot, u):
+        """(theta_ddot, w_ddot) of eq. (6); see :meth:`_accelerations`."""
+        theta_ddot, f = self._accelerations(theta, theta_dot, w_dot, u)
+        total = f.sum() / self.mass
+        return theta_ddot, np.array((total.real, total.imag))
 
     def rhs(self, q, u):
         """Time derivative of the state q = [theta, theta_dot, w, w_dot] at torques u."""
         n = self.n
+        out = np.empty(self.state_size)
         theta_dot = q[n:2 * n]
-        w_dot = q[2 * n + 2:]
-        theta_ddot, w_ddot = self.accelerations(q[:n], theta_dot, w_dot, u)
-        return np.concatenate((theta_dot, theta_ddot, w_dot, w_ddot))
+        out[:n] = theta_dot
+        out[2 * n:2 * n + 2] = q[2 * n + 2:]
+        out[n:2 * n], f = self._accelerations(q[:n], theta_dot, q[2 * n + 2:], u)
+        w_ddot = f.sum() / self.mass                  # m w_ddot = E^T f  (eq. 5)
+        out[2 * n + 2] = w_ddot.real
+        out[2 * n + 3] = w_ddot.imag
+        return out
 
     # ----------------------------------------------------------------- integration
     def step(self, q, u, h, substeps=1):
