@@ -148,6 +148,37 @@ class SnakeController(Fmi2Slave):
                 return
         super().set_real(vrs, values)
 
+    # ------------------------------------------------------------------ FMU state
+    def _get_fmu_state(self):
+        c = self.controller
+        pids = {}
+        for key, pid in (("inner", c.inner), ("speed", c.speed), ("heading", c.heading)):
+            pids[key] = {k: (None if getattr(pid, k) is None else np.asarray(getattr(pid, k)).tolist())
+                         for k in ("integral", "derivative", "_previous_error", "_last_h")}
+        return {"inputs": self._in.tolist(), "phase": c.phase, "pids": pids,
+                "settings": {k: getattr(self.settings, k) for k in ControllerSettings.names()},
+                "invalid": dict(self.invalid)}
+
+    def _set_fmu_state(self, state):
+        try:
+            c = self.controller
+            self._in[:] = state["inputs"]
+            c.phase = float(state["phase"])
+            for key, pid in (("inner", c.inner), ("speed", c.speed), ("heading", c.heading)):
+                for k, value in state["pids"][key].items():
+                    if value is None:
+                        setattr(pid, k, None)
+                    elif pid.size is None or k == "_last_h":
+                        setattr(pid, k, float(value))
+                    else:
+                        setattr(pid, k, np.array(value, dtype=float))
+            for k, value in state["settings"].items():
+                setattr(self.settings, k, value)
+            self.invalid = dict(state["invalid"])
+            self._dirty = True
+        except Exception as exc:   # never raise into pythonfmu (it would be fatal)
+            rt.report_error(self, f"cannot restore the FMU state: {exc!r}")
+
     @rt.never_raise
     def exit_initialization_mode(self):
         if rt.invalid_settings(self, "initialize"):

@@ -18,7 +18,8 @@ def build_controller_fmu(dest="build/SnakeController.fmu", n_links: int = 6) -> 
     return build_fmu(HERE / "SnakeController.py", HERE / "snake_controller", Path(dest),
                      config_name="snake_controller_build.json", config={"n_joints": n - 1},
                      default_experiment={"startTime": 0.0, "stopTime": 20.0,
-                                         "stepSize": DEFAULT_STEP})
+                                         "stepSize": DEFAULT_STEP},
+                     canGetAndSetFMUstate=True, canSerializeFMUstate=True)
 
 
 def main(argv=None) -> int:

@@ -151,15 +151,48 @@ class SnakePlant(Fmi2Slave):
         if not rt.check_step(self, current_time, step_size):
             return False
         substeps = max(1, math.ceil(step_size / self.max_step - 1e-9))
-        q = self._model.step(self._q, self._u, step_size, substeps)
+        with np.errstate(all="ignore"):        # overflow is detected below, not warned
+            q = self._model.step(self._q, self._u, step_size, substeps)
         if not np.all(np.isfinite(q)):
-            rt.report_error(self, f"state became non-finite in the step from t={current_time!r} "
-                                  f"(h={step_size!r}); inputs u={self._u.tolist()!r}; "
-                                  "the state is kept at the start of the step")
+            bad = int(np.flatnonzero(~np.isfinite(q))[0])
+            rt.report_error(self, f"numerical blow-up: state {self._state_name(bad)}={q[bad]!r} "
+                                  f"after the step from t={current_time!r} (h={step_size!r}) with "
+                                  f"u={self._u.tolist()!r}; the state is kept at t={current_time!r}")
             return False
         self._q = q
         self._update_outputs()
         return True
+
+    def _state_name(self, k):
+        n = self.n
+        names = ([f"theta[{i}]" for i in range(1, n + 1)] + [f"theta_dot[{i}]" for i in range(1, n + 1)]
+                 + ["w_x", "w_y", "w_x_dot", "w_y_dot"])
+        return names[k]
+
+    # ------------------------------------------------------------------ FMU state
+    # pythonfmu's default stores only registered variables; the state vector, the inputs and
+    # the model built from the parameters live in numpy arrays, so they are saved here. JSON
+    # (pythonfmu's serialisation) keeps floats exactly (shortest repr round-trips).
+    def _get_fmu_state(self):
+        return {"q": self._q.tolist(), "u": self._u.tolist(),
+                "par": {k: v.tolist() for k, v in self._par.items()},
+                "start": {k: v.tolist() for k, v in self._start.items()},
+                "max_step": self.max_step, "invalid": dict(self.invalid)}
+
+    def _set_fmu_state(self, state):
+        try:
+            par = {k: np.array(v, dtype=float) for k, v in state["par"].items()}
+            if any(not np.array_equal(par[k], self._par[k]) for k in par):
+                self._model = SnakeModel(SnakeParameters(**{k: v.copy() for k, v in par.items()}))
+            self._par = par
+            self._start = {k: np.array(v, dtype=float) for k, v in state["start"].items()}
+            self._q = np.array(state["q"], dtype=float)
+            self._u[:] = state["u"]
+            self.max_step = float(state["max_step"])
+            self.invalid = dict(state["invalid"])
+            self._update_outputs()
+        except Exception as exc:   # never raise into pythonfmu (it would be fatal)
+            rt.report_error(self, f"cannot restore the FMU state: {exc!r}")
 
     # ------------------------------------------------------------------ outputs
     def _build_linear_map(self):

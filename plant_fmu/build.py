@@ -18,7 +18,8 @@ def build_plant_fmu(dest="build/SnakePlant.fmu", n_links: int = 6) -> Path:
     return build_fmu(HERE / "SnakePlant.py", HERE / "snake_plant", Path(dest),
                      config_name="snake_plant_build.json", config={"n_links": n},
                      default_experiment={"startTime": 0.0, "stopTime": 20.0,
-                                         "stepSize": DEFAULT_STEP})
+                                         "stepSize": DEFAULT_STEP},
+                     canGetAndSetFMUstate=True, canSerializeFMUstate=True)
 
 
 def main(argv=None) -> int:
