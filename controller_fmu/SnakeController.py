@@ -46,6 +46,8 @@ class SnakeController(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        self.invalid = {}        # variable -> why its last value was refused (fmu_runtime)
+        self.xml_extras = {}     # variable -> unit, min, max, dependencies (for the build)
         with open(os.path.join(self.resources, BUILD_CONFIG)) as f:
             config = json.load(f)
         k = self.n_joints = int(config["n_joints"])

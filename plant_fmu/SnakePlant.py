@@ -24,6 +24,8 @@ class SnakePlant(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        self.invalid = {}        # variable -> why its last value was refused (fmu_runtime)
+        self.xml_extras = {}     # variable -> unit, min, max, dependencies (for the build)
         with open(os.path.join(self.resources, BUILD_CONFIG)) as f:
             config = json.load(f)
         n = self.n = check_link_count(config["n_links"])
@@ -160,7 +162,8 @@ class SnakePlant(Fmi2Slave):
                                   f"u={self._u.tolist()!r}; the state is kept at t={current_time!r}")
             return False
         self._q = q
-        self._update_outputs()
+        with np.errstate(all="ignore"):
+            self._update_outputs()
         return True
 
     def _state_name(self, k):
@@ -235,7 +238,16 @@ class SnakePlant(Fmi2Slave):
         self._update_power()
 
     def _update_power(self):
-        self._y[self._layout["power"]] = self._u @ self._y[self._layout["phi_dot"]]
+        with np.errstate(all="ignore"):
+            power = float(self._u @ self._y[self._layout["phi_dot"]])
+        self._y[self._layout["power"]] = power
+        if not math.isfinite(power):   # torques so large that u . phi_dot overflows
+            message = (f"numerical blow-up: power={power!r} from u={self._u.tolist()!r} and "
+                       f"phi_dot={self._y[self._layout['phi_dot']].tolist()!r}")
+            self.invalid["u"] = message
+            rt.report_error(self, message)
+        else:
+            self.invalid.pop("u", None)
 
     # ------------------------------------------------------------------ block get/set
     def get_real(self, vrs):

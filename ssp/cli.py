@@ -19,6 +19,10 @@ def _start_value(text: str):
     return name.strip(), value.strip()
 
 
+def _one_line(message) -> str:
+    return " ".join(part.strip() for part in str(message).splitlines() if part.strip())
+
+
 def _parser():
     p = argparse.ArgumentParser(prog="python -m ssp", description="Snake robot co-simulation")
     sub = p.add_subparsers(dest="command", required=True)
@@ -82,7 +86,7 @@ def main(argv=None) -> int:
             print(f"{len(result)} rows, t = {result['time'][0]:g} .. {result['time'][-1]:g} s"
                   + (f", written to {args.out}" if args.out else ""))
     except SimulationError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"error: {_one_line(exc)}", file=sys.stderr)
         if args.command == "run" and args.out and exc.partial is not None and len(exc.partial):
             from .master import write_csv
             partial = Path(args.out).with_suffix(".partial.csv")
@@ -91,6 +95,6 @@ def main(argv=None) -> int:
         return 2
     except (ValueError, KeyError, FileNotFoundError, zipfile.BadZipFile, OSError) as exc:
         message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
-        print(f"error: {message}", file=sys.stderr)
+        print(f"error: {_one_line(message)}", file=sys.stderr)
         return 2
     return 0

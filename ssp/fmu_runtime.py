@@ -42,9 +42,6 @@ def declare(slave, kind, name, causality, getter, setter=None, *, start=None, un
               variability=VARIABILITY[variability], description=description,
               getter=getter, setter=None if setter is None else guarded(slave, name, setter))
     slave.register_variable(var)
-    if not hasattr(slave, "xml_extras"):
-        slave.xml_extras = {}
-        slave.invalid = {}
     slave.xml_extras[name] = {"unit": unit, "min": min, "max": max, "depends_on": depends_on}
     return var
 

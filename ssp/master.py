@@ -119,7 +119,7 @@ def read_system(path) -> SystemInfo:
     except KeyError:
         raise ValueError(f"{str(path)!r} has no SystemStructure.ssd at its root") from None
     except Exception as exc:
-        raise ValueError(f"{str(path)!r}: {exc}") from None
+        raise ValueError(f"{str(path)!r}: {_which_file_is_invalid(path, exc)}") from None
     with zipfile.ZipFile(path) as z:
         names = set(z.namelist())
         root = etree.fromstring(z.read("SystemStructure.ssd"))
@@ -154,6 +154,26 @@ def read_system(path) -> SystemInfo:
     step_el = root.find(".//osp:FixedStepAlgorithm", NS)
     step = float(step_el.get("baseStepSize")) if step_el is not None else (stop - start) / 100
     return SystemInfo(path, components, connections, Experiment(start, stop, step), set_names)
+
+
+def _which_file_is_invalid(path, exc) -> str:
+    """fmpy reports every schema failure as one of SystemStructure.ssd; name the real file."""
+    from fmpy.ssp.ssd import read_ssv, validate_tree
+    detail = " ".join(line.strip() for line in str(exc).splitlines()[1:]) or str(exc)
+    with zipfile.ZipFile(path) as z:
+        try:
+            validate_tree(etree.fromstring(z.read("SystemStructure.ssd")),
+                          "SystemStructureDescription.xsd")
+        except Exception as ssd_exc:
+            lines = str(ssd_exc).splitlines()
+            return "SystemStructure.ssd is not valid SSP 1.0: " + " ".join(l.strip() for l in lines[1:])
+        for name in z.namelist():
+            if name.endswith(".ssv"):
+                try:
+                    read_ssv(str(path), resource=name)
+                except Exception:
+                    return f"{name} is not a valid SSP parameter set: {detail}"
+    return detail
 
 
 class FmuInstance:
@@ -210,7 +230,8 @@ class FmuInstance:
     def raise_errors(self, what, time=None):
         if self._errors:
             errors, self._errors = self._errors, []
-            raise SimulationError(f"{self.name}: {what}: " + "; ".join(errors), self.name, time)
+            at = "" if time is None else f" at t={time:.6g}"
+            raise SimulationError(f"{self.name}{at}: {what}: " + "; ".join(errors), self.name, time)
 
     def call(self, what, fn, *args, time=None):
         try:
@@ -359,7 +380,11 @@ def simulate(ssp_path, parameter_set: str | None = None, start_values: dict | No
                 fmu_file = os.path.join(workdir, f"{comp}.fmu")
                 with open(fmu_file, "wb") as f:
                     f.write(z.read(info.source))
-                instances[comp] = FmuInstance(comp, fmu_file, workdir)
+                try:
+                    instances[comp] = FmuInstance(comp, fmu_file, workdir)
+                except Exception as exc:
+                    raise ValueError(f"component {comp!r}: cannot load its FMU {info.source!r}: "
+                                     f"{exc}") from None
         for comp, info in system.components.items():
             inst = instances[comp]
             for name, kind in info.connectors:
