@@ -42,6 +42,10 @@ def _parser():
                    metavar="COMP.VAR=VALUE", help="override a parameter, e.g. controller.v_ref=0.5")
     pp = sub.add_parser("paper", help="build everything and run the paper's closed loop")
     pp.add_argument("--out-dir", default="build")
+    rp = sub.add_parser("report", help="reproduce the paper's figures and metrics (build/report/)")
+    rp.add_argument("--ssp", default="build/system.ssp", help="built if missing")
+    rp.add_argument("--out", default="build/report")
+    rp.add_argument("--frames", type=int, default=100, help="frames of snake.gif")
     return p
 
 
@@ -75,6 +79,13 @@ def main(argv=None) -> int:
                 print(path)
         elif args.command == "paper":
             run_paper(args.out_dir)
+        elif args.command == "report":
+            from .report import build_report
+            if not Path(args.ssp).exists():
+                from .package import build_all
+                build_all(Path(args.ssp).parent)
+            files = build_report(args.ssp, args.out, frames=args.frames)
+            print(f"wrote {len(files)} files; open {files[0]}")
         else:
             from .master import simulate
             result = simulate(args.ssp, args.parameter_set, dict(args.start_value),
