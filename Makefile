@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: setup run build test cross-tool bench clean
+.PHONY: setup run build test cross-tool bench report clean
 
 $(STAMP): pyproject.toml
 	bash scripts/install_system_deps.sh
@@ -32,6 +32,10 @@ cross-tool: $(STAMP)
 bench: $(STAMP)
 	$(PY) -m ssp build --out-dir build
 	$(PY) scripts/bench.py --ssp build/system.ssp --json build/bench.json
+
+report: $(STAMP)
+	$(PY) -m ssp build --out-dir build
+	$(PY) -m ssp report --ssp build/system.ssp --out build/report
 
 clean:
 	rm -rf build
