@@ -146,6 +146,20 @@ def scaling(links=(6, 12, 24, 48), repeats=3):
     return rows
 
 
+def sweep_throughput(ssp, n_variants=12, workers=(1, 2)):
+    """Variants per minute of the 20 s closed loop (distinct v_ref, so nothing is resumed),
+    through ssp.sweep with local worker processes (pool start-up included)."""
+    from .sweep import run_sweep
+    rates = {}
+    for w in workers:
+        with tempfile.TemporaryDirectory() as tmp:
+            variants = [{"v_ref": 0.6 + 0.05 * k + 0.001 * w} for k in range(n_variants)]
+            t0 = time.perf_counter()
+            run_sweep(ssp, variants, tmp, workers=w, progress=False)
+            rates[w] = n_variants / (time.perf_counter() - t0) * 60.0
+    return rates
+
+
 def machine():
     cpu = platform.processor()
     try:
@@ -180,6 +194,7 @@ def run_all(ssp, quick=False):
     result["baseline"] = in_process_baseline(repeats=repeats)
     result["accuracy"] = accuracy(ssp)
     result["peak_rss_mb"] = peak_rss_mb(ssp)
+    result["sweep_variants_per_minute"] = sweep_throughput(ssp, n_variants=6 if quick else 12)
     result["scaling"] = scaling(links=(6, 12) if quick else (6, 12, 24, 48),
                                 repeats=2 if quick else 3)
     ps = result["master"]["per_step_us"]
@@ -232,6 +247,11 @@ def format_report(r) -> str:
         f"| <= 0.5 %: {ok(r['accuracy']['final_com_rel_error_vs_1ms'] <= 0.005)} |",
         f"| peak RSS of one run [MB] | {r['peak_rss_mb']:.0f} | <= {TARGETS['rss_mb']:g}: "
         f"{ok(r['peak_rss_mb'] <= TARGETS['rss_mb'])} |",
+        "",
+        "| sweep, 20 s closed loop | variants per minute |",
+        "|---|---|",
+        *[f"| {w} worker{'s' if int(w) > 1 else ''} | {rate:.0f} |"
+          for w, rate in r["sweep_variants_per_minute"].items()],
         "",
         "| links n | real-time factor | per step [us] | plant rhs [us] | target |",
         "|---|---|---|---|---|",

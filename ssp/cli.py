@@ -42,6 +42,24 @@ def _parser():
                    metavar="COMP.VAR=VALUE", help="override a parameter, e.g. controller.v_ref=0.5")
     pp = sub.add_parser("paper", help="build everything and run the paper's closed loop")
     pp.add_argument("--out-dir", default="build")
+    sw = sub.add_parser("sweep", help="run many variants of an SSP (processes or Dask)")
+    sw.add_argument("ssp", help="path of system.ssp")
+    sw.add_argument("--grid", action="append", default=[], metavar="NAME=START:STOP:NUM",
+                    help="a grid axis (or NAME=v1,v2,...); axes combine as a Cartesian product")
+    sw.add_argument("--file", default=None, help="variants from a CSV (header = names) or TOML file")
+    sw.add_argument("--set", dest="base_set", default="closed_loop", help="base parameter set")
+    sw.add_argument("--stop", type=float, default=None, help="stop time of every variant [s]")
+    sw.add_argument("--step", type=float, default=None, help="communication step [s]")
+    sw.add_argument("--out", default="build/sweep", help="output folder (resumes if it exists)")
+    sw.add_argument("--workers", type=int, default=None, help="worker processes (default: cores)")
+    sw.add_argument("--scheduler", default=None, help="Dask scheduler address, tcp://HOST:PORT")
+    sw.add_argument("--no-progress", action="store_true")
+    ex = sub.add_parser("sweep-example", help="the shipped sweeps, with their plots")
+    ex.add_argument("name", choices=["gait-map", "friction", "robustness"])
+    ex.add_argument("--ssp", default="build/system.ssp")
+    ex.add_argument("--out", default=None, help="default: build/sweeps/<name>")
+    ex.add_argument("--workers", type=int, default=None)
+    ex.add_argument("--scheduler", default=None)
     rp = sub.add_parser("report", help="reproduce the paper's figures and metrics (build/report/)")
     rp.add_argument("--ssp", default="build/system.ssp", help="built if missing")
     rp.add_argument("--out", default="build/report")
@@ -79,6 +97,28 @@ def main(argv=None) -> int:
                 print(path)
         elif args.command == "paper":
             run_paper(args.out_dir)
+        elif args.command == "sweep":
+            from .sweep import grid, parse_grid, read_variants_file, run_sweep
+            variants = grid([parse_grid(g) for g in args.grid]) if args.grid else []
+            if args.file:
+                variants += read_variants_file(args.file)
+            if not variants:
+                raise ValueError("no variants: give --grid NAME=START:STOP:NUM and/or --file")
+            for v in variants:
+                if args.stop is not None:
+                    v.setdefault("stop_time", args.stop)
+                if args.step is not None:
+                    v.setdefault("step_size", args.step)
+            rows = run_sweep(args.ssp, variants, args.out, base_set=args.base_set,
+                             workers=args.workers, scheduler=args.scheduler,
+                             progress=not args.no_progress)
+            bad = sum(r["status"] != "ok" for r in rows)
+            print(f"{len(rows)} variants, {bad} failed; summary: {Path(args.out) / 'summary.csv'}")
+        elif args.command == "sweep-example":
+            from .sweep_examples import run_example
+            out = args.out or f"build/sweeps/{args.name}"
+            png = run_example(args.name, args.ssp, out, workers=args.workers, scheduler=args.scheduler)
+            print(f"wrote {Path(out) / 'summary.csv'} and {png}")
         elif args.command == "report":
             from .report import build_report
             if not Path(args.ssp).exists():
