@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: setup run build test cross-tool bench report clean
+.PHONY: setup run build test cross-tool bench report design clean
 
 $(STAMP): pyproject.toml
 	bash scripts/install_system_deps.sh
@@ -36,6 +36,10 @@ bench: $(STAMP)
 report: $(STAMP)
 	$(PY) -m ssp build --out-dir build
 	$(PY) -m ssp report --ssp build/system.ssp --out build/report
+
+design: $(STAMP)
+	$(PY) -m ssp build --out-dir build
+	$(PY) -m ssp design --ssp build/system.ssp --out build/design
 
 clean:
 	rm -rf build

@@ -157,7 +157,7 @@ class SnakePlant(Fmi2Slave):
             q = self._model.step(self._q, self._u, step_size, substeps)
         if not np.all(np.isfinite(q)):
             bad = int(np.flatnonzero(~np.isfinite(q))[0])
-            rt.report_error(self, f"numerical blow-up: state {self._state_name(bad)}={q[bad]!r} "
+            rt.report_error(self, f"numerical blow-up: state {self._state_name(bad)}={float(q[bad])!r} "
                                   f"after the step from t={current_time!r} (h={step_size!r}) with "
                                   f"u={self._u.tolist()!r}; the state is kept at t={current_time!r}")
             return False

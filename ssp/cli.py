@@ -60,6 +60,11 @@ def _parser():
     ex.add_argument("--out", default=None, help="default: build/sweeps/<name>")
     ex.add_argument("--workers", type=int, default=None)
     ex.add_argument("--scheduler", default=None)
+    dp = sub.add_parser("design", help="controller analysis and design report (build/design/)")
+    dp.add_argument("--ssp", default="build/system.ssp", help="built if missing")
+    dp.add_argument("--out", default="build/design")
+    dp.add_argument("--write-gains", action="store_true",
+                    help="store the tuned gains in ssp/tuned_gains.json (the 'tuned' parameter set)")
     rp = sub.add_parser("report", help="reproduce the paper's figures and metrics (build/report/)")
     rp.add_argument("--ssp", default="build/system.ssp", help="built if missing")
     rp.add_argument("--out", default="build/report")
@@ -119,6 +124,13 @@ def main(argv=None) -> int:
             out = args.out or f"build/sweeps/{args.name}"
             png = run_example(args.name, args.ssp, out, workers=args.workers, scheduler=args.scheduler)
             print(f"wrote {Path(out) / 'summary.csv'} and {png}")
+        elif args.command == "design":
+            from .design_report import run_design
+            if not Path(args.ssp).exists():
+                from .package import build_all
+                build_all(Path(args.ssp).parent)
+            index, gains = run_design(args.ssp, args.out, write_gains=args.write_gains)
+            print(f"wrote {index}; tuned gains: " + ", ".join(f"{k}={v:.4g}" for k, v in gains.items()))
         elif args.command == "report":
             from .report import build_report
             if not Path(args.ssp).exists():

@@ -53,10 +53,22 @@ PARAMETER_SETS = {
                      "omega0": 3.0, "gamma0": math.radians(10.0)},
 }
 
+def _tuned_gains() -> dict:
+    """The gains of ``python -m ssp design --write-gains`` (ssp/tuned_gains.json)."""
+    import json
+    from pathlib import Path
+    path = Path(__file__).with_name("tuned_gains.json")
+    return json.loads(path.read_text())["gains"] if path.exists() else {}
+
+
+if _tuned_gains():
+    PARAMETER_SETS["tuned"] = {**PARAMETER_SETS["closed_loop"], **_tuned_gains()}
+
 SCENARIO_DESCRIPTIONS = {
     "closed_loop": "paper Fig. 12-15: speed and heading loops on, v* = 1 m/s, xi* = pi/4",
     "straight_gait": "paper Fig. 8: open-loop gait, omega = 3 rad/s, gamma = 0 (straight line)",
     "turning_gait": "paper Fig. 9: open-loop gait, omega = 3 rad/s, gamma = 10 deg (circle)",
+    "tuned": "closed loop as closed_loop with the gains designed by python -m ssp design",
 }
 
 
