@@ -266,9 +266,5 @@ def format_report(r) -> str:
 
 
 def write_json(result, path):
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".json.part")
-    tmp.write_text(json.dumps(result, indent=1, default=float))
-    os.replace(tmp, path)
-    return path
+    from .atomic import write_text
+    return write_text(path, lambda f: json.dump(result, f, indent=1, default=float))

@@ -19,8 +19,6 @@ from __future__ import annotations
 
 import copy
 import json
-import os
-import re
 import shutil
 import tempfile
 import uuid
@@ -35,6 +33,7 @@ from fmpy.container_fmu.config import Component, Connection
 from fmpy.model_description import CoSimulation, DefaultExperiment, ModelDescription
 
 from . import __version__, wiring
+from .atomic import atomic_output
 from .fmu_build import UNITS, _fmt
 from .package import n_links_of
 
@@ -114,16 +113,8 @@ def build_container_fmu(plant_fmu, controller_fmu, dest, step_size=wiring.STEP_S
         (tmp / "unzipped").mkdir()   # create_container_fmu deletes the folder it is given
         create_container_fmu(config, tmp / "unzipped", raw)
         dest = Path(dest)
-        dest.parent.mkdir(parents=True, exist_ok=True)
-        fd, partial = tempfile.mkstemp(dir=dest.parent, prefix=f".{dest.name}.", suffix=".part")
-        os.close(fd)
-        try:
+        with atomic_output(dest) as partial:
             _patch(raw, partial, variables)
-            os.replace(partial, dest)
-        except BaseException:
-            if os.path.exists(partial):
-                os.unlink(partial)
-            raise
     return dest
 
 

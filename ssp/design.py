@@ -138,8 +138,7 @@ class _Sampled:
         self.k = params.n - 1
         self.h = h
         # rigid-body modes (x, y, overall rotation) stay at z = 1 whatever the gains
-        A, B = self.sysd.A, self.sysd.B
-        self.rigid = int(np.sum(np.abs(np.linalg.eigvals(A) - 1.0) < 1e-9))
+        self.rigid = int(np.sum(np.abs(np.linalg.eigvals(self.sysd.A) - 1.0) < 1e-9))
 
     def radius(self, Kp, Kd):
         K = np.hstack([Kp * np.eye(self.k), Kd * np.eye(self.k)])

@@ -10,8 +10,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import control as ct
@@ -20,6 +18,7 @@ import numpy as np
 from plant_fmu.snake_plant import SnakeParameters
 
 from . import design
+from .atomic import write_text
 from .master import simulate
 from .report import closed_loop_metrics
 
@@ -126,13 +125,10 @@ def run_design(ssp, out="build/design", write_gains=False, gait_iterations=30):
     if write_gains:
         data = {"note": "written by python -m ssp design --write-gains; see ssp/design_report.py",
                 "gains": gains}
-        fd, tmp = tempfile.mkstemp(dir=TUNED_GAINS.parent, suffix=".json")
-        with os.fdopen(fd, "w") as f:
-            json.dump(data, f, indent=1)
-        os.replace(tmp, TUNED_GAINS)
+        write_text(TUNED_GAINS, lambda f: json.dump(data, f, indent=1))
     text = render(a_paper, a_tuned, track, outer_plant, gains, checks, model_kp_xi, candidates, m,
                   (a_v, b_v, best_v, ev_v), (a_c, b_c, best_c, ev_c))
-    (out / "index.md").write_text(text)
+    write_text(out / "index.md", lambda f: f.write(text))
     return out / "index.md", gains
 
 
@@ -210,7 +206,7 @@ def render(a_paper, a_tuned, track, op, gains, checks, model_kp_xi, candidates, 
         "",
         "## Gait optimisation (open loop, omega = 3 rad/s, c_t = 0.1, c_n = 10)",
         "",
-        f"| objective | alpha | beta | value | paper gait (pi/6, pi/3) |",
+        "| objective | alpha | beta | value | paper gait (pi/6, pi/3) |",
         "|---|---|---|---|---|",
         f"| max mean speed | {opt_v[0]:.3f} | {opt_v[1]:.3f} | {opt_v[2]:.3f} m/s | "
         f"{default_v[2]:.3f} m/s |" if default_v else f"| max mean speed | {opt_v[0]:.3f} | {opt_v[1]:.3f} | {opt_v[2]:.3f} m/s | |",

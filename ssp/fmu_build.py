@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import importlib.util
 import json
-import os
 import shutil
 import sys
 import tempfile
@@ -21,6 +20,7 @@ import pythonfmu
 from pythonfmu.builder import FmuBuilder
 
 from . import __version__
+from .atomic import atomic_output
 
 RUNTIME_SOURCE = Path(__file__).with_name("fmu_runtime.py")
 
@@ -127,9 +127,7 @@ def build_fmu(script: Path, package_dir: Path, dest: Path, *, config_name: str, 
         FmuBuilder.build_FMU(staging / script.name, dest=raw,
                              project_files=[package_copy, staging / config_name], **options)
         extras = _load_slave_extras(script, package_dir.name, staging)
-        fd, partial = tempfile.mkstemp(dir=dest.parent, prefix=f".{dest.name}.", suffix=".part")
-        os.close(fd)
-        try:
+        with atomic_output(dest) as partial:
             with zipfile.ZipFile(raw) as zin, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zout:
                 for item in zin.infolist():
                     data = zin.read(item.filename)
@@ -137,9 +135,4 @@ def build_fmu(script: Path, package_dir: Path, dest: Path, *, config_name: str, 
                         data = complete_model_description(
                             data, extras, default_experiment=default_experiment)
                     zout.writestr(item.filename, data)
-            os.replace(partial, dest)
-        except BaseException:
-            if os.path.exists(partial):
-                os.unlink(partial)
-            raise
     return dest

@@ -42,6 +42,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.ssp.ssd import read_ssd
 from lxml import etree
 
+from .atomic import write_text
 from .package import NS
 
 _libc = ctypes.CDLL(None)
@@ -538,21 +539,6 @@ def _units(system: SystemInfo, ssp_path) -> dict:
     return units
 
 
-def _atomic_write(path: Path, write):
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".part")
-    try:
-        with os.fdopen(fd, "w", newline="") as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
-
-
 def write_csv(result: np.ndarray, path, meta: dict | None = None) -> Path:
     """Write a result as CSV (header: column names) and ``<stem>.meta.json`` (units, settings),
     each atomically: a reader never sees a half-written file."""
@@ -562,9 +548,9 @@ def write_csv(result: np.ndarray, path, meta: dict | None = None) -> Path:
         f.write(",".join(result.dtype.names) + "\n")
         np.savetxt(f, result.view((np.float64, len(result.dtype.names))).reshape(len(result), -1),
                    delimiter=",", fmt="%.17g")
-    _atomic_write(path, write_rows)
+    write_text(path, write_rows)
     if meta is not None:
-        _atomic_write(path.with_suffix(".meta.json"), lambda f: json.dump(meta, f, indent=1))
+        write_text(path.with_suffix(".meta.json"), lambda f: json.dump(meta, f, indent=1))
     return path
 
 

@@ -14,8 +14,6 @@ annotation libcosim reads.
 """
 from __future__ import annotations
 
-import os
-import tempfile
 import zipfile
 from pathlib import Path
 
@@ -23,6 +21,7 @@ from fmpy import read_model_description
 from lxml import etree
 
 from . import wiring
+from .atomic import atomic_output
 from .fmu_build import UNITS
 
 NS = {
@@ -134,10 +133,7 @@ def build_system_ssp(plant_fmu, controller_fmu, dest="build/system.ssp",
             raise ValueError(f"{fmus[comp]} has modelIdentifier {got!r}, expected {identifier!r}")
     n = n_links_of(mds["plant"])
     dest = Path(dest)
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    fd, partial = tempfile.mkstemp(dir=dest.parent, prefix=f".{dest.name}.", suffix=".part")
-    os.close(fd)
-    try:
+    with atomic_output(dest) as partial:
         with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
             z.writestr("SystemStructure.ssd", system_structure_xml(mds, n, step_size))
             for comp, identifier in wiring.COMPONENTS.items():
@@ -153,11 +149,6 @@ def build_system_ssp(plant_fmu, controller_fmu, dest="build/system.ssp",
                         if item.filename in taken:
                             raise ValueError(f"container entry {item.filename!r} clashes with the SSP")
                         z.writestr(item, zc.read(item.filename))
-        os.replace(partial, dest)
-    except BaseException:
-        if os.path.exists(partial):
-            os.unlink(partial)
-        raise
     return dest
 
 

@@ -15,8 +15,6 @@ are cut from the run CSVs (tests/ssp/test_report.py checks that they match).
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +22,7 @@ import numpy as np
 from controller_fmu.snake_controller.gait import serpenoid_curve, serpenoid_segments
 
 from . import metrics, wiring
+from .atomic import atomic_output, write_text
 from .master import read_csv, simulate, write_csv
 
 PAPER = {"v_overshoot": 30.0, "v_settling": 5.0, "xi_overshoot": 15.0, "xi_settling": 8.0}
@@ -40,15 +39,11 @@ def _plt():
 
 def _save(fig, path):
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
-    os.close(fd)
     try:
-        fig.savefig(tmp, dpi=100)
-        os.replace(tmp, path)
+        with atomic_output(path, suffix=path.suffix) as tmp:
+            fig.savefig(tmp, dpi=100)
     finally:
         _plt().close(fig)
-        if os.path.exists(tmp):
-            os.unlink(tmp)
     return path
 
 
@@ -204,15 +199,11 @@ def animation(r, out, frames=100):
 
     anim = FuncAnimation(fig, draw, frames=len(ks), blit=False)
     path_out = Path(out) / "snake.gif"
-    fd, tmp = tempfile.mkstemp(dir=path_out.parent, prefix=".snake.", suffix=".gif")
-    os.close(fd)
     try:
-        anim.save(tmp, writer=PillowWriter(fps=10))
-        os.replace(tmp, path_out)
+        with atomic_output(path_out, suffix=".gif") as tmp:
+            anim.save(tmp, writer=PillowWriter(fps=10))
     finally:
         plt.close(fig)
-        if os.path.exists(tmp):
-            os.unlink(tmp)
     return path_out
 
 
@@ -295,12 +286,7 @@ def build_report(ssp, out="build/report", frames=100, variants=True):
             step = change.pop("step", None)
             r = simulate(ssp, "closed_loop", start_values=change, step_size=step)
             rows.append((label, closed_loop_metrics(r, closed_values["v_ref"], closed_values["xi_ref"])))
-    index = out / "index.md"
-    text = render(m, ol, rows)
-    fd, tmp = tempfile.mkstemp(dir=out, prefix=".index.", suffix=".md")
-    with os.fdopen(fd, "w") as f:
-        f.write(text)
-    os.replace(tmp, index)
+    index = write_text(out / "index.md", lambda f: f.write(render(m, ol, rows)))
     return [index, *files]
 
 

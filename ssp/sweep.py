@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import csv
 import hashlib
-import io
 import itertools
 import json
 import math
@@ -37,7 +36,8 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__, metrics
-from .master import SimulationError, _atomic_write, read_system, simulate, write_csv
+from .atomic import write_bytes, write_text
+from .master import SimulationError, read_system, simulate, write_csv
 from .package import SSV, NS
 
 RUN_KEYS = ("step_size", "stop_time")
@@ -306,7 +306,7 @@ def run_sweep(ssp, variants, out_dir, base_set="closed_loop", workers=None, exec
         ssv = vdir / f"{vid}.ssv"
         if not ssv.exists():
             data = variant_ssv(f"variant_{vid}", base, values, types)
-            _atomic_write_bytes(ssv, data)
+            write_bytes(ssv, data)
         if vid not in [t[0] for t in todo]:
             todo.append((vid, values))
     bar = Progress(len(todo), enabled=progress)
@@ -316,7 +316,7 @@ def run_sweep(ssp, variants, out_dir, base_set="closed_loop", workers=None, exec
         record["id"] = vid
         if result is not None and len(result):
             write_csv(result, vdir / f"{vid}.csv")
-        _atomic_write(vdir / f"{vid}.meta.json", lambda f: json.dump(record, f, indent=1, default=float))
+        write_text(vdir / f"{vid}.meta.json", lambda f: json.dump(record, f, indent=1, default=float))
         records[vid] = record
         bar.update()
 
@@ -358,18 +358,6 @@ def _run_dask(payload, base_set, todo, finish, client, scheduler):
             client.close()
 
 
-def _atomic_write_bytes(path: Path, data: bytes):
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".part")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def write_summary(rows, path) -> Path:
     names = sorted({k for r in rows for k in r["values"]})
     header = ["id", *names, "status", "reason", *SUMMARY_METRICS, "wall_s"]
@@ -381,8 +369,7 @@ def write_summary(rows, path) -> Path:
             w.writerow([r["id"], *[r["values"].get(n, "") for n in names], r["status"],
                         r.get("reason", "").replace("\n", " "),
                         *[r.get(m, "") for m in SUMMARY_METRICS], f"{r.get('wall_s', 0):.3f}"])
-    _atomic_write(Path(path), write)
-    return Path(path)
+    return write_text(path, write)
 
 
 def read_summary(path) -> list[dict]:

@@ -3,8 +3,6 @@ threaded foreign masters each end in a clear error (or identical results), never
 hang or NaN outputs without an error. (More bad inputs: tests/*/test_fmu.py, test_cli.py.)"""
 from __future__ import annotations
 
-import math
-import os
 import re
 import signal
 import subprocess

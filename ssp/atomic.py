@@ -1,0 +1,41 @@
+"""Atomic file output: write to a temporary file beside the destination, then rename.
+
+A reader (or a crash) never sees a half-written CSV, FMU, SSP, PNG or JSON: the destination
+either keeps its previous content or gets the complete new one.
+"""
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from pathlib import Path
+
+
+@contextlib.contextmanager
+def atomic_output(dest, suffix=None):
+    """Yield a temporary path in dest's folder; on success it replaces ``dest``. ``suffix``
+    (default ".part") matters to writers that pick a format from the name (matplotlib)."""
+    dest = Path(dest)
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=dest.parent, prefix=f".{dest.stem}.", suffix=suffix or ".part")
+    os.close(fd)
+    try:
+        yield tmp
+        os.replace(tmp, dest)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def write_text(dest, write, binary=False):
+    """Atomically write ``dest`` with ``write(f)`` on an open file (fsync'd before the rename)."""
+    with atomic_output(dest) as tmp:
+        with open(tmp, "wb" if binary else "w", **({} if binary else {"newline": ""})) as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+    return Path(dest)
+
+
+def write_bytes(dest, data: bytes):
+    return write_text(dest, lambda f: f.write(data), binary=True)
