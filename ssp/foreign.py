@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import csv
 import os
-import shutil
 import subprocess
 import sys
 import sysconfig
@@ -216,10 +215,6 @@ def run_fmpy_ssp(ssp, parameter_set="closed_loop", stop_time=wiring.STOP_TIME,
     for k in ("w_x", "w_y", "v", "xi"):
         out[f"plant.{k}"] = r[f"plant.{k}"]
     return out
-
-
-def fmpy_available() -> bool:
-    return shutil.which("fmpy") is not None or Path(sys.executable).with_name("fmpy").exists()
 
 
 # ----------------------------------------------------------------------------- single FMUs
