@@ -178,9 +178,12 @@ def animation(r, out, frames=100):
     from matplotlib.animation import FuncAnimation, PillowWriter
     ks = np.linspace(0, len(r) - 1, frames).astype(int)
     fig, ax = plt.subplots(figsize=(5, 5))
-    pad = 3.0
-    ax.set_xlim(r["plant.w_x"].min() - pad - 3, r["plant.w_x"].max() + pad)
-    ax.set_ylim(r["plant.w_y"].min() - pad, r["plant.w_y"].max() + pad + 3)
+    n = link_count(r)
+    xs = np.concatenate([r[f"plant.x[{i}]"] for i in range(1, n + 1)])
+    ys = np.concatenate([r[f"plant.y[{i}]"] for i in range(1, n + 1)])
+    pad = 1.5                                    # half a link beyond the outermost centre
+    ax.set_xlim(xs.min() - pad, xs.max() + pad)
+    ax.set_ylim(ys.min() - pad, ys.max() + pad)
     ax.set_aspect("equal")
     ax.grid(alpha=0.3)
     path, = ax.plot([], [], "k-", lw=0.8)
