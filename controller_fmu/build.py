@@ -5,9 +5,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from plant_fmu.build import DEFAULT_STEP
 from plant_fmu.snake_plant.model import ModelInputError, check_link_count
 from ssp.fmu_build import build_fmu
+from ssp.wiring import DEFAULT_EXPERIMENT
 
 HERE = Path(__file__).resolve().parent
 
@@ -17,8 +17,7 @@ def build_controller_fmu(dest="build/SnakeController.fmu", n_links: int = 6) -> 
     n = check_link_count(n_links)
     return build_fmu(HERE / "SnakeController.py", HERE / "snake_controller", Path(dest),
                      config_name="snake_controller_build.json", config={"n_joints": n - 1},
-                     default_experiment={"startTime": 0.0, "stopTime": 20.0,
-                                         "stepSize": DEFAULT_STEP},
+                     default_experiment=DEFAULT_EXPERIMENT,
                      canGetAndSetFMUstate=True, canSerializeFMUstate=True)
 
 

@@ -7,9 +7,9 @@ from pathlib import Path
 
 from plant_fmu.snake_plant.model import ModelInputError, check_link_count
 from ssp.fmu_build import build_fmu
+from ssp.wiring import DEFAULT_EXPERIMENT
 
 HERE = Path(__file__).resolve().parent
-DEFAULT_STEP = 0.01
 
 
 def build_plant_fmu(dest="build/SnakePlant.fmu", n_links: int = 6) -> Path:
@@ -17,8 +17,7 @@ def build_plant_fmu(dest="build/SnakePlant.fmu", n_links: int = 6) -> Path:
     n = check_link_count(n_links)
     return build_fmu(HERE / "SnakePlant.py", HERE / "snake_plant", Path(dest),
                      config_name="snake_plant_build.json", config={"n_links": n},
-                     default_experiment={"startTime": 0.0, "stopTime": 20.0,
-                                         "stepSize": DEFAULT_STEP},
+                     default_experiment=DEFAULT_EXPERIMENT,
                      canGetAndSetFMUstate=True, canSerializeFMUstate=True)
 
 

@@ -13,6 +13,9 @@ START_TIME = 0.0
 STOP_TIME = 20.0
 STEP_SIZE = 0.01   # communication step [s]; tests/ssp show < 0.5 % change when halved
 
+#: DefaultExperiment written into both FMUs and the SSD
+DEFAULT_EXPERIMENT = {"startTime": START_TIME, "stopTime": STOP_TIME, "stepSize": STEP_SIZE}
+
 #: component name -> FMU model identifier (resources/<identifier>.fmu)
 COMPONENTS = {"plant": "SnakePlant", "controller": "SnakeController"}
 
