@@ -11,6 +11,16 @@ import tempfile
 from pathlib import Path
 
 
+def _default_mode() -> int:
+    """0666 less the process umask: what open() would have given the file (mkstemp gives 0600)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+_MODE = _default_mode()
+
+
 @contextlib.contextmanager
 def atomic_output(dest, suffix=None):
     """Yield a temporary path in dest's folder; on success it replaces ``dest``. ``suffix``
@@ -21,6 +31,7 @@ def atomic_output(dest, suffix=None):
     os.close(fd)
     try:
         yield tmp
+        os.chmod(tmp, _MODE)
         os.replace(tmp, dest)
     finally:
         if os.path.exists(tmp):

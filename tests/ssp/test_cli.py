@@ -71,3 +71,14 @@ def test_build_refuses_bad_link_count(tmp_path):
     assert proc.returncode == 2
     assert proc.stderr.strip() == ("error: n_links=70 is invalid: the number of links must be "
                                    "an integer in [2, 64]")
+
+
+def test_written_files_get_the_usual_permissions(ssp_path, tmp_path):
+    """Atomic writes go through a private temporary file; the result still gets 0666 & ~umask."""
+    import os
+    out = tmp_path / "r.csv"
+    assert run_cli("run", ssp_path, "--stop", "0.1", "--out", out).returncode == 0
+    mask = os.umask(0)
+    os.umask(mask)
+    for path in (out, tmp_path / "r.meta.json"):
+        assert path.stat().st_mode & 0o777 == 0o666 & ~mask
