@@ -126,19 +126,37 @@ def run_design(ssp, out="build/design", write_gains=False, gait_iterations=30):
         data = {"note": "written by python -m ssp design --write-gains; see ssp/design_report.py",
                 "gains": gains}
         write_text(TUNED_GAINS, lambda f: json.dump(data, f, indent=1))
+    from plant_fmu.snake_plant import SnakeModel
+    model = SnakeModel(params)
+    B = model.D @ np.linalg.solve(np.diag(model.J) + model.H, model.D.T)   # eq. (8) at theta = 0
+    joint_tfs = []
+    for i in range(1, params.n):
+        G = design.joint_transfer_function(plant, i)
+        g = complex(G(3.0j))
+        joint_tfs.append((i, abs(g), math.degrees(math.atan2(g.imag, g.real)), B[i - 1, i - 1]))
     text = render(a_paper, a_tuned, track, outer_plant, gains, checks, model_kp_xi, candidates, m,
-                  (a_v, b_v, best_v, ev_v), (a_c, b_c, best_c, ev_c))
+                  (a_v, b_v, best_v, ev_v), (a_c, b_c, best_c, ev_c), joint_tfs)
     write_text(out / "index.md", lambda f: f.write(text))
     return out / "index.md", gains
 
 
-def render(a_paper, a_tuned, track, op, gains, checks, model_kp_xi, candidates, m, opt_v, opt_c):
+def render(a_paper, a_tuned, track, op, gains, checks, model_kp_xi, candidates, m, opt_v, opt_c,
+           joint_tfs=()):
     def f(x, d=1):
         return f"{x:.{d}f}"
 
     default_v = next((e for e in opt_v[3] if abs(e[0] - math.pi / 6) < 1e-9 and abs(e[1] - math.pi / 3) < 1e-9), None)
     lines = [
         "# Controller analysis and design",
+        "",
+        "## Plant: per-joint transfer functions u_i -> phi_i (linearised, straight posture at rest)",
+        "",
+        "G_ii(s) has one integrator (the free rotation of the body) and tends to B_ii / s^2 at high "
+        "frequency, B = D F^-1 D^T of eq. (8).",
+        "",
+        "| joint | abs G_ii(j3) [rad/(N.m)] | phase at 3 rad/s [deg] | B_ii [1/(kg m^2)] |",
+        "|---|---|---|---|",
+        *[f"| {i} | {mag:.4f} | {ph:.1f} | {b:.3f} |" for i, mag, ph, b in joint_tfs],
         "",
         "## Inner loop C_phi (linearised at the straight posture, sampled at h = 0.01 s)",
         "",
