@@ -1,7 +1,7 @@
 """Helpers shared by the two slave classes; copied into each FMU as ``<package>/fmu_runtime.py``.
 
 (Each FMU imports its own copy under its own package name: two FMUs in one process must not
-bundle modules of the same top-level name.) Only pythonfmu and the standard library here.
+bundle modules of the same top-level name.) Only pythonfmu, numpy and the standard library.
 
 Error contract. pythonfmu 0.7.0 turns any Python exception escaping a callback into fmi2Fatal
 and destroys the Python instance, after which the next call on that instance crashes the host.
@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 import traceback
 
+import numpy as np
 from pythonfmu.enums import Fmi2Causality, Fmi2Status, Fmi2Variability
 from pythonfmu.variables import Boolean, Real
 
@@ -118,12 +119,11 @@ def never_raise(method):
 # pythonfmu's get_real/set_real call one Python getter/setter per variable; masters read and
 # write whole blocks every step. A slave keeps its outputs (and inputs) in one numpy array
 # laid out in value-reference order and serves such blocks with one indexing operation.
-import numpy as _np  # noqa: E402  (after the helpers that need only the standard library)
 
 
 def block_indices(vrs, lo, size):
     """vrs - lo as an index array if every vr lies in [lo, lo + size), else None."""
-    idx = _np.asarray(vrs, dtype=_np.intp) - lo
+    idx = np.asarray(vrs, dtype=np.intp) - lo
     if idx.size and idx.min() >= 0 and idx.max() < size:
         return idx
     return None
@@ -131,5 +131,5 @@ def block_indices(vrs, lo, size):
 
 def finite_values(values):
     """values as a float array if all are finite, else None (the slow path then names them)."""
-    v = _np.asarray(values, dtype=float)
-    return v if _np.isfinite(v).all() else None
+    v = np.asarray(values, dtype=float)
+    return v if np.isfinite(v).all() else None

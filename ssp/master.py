@@ -212,39 +212,32 @@ class FmuInstance:
         self.do_step_raw = functions["fmi2DoStep"]
 
     def check_status(self, status, what, time=None):
-        """Raise SimulationError for a status above fmi2Warning, with the FMU's messages."""
+        """Raise SimulationError for a status above fmi2Warning, or for error messages the FMU
+        logged during a call that returned ok (pythonfmu setters cannot return fmi2Error)."""
+        if status <= 1 and not self._errors:
+            return
+        errors, self._errors = self._errors, []
+        at = "" if time is None else f" at t={time:.6g}"
         if status > 1:
-            detail = "; ".join(self._errors) or "no message"
-            self._errors = []
-            at = "" if time is None else f" at t={time:.6g}"
-            raise SimulationError(f"{self.name}{at}: {what} failed "
-                                  f"({STATUS_NAMES.get(status, status)}): {detail}",
-                                  self.name, time)
-        if self._errors:
-            self.raise_errors(what, time)
+            detail = "; ".join(errors) or "no message"
+            message = f"{self.name}{at}: {what} failed ({STATUS_NAMES.get(status, status)}): {detail}"
+        else:
+            message = f"{self.name}{at}: {what}: " + "; ".join(errors)
+        raise SimulationError(message, self.name, time)
 
     def receive_log(self, status, text):
         self.messages.append((status, text))
         if status >= 3:
             self._errors.append(text)
 
-    def raise_errors(self, what, time=None):
-        if self._errors:
-            errors, self._errors = self._errors, []
-            at = "" if time is None else f" at t={time:.6g}"
-            raise SimulationError(f"{self.name}{at}: {what}: " + "; ".join(errors), self.name, time)
-
     def call(self, what, fn, *args, time=None):
+        """Call one of fmpy's checked wrappers; its FMICallException becomes SimulationError."""
         try:
             result = fn(*args)
         except FMICallException as exc:
-            detail = "; ".join(self._errors) or str(exc)
-            self._errors = []
-            at = "" if time is None else f" at t={time:.6g}"
-            raise SimulationError(f"{self.name}{at}: {what} failed "
-                                  f"({STATUS_NAMES.get(exc.status, exc.status)}): {detail}",
-                                  self.name, time) from None
-        self.raise_errors(what, time)
+            self.check_status(exc.status, what, time)
+            raise   # pragma: no cover - check_status always raises for status > 1
+        self.check_status(0, what, time)
         return result
 
     def reals(self, names):

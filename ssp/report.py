@@ -24,6 +24,7 @@ from controller_fmu.snake_controller.gait import serpenoid_curve, serpenoid_segm
 from . import metrics, wiring
 from .atomic import atomic_output, write_text
 from .master import read_csv, simulate, write_csv
+from .plots import body, link_count
 
 PAPER = {"v_overshoot": 30.0, "v_settling": 5.0, "xi_overshoot": 15.0, "xi_settling": 8.0}
 TURNING_STOP = 60.0
@@ -54,21 +55,6 @@ def _table(path, columns: dict):
     for j, n in enumerate(names):
         arr[n] = data[:, j]
     return write_csv(arr, path)
-
-
-def link_count(r) -> int:
-    return sum(1 for n in r.dtype.names if n.startswith("plant.theta["))
-
-
-def body(r, k, half_length=1.0):
-    """Polyline of the body at sample k: the n+1 link end points, tail to head."""
-    n = link_count(r)
-    x = np.array([r[f"plant.x[{i}]"][k] for i in range(1, n + 1)])
-    y = np.array([r[f"plant.y[{i}]"][k] for i in range(1, n + 1)])
-    th = np.array([r[f"plant.theta[{i}]"][k] for i in range(1, n + 1)])
-    ex = np.concatenate(([x[0] - half_length * np.cos(th[0])], x + half_length * np.cos(th)))
-    ey = np.concatenate(([y[0] - half_length * np.sin(th[0])], y + half_length * np.sin(th)))
-    return ex, ey
 
 
 def gait_period(r):

@@ -23,6 +23,7 @@ system; results come back to the caller, which writes the files.
 from __future__ import annotations
 
 import csv
+import functools
 import hashlib
 import itertools
 import json
@@ -39,6 +40,7 @@ from . import __version__, metrics
 from .atomic import write_bytes, write_text
 from .master import SimulationError, read_system, simulate, write_csv
 from .package import SSV, NS
+from .plots import link_count
 
 RUN_KEYS = ("step_size", "stop_time")
 SUMMARY_METRICS = ("mean_v", "final_heading_error", "cot", "max_abs_u")
@@ -196,7 +198,7 @@ def summary_metrics(r, xi_ref) -> dict:
     t = r["time"]
     quarter = t >= t[0] + 0.75 * (t[-1] - t[0])
     half_from = t[0] + 0.5 * (t[-1] - t[0])
-    n = sum(1 for c in r.dtype.names if c.startswith("plant.theta["))
+    n = link_count(r)
     err = (r["plant.xi"][-1] - xi_ref + math.pi) % (2 * math.pi) - math.pi
     try:
         cot = metrics.cost_of_transport(t, r["plant.power"], r["plant.w_x"], r["plant.w_y"],
@@ -236,7 +238,13 @@ def run_variant(ssp, base_set: str, values: dict) -> tuple[dict, np.ndarray | No
 def _xi_ref(ssp, base_set, start):
     if "controller.xi_ref" in start:
         return float(start["controller.xi_ref"])
-    system = read_system(_local_ssp(ssp))
+    return _base_xi_ref(_local_ssp(ssp), base_set)
+
+
+@functools.lru_cache(maxsize=16)
+def _base_xi_ref(path, base_set):
+    """xi_ref of a base parameter set (read once per worker, not once per variant)."""
+    system = read_system(path)
     for name, _typ, value in system.components["controller"].parameter_sets.get(base_set, []):
         if name == "xi_ref":
             return float(value)
