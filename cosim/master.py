@@ -192,9 +192,18 @@ def initialise(run: Run, instances: dict, order: list):
         inst.call("fmi2ExitInitializationMode", inst.fmu.exitInitializationMode)
 
 
+def _columns(cols):
+    """Row positions of a block: a slice where they run consecutively (a copy into a view, not a
+    scatter), else an index array."""
+    cols = np.array(cols, dtype=np.intp)
+    if cols.size and np.all(np.diff(cols) == 1):
+        return slice(int(cols[0]), int(cols[-1]) + 1)
+    return cols
+
+
 def _block(inst, names, cols):
     vrs, buf = inst.reals(names)
-    return inst, vrs, buf, np.ctypeslib.as_array(buf), np.array(cols, dtype=np.intp)
+    return inst, vrs, buf, np.ctypeslib.as_array(buf), _columns(cols)
 
 
 def plan_exchange(system: SystemInfo, instances: dict, order: list, algorithm: str) -> Plan:
@@ -225,7 +234,7 @@ def plan_exchange(system: SystemInfo, instances: dict, order: list, algorithm: s
             if chosen:
                 b = _block(inst, [ec for _, _, ec in chosen], [col[comp, ec] for _, _, ec in chosen])
                 group = plan.early if early else plan.late
-                group[comp] = (*b, np.array([col[se, sc] for se, sc, _ in chosen], dtype=np.intp))
+                group[comp] = (*b, _columns([col[se, sc] for se, sc, _ in chosen]))
     return plan
 
 

@@ -14,11 +14,13 @@ from ssp.package import NS
 
 
 def structured(data: np.ndarray, columns: list) -> np.ndarray:
+    """The rows of ``data`` (time, then ``columns``) as a structured array: a view of them,
+    no copy, where ``data`` is a C-contiguous float64 array (the master's is)."""
     dtype = np.dtype([("time", "f8")] + [(c, "f8") for c in columns])
-    out = np.empty(data.shape[0], dtype=dtype)
-    for j, name in enumerate(dtype.names):
-        out[name] = data[:, j]
-    return out
+    data = np.ascontiguousarray(data, dtype=np.float64)
+    if data.ndim != 2 or data.shape[1] != len(dtype.names):
+        raise ValueError(f"data of shape {data.shape} does not hold time and {len(columns)} columns")
+    return data.view(dtype).reshape(data.shape[0])
 
 
 def connector_units(ssp_path) -> dict:

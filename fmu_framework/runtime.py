@@ -321,15 +321,15 @@ class TableSlave(Fmi2Slave):
         return True
 
     # ------------------------------------------------------------------ block get/set
-    def _block(self, vrs, kind, lo, size):
+    def _block(self, vrs, kind, lo, size, key=None):
         """Where ``vrs`` lie in the input or output array (``kind``): an int for one value
         reference, a slice for a run, an index array otherwise, None if any lies outside.
-        Remembered per request: a master asks the same at every step (the container of
-        ``fmpy simulate`` one variable at a time)."""
+        Remembered per request (``key``, default the references): a master asks the same at
+        every step (the container of ``fmpy simulate`` one variable at a time)."""
         if len(vrs) == 1:
             k = vrs[0] - lo
             return k if 0 <= k < size else None
-        key = (kind, tuple(vrs))
+        key = (kind, tuple(vrs) if key is None else key)
         idx = self._blocks.get(key, False)
         if idx is not False:
             return idx
@@ -348,13 +348,36 @@ class TableSlave(Fmi2Slave):
     def set_real(self, vrs, values):
         if not self.invalid:
             idx = self._block(vrs, "input", self._input_vr0, self.inputs.size)
-            if idx is not None:
-                total = sum(values)
-                if total - total == 0.0:   # all finite; else the per-variable path names the bad one
-                    self.inputs[idx] = values[0] if isinstance(idx, int) else values
-                    self.inputs_changed()
-                    return
+            if idx is not None and self._set_inputs(idx, values, sum(values)):
+                return
         super().set_real(vrs, values)
+
+    def _set_inputs(self, idx, values, total) -> bool:
+        """Store a block of inputs whose sum is ``total``: False if that is not finite (then
+        the per-variable path checks each value and names the bad one)."""
+        if total - total != 0.0:
+            return False
+        self.inputs[idx] = values[0] if isinstance(idx, int) else values
+        self.inputs_changed()
+        return True
+
+    # The two calls of the FMUs' own wrapper (fmu_framework/native, patch 11); pythonfmu's
+    # binary never calls them, and get_real/set_real stay the reference.
+    def real_snapshot(self):
+        """(first value reference, float64 bytes) of the output block in the current state: the
+        wrapper serves fmi2GetReal of outputs from a copy until the next call that can change
+        a value (a set, doStep, reset, ...)."""
+        return self._output_vr0, self.current_outputs().tobytes()
+
+    def set_real_block(self, vrs, values):
+        """fmi2SetReal of several finite values (the wrapper checked) as bytes: uint32 value
+        references, float64 values."""
+        refs, v = np.frombuffer(vrs, dtype=np.uint32), np.frombuffer(values, dtype=np.float64)
+        if not self.invalid:
+            idx = self._block(refs, "input", self._input_vr0, self.inputs.size, key=vrs)
+            if idx is not None and self._set_inputs(idx, v, 0.0):
+                return
+        self.set_real(refs.tolist(), v.tolist())
 
     # ------------------------------------------------------------------ FMU state
     # pythonfmu's default stores only registered variables through their getters; the arrays

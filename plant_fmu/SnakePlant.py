@@ -30,6 +30,7 @@ class SnakePlant(rt.TableSlave):
         super().__init__(**kwargs)
         self.n = self.sizes["n"]
         self._u = self.inputs[self.input_layout["u"]]
+        self._power_at = self.output_layout["power"].start
         self._power_stale = False
         self._build_model()
         self._q = self._model.initial_state()
@@ -41,7 +42,7 @@ class SnakePlant(rt.TableSlave):
         self._model = SnakeModel(SnakeParameters(**{k: p[k].copy() for k in MODEL_PARAMETERS}),
                                  ground=ground)
         self._output_map = OutputMap(self._model, self.output_layout)
-        self._step, self._fill, name, self._kernel_reason = select_plant(
+        self._advance, self._fill, name, self._kernel_reason = select_plant(
             self._model, self._output_map, self.output_layout, self._u,
             folder=os.path.join(self.resources, "snake_plant"),   # this FMU's, not the first
             why_not_built=self.build_config.get("native", {}).get("reason"))
@@ -90,18 +91,17 @@ class SnakePlant(rt.TableSlave):
         if not self.check_step(current_time, step_size):
             return False
         substeps = max(1, math.ceil(step_size / self.parameters["max_step"][0] - 1e-9))
-        with np.errstate(all="ignore"):        # overflow is detected below, not warned
-            q = self._step(self._q, self._u, step_size, substeps)
-        if not np.all(np.isfinite(q)):
+        q, finite = self._advance(self._q, self._u, step_size, substeps, self.outputs)
+        if not finite:
             bad = int(np.flatnonzero(~np.isfinite(q))[0])
             rt.report_error(self, f"numerical blow-up: state {self._model.state_names()[bad]}="
                                   f"{float(q[bad])!r} after the step from t={current_time!r} "
                                   f"(h={step_size!r}) with u={self._u.tolist()!r}; the state is "
                                   f"kept at t={current_time!r}")
             return False
-        self._q = q
-        with np.errstate(all="ignore"):
-            self._update_outputs()
+        self._q = q                     # and the outputs at q are in self.outputs
+        self._power_stale = False
+        self._check_power(self.outputs[self._power_at])
         return True
 
     # ------------------------------------------------------------------ outputs

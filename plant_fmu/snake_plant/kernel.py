@@ -86,6 +86,9 @@ def _open_library(path: str):
     lib.snake_rhs.restype = ctypes.c_int
     lib.snake_outputs.argtypes = [_DOUBLE_P, _DOUBLE_P, _DOUBLE_P, _INT_P, _DOUBLE_P]
     lib.snake_outputs.restype = None
+    lib.snake_advance.argtypes = [_DOUBLE_P, _DOUBLE_P, _DOUBLE_P, ctypes.c_double, ctypes.c_int,
+                                  _DOUBLE_P, _DOUBLE_P, _INT_P, _DOUBLE_P]
+    lib.snake_advance.restype = ctypes.c_int
     lib.snake_work_size.argtypes = [ctypes.c_int]
     lib.snake_work_size.restype = ctypes.c_int
     return lib
@@ -115,8 +118,8 @@ def pack(model) -> np.ndarray:
     K, P = len(patches) // 8, len(pegs) // 3
     header = np.array([n, K, P, flags, model.mass, *scalars], dtype=float)
     return np.ascontiguousarray(np.concatenate(
-        [header, model.N.reshape(-1), model.H.reshape(-1), model.J, model.params.m,
-         model.params.l, base, patches, pegs]))
+        [header, model.J, model.params.m, model.params.l, 1.0 / model.params.m, 1.0 / model.J,
+         model.params.l ** 2 / model.J, base, patches, pegs]))
 
 
 def _ptr(a):
@@ -167,30 +170,67 @@ class CompiledPlant:
 
     def step(self, q, u, h, substeps=1) -> np.ndarray:
         """The state after h (substeps RK4 steps, u held); NaN where the mass matrix failed."""
+        return self.checked_step(q, u, h, substeps)[0]
+
+    def checked_step(self, q, u, h, substeps=1):
+        """(the state after h, whether it is finite): :meth:`step` and its check in one call."""
         k = self._state_pointer(q)
-        u_p = self._u_p if u is self._u else _ptr(np.ascontiguousarray(u, dtype=float))
-        self._lib.snake_step(self._p, self._pointers[k], u_p, h, substeps, self._pointers[1 - k],
-                             self._w)
-        return self._buffers[1 - k]
+        finite = self._lib.snake_step(self._p, self._pointers[k], self._u_pointer(u), h, substeps,
+                                      self._pointers[1 - k], self._w)
+        return self._buffers[1 - k], finite == 1
+
+    def advance(self, q, u, h, substeps, y):
+        """The FMU's doStep in one call: (state after h, finite); if finite, every output at it
+        is in ``y`` (as :meth:`fill`), else ``y`` is untouched."""
+        k = self._state_pointer(q)
+        finite = self._lib.snake_advance(self._p, self._pointers[k], self._u_pointer(u), h, substeps,
+                                         self._pointers[1 - k], self._w, self._at, self._y_pointer(y))
+        return self._buffers[1 - k], finite == 1
+
+    def _u_pointer(self, u):
+        return self._u_p if u is self._u else _ptr(np.ascontiguousarray(u, dtype=float))
+
+    def _y_pointer(self, y):
+        if y is not self._y:
+            self._y, self._y_p = y, _ptr(y)
+        return self._y_p
 
     def fill(self, y, q, u) -> float:
         """Every output at (q, u) into ``y``; returns the power."""
-        if y is not self._y:
-            self._y, self._y_p = y, _ptr(y)
         k = self._state_pointer(q)
-        u_p = self._u_p if u is self._u else _ptr(np.ascontiguousarray(u, dtype=float))
-        self._lib.snake_outputs(self._p, self._pointers[k], u_p, self._at, self._y_p)
+        self._lib.snake_outputs(self._p, self._pointers[k], self._u_pointer(u), self._at,
+                                self._y_pointer(y))
         return float(y[self._power])
 
 
+def numpy_plant(model, output_map):
+    """The numpy model's (advance, fill) as :class:`CompiledPlant` offers them, with numpy's
+    floating-point warnings off: an overflow is found by the finiteness check, not printed by
+    the host."""
+    def fill(y, q, u):
+        with np.errstate(all="ignore"):
+            return output_map.fill(y, q, u)
+
+    def advance(q, u, h, substeps, y):
+        with np.errstate(all="ignore"):
+            q = model.step(q, u, h, substeps)
+        finite = bool(np.all(np.isfinite(q)))
+        if finite:
+            fill(y, q, u)
+        return q, finite
+    return advance, fill
+
+
 def select_plant(model, output_map, layout, u, folder=None, why_not_built=None):
-    """(step, fill, name, reason): the kernel's step and output filler where LIBRARY loads and
-    covers ``model``, else the numpy model's (``reason`` says why; None when the kernel runs)."""
+    """(advance, fill, name, reason): the kernel's where LIBRARY loads and covers ``model``,
+    else the numpy model's (``reason`` says why; None when the kernel runs). ``advance(q, u, h,
+    substeps, y)`` returns (the state after h, whether it is finite) and, when it is, has put
+    every output at it into ``y``; ``fill(y, q, u)`` writes every output and returns the power."""
     reason = uncovered(model)
     lib = None
     if reason is None:
         lib, reason = load_kernel(folder, why_not_built)
     if lib is None:
-        return model.step, output_map.fill, "numpy", reason
+        return (*numpy_plant(model, output_map), "numpy", reason)
     plant = CompiledPlant(lib, model, layout, u)
-    return plant.step, plant.fill, "c", None
+    return plant.advance, plant.fill, "c", None

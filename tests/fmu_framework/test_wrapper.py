@@ -56,3 +56,60 @@ def test_wrapper_choices(monkeypatch):
         compile_wrapper()
     with pytest.raises(WrapperBuildError):
         choose_wrapper("patched")
+
+
+def _call_sequence(fmu, workdir) -> list:
+    """Every value read along a scripted sequence of FMI calls on the plant: block and single
+    reads after each kind of call that can change a value (set of one input, of a block, of a
+    parameter, a doStep, a refused non-finite block, fmi2Reset), as the snapshot of patch 11
+    must serve them."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    md = read_model_description(fmu)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    outputs = [v.valueReference for v in md.modelVariables if v.causality == "output"]
+    u = [vr[f"u[{i}]"] for i in range(1, 3)]
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(fmu, unzipdir=str(workdir)),
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName="p")
+    seen = []
+    try:
+        slave.instantiate()
+        for _ in range(2):                              # the second time after fmi2Reset
+            slave.setupExperiment(startTime=0.0)
+            slave.enterInitializationMode()
+            slave.setReal([vr["w_x_dot_start"]], [0.8])
+            slave.exitInitializationMode()
+            seen.append(slave.getReal(outputs))
+            slave.setReal(u, [1.5, -2.0])
+            seen.append(slave.getReal([vr["power"]]) + slave.getReal(outputs))
+            slave.doStep(0.0, 0.01)
+            seen.append(slave.getReal(outputs[3:9]) + slave.getReal(outputs))
+            slave.setReal(u[:1], [0.5])
+            seen.append(slave.getReal([vr["power"], vr["phi_dot[1]"], vr["phi_dot[2]"]]))
+            slave.setReal(u, [1.0, float("nan")])       # u[2] refused (logged), u[1] taken
+            seen.append(slave.getReal(outputs) + slave.getReal(u))
+            slave.setReal(u, [0.25, 0.75])
+            slave.doStep(0.01, 0.01)
+            seen.append(slave.getReal(outputs) + slave.getReal(u))
+            slave.reset()
+    finally:
+        slave.freeInstance()
+    return seen
+
+
+def test_snapshot_reads_equal_pythonfmus_per_call_reads(tmp_path):
+    """The shipped wrapper serves fmi2GetReal of outputs from a copy taken after the last call
+    that could change a value, and hands blocks of inputs over as bytes (patch 11): along a
+    sequence of every such call, each value read equals, bit for bit, what pythonfmu's own
+    binary (one Python call per read, list arguments) returns from the same model."""
+    options = dict(kernel="numpy")
+    shipped = build_fmu(SPEC, tmp_path / "shipped.fmu", 3, DEFAULT_EXPERIMENT, **options)
+    own = build_fmu(SPEC, tmp_path / "own.fmu", 3, DEFAULT_EXPERIMENT, wrapper="pythonfmu", **options)
+    assert build_config(shipped)["wrapper"]["binary"] == "patched"
+    a = _call_sequence(str(shipped), tmp_path / "a")
+    b = _call_sequence(str(own), tmp_path / "b")
+    assert len(a) == len(b) == 12
+    for reads_a, reads_b in zip(a, b):
+        assert reads_a == reads_b
+    power, phi_dot_1, phi_dot_2 = a[3]                   # after u[1] = 0.5 alone was set
+    assert phi_dot_1 != 0.0 and power == pytest.approx(0.5 * phi_dot_1 - 2.0 * phi_dot_2, rel=1e-12)

@@ -1,11 +1,18 @@
 """The compiled plant step (plant_fmu/snake_plant/kernel.c) against the numpy model it mirrors.
 
-The kernel evaluates the same expressions as model.py and ground.py in double precision; the
-mass matrix is solved by Cholesky where numpy uses LU, so results differ by round-off times the
-condition number of F (~1e2 for these random snakes): 1e-12 relative leaves a margin of ~100
-over the largest difference seen (3e-14 at n = 48).
+The kernel evaluates the same equations in double precision but in another order: O(n) sweeps
+of the tridiagonal T = D M^-1 D^T and a block-tridiagonal solve of the joint-force system
+(Woodbury identity) where numpy forms the dense N, H and F and solves F by LU. Results differ
+by round-off times the conditioning of the problem: largest seen 5e-13 relative (n = 48, every
+ground law, pegs included), 1e-13 without contacts; the bound 1e-12 is issue #14's.
+
+The peg contact is a stiff penalty law: its force moves by contact_k per metre of a link's
+position, so the round-off of the positions (held to 1e-13 relative below) reaches the contact
+force outputs amplified by contact_k; those are held to that propagated bound.
 """
 from __future__ import annotations
+
+import warnings
 
 import numpy as np
 import pytest
@@ -52,8 +59,24 @@ def random_case(rng, n, ground):
     return model, q, rng.normal(0, 3, n - 1)
 
 
+#: outputs other than the contact forces (angles, positions, velocities, power), relative
+POSITION_TOL = 1e-13
+
+
 def relative(a, b):
     return np.max(np.abs(a - b)) / np.max(np.abs(b))
+
+
+def assert_contact_forces_agree(model, out_layout, y_kernel, y_numpy):
+    """Contact force outputs within 1e-12 relative plus the link positions' round-off
+    (POSITION_TOL of the largest coordinate) times contact_k for each peg in contact."""
+    count = y_numpy[out_layout["contact_count"]][0]
+    assert y_kernel[out_layout["contact_count"]][0] == count
+    k = getattr(model.ground, "k", 0.0)
+    extent = max(1.0, np.max(np.abs(y_numpy[out_layout["x"]])), np.max(np.abs(y_numpy[out_layout["y"]])))
+    for name in ("contact_force_x", "contact_force_y"):
+        a, b = y_kernel[out_layout[name]][0], y_numpy[out_layout[name]][0]
+        assert abs(a - b) <= TOL * abs(b) + count * k * POSITION_TOL * extent, (name, a, b)
 
 
 @pytest.mark.parametrize("n", [2, 6, 13, 48])
@@ -73,7 +96,11 @@ def test_kernel_equals_numpy_model_on_random_states(lib, n, ground):
         y_numpy, y_kernel = np.zeros(size), np.zeros(size)
         OutputMap(model, out_layout).fill(y_numpy, q, u)
         plant.fill(y_kernel, q, u)
-        assert relative(y_kernel, y_numpy) < TOL
+        smooth = [k for k in out_layout if not k.startswith("contact_force")]
+        for name in smooth:
+            a, b = y_kernel[out_layout[name]], y_numpy[out_layout[name]]
+            assert np.allclose(a, b, rtol=0.0, atol=POSITION_TOL * max(1.0, np.max(np.abs(b)))), name
+        assert_contact_forces_agree(model, out_layout, y_kernel, y_numpy)
         contacts += y_numpy[out_layout["contact_count"]][0]
     if ground in ("pegs", "everything"):
         assert contacts > 0          # the peg branch was exercised
@@ -84,6 +111,25 @@ def test_kernel_reports_a_lost_mass_matrix_as_nan(lib):
     q[0] = np.nan
     plant = kernel.CompiledPlant(lib, model, layout(TABLE, sizes(6), "output"), u)
     assert np.isnan(plant.step(q, u, 0.01)).all()
+    assert plant.checked_step(q, u, 0.01)[1] is False
+
+
+def test_kernel_and_numpy_steps_say_when_the_state_overflows(lib):
+    """A state whose step overflows (theta_dot^2 beyond the largest double) is reported as not
+    finite by both checked steps, without a numpy warning."""
+    model, q, u = random_case(np.random.default_rng(2), 6, "paper")
+    q[model.i_theta_dot] = 1e200
+    out_layout = layout(TABLE, sizes(6), "output")
+    compiled = kernel.CompiledPlant(lib, model, out_layout, u)
+    numpy_advance, _ = kernel.numpy_plant(model, OutputMap(model, out_layout))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for advance in (compiled.advance, numpy_advance):
+            y = np.full(max(s.stop for s in out_layout.values()), 7.0)
+            q_next, finite = advance(q, u, 0.01, 1, y)
+            assert not finite and not np.all(np.isfinite(q_next))
+            assert np.all(y == 7.0)            # outputs untouched: the FMU keeps the last good ones
+        assert compiled.checked_step(model.initial_state(), u, 0.01)[1] is True
 
 
 def test_missing_library_falls_back_to_numpy_with_the_reason(tmp_path):
@@ -91,7 +137,13 @@ def test_missing_library_falls_back_to_numpy_with_the_reason(tmp_path):
     out_layout = layout(TABLE, sizes(6), "output")
     step, fill, name, reason = kernel.select_plant(model, OutputMap(model, out_layout), out_layout,
                                                    u, folder=tmp_path)
-    assert (name, step) == ("numpy", model.step) and kernel.LIBRARY in reason
+    assert name == "numpy" and kernel.LIBRARY in reason
+    size = max(s.stop for s in out_layout.values())
+    q, y, y_expected = model.initial_state(), np.zeros(size), np.zeros(size)
+    q_next, finite = step(q, u, 0.01, 1, y)
+    assert finite and np.array_equal(q_next, model.step(q, u, 0.01))
+    OutputMap(model, out_layout).fill(y_expected, q_next, u)
+    assert np.array_equal(y, y_expected)
     (tmp_path / kernel.LIBRARY).write_bytes(b"not a shared library")
     assert "does not load" in kernel.select_plant(model, OutputMap(model, out_layout), out_layout,
                                                   u, folder=tmp_path)[3]

@@ -7,6 +7,8 @@
 
 #include <filesystem>
 #include <fstream>
+#include <cmath>
+#include <cstring>
 #include <functional>
 #include <mutex>
 #include <regex>
@@ -249,10 +251,15 @@ public:
             handle_py_exception("[initialize] PyObject_Call", gilState);
         }
         pMessages_ = PyObject_CallMethod(pInstance_, "_get_log_queue", nullptr);
+        // snake-cosim patch 11: the slave's optional block methods (TableSlave has them)
+        changed();
+        hasSnapshot_ = PyObject_HasAttrString(pInstance_, "real_snapshot") != 0;
+        hasSetBlock_ = PyObject_HasAttrString(pInstance_, "set_real_block") != 0;
     }
 
     void SetupExperiment(double startTime, std::optional<double> stop, std::optional<double> tolerance) override
     {
+        changed();
         py_safe_run([this, startTime, stop, tolerance](PyGILState_STATE gilState) {
             PyObject* pyStop = stop ? Py_BuildValue("d", *stop) : (Py_INCREF(Py_None), Py_None);
             PyObject* pyTol = tolerance ? Py_BuildValue("d", *tolerance) : (Py_INCREF(Py_None), Py_None);
@@ -272,6 +279,7 @@ public:
 
     void EnterInitializationMode() override
     {
+        changed();
         py_safe_run([this](PyGILState_STATE gilState) {
             auto f = PyObject_CallMethod(pInstance_, "enter_initialization_mode", nullptr);
             if (f == nullptr) {
@@ -284,6 +292,7 @@ public:
 
     void ExitInitializationMode() override
     {
+        changed();
         py_safe_run([this](PyGILState_STATE gilState) {
             auto f = PyObject_CallMethod(pInstance_, "exit_initialization_mode", nullptr);
             if (f == nullptr) {
@@ -296,6 +305,7 @@ public:
 
     bool Step(double currentTime, double stepSize) override
     {
+        changed();
         bool status;
         py_safe_run([this, &status, currentTime, stepSize](PyGILState_STATE gilState) {
             // snake-cosim patch 8: the per-step calls look their method name up once and build
@@ -318,6 +328,7 @@ public:
 
     void Reset() override
     {
+        changed();
         py_safe_run([this](PyGILState_STATE gilState) {
             initialize(gilState);
         });
@@ -325,6 +336,7 @@ public:
 
     void Terminate() override
     {
+        changed();
         py_safe_run([this](PyGILState_STATE gilState) {
             auto f = PyObject_CallMethod(pInstance_, "terminate", nullptr);
             if (f == nullptr) {
@@ -337,6 +349,11 @@ public:
 
     void SetReal(const fmi2ValueReference* vr, std::size_t nvr, const fmi2Real* values) override
     {
+        changed();
+        if (hasSetBlock_ && nvr > 1 && allFinite(values, nvr)) {
+            SetRealBlock(vr, nvr, values);
+            return;
+        }
         py_safe_run([this, &vr, nvr, &values](PyGILState_STATE gilState) {
             PyObject* vrs = PyList_New(nvr);
             PyObject* refs = PyList_New(nvr);
@@ -358,6 +375,7 @@ public:
 
     void SetInteger(const fmi2ValueReference* vr, std::size_t nvr, const fmi2Integer* values) override
     {
+        changed();
         py_safe_run([this, &vr, nvr, &values](PyGILState_STATE gilState) {
             PyObject* vrs = PyList_New(nvr);
             PyObject* refs = PyList_New(nvr);
@@ -379,6 +397,7 @@ public:
 
     void SetBoolean(const fmi2ValueReference* vr, std::size_t nvr, const fmi2Boolean* values) override
     {
+        changed();
         py_safe_run([this, &vr, nvr, &values](PyGILState_STATE gilState) {
             PyObject* vrs = PyList_New(nvr);
             PyObject* refs = PyList_New(nvr);
@@ -400,6 +419,7 @@ public:
 
     void SetString(const fmi2ValueReference* vr, std::size_t nvr, fmi2String const* values) override
     {
+        changed();
         py_safe_run([this, &vr, nvr, &values](PyGILState_STATE gilState) {
             PyObject* vrs = PyList_New(nvr);
             PyObject* refs = PyList_New(nvr);
@@ -419,8 +439,81 @@ public:
         });
     }
 
+    static bool allFinite(const fmi2Real* values, std::size_t nvr)
+    {
+        for (std::size_t i = 0; i < nvr; i++) {
+            if (!std::isfinite(values[i])) return false;
+        }
+        return true;
+    }
+
+    // snake-cosim patch 11: several finite Reals handed over as bytes (uint32 references, float64
+    // values); a non-finite one takes pythonfmu's path, where the slave names it
+    void SetRealBlock(const fmi2ValueReference* vr, std::size_t nvr, const fmi2Real* values)
+    {
+        py_safe_run([this, &vr, nvr, &values](PyGILState_STATE gilState) {
+            PyObject* vrs = PyBytes_FromStringAndSize(reinterpret_cast<const char*>(vr),
+                static_cast<Py_ssize_t>(nvr * sizeof(fmi2ValueReference)));
+            PyObject* refs = PyBytes_FromStringAndSize(reinterpret_cast<const char*>(values),
+                static_cast<Py_ssize_t>(nvr * sizeof(fmi2Real)));
+            PyObject* f = (vrs != nullptr && refs != nullptr)
+                ? PyObject_CallMethodObjArgs(pInstance_, methodName(nameSetBlock_, "set_real_block"), vrs, refs, nullptr)
+                : nullptr;
+            Py_XDECREF(vrs);
+            Py_XDECREF(refs);
+            if (f == nullptr) {
+                handle_py_exception("[setReal] set_real_block", gilState);
+            }
+            Py_DECREF(f);
+            clearLogBuffer();
+        });
+    }
+
+    // snake-cosim patch 11: the slave's output block, (first value reference, float64 bytes),
+    // copied once after each change; None: no snapshot now
+    void TakeSnapshot() const
+    {
+        py_safe_run([this](PyGILState_STATE gilState) {
+            PyObject* r = PyObject_CallMethodObjArgs(pInstance_, methodName(nameSnapshot_, "real_snapshot"), nullptr);
+            if (r == nullptr) {
+                handle_py_exception("[getReal] real_snapshot", gilState);
+            }
+            if (r != Py_None) {
+                PyObject* first = PyTuple_Check(r) && PyTuple_Size(r) == 2 ? PyTuple_GetItem(r, 0) : nullptr;
+                PyObject* data = first != nullptr ? PyTuple_GetItem(r, 1) : nullptr;
+                if (data == nullptr || !PyLong_Check(first) || !PyBytes_Check(data)
+                    || PyBytes_Size(data) % static_cast<Py_ssize_t>(sizeof(fmi2Real)) != 0) {
+                    Py_DECREF(r);
+                    PyErr_SetString(PyExc_TypeError, "real_snapshot must return (first value reference, float64 bytes) or None");
+                    handle_py_exception("[getReal] real_snapshot result", gilState);
+                }
+                snapshotVr0_ = static_cast<fmi2ValueReference>(PyLong_AsUnsignedLong(first));
+                const auto size = static_cast<std::size_t>(PyBytes_Size(data)) / sizeof(fmi2Real);
+                snapshot_.resize(size);
+                std::memcpy(snapshot_.data(), PyBytes_AsString(data), size * sizeof(fmi2Real));
+                snapshotValid_ = true;
+            }
+            Py_DECREF(r);
+            clearLogBuffer();
+        });
+    }
+
+    // every reference inside the snapshot: values copied, no Python call
+    bool FromSnapshot(const fmi2ValueReference* vr, std::size_t nvr, fmi2Real* values) const
+    {
+        const std::size_t size = snapshot_.size();
+        for (std::size_t i = 0; i < nvr; i++) {
+            const std::size_t k = static_cast<std::size_t>(vr[i]) - snapshotVr0_;
+            if (vr[i] < snapshotVr0_ || k >= size) return false;
+            values[i] = snapshot_[k];
+        }
+        return true;
+    }
+
     void GetReal(const fmi2ValueReference* vr, std::size_t nvr, fmi2Real* values) const override
     {
+        if (hasSnapshot_ && !snapshotValid_) TakeSnapshot();
+        if (snapshotValid_ && FromSnapshot(vr, nvr, values)) return;
         py_safe_run([this, &vr, nvr, &values](PyGILState_STATE gilState) {
             PyObject* vrs = PyList_New(nvr);
             for (std::size_t i = 0; i < nvr; i++) {
@@ -529,6 +622,7 @@ public:
 
     void SetFMUstate(const fmi2FMUstate& state) override
     {
+        changed();
         py_safe_run([this, &state](PyGILState_STATE gilState) {
             auto pyState = reinterpret_cast<PyObject*>(state);
             auto f = PyObject_CallMethod(pInstance_, "_set_fmu_state", "(O)", pyState);
@@ -616,6 +710,18 @@ private:
     mutable PyObject* nameDoStep_{};
     mutable PyObject* nameSetReal_{};
     mutable PyObject* nameGetReal_{};
+    mutable PyObject* nameSetBlock_{};
+    mutable PyObject* nameSnapshot_{};
+
+    // snake-cosim patch 11: the output block as the slave last gave it, valid until a call that
+    // can change a value (every call but the getters); FMI instances are not shared by threads
+    mutable bool hasSnapshot_{false};
+    mutable bool hasSetBlock_{false};
+    mutable bool snapshotValid_{false};
+    mutable fmi2ValueReference snapshotVr0_{0};
+    mutable std::vector<fmi2Real> snapshot_;
+
+    void changed() const { snapshotValid_ = false; }
 
     // an interned method name, made on first use (the caller holds the GIL)
     static PyObject* methodName(PyObject*& slot, const char* name)
@@ -675,8 +781,11 @@ private:
         Py_XDECREF(nameDoStep_);
         Py_XDECREF(nameSetReal_);
         Py_XDECREF(nameGetReal_);
+        Py_XDECREF(nameSetBlock_);
+        Py_XDECREF(nameSnapshot_);
         pClass_ = pInstance_ = pMessages_ = nullptr;
-        nameDoStep_ = nameSetReal_ = nameGetReal_ = nullptr;
+        nameDoStep_ = nameSetReal_ = nameGetReal_ = nameSetBlock_ = nameSnapshot_ = nullptr;
+        hasSnapshot_ = hasSetBlock_ = snapshotValid_ = false;
     }
 
 
