@@ -4,10 +4,15 @@
 The interface is the variable table ``snake_controller.variables.TABLE``. The outputs are
 computed from the current inputs (direct feedthrough, declared in ModelStructure), once per
 change; ``do_step`` advances the gait phase and the loop memories over the communication step
-with the inputs held.
+with the inputs held. Both are computed by the compiled kernel (``snake_controller/kernel.c``)
+where it was built, loads and covers the controller, else by the numpy controller; the
+read-only variable ``kernel`` and the log say which.
 """
+import os
+
 from snake_controller import fmu_runtime as rt
 from snake_controller.controller import ControllerSettings, HierarchicalController
+from snake_controller.kernel import select_controller
 from snake_controller.variables import TABLE
 
 
@@ -21,11 +26,15 @@ class SnakeController(rt.TableSlave):
         k = self.n_joints = self.sizes["k"]
         self.settings = ControllerSettings()
         self.controller = HierarchicalController(k, self.settings)
-        lay_in, lay_out = self.input_layout, self.output_layout
+        lay_in = self.input_layout
         self._phi, self._phi_dot = self.inputs[lay_in["phi"]], self.inputs[lay_in["phi_dot"]]
         self._xi, self._v = lay_in["xi"].start, lay_in["v"].start
         self._xi_ref_in, self._v_ref_in = lay_in["xi_ref_in"].start, lay_in["v_ref_in"].start
-        self._out = [lay_out[name] for name in ("u", "phi_ref", "omega", "gamma")]
+        self._step, self._kernel_reason = select_controller(
+            self.controller, self.output_layout, self.outputs, self._phi, self._phi_dot,
+            folder=os.path.join(self.resources, "snake_controller"),   # this FMU's, not the first
+            why_not_built=self.build_config.get("native", {}).get("reason"))
+        self.calculated["kernel"][0] = rt.KERNEL_CODES[self._step.name]
         self._dirty = True
 
     # ------------------------------------------------------------------ table hooks
@@ -36,6 +45,7 @@ class SnakeController(rt.TableSlave):
         if name != "reference_source":
             value = self.parameters[name][0]
             setattr(self.settings, name, bool(value) if name == "outer_loop" else float(value))
+            self._step.settings_changed()
         self._dirty = True
 
     def _references_from_inputs(self):
@@ -43,15 +53,13 @@ class SnakeController(rt.TableSlave):
         if self.parameters["reference_source"][0] == 1:
             self.settings.xi_ref = float(self.inputs[self._xi_ref_in])
             self.settings.v_ref = float(self.inputs[self._v_ref_in])
+            self._step.settings_changed()
 
     def current_outputs(self):
         """Outputs for the current inputs and state, computed once per change (feedthrough)."""
         if self._dirty:
             self._references_from_inputs()
-            self._evaluated = self.controller.evaluate(
-                self._phi, self._phi_dot, self.inputs[self._xi], self.inputs[self._v])
-            for where, value in zip(self._out, self._evaluated[:4]):
-                self.outputs[where] = value
+            self._step.evaluate(self.inputs[self._xi], self.inputs[self._v])
             self._dirty = False
         return self.outputs
 
@@ -60,8 +68,9 @@ class SnakeController(rt.TableSlave):
     def exit_initialization_mode(self):
         if self.invalid_settings("initialize"):
             return False
-        self.controller.reset()
+        self._step.reset()
         self._dirty = True
+        self.log_kernel("controller step", self._kernel_reason)
         return True
 
     @rt.never_raise
@@ -69,17 +78,16 @@ class SnakeController(rt.TableSlave):
         if not self.check_step(current_time, step_size):
             return False
         self.current_outputs()          # evaluates only if an input or parameter changed
-        self.controller.advance(self._phi, self._phi_dot, self.inputs[self._xi],
-                                self.inputs[self._v], step_size, self._evaluated)
+        self._step.advance(step_size)   # from that evaluation, the inputs held over the step
         self._dirty = True
         return True
 
     # ------------------------------------------------------------------ FMU state
     def get_model_state(self):
-        return self.controller.get_state()
+        return self._step.get_state()
 
     def set_model_state(self, state):
         for name in self.parameters:
             self.parameter_changed(name)
-        self.controller.set_state(state)
+        self._step.set_state(state)
         self._dirty = True

@@ -2,7 +2,9 @@
 
 The build copies this file into each FMU as ``<package>/fmu_runtime.py`` (two FMUs in one
 process must not bundle modules of the same top-level name), so it needs only pythonfmu, numpy
-and the standard library. In the source tree ``<package>/fmu_runtime.py`` re-exports it.
+and the standard library. In the source tree ``<package>/fmu_runtime.py`` re-exports it. Its
+last section compiles and loads the C kernels an FMU may ship (the plant's and the
+controller's step), with numpy as reference and fallback.
 
 One table per FMU. Each FMU's ``variables.py`` lists its variables as :class:`Variable` rows
 (name, causality, variability, type, unit, start, min/max, index range, description). The table
@@ -23,9 +25,14 @@ So no callback may raise. Instead:
 """
 from __future__ import annotations
 
+import ctypes
+import functools
 import json
 import math
 import os
+import shutil
+import subprocess
+import sys
 import traceback
 from dataclasses import dataclass
 
@@ -286,6 +293,14 @@ class TableSlave(Fmi2Slave):
     def parameter_changed(self, name):
         """Called after a value of the parameter row ``name`` was set."""
 
+    def log_kernel(self, what: str, reason: str | None):
+        """Log which step ``what`` ("plant step", ...) runs: the compiled C kernel (``reason``
+        None) or the numpy model, and why."""
+        if reason is None:
+            self.log(f"[{self.instance_name}] {what}: compiled C kernel")
+        else:
+            self.log(f"[{self.instance_name}] {what}: numpy model ({reason})")
+
     # ------------------------------------------------------------------ checks
     def invalid_settings(self, when) -> bool:
         """If any variable holds a rejected value, log why ``when`` cannot proceed."""
@@ -404,3 +419,59 @@ class TableSlave(Fmi2Slave):
 
     def set_model_state(self, state):
         """Restore what :meth:`get_model_state` returned."""
+
+
+# ---------------------------------------------------------------------- native libraries
+# The compiled kernels an FMU may ship (the plant's step, the controller's): built at FMU build
+# time by the system C compiler, loaded with ctypes at instantiation, numpy as reference and
+# fallback. Choices and the values of the FMUs' read-only ``kernel`` variables:
+KERNEL_CHOICES = ("auto", "c", "numpy")   # C where a compiler works / C required / numpy only
+KERNEL_CODES = {"numpy": 0, "c": 1}
+
+
+class NativeBuildError(RuntimeError):
+    """A C kernel could not be compiled; the message says why."""
+
+
+def library_name(stem: str) -> str:
+    """The file name of shared library ``stem`` on this platform (libstem.so, .dylib, .dll)."""
+    return f"lib{stem}" + (".dll" if os.name == "nt" else ".dylib" if sys.platform == "darwin" else ".so")
+
+
+def compile_library(source, dest, cc: str | None = None):
+    """Compile the C file ``source`` into the shared library ``dest`` with the system C compiler
+    (``cc``, else $CC, else ``cc``). IEEE arithmetic is kept (-O3 without -ffast-math: no
+    reassociation, no FMA contraction on the default x86-64 target; no -march=native, whose code
+    would not run on another CPU), so results match numpy's to round-off."""
+    compiler = shutil.which(cc or os.environ.get("CC") or "cc")
+    if compiler is None:
+        raise NativeBuildError(f"no C compiler found (tried {cc or os.environ.get('CC') or 'cc'!r})")
+    cmd = [compiler, "-O3", "-shared", "-fPIC", "-std=c99", "-o", str(dest), str(source), "-lm"]
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        raise NativeBuildError(f"{' '.join(cmd)} failed: {exc}") from None
+    if proc.returncode != 0:
+        raise NativeBuildError(f"{' '.join(cmd)} failed ({proc.returncode}): {proc.stderr.strip()[-400:]}")
+    return dest
+
+
+def load_library(path, declare, why_not_built=None):
+    """(library, None) if the shared library at ``path`` loads (``declare(lib)`` sets its
+    function signatures), else (None, the reason); ``why_not_built``: the build's reason for
+    not shipping it. Loaded once per path and process (an FMU loads it at every initialisation)."""
+    path = os.fspath(path)
+    if not os.path.exists(path):
+        return None, f"{os.path.basename(path)} is not in the FMU: " + (
+            why_not_built or "built without a C compiler, or with kernel=numpy")
+    try:
+        return _open_library(path, declare), None
+    except (OSError, AttributeError) as exc:    # not a library here / one without our functions
+        return None, f"{os.path.basename(path)} does not load on this host: {exc}"
+
+
+@functools.lru_cache(maxsize=16)
+def _open_library(path: str, declare):
+    lib = ctypes.CDLL(path)
+    declare(lib)
+    return lib

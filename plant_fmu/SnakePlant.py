@@ -48,12 +48,6 @@ class SnakePlant(rt.TableSlave):
             why_not_built=self.build_config.get("native", {}).get("reason"))
         self.calculated["kernel"][0] = KERNEL_CODES[name]
 
-    def _log_kernel(self):
-        if self._kernel_reason is None:
-            self.log(f"[{self.instance_name}] plant step: compiled C kernel")
-        else:
-            self.log(f"[{self.instance_name}] plant step: numpy model ({self._kernel_reason})")
-
     def _ground_settings(self) -> GroundSettings:
         """The ground parameters of the table as the model's GroundSettings."""
         p = {k: v for k, v in self.parameters.items()}
@@ -82,7 +76,7 @@ class SnakePlant(rt.TableSlave):
             p["theta_start"], p["theta_dot_start"], (p["w_x_start"][0], p["w_y_start"][0]),
             (p["w_x_dot_start"][0], p["w_y_dot_start"][0]))
         self._update_outputs()
-        self._log_kernel()
+        self.log_kernel("plant step", self._kernel_reason)
         return True
 
     @rt.never_raise

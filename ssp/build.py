@@ -4,9 +4,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from fmu_framework.build import build_fmu
+from fmu_framework.runtime import KERNEL_CHOICES
 from fmu_framework.wrapper import WRAPPER_CHOICES
 from guidance_fmu.snake_guidance.variables import WAYPOINTS
-from plant_fmu.snake_plant.kernel import KERNEL_CHOICES
 from plant_fmu.snake_plant.variables import PATCHES, PEGS
 
 from . import wiring
@@ -22,7 +22,8 @@ def build_all(out_dir="build", n_links: int = DEFAULT_LINKS, patches: int = PATC
     """Build the FMUs, and for each system (ssp.wiring.SYSTEMS) its container FMU and its SSP
     package (SSP + container at its root): system.ssp and path_following.ssp. ``patches``,
     ``pegs``, ``waypoints``: build-time slots of the plant and the guidance; ``kernel``: the
-    plant's step, "auto" (compiled C where a compiler works, else numpy), "c" or "numpy";
+    plant's and the controller's steps, "auto" (compiled C where a compiler works, else numpy),
+    "c" or "numpy";
     ``wrapper``: the FMUs' FMI binary, "auto" (pythonfmu's wrapper with the project's fixes,
     compiled where a C++ compiler works), "patched" or "pythonfmu" (fmu_framework.wrapper). Returns
     {"plant", "controller", "guidance", "container", "ssp", "path_following_container",
@@ -68,8 +69,9 @@ def create_command_parser(parser):
     parser.add_argument("--waypoints", type=int, default=WAYPOINTS,
                         help=f"waypoint slots of the guidance (default {WAYPOINTS})")
     parser.add_argument("--kernel", choices=KERNEL_CHOICES, default="auto",
-                        help="the plant's step: auto = compiled C where the system C compiler "
-                             "works, else the numpy model; c = C or fail; numpy (default auto)")
+                        help="the plant's and the controller's steps: auto = compiled C where "
+                             "the system C compiler works, else the numpy models; c = C or "
+                             "fail; numpy (default auto)")
     parser.add_argument("--wrapper", choices=WRAPPER_CHOICES, default="auto",
                         help="the FMUs' FMI binary: auto = pythonfmu's wrapper with this project's "
                              "fixes, compiled by the system C++ compiler where it works, else "

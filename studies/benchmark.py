@@ -2,9 +2,10 @@
 
 What is measured, in one run (closed loop, 20 s, default step unless said):
 
-* the same system three ways through the project master: the shipped build (plant step by the
-  compiled kernel), the numpy fallback build (``kernel="numpy"``), and the do-nothing twins
-  (fmu_framework.null: same variables, no model), the floor of pythonfmu FMUs under this master;
+* the same system three ways through the project master: the shipped build (plant and
+  controller steps by their compiled kernels), the numpy fallback build (``kernel="numpy"``),
+  and the do-nothing twins (fmu_framework.null: same variables, no model), the floor of
+  pythonfmu FMUs under this master;
 * per communication step: plant doStep, controller doStep, the exchanges, set-up share; the
   controller's doStep plus its get/set against its twin's;
 * the in-process numpy model and controller without FMUs (same RK4, same step, same sampling);
@@ -281,12 +282,17 @@ def in_subprocess(function: str, *args, **kwargs):
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def plant_kernel(ssp) -> str:
-    """"c" or "numpy": what the plant FMU inside ``ssp`` was built with."""
+def shipped_kernels(ssp) -> dict:
+    """{"plant": "c" or "numpy", "controller": ...}: the steps the FMUs inside ``ssp`` were built
+    with."""
     import zipfile
-    with zipfile.ZipFile(ssp) as z, zipfile.ZipFile(z.open("resources/SnakePlant.fmu")) as plant:
-        config = json.loads(plant.read("resources/fmu_build.json"))
-    return config.get("native", {}).get("kernel", "numpy")
+    kernels = {}
+    with zipfile.ZipFile(ssp) as z:
+        for comp, identifier in (("plant", "SnakePlant"), ("controller", "SnakeController")):
+            with zipfile.ZipFile(z.open(f"resources/{identifier}.fmu")) as fmu:
+                config = json.loads(fmu.read("resources/fmu_build.json"))
+            kernels[comp] = config.get("native", {}).get("kernel", "numpy")
+    return kernels
 
 
 def component_costs(ssp, repeats=5, number=2000):
@@ -335,8 +341,10 @@ def setup_times(ssp, repeats=7):
     return {"first_ms": 1e3 * t[0], "later_ms": _stats([1e3 * x for x in t[1:]])}
 
 
-def kernel_model_costs(n_links, repeats=3):
-    """Right-hand side and one RK4 step [us] of the compiled kernel (called in-process)."""
+def kernel_model_costs(n_links, repeats=3, substeps=10):
+    """One RK4 step [us] of the compiled kernel (called in-process), from ``substeps`` steps per
+    call as the FMU's doStep makes them, so that the ctypes call (~1 us) is spread; and per
+    right-hand side, a quarter of that."""
     from fmu_framework.runtime import layout
     from plant_fmu.snake_plant import SnakeModel, SnakeParameters, kernel, variables
     lib = kernel_library()
@@ -349,8 +357,9 @@ def kernel_model_costs(n_links, repeats=3):
     u = rng.normal(size=n_links - 1)
     plant = kernel.CompiledPlant(lib, model, layout(variables.TABLE, variables.sizes(n_links),
                                                     "output"), u)
-    return {"rhs_us": _per_call_us(lambda: plant.rhs(q), repeats, 5000),
-            "rk4_step_us": _per_call_us(lambda: plant.step(q, u, wiring.STEP_SIZE), repeats, 5000)}
+    calls = _per_call_us(lambda: plant.step(q, u, wiring.STEP_SIZE, substeps), repeats, 1000)
+    return {"rk4_step_us": _stats([x / substeps for x in calls["samples"]]),
+            "rhs_us": _stats([x / (4 * substeps) for x in calls["samples"]])}
 
 
 @functools.lru_cache(maxsize=1)
@@ -446,7 +455,7 @@ def accuracy(ssp):
 def run_all(ssp, quick=False):
     repeats, rounds = (2, 2) if quick else (3, 3)
     result = {"machine": machine(), "step_size": wiring.STEP_SIZE, "stop_time": wiring.STOP_TIME,
-              "kernel": plant_kernel(ssp)}
+              "kernels": shipped_kernels(ssp)}
     with tempfile.TemporaryDirectory() as tmp:
         numpy_ssp = light_build(Path(tmp) / "numpy", kernel="numpy")
         null_ssp = light_build(Path(tmp) / "null", null=True)
@@ -517,7 +526,7 @@ def format_report(r) -> str:
         f"{m['numpy']}, fmpy {m['fmpy']}, pythonfmu {m['pythonfmu']}; {m['date']}",
         f"closed loop, {r['stop_time']:g} s, step {r['step_size']:g} s "
         f"({b['kernel build']['steps']} steps), n = 6; median (min–max) of repeats after a warm-up; "
-        f"the shipped build's plant step: {r['kernel']}",
+        "the shipped build's steps: " + ", ".join(f"{c} {k}" for c, k in r["kernels"].items()),
         "",
         "| per communication step [µs] | do-nothing pair | numpy build | kernel build |",
         "|---|---|---|---|",
@@ -557,7 +566,7 @@ def format_report(r) -> str:
         f"| … without start-up, real-time factor / in-process numpy model | "
         f"{fm['rtf_without_startup']:.0f}, {d['fmpy_over_numpy']:.2f} | ≥ {TARGETS['fmpy_over_numpy']:g}: "
         f"{ok(d['fmpy_over_numpy'] >= TARGETS['fmpy_over_numpy'])} |",
-        f"| one RK4 step of the plant: numpy / kernel [µs] | {r['model']['rk4_step_us']['median']:.1f} / "
+        f"| one RK4 step of the plant: numpy / kernel (10 per call) [µs] | {r['model']['rk4_step_us']['median']:.1f} / "
         f"{r['scaling'][6]['kernel']['rk4_step_us']['median']:.2f} | |" if r["scaling"][6]["kernel"] else
         "| kernel | not built (no C compiler) | |",
         f"| final centre of mass vs a 1 ms step run | {100 * r['accuracy']['final_com_rel_error_vs_1ms']:.3f} % "
@@ -570,7 +579,7 @@ def format_report(r) -> str:
         f"{100 * TARGETS['sweep_overhead']:.0f} %: {ok(so['overhead'] <= TARGETS['sweep_overhead'])} |",
         "",
         "| links n | real-time factor (master, kernel build) | per step [µs] | plant rhs, numpy [µs] "
-        "| plant rhs, kernel [µs] | target |",
+        "| plant rhs, kernel (a quarter of an RK4 step) [µs] | target |",
         "|---|---|---|---|---|---|",
     ]
     for n, row in r["scaling"].items():

@@ -459,8 +459,13 @@ def _signals_stop():
 
 
 def _terminate(executor):
-    """Kill a process pool's workers now (they may be deep in a variant)."""
-    processes = list(getattr(executor, "_processes", {}).values())
+    """Kill a process pool's workers now (they may be deep in a variant, or half-way through
+    sending a result), then close this process's end of the pool's result pipe: a result cut
+    short by the kill would leave the pool's manager thread waiting for the rest of it forever,
+    and this process hanging at exit (concurrent.futures joins that thread then); with every
+    writer closed it reads end-of-file and gives up instead."""
+    processes = list((getattr(executor, "_processes", None) or {}).values())
+    results = getattr(executor, "_result_queue", None)
     executor.shutdown(wait=False, cancel_futures=True)
     for p in processes:
         with contextlib.suppress(Exception):
@@ -468,6 +473,8 @@ def _terminate(executor):
     for p in processes:
         with contextlib.suppress(Exception):
             p.join(timeout=5)
+    with contextlib.suppress(Exception):
+        results._writer.close()
 
 
 SCHEDULER_TIMEOUT = 10.0   # s to reach a Dask scheduler

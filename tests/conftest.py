@@ -25,5 +25,5 @@ def path_ssp(built):
 
 @pytest.fixture(scope="session")
 def numpy_built(tmp_path_factory):
-    """The same build with the plant's numpy model forced (``kernel="numpy"``)."""
+    """The same build with the numpy plant and controller forced (``kernel="numpy"``)."""
     return build_all(tmp_path_factory.mktemp("build_numpy"), n_links=6, kernel="numpy")

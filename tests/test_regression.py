@@ -2,12 +2,13 @@
 
 ``tests/data/<set>.csv.gz`` were written by ``python -m ssp run build/system.ssp --set <set>
 --out <set>.csv`` on main before the restructuring of issue #11 (commit 907302e), with the
-numpy plant. With the numpy plant forced (``kernel="numpy"``) a fresh run must give the same
-text (``%.17g``) in every one of the reference's columns, in the same order; columns added
-since (the plant's peg-contact outputs, issue #12) come after and must be zero on the paper's
-ground. With the compiled kernel (the default build, issue #14), which differs from numpy by
-round-off (Cholesky for LU, other summation orders), every column agrees to 1e-9 of its
-largest magnitude: round-off of 1e-16 per step, grown over 2000 steps of a stable closed loop.
+numpy plant. With the numpy plant and controller forced (``kernel="numpy"``) a fresh run must
+give the same text (``%.17g``) in every one of the reference's columns, in the same order;
+columns added since (the plant's peg-contact outputs, issue #12) come after and must be zero on
+the paper's ground. With the compiled kernels (the default build, issue #14), whose plant differs
+from numpy by round-off (an O(n) solve for numpy's dense LU, other summation orders), every
+column agrees to 1e-9 of its largest magnitude: round-off of 1e-16 per step, grown over 2000
+steps of a stable closed loop.
 """
 from __future__ import annotations
 

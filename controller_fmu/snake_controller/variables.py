@@ -4,7 +4,7 @@ Index range ``k``: the n-1 joints (fixed at build time). Parameter defaults are 
 :class:`ControllerSettings` (the paper's values).
 """
 from .controller import ControllerSettings
-from .fmu_runtime import Variable
+from .fmu_runtime import KERNEL_CODES, Variable
 
 S = ControllerSettings()
 ALL_INPUTS = ("phi", "phi_dot", "xi", "v", "xi_ref_in", "v_ref_in")
@@ -63,4 +63,8 @@ TABLE = (
     Variable("reference_source", "parameter", None, "set-points from: " + ", ".join(
         f"{k} = {v}" for k, v in REFERENCE_SOURCES.items()), start=0, type="Integer", min=0,
         max=1, variability="fixed", exposed=True),
+    Variable("kernel", "calculatedParameter", None, "controller step in use: " + ", ".join(
+        f"{v} = {k}" for k, v in KERNEL_CODES.items()) + " (c: the compiled kernel; numpy: the "
+        "reference controller, where the kernel is not built, does not load or lacks a feature; "
+        "the log says why)", type="Integer", variability="fixed"),
 )

@@ -2,7 +2,7 @@
 ctypes, with the numpy model as the reference and the fallback.
 
 * :func:`compile_kernel` builds the shared library with the system C compiler (the FMU build
-  calls it; ``$CC`` or ``cc``);
+  calls it; ``$CC`` or ``cc``; fmu_runtime.compile_library);
 * :func:`load_kernel` loads it next to this module, or says why it cannot;
 * :class:`CompiledPlant` packs a :class:`SnakeModel`'s constant matrices and ground settings
   once and offers :meth:`step` and :meth:`fill`, the same calls (and results, to round-off) as
@@ -13,23 +13,23 @@ ctypes, with the numpy model as the reference and the fallback.
 from __future__ import annotations
 
 import ctypes
-import functools
-import os
-import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 
+from .fmu_runtime import (  # noqa: F401  (the choices and codes: for the spec and the table)
+    KERNEL_CHOICES,
+    KERNEL_CODES,
+    NativeBuildError,
+    compile_library,
+    library_name,
+    load_library,
+)
 from .ground import GroundContact, ViscousGround
 
 SOURCE = Path(__file__).with_name("kernel.c")
-LIBRARY = "libsnake_kernel" + (".dll" if os.name == "nt" else ".dylib" if sys.platform == "darwin" else ".so")
-#: build-time kernel choices: "auto" (C if a compiler is found), "c" (required), "numpy"
-KERNEL_CHOICES = ("auto", "c", "numpy")
-#: values of the plant's read-only variable ``kernel``
-KERNEL_CODES = {"numpy": 0, "c": 1}
+LIBRARY = library_name("snake_kernel")
+KernelBuildError = NativeBuildError      # the kernel could not be compiled; the message says why
 #: order of the output offsets kernel.c takes
 OUTPUT_ORDER = ("theta", "theta_dot", "phi", "phi_dot", "xi", "w_x", "w_y", "w_x_dot", "w_y_dot",
                 "v", "x", "y", "power", "contact_force_x", "contact_force_y", "contact_count")
@@ -38,47 +38,12 @@ _DOUBLE_P = ctypes.POINTER(ctypes.c_double)
 _INT_P = ctypes.POINTER(ctypes.c_int)
 
 
-class KernelBuildError(RuntimeError):
-    """The C kernel could not be compiled; the message says why."""
-
-
 def compile_kernel(dest_folder, cc: str | None = None) -> Path:
-    """Compile kernel.c into ``dest_folder``/LIBRARY with the system C compiler (``cc``, else
-    $CC, else ``cc``). IEEE arithmetic is kept (-O3 without -ffast-math: no reassociation, no
-    FMA contraction on the default x86-64 target; no -march=native, whose code would not run on
-    another CPU), so the results match numpy's to round-off."""
-    compiler = shutil.which(cc or os.environ.get("CC") or "cc")
-    if compiler is None:
-        raise KernelBuildError(f"no C compiler found (tried {cc or os.environ.get('CC') or 'cc'!r})")
-    dest = Path(dest_folder) / LIBRARY
-    cmd = [compiler, "-O3", "-shared", "-fPIC", "-std=c99", "-o", str(dest), str(SOURCE), "-lm"]
-    try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
-    except (OSError, subprocess.TimeoutExpired) as exc:
-        raise KernelBuildError(f"{' '.join(cmd)} failed: {exc}") from None
-    if proc.returncode != 0:
-        raise KernelBuildError(f"{' '.join(cmd)} failed ({proc.returncode}): {proc.stderr.strip()[-400:]}")
-    return dest
+    """kernel.c compiled into ``dest_folder``/LIBRARY (see fmu_runtime.compile_library)."""
+    return compile_library(SOURCE, Path(dest_folder) / LIBRARY, cc)
 
 
-def load_kernel(folder=None, why_not_built=None):
-    """(library, None) if LIBRARY in ``folder`` (default: beside this module) loads, else
-    (None, the reason); ``why_not_built``: the build's reason for not compiling it."""
-    path = Path(folder or Path(__file__).parent) / LIBRARY
-    if not path.exists():
-        return None, f"{LIBRARY} is not in the FMU: " + (
-            why_not_built or "built without a C compiler, or with kernel=numpy")
-    try:
-        return _open_library(str(path)), None
-    except OSError as exc:
-        return None, f"{LIBRARY} does not load on this host: {exc}"
-
-
-@functools.lru_cache(maxsize=16)
-def _open_library(path: str):
-    """The kernel at ``path`` with its function signatures, loaded once per process (an FMU
-    builds its model again at every initialisation)."""
-    lib = ctypes.CDLL(path)
+def _declare(lib):
     lib.snake_step.argtypes = [_DOUBLE_P, _DOUBLE_P, _DOUBLE_P, ctypes.c_double, ctypes.c_int,
                                _DOUBLE_P, _DOUBLE_P]
     lib.snake_step.restype = ctypes.c_int
@@ -91,7 +56,12 @@ def _open_library(path: str):
     lib.snake_advance.restype = ctypes.c_int
     lib.snake_work_size.argtypes = [ctypes.c_int]
     lib.snake_work_size.restype = ctypes.c_int
-    return lib
+
+
+def load_kernel(folder=None, why_not_built=None):
+    """(library, None) if LIBRARY in ``folder`` (default: beside this module) loads, else
+    (None, the reason); ``why_not_built``: the build's reason for not compiling it."""
+    return load_library(Path(folder or Path(__file__).parent) / LIBRARY, _declare, why_not_built)
 
 
 def uncovered(model) -> str | None:

@@ -18,14 +18,16 @@ import numpy as np
 import pytest
 from fmpy import simulate_fmu
 
+from controller_fmu.snake_controller.kernel import SOURCE as CONTROLLER_SOURCE
 from fmu_framework.build import build_fmu
-from fmu_framework.runtime import layout
+from fmu_framework.runtime import compile_library, layout
 from plant_fmu.snake_plant import kernel
 from plant_fmu.snake_plant.ground import GroundSettings, Patch
 from plant_fmu.snake_plant.model import OutputMap, SnakeModel, SnakeParameters
 from plant_fmu.snake_plant.variables import TABLE, sizes
 from plant_fmu.spec import SPEC
 from ssp.wiring import DEFAULT_EXPERIMENT
+from tests.helpers import compiled_kernel
 
 TOL = 1e-12
 GROUNDS = ("paper", "viscous+coulomb", "coulomb+patches", "pegs", "everything")
@@ -33,11 +35,7 @@ GROUNDS = ("paper", "viscous+coulomb", "coulomb+patches", "pegs", "everything")
 
 @pytest.fixture(scope="module")
 def lib(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("kernel")
-    kernel.compile_kernel(folder)
-    loaded, reason = kernel.load_kernel(folder)
-    assert loaded is not None, reason
-    return loaded
+    return compiled_kernel(tmp_path_factory, kernel)
 
 
 def random_case(rng, n, ground):
@@ -147,6 +145,11 @@ def test_missing_library_falls_back_to_numpy_with_the_reason(tmp_path):
     (tmp_path / kernel.LIBRARY).write_bytes(b"not a shared library")
     assert "does not load" in kernel.select_plant(model, OutputMap(model, out_layout), out_layout,
                                                   u, folder=tmp_path)[3]
+    other = tmp_path / "other"                      # a library, but without the plant's functions
+    other.mkdir()
+    compile_library(CONTROLLER_SOURCE, other / kernel.LIBRARY)
+    reason = kernel.select_plant(model, OutputMap(model, out_layout), out_layout, u, folder=other)[3]
+    assert "does not load" in reason and "snake_" in reason
 
 
 def test_build_without_a_compiler_ships_the_numpy_model(tmp_path, monkeypatch):

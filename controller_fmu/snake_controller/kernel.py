@@ -1,0 +1,185 @@
+"""The compiled controller step: ``kernel.c`` (the equations of controller.py, pid.py, gait.py
+and heading.py's PIDHeading in C) through ctypes, with the numpy controller as the reference
+and the fallback, as the plant's kernel.
+
+* :func:`compile_kernel` builds the shared library with the system C compiler (the FMU build
+  calls it); :func:`load_kernel` loads it, or says why it cannot;
+* :class:`CompiledController` and :class:`NumpyController` offer the FMU the same calls
+  (``evaluate``, ``advance``, ``settings_changed``, ``reset``, ``get_state``, ``set_state``),
+  writing the outputs straight into the FMU's output array; their states have one format;
+* :func:`select_controller` returns the one the FMU uses, with the reason when it is numpy.
+"""
+from __future__ import annotations
+
+import ctypes
+from dataclasses import fields
+from pathlib import Path
+
+import numpy as np
+
+from .controller import ControllerSettings, HierarchicalController
+from .fmu_runtime import NativeBuildError, compile_library, library_name, load_library  # noqa: F401
+from .heading import PIDHeading
+
+SOURCE = Path(__file__).with_name("kernel.c")
+LIBRARY = library_name("snake_controller")
+#: ControllerSettings' fields, in the order of kernel.c's settings array
+SETTINGS = tuple(f.name for f in fields(ControllerSettings))
+#: state array of kernel.c: phase, speed PID, heading PID (5 each), then the inner integrals
+PHASE, SPEED, HEADING, INNER = 0, slice(1, 6), slice(6, 11), 11
+OUTPUTS = ("u", "phi_ref", "omega", "gamma")
+
+_DOUBLE_P = ctypes.POINTER(ctypes.c_double)
+_INT_P = ctypes.POINTER(ctypes.c_int)
+
+
+def compile_kernel(dest_folder, cc: str | None = None) -> Path:
+    """kernel.c compiled into ``dest_folder``/LIBRARY (see fmu_runtime.compile_library)."""
+    return compile_library(SOURCE, Path(dest_folder) / LIBRARY, cc)
+
+
+def _declare(lib):
+    lib.controller_evaluate.argtypes = [_DOUBLE_P, _DOUBLE_P, ctypes.c_int, _DOUBLE_P, _DOUBLE_P,
+                                        ctypes.c_double, ctypes.c_double, _INT_P, _DOUBLE_P,
+                                        _DOUBLE_P]
+    lib.controller_evaluate.restype = None
+    lib.controller_advance.argtypes = [_DOUBLE_P, _DOUBLE_P, ctypes.c_int, _DOUBLE_P,
+                                       ctypes.c_double]
+    lib.controller_advance.restype = None
+    lib.controller_settings_size.restype = ctypes.c_int
+
+
+def load_kernel(folder=None, why_not_built=None):
+    """(library, None) if LIBRARY in ``folder`` (default: beside this module) loads and matches
+    ControllerSettings, else (None, the reason)."""
+    lib, reason = load_library(Path(folder or Path(__file__).parent) / LIBRARY, _declare,
+                               why_not_built)
+    if lib is not None and lib.controller_settings_size() != len(SETTINGS):
+        return None, (f"{LIBRARY} takes {lib.controller_settings_size()} settings, "
+                      f"ControllerSettings has {len(SETTINGS)}")
+    return lib, reason
+
+
+def _ptr(a):
+    return a.ctypes.data_as(_DOUBLE_P)
+
+
+def pid_state(memory: np.ndarray) -> dict:
+    """PID.get_state of a scalar PID from kernel.c's five numbers."""
+    integral, derivative, previous, has_previous, last_h = (float(x) for x in memory)
+    return {"integral": integral, "derivative": derivative,
+            "previous_error": previous if has_previous else None,
+            "last_h": last_h if has_previous else None}
+
+
+def pid_memory(state: dict) -> list:
+    """kernel.c's five numbers of a scalar PID from PID.get_state."""
+    previous = state["previous_error"]
+    return [float(state["integral"]), float(state["derivative"]),
+            0.0 if previous is None else float(previous), 0.0 if previous is None else 1.0,
+            0.0 if state["last_h"] is None else float(state["last_h"])]
+
+
+class CompiledController:
+    """The hierarchical controller of one FMU computed by kernel.c: ``evaluate`` writes u,
+    phi_ref, omega and gamma into ``outputs`` from the inputs ``phi``, ``phi_dot`` (arrays read
+    in place) and xi, v; ``advance(h)`` moves the state over the step from that evaluation."""
+
+    name = "c"
+
+    def __init__(self, lib, n_joints, settings: ControllerSettings, layout: dict,
+                 outputs: np.ndarray, phi: np.ndarray, phi_dot: np.ndarray):
+        self._lib, self.k, self.settings = lib, n_joints, settings
+        self._settings = np.zeros(len(SETTINGS))
+        self._state = np.zeros(INNER + n_joints)
+        self._memo = np.zeros(2 * n_joints + 3)
+        self._keep = (outputs, phi, phi_dot)           # the arrays behind the pointers
+        self._s, self._q, self._m = _ptr(self._settings), _ptr(self._state), _ptr(self._memo)
+        self._y, self._phi, self._phi_dot = _ptr(outputs), _ptr(phi), _ptr(phi_dot)
+        self._at = (ctypes.c_int * 4)(*(layout[name].start for name in OUTPUTS))
+        self.settings_changed()
+
+    def settings_changed(self):
+        """Read ControllerSettings again (after a parameter or a set-point changed)."""
+        self._settings[:] = [float(getattr(self.settings, name)) for name in SETTINGS]
+
+    def evaluate(self, xi, v):
+        self._lib.controller_evaluate(self._s, self._q, self.k, self._phi, self._phi_dot, xi, v,
+                                      self._at, self._y, self._m)
+
+    def advance(self, h):
+        self._lib.controller_advance(self._s, self._q, self.k, self._m, h)
+
+    def reset(self):
+        self._state[:] = 0.0
+
+    def get_state(self) -> dict:
+        """HierarchicalController.get_state's format."""
+        q = self._state
+        return {"phase": float(q[PHASE]),
+                "inner": {"integral": q[INNER:].tolist(), "derivative": [0.0] * self.k,
+                          "previous_error": None, "last_h": None},
+                "speed": pid_state(q[SPEED]), "heading": pid_state(q[HEADING])}
+
+    def set_state(self, state: dict):
+        q = self._state
+        q[PHASE] = float(state["phase"])
+        q[INNER:] = np.asarray(state["inner"]["integral"], dtype=float)
+        q[SPEED] = pid_memory(state["speed"])
+        q[HEADING] = pid_memory(state["heading"])
+
+
+class NumpyController:
+    """The same calls as :class:`CompiledController`, computed by HierarchicalController."""
+
+    name = "numpy"
+
+    def __init__(self, controller: HierarchicalController, layout: dict, outputs: np.ndarray,
+                 phi: np.ndarray, phi_dot: np.ndarray):
+        self.controller = controller
+        self._outputs, self._phi, self._phi_dot = outputs, phi, phi_dot
+        self._where = [layout[name] for name in OUTPUTS]
+        self._evaluated = None
+
+    def settings_changed(self):
+        """HierarchicalController reads its settings at every evaluation."""
+
+    def evaluate(self, xi, v):
+        self._evaluated = self.controller.evaluate(self._phi, self._phi_dot, xi, v)
+        for where, value in zip(self._where, self._evaluated[:4]):
+            self._outputs[where] = value
+
+    def advance(self, h):
+        self.controller.advance(None, None, None, None, h, self._evaluated)
+
+    def reset(self):
+        self.controller.reset()
+        self._evaluated = None
+
+    def get_state(self) -> dict:
+        return self.controller.get_state()
+
+    def set_state(self, state: dict):
+        self.controller.set_state(state)
+
+
+def uncovered(controller: HierarchicalController) -> str | None:
+    """What of ``controller`` kernel.c does not compute (None: it covers it all)."""
+    if type(controller.heading) is not PIDHeading:
+        return f"heading law {type(controller.heading).__name__} has no C version"
+    return None
+
+
+def select_controller(controller: HierarchicalController, layout, outputs, phi, phi_dot,
+                      folder=None, why_not_built=None):
+    """(the controller step the FMU uses, None) — kernel.c's where LIBRARY loads and covers
+    ``controller`` — else (the numpy one, the reason)."""
+    reason = uncovered(controller)
+    lib = None
+    if reason is None:
+        lib, reason = load_kernel(folder, why_not_built)
+    if lib is None:
+        return NumpyController(controller, layout, outputs, phi, phi_dot), reason
+    return CompiledController(lib, controller.n_joints, controller.settings, layout, outputs,
+                              phi, phi_dot), None
+

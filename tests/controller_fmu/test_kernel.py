@@ -1,0 +1,136 @@
+"""The compiled controller step (controller_fmu/snake_controller/kernel.c) against the numpy
+controller it mirrors.
+
+kernel.c evaluates the expressions of controller.py, pid.py, gait.py and heading.py in the
+same order, with the C library's sin and cos (which numpy's float64 sin and cos call on this
+platform): its outputs and states equal the numpy controller's bit for bit here. The bound
+1e-12 relative is issue #14's, so that a numpy with its own sin stays within it.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import fmpy
+import numpy as np
+import pytest
+
+from controller_fmu.snake_controller import kernel
+from controller_fmu.snake_controller.controller import ControllerSettings, HierarchicalController
+from controller_fmu.snake_controller.heading import PIDHeading
+from controller_fmu.snake_controller.variables import TABLE, sizes
+from fmu_framework.runtime import KERNEL_CODES, layout
+from tests.helpers import compiled_kernel
+
+TOL = 1e-12
+
+
+@pytest.fixture(scope="module")
+def lib(tmp_path_factory):
+    return compiled_kernel(tmp_path_factory, kernel)
+
+
+def random_settings(rng, outer_loop) -> ControllerSettings:
+    gains = {name: float(rng.uniform(0, 40)) for name in ControllerSettings.names()
+             if name[:2] in ("Kp", "Ki", "Kd")}
+    return ControllerSettings(alpha=rng.uniform(0, 1), beta=rng.uniform(0, 2), omega0=rng.uniform(0, 5),
+                              gamma0=rng.uniform(-0.3, 0.3), v_ref=rng.uniform(0, 2),
+                              xi_ref=rng.uniform(-4, 4), T_f=float(rng.choice([0.0, 0.01, 0.3])),
+                              outer_loop=outer_loop, **gains)
+
+
+def pair(lib, k, settings):
+    """(numpy step, compiled step, their output arrays, the shared input arrays)."""
+    out_layout = layout(TABLE, sizes(k), "output")
+    size = max(s.stop for s in out_layout.values())
+    phi, phi_dot = np.zeros(k), np.zeros(k)
+    y_numpy, y_kernel = np.zeros(size), np.zeros(size)
+    numpy_step = kernel.NumpyController(HierarchicalController(k, settings), out_layout, y_numpy,
+                                        phi, phi_dot)
+    compiled = kernel.CompiledController(lib, k, dataclasses.replace(settings), out_layout,
+                                         y_kernel, phi, phi_dot)
+    return numpy_step, compiled, y_numpy, y_kernel, phi, phi_dot
+
+
+def flat(state) -> np.ndarray:
+    """Every number of a controller state (None as NaN), in a fixed order."""
+    values = [state["phase"], *state["inner"]["integral"]]
+    for loop in ("speed", "heading"):
+        values += [np.nan if state[loop][key] is None else state[loop][key]
+                   for key in ("integral", "derivative", "previous_error", "last_h")]
+    return np.array(values, dtype=float)
+
+
+def assert_close(a, b):
+    scale = max(np.nanmax(np.abs(b)), 1e-300)
+    assert np.array_equal(np.isnan(a), np.isnan(b))
+    assert np.nanmax(np.abs(a - b)) <= TOL * scale
+
+
+@pytest.mark.parametrize("k", [1, 5, 47])
+@pytest.mark.parametrize("outer_loop", [True, False])
+def test_kernel_equals_numpy_controller_over_random_samples(lib, k, outer_loop):
+    """40 samples of random inputs (headings over several turns, so the wrap is exercised) and
+    steps: the outputs at each sample and the state after each step."""
+    rng = np.random.default_rng(10 * k + outer_loop)
+    settings = random_settings(rng, outer_loop)
+    numpy_step, compiled, y_numpy, y_kernel, phi, phi_dot = pair(lib, k, settings)
+    for _ in range(40):
+        phi[:] = rng.uniform(-1, 1, k)
+        phi_dot[:] = rng.uniform(-3, 3, k)
+        xi, v, h = rng.uniform(-20, 20), rng.uniform(-1, 2), rng.uniform(1e-3, 0.05)
+        for step in (numpy_step, compiled):
+            step.evaluate(xi, v)
+        assert_close(y_kernel, y_numpy)
+        for step in (numpy_step, compiled):
+            step.advance(h)
+        assert_close(flat(compiled.get_state()), flat(numpy_step.get_state()))
+
+
+def test_states_carry_over_between_the_two(lib):
+    """A state taken from one continues in the other as in itself (one state format)."""
+    rng = np.random.default_rng(3)
+    numpy_step, compiled, y_numpy, y_kernel, phi, phi_dot = pair(lib, 5, random_settings(rng, True))
+    for step in (numpy_step, compiled):
+        for _ in range(3):
+            step.evaluate(0.4, 0.7)
+            step.advance(0.01)
+    numpy_step.set_state(compiled.get_state())
+    compiled.set_state(numpy_step.get_state())
+    for step in (numpy_step, compiled):
+        step.evaluate(0.5, 0.6)
+    assert_close(y_kernel, y_numpy)
+    compiled.reset()
+    assert not flat(compiled.get_state())[~np.isnan(flat(compiled.get_state()))].any()
+
+
+def test_without_the_library_or_with_another_heading_law_the_numpy_controller_runs(tmp_path, lib):
+    out_layout = layout(TABLE, sizes(3), "output")
+    y = np.zeros(max(s.stop for s in out_layout.values()))
+
+    class OtherHeading(PIDHeading):
+        name = "other"
+    for controller, folder, expected in (
+            (HierarchicalController(3), tmp_path, kernel.LIBRARY + " is not in the FMU"),
+            (HierarchicalController(3, heading_law=OtherHeading), None, "OtherHeading has no C version")):
+        step, reason = kernel.select_controller(controller, out_layout, y, np.zeros(3), np.zeros(3),
+                                                folder=folder)
+        assert step.name == "numpy" and expected in reason
+
+
+def test_the_fmu_says_which_step_it_runs(built, numpy_built):
+    """The read-only ``kernel`` and the log: 1 and "compiled C kernel" in the default build, 0 and
+    "numpy model (... built with kernel=numpy)" where the numpy controller was forced; same u."""
+    runs = []
+    for fmu, code, said in ((built["controller"], KERNEL_CODES["c"], "controller step: compiled C kernel"),
+                            (numpy_built["controller"], KERNEL_CODES["numpy"],
+                             "controller step: numpy model (libsnake_controller.so is not in the "
+                             "FMU: built with kernel=numpy)")):
+        logs = []
+        r = fmpy.simulate_fmu(str(fmu), stop_time=0.5, output=["kernel", "u[1]", "omega"],
+                              start_values={"v": 0.3, "phi[2]": 0.1}, debug_logging=True,
+                              logger=lambda *a, logs=logs: logs.append(a[-1].decode()))
+        assert r["kernel"][-1] == code
+        assert any(said in m for m in logs), logs
+        runs.append(r)
+    for name in ("u[1]", "omega"):
+        assert_close(runs[0][name], runs[1][name])
