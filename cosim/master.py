@@ -356,7 +356,7 @@ def check_output_path(output):
 
 
 def _check_finite(plan, row, t):
-    if not np.all(np.isfinite(row)):
+    if not np.isfinite(row).all():
         bad = [plan.columns[j - 1] for j in np.flatnonzero(~np.isfinite(row)) if j > 0]
         raise SimulationError(f"non-finite output(s) at t={t:.6g}: {', '.join(bad[:5])}",
                               bad[0].split(".")[0], t)
@@ -410,8 +410,10 @@ class LoadedSystem:
             fmus = [instances[c] for c in order]
             spent = {inst.name: 0.0 for inst in fmus} | {"exchange": 0.0}
             deadline = None if time_limit is None else time.perf_counter() + time_limit
+            t0 = time.perf_counter()
             with interruptible() as stop:
                 step_loop(plan, fmus, run.times, data, spent, initial, stop, deadline)
+            spent["loop"] = time.perf_counter() - t0
         except BaseException:
             self.close()
             raise
@@ -480,7 +482,8 @@ def simulate(ssp_path, parameter_set: str | None = None, start_values: dict | No
     ``start_values``: {"component.variable": value} applied after it; ``step_size``,
     ``start_time``, ``stop_time`` override the SSD's. ``algorithm``: "gauss-seidel" (default,
     see the module docstring) or "jacobi". ``timings``: a dict filled with the wall seconds
-    spent in each component's doStep and in the exchanges (``exchange``), and ``steps``.
+    spent in each component's doStep, in the exchanges (``exchange``) and in the whole step
+    loop (``loop``: those and the master's checks per step), and ``steps``.
     ``output``: also write CSV (atomically) with a ``.meta.json`` side-car holding units and
     the run settings. ``reuse``: keep the loaded FMUs for the next call on the same archive
     (:class:`LoadedSystem`: same results, less set-up; :func:`release_loaded` frees them);

@@ -84,9 +84,10 @@ def summarise_master(walls, splits) -> dict:
     per_step = {key: _stats([1e6 * s[key] / steps for s in splits])
                 for key in ("plant", "controller", "exchange")}
     per_step["total"] = _stats([1e6 * w / steps for w in walls])
-    rest = [1e6 * w / steps - 1e6 * (s["plant"] + s["controller"] + s["exchange"]) / steps
-            for w, s in zip(walls, splits)]
-    per_step["setup_and_teardown"] = _stats(rest)
+    per_step["checks"] = _stats([1e6 * (s["loop"] - s["plant"] - s["controller"] - s["exchange"])
+                                 / steps for s in splits])
+    per_step["setup_and_teardown"] = _stats([1e6 * (w - s["loop"]) / steps
+                                             for w, s in zip(walls, splits)])
     return {"wall_s": _stats(walls), "rtf": _stats([wiring.STOP_TIME / w for w in walls]),
             "steps": steps, "per_step_us": per_step, "walls": walls, "splits": splits}
 
@@ -406,7 +407,7 @@ def sweep_throughput(ssp, n_variants=12, workers=(1, 2)):
 def sweep_overhead(ssp, n_variants=8):
     """Per-variant overhead outside stepping in one worker: a sweep variant's wall time
     (studies.sweep.run_variant: set-up, run, metrics) against the stepping time of the same
-    run (the master's doSteps and exchanges)."""
+    run (the master's step loop: doSteps, exchanges and its checks at each step)."""
     from cosim.master import simulate
     from cosim.system import cached_system
 
@@ -421,7 +422,7 @@ def sweep_overhead(ssp, n_variants=8):
         walls.append(time.perf_counter() - t0)
         timings = {}
         simulate(ssp, "closed_loop", start_values={"controller.v_ref": 0.6 + 0.03 * k}, timings=timings)
-        stepping.append(sum(v for key, v in timings.items() if key != "steps"))
+        stepping.append(timings["loop"])
     wall, step = statistics.median(walls), statistics.median(stepping)
     return {"variant_wall_s": _stats(walls), "stepping_s": _stats(stepping),
             "overhead": wall / step - 1.0}
@@ -533,6 +534,7 @@ def format_report(r) -> str:
     ]
     for key, label in (("plant", "plant doStep"), ("controller", "controller doStep"),
                        ("exchange", "exchanges (get/set, controller feedthrough, master)"),
+                       ("checks", "master's checks (finite values, signals, deadline)"),
                        ("setup_and_teardown", "set-up and teardown, per step"),
                        ("total", "total")):
         lines.append(f"| {label} | " + " | ".join(st(b[n]["per_step_us"][key]) for n in names) + " |")
