@@ -390,14 +390,14 @@ def scaling(links=(6, 12, 24, 48), repeats=3):
     return rows
 
 
-def sweep_throughput(ssp, n_variants=12, workers=(1, 2)):
+def sweep_throughput(ssp, n_variants=40, workers=(1, 2)):
     """Variants per minute of the 20 s closed loop (distinct v_ref, so nothing is resumed),
     through studies.sweep with local worker processes (pool start-up included)."""
     from .sweep import run_sweep
     rates = {}
     for w in workers:
         with tempfile.TemporaryDirectory() as tmp:
-            variants = [{"v_ref": 0.6 + 0.05 * k + 0.001 * w} for k in range(n_variants)]
+            variants = [{"v_ref": 0.6 + 0.01 * k + 0.001 * w} for k in range(n_variants)]
             t0 = time.perf_counter()
             run_sweep(ssp, variants, tmp, workers=w, progress=False)
             rates[w] = n_variants / (time.perf_counter() - t0) * 60.0
@@ -598,7 +598,7 @@ def format_ground(g) -> list[str]:
     """The ground features' cost table (and the default against the model before them)."""
     def st(x):
         return f"{x['median']:.1f} ({x['min']:.1f}–{x['max']:.1f})"
-    lines = ["| plant ground | rhs, numpy [µs] | one RK4 step, numpy [µs] | one RK4 step, kernel [µs] "
+    lines = ["| plant ground | rhs, numpy [µs] | one RK4 step, numpy [µs] | one RK4 step, kernel (one call) [µs] "
              "| sub-steps per 10 ms | plant per 10 ms step, numpy / kernel [µs] |",
              "|---|---|---|---|---|---|"]
     for name, row in g["features"].items():

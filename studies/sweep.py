@@ -301,9 +301,18 @@ def _base_values(path, base_set) -> dict:
             for name, _typ, value in info.parameter_sets.get(base_set, [])}
 
 
-def _task(ssp, base_set, values, time_limit=VARIANT_TIME_LIMIT):
-    """Worker entry point (module level, so it pickles for processes and Dask)."""
-    return run_variant(ssp, base_set, values, time_limit)
+def _task(ssp, base_set, values, time_limit=VARIANT_TIME_LIMIT, csv_path=None):
+    """Worker entry point (module level, so it pickles for processes and Dask): (record,
+    result). With ``csv_path`` (the sweep's own process pool, on the same disk) the worker
+    writes the result's CSV there itself, atomically, and returns None for it: the CSVs are
+    written in parallel, not one after the other by the sweep process, and nothing large is
+    sent back."""
+    record, result = run_variant(ssp, base_set, values, time_limit)
+    if csv_path is not None and record["status"] != "interrupted":
+        if result is not None and len(result):
+            write_csv(result, csv_path)
+        result = None
+    return record, result
 
 
 def _worker_init():
@@ -404,14 +413,16 @@ def run_sweep(ssp, variants, out_dir, base_set="closed_loop", workers=None, exec
     if todo and (client is not None or scheduler is not None):
         _run_dask(payload, base_set, todo, finish, client, scheduler, time_limit)
     elif todo:
-        _run_local(payload, base_set, todo, finish, executor, workers, time_limit)
+        _run_local(payload, base_set, todo, finish, executor, workers, time_limit,
+                   csv_for=lambda vid: str(vdir / f"{vid}.csv"))
     rows = [records[vid] for vid in ids]
     write_summary(rows, out / "summary.csv")
     return rows
 
 
-def _run_local(payload, base_set, todo, finish, executor, workers, time_limit):
-    """``executor`` as given, or a spawned process pool of ``workers`` (default: cores)."""
+def _run_local(payload, base_set, todo, finish, executor, workers, time_limit, csv_for):
+    """``executor`` as given, or a spawned process pool of ``workers`` (default: cores), whose
+    workers write each variant's CSV at ``csv_for(id)`` themselves."""
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
     own = executor is None
@@ -422,7 +433,8 @@ def _run_local(payload, base_set, todo, finish, executor, workers, time_limit):
     done = 0
     try:
         with _signals_stop():
-            futures = {executor.submit(_task, payload, base_set, values, time_limit): vid
+            futures = {executor.submit(_task, payload, base_set, values, time_limit,
+                                       csv_for(vid) if own else None): vid
                        for vid, values in todo}
             for fut in as_completed(futures):
                 finish(futures[fut], *fut.result())
