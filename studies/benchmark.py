@@ -98,20 +98,31 @@ def merged(runs: list) -> dict:
                             [s for r in runs for s in r["splits"]])
 
 
-def fmpy_cli_run(ssp, repeats=3, warmup=1):
-    """The whole ``fmpy simulate SSP`` command (the container FMU at the archive's root), and
-    its start-up: the same command for one step."""
+def fmpy_cli_run(ssp, repeats=7, warmup=1):
+    """The whole ``fmpy simulate SSP`` command (the container FMU at the archive's root), its
+    start-up (the same command for one step) and the same command with ``--output-file`` (fmpy
+    then writes its CSV). The three run in turns, so that a slow spell of the machine hits all;
+    the time without start-up is the median of the pairs' differences, and so is the CSV's."""
     fmpy_exe = str(Path(sys.executable).with_name("fmpy"))
+    times = {"whole": [], "one": [], "csv": []}
     with tempfile.TemporaryDirectory() as tmp:
-        out = os.path.join(tmp, "out.csv")
-        cmd = [fmpy_exe, "simulate", str(ssp), "--output-file", out]
-        walls = _repeat(lambda: subprocess.run(cmd, check=True, capture_output=True), repeats, warmup)
-        one = cmd + ["--stop-time", repr(wiring.STEP_SIZE)]
-        starts = _repeat(lambda: subprocess.run(one, check=True, capture_output=True), repeats, 0)
-    wall, start = statistics.median(walls), statistics.median(starts)
+        whole = [fmpy_exe, "simulate", str(ssp)]
+        commands = {"whole": whole, "one": whole + ["--stop-time", repr(wiring.STEP_SIZE)],
+                    "csv": whole + ["--output-file", os.path.join(tmp, "out.csv")]}
+        for _ in range(warmup):
+            subprocess.run(whole, check=True, capture_output=True)
+        for _ in range(repeats):
+            for key, cmd in commands.items():
+                t0 = time.perf_counter()
+                subprocess.run(cmd, check=True, capture_output=True)
+                times[key].append(time.perf_counter() - t0)
+    walls, starts = times["whole"], times["one"]
+    without = statistics.median(w - s for w, s in zip(walls, starts))
     return {"wall_s": _stats(walls), "rtf": _stats([wiring.STOP_TIME / w for w in walls]),
-            "startup_s": _stats(starts), "startup_share": start / wall,
-            "rtf_without_startup": wiring.STOP_TIME / max(wall - start, 1e-9)}
+            "startup_s": _stats(starts),
+            "startup_share": statistics.median(starts) / statistics.median(walls),
+            "rtf_without_startup": wiring.STOP_TIME / max(without, 1e-9),
+            "csv_s": statistics.median(c - w for c, w in zip(times["csv"], walls))}
 
 
 def model_costs(n_links=6, repeats=5):
@@ -479,7 +490,7 @@ def run_all(ssp, quick=False):
         result["components"] = {name: {comp: _stats([x for r in parts[name] for x in r[comp]["samples"]])
                                        for comp in parts[name][0]} for name in builds}
     result["setup"] = setup_times(ssp)
-    result["fmpy_simulate"] = fmpy_cli_run(ssp, repeats=2 if quick else 3)
+    result["fmpy_simulate"] = fmpy_cli_run(ssp, repeats=3 if quick else 7)
     result["model"] = model_costs()
     result["accuracy"] = accuracy(ssp)
     result["peak_rss_mb"] = peak_rss_mb(ssp)
@@ -568,6 +579,7 @@ def format_report(r) -> str:
         f"| … without start-up, real-time factor / in-process numpy model | "
         f"{fm['rtf_without_startup']:.0f}, {d['fmpy_over_numpy']:.2f} | ≥ {TARGETS['fmpy_over_numpy']:g}: "
         f"{ok(d['fmpy_over_numpy'] >= TARGETS['fmpy_over_numpy'])} |",
+        f"| … with `--output-file`: fmpy's CSV writer adds [s] | {fm['csv_s']:.2f} | |",
         f"| one RK4 step of the plant: numpy / kernel (10 per call) [µs] | {r['model']['rk4_step_us']['median']:.1f} / "
         f"{r['scaling'][6]['kernel']['rk4_step_us']['median']:.2f} | |" if r["scaling"][6]["kernel"] else
         "| kernel | not built (no C compiler) | |",
