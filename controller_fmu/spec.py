@@ -2,10 +2,9 @@
 from pathlib import Path
 
 from controller_fmu.snake_controller import variables
-from controller_fmu.snake_controller.kernel import NativeBuildError, compile_kernel
+from controller_fmu.snake_controller.kernel import compile_kernel
 from fmu_framework.build import FmuSpec
-from fmu_framework.options import optional_build
-from fmu_framework.runtime import KERNEL_CHOICES
+from fmu_framework.options import kernel_build
 
 HERE = Path(__file__).resolve().parent
 
@@ -17,13 +16,8 @@ def check_links(n_links) -> int:
     return n_links
 
 
-def build_kernel(package_copy, kernel="auto", **_) -> dict:
-    """The controller's compiled step, with the plant's choice (``kernel``: "auto", "c" or
-    "numpy"; see plant_fmu.spec.build_kernel)."""
-    library, reason = optional_build("kernel", kernel, KERNEL_CHOICES,
-                                     lambda: compile_kernel(package_copy), NativeBuildError,
-                                     "SnakeController.fmu runs the numpy controller")
-    return {"kernel": "numpy" if library is None else "c", "reason": reason}
+#: the controller's compiled step (kernel.c), with the plant's build option ``kernel``
+build_kernel = kernel_build(compile_kernel, "SnakeController.fmu runs the numpy controller")
 
 
 SPEC = FmuSpec(identifier="SnakeController", script=HERE / "SnakeController.py",

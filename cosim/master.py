@@ -41,6 +41,8 @@ from pathlib import Path
 
 import numpy as np
 
+from fmu_framework.runtime import block_indices
+
 from .instance import FmuInstance, SimulationError, claim_logger_proxy
 from .results import connector_units, structured, write_csv
 from .system import SystemInfo, archive_key, cached_system
@@ -195,10 +197,7 @@ def initialise(run: Run, instances: dict, order: list):
 def _columns(cols):
     """Row positions of a block: a slice where they run consecutively (a copy into a view, not a
     scatter), else an index array."""
-    cols = np.array(cols, dtype=np.intp)
-    if cols.size and np.all(np.diff(cols) == 1):
-        return slice(int(cols[0]), int(cols[-1]) + 1)
-    return cols
+    return block_indices(cols, 0, max(cols) + 1)
 
 
 def _block(inst, names, cols):

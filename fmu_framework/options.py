@@ -5,6 +5,8 @@ from __future__ import annotations
 import warnings
 from collections.abc import Callable
 
+from .runtime import KERNEL_CHOICES, NativeBuildError
+
 
 def optional_build(option: str, value: str, choices: tuple, build: Callable, error: type,
                    fallback: str):
@@ -23,3 +25,17 @@ def optional_build(option: str, value: str, choices: tuple, build: Callable, err
             raise
         warnings.warn(f"{exc}; {fallback}", stacklevel=4)
         return None, str(exc)
+
+
+def kernel_build(compile_kernel: Callable, fallback: str) -> Callable:
+    """The ``native`` hook of an FmuSpec whose FMU ships a C kernel: with the build option
+    ``kernel`` "auto" it runs ``compile_kernel(package_copy)`` where the system C compiler works
+    (else the FMU runs its numpy model, with a warning here saying ``fallback`` and a log message
+    in the FMU), "c" requires it, "numpy" ships the numpy model alone. Records {"kernel": "c" or
+    "numpy", "reason": why not c} in the build config."""
+    def native(package_copy, kernel="auto", **_) -> dict:
+        library, reason = optional_build("kernel", kernel, KERNEL_CHOICES,
+                                         lambda: compile_kernel(package_copy), NativeBuildError,
+                                         fallback)
+        return {"kernel": "numpy" if library is None else "c", "reason": reason}
+    return native

@@ -363,18 +363,15 @@ class TableSlave(Fmi2Slave):
     def set_real(self, vrs, values):
         if not self.invalid:
             idx = self._block(vrs, "input", self._input_vr0, self.inputs.size)
-            if idx is not None and self._set_inputs(idx, values, sum(values)):
+            total = sum(values)
+            if idx is not None and total - total == 0.0:   # all finite; else the per-variable
+                self._store_inputs(idx, values)            # path names the bad one
                 return
         super().set_real(vrs, values)
 
-    def _set_inputs(self, idx, values, total) -> bool:
-        """Store a block of inputs whose sum is ``total``: False if that is not finite (then
-        the per-variable path checks each value and names the bad one)."""
-        if total - total != 0.0:
-            return False
+    def _store_inputs(self, idx, values):
         self.inputs[idx] = values[0] if isinstance(idx, int) else values
         self.inputs_changed()
-        return True
 
     # The two calls of the FMUs' own wrapper (fmu_framework/native, patch 11); pythonfmu's
     # binary never calls them, and get_real/set_real stay the reference.
@@ -390,7 +387,8 @@ class TableSlave(Fmi2Slave):
         refs, v = np.frombuffer(vrs, dtype=np.uint32), np.frombuffer(values, dtype=np.float64)
         if not self.invalid:
             idx = self._block(refs, "input", self._input_vr0, self.inputs.size, key=vrs)
-            if idx is not None and self._set_inputs(idx, v, 0.0):
+            if idx is not None:
+                self._store_inputs(idx, v)
                 return
         self.set_real(refs.tolist(), v.tolist())
 
@@ -427,6 +425,15 @@ class TableSlave(Fmi2Slave):
 # fallback. Choices and the values of the FMUs' read-only ``kernel`` variables:
 KERNEL_CHOICES = ("auto", "c", "numpy")   # C where a compiler works / C required / numpy only
 KERNEL_CODES = {"numpy": 0, "c": 1}
+
+
+DOUBLE_P = ctypes.POINTER(ctypes.c_double)
+INT_P = ctypes.POINTER(ctypes.c_int)
+
+
+def double_pointer(a: np.ndarray):
+    """The ``double *`` of a C-contiguous float64 array, for a kernel's functions."""
+    return a.ctypes.data_as(DOUBLE_P)
 
 
 class NativeBuildError(RuntimeError):

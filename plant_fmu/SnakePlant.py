@@ -15,7 +15,7 @@ import numpy as np
 
 from snake_plant import fmu_runtime as rt
 from snake_plant.ground import FRICTION_LAWS, GroundSettings, Patch, lattice
-from snake_plant.kernel import KERNEL_CODES, select_plant
+from snake_plant.kernel import select_plant
 from snake_plant.model import ModelInputError, OutputMap, SnakeModel, SnakeParameters
 from snake_plant.variables import MODEL_PARAMETERS, TABLE
 
@@ -46,7 +46,7 @@ class SnakePlant(rt.TableSlave):
             self._model, self._output_map, self.output_layout, self._u,
             folder=os.path.join(self.resources, "snake_plant"),   # this FMU's, not the first
             why_not_built=self.build_config.get("native", {}).get("reason"))
-        self.calculated["kernel"][0] = KERNEL_CODES[name]
+        self.calculated["kernel"][0] = rt.KERNEL_CODES[name]
 
     def _ground_settings(self) -> GroundSettings:
         """The ground parameters of the table as the model's GroundSettings."""

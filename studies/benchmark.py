@@ -378,12 +378,13 @@ def kernel_model_costs(n_links, repeats=3, substeps=10):
 def kernel_library():
     """The plant's kernel compiled once for this process (None without a C compiler), for the
     in-process kernel costs; its folder goes at exit."""
+    from fmu_framework.runtime import NativeBuildError
     from plant_fmu.snake_plant import kernel
     folder = tempfile.mkdtemp(prefix="snake_bench_kernel_")
     atexit.register(shutil.rmtree, folder, ignore_errors=True)
     try:
         kernel.compile_kernel(folder)
-    except kernel.KernelBuildError:
+    except NativeBuildError:
         return None
     return kernel.load_kernel(folder)[0]
 

@@ -18,7 +18,9 @@ Output folder::
 Runs are isolated: a diverging or failing variant is recorded with its reason and the sweep goes
 on; an interrupted sweep resumes, skipping variants whose record is already written; every file
 is written atomically. Workers get the SSP as bytes, so a Dask cluster needs no shared file
-system; results come back to the caller, which writes the files.
+system; its results come back to the caller, which writes the files. The sweep's own local
+worker processes write their variants' CSVs themselves (in parallel); the caller writes the
+rest.
 """
 from __future__ import annotations
 

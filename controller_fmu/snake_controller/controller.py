@@ -104,6 +104,10 @@ class HierarchicalController:
         if the caller has it (the FMU does: it computed its outputs from it)."""
         if evaluated is None:
             evaluated = self.evaluate(phi, phi_dot, xi, v)
+        self.advance_from(evaluated, h)
+
+    def advance_from(self, evaluated, h):
+        """:meth:`advance` from the result of :meth:`evaluate` at the current state."""
         _, _, omega, _, (e, e_dot, e_v, memo) = evaluated
         self.inner.advance(e, h, e_dot)
         if self.settings.outer_loop:

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from .controller import ControllerSettings, HierarchicalController
-from .fmu_runtime import NativeBuildError, compile_library, library_name, load_library  # noqa: F401
+from .fmu_runtime import DOUBLE_P, INT_P, compile_library, double_pointer, library_name, load_library
 from .heading import PIDHeading
 
 SOURCE = Path(__file__).with_name("kernel.c")
@@ -29,21 +29,17 @@ SETTINGS = tuple(f.name for f in fields(ControllerSettings))
 PHASE, SPEED, HEADING, INNER = 0, slice(1, 6), slice(6, 11), 11
 OUTPUTS = ("u", "phi_ref", "omega", "gamma")
 
-_DOUBLE_P = ctypes.POINTER(ctypes.c_double)
-_INT_P = ctypes.POINTER(ctypes.c_int)
-
-
 def compile_kernel(dest_folder, cc: str | None = None) -> Path:
     """kernel.c compiled into ``dest_folder``/LIBRARY (see fmu_runtime.compile_library)."""
     return compile_library(SOURCE, Path(dest_folder) / LIBRARY, cc)
 
 
 def _declare(lib):
-    lib.controller_evaluate.argtypes = [_DOUBLE_P, _DOUBLE_P, ctypes.c_int, _DOUBLE_P, _DOUBLE_P,
-                                        ctypes.c_double, ctypes.c_double, _INT_P, _DOUBLE_P,
-                                        _DOUBLE_P]
+    lib.controller_evaluate.argtypes = [DOUBLE_P, DOUBLE_P, ctypes.c_int, DOUBLE_P, DOUBLE_P,
+                                        ctypes.c_double, ctypes.c_double, INT_P, DOUBLE_P,
+                                        DOUBLE_P]
     lib.controller_evaluate.restype = None
-    lib.controller_advance.argtypes = [_DOUBLE_P, _DOUBLE_P, ctypes.c_int, _DOUBLE_P,
+    lib.controller_advance.argtypes = [DOUBLE_P, DOUBLE_P, ctypes.c_int, DOUBLE_P,
                                        ctypes.c_double]
     lib.controller_advance.restype = None
     lib.controller_settings_size.restype = ctypes.c_int
@@ -58,10 +54,6 @@ def load_kernel(folder=None, why_not_built=None):
         return None, (f"{LIBRARY} takes {lib.controller_settings_size()} settings, "
                       f"ControllerSettings has {len(SETTINGS)}")
     return lib, reason
-
-
-def _ptr(a):
-    return a.ctypes.data_as(_DOUBLE_P)
 
 
 def pid_state(memory: np.ndarray) -> dict:
@@ -94,8 +86,9 @@ class CompiledController:
         self._state = np.zeros(INNER + n_joints)
         self._memo = np.zeros(2 * n_joints + 3)
         self._keep = (outputs, phi, phi_dot)           # the arrays behind the pointers
-        self._s, self._q, self._m = _ptr(self._settings), _ptr(self._state), _ptr(self._memo)
-        self._y, self._phi, self._phi_dot = _ptr(outputs), _ptr(phi), _ptr(phi_dot)
+        self._s, self._q, self._m = (double_pointer(a) for a in (self._settings, self._state,
+                                                                   self._memo))
+        self._y, self._phi, self._phi_dot = (double_pointer(a) for a in (outputs, phi, phi_dot))
         self._at = (ctypes.c_int * 4)(*(layout[name].start for name in OUTPUTS))
         self.settings_changed()
 
@@ -150,7 +143,7 @@ class NumpyController:
             self._outputs[where] = value
 
     def advance(self, h):
-        self.controller.advance(None, None, None, None, h, self._evaluated)
+        self.controller.advance_from(self._evaluated, h)
 
     def reset(self):
         self.controller.reset()

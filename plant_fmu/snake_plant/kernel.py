@@ -17,26 +17,14 @@ from pathlib import Path
 
 import numpy as np
 
-from .fmu_runtime import (  # noqa: F401  (the choices and codes: for the spec and the table)
-    KERNEL_CHOICES,
-    KERNEL_CODES,
-    NativeBuildError,
-    compile_library,
-    library_name,
-    load_library,
-)
+from .fmu_runtime import DOUBLE_P, INT_P, compile_library, double_pointer, library_name, load_library
 from .ground import GroundContact, ViscousGround
 
 SOURCE = Path(__file__).with_name("kernel.c")
 LIBRARY = library_name("snake_kernel")
-KernelBuildError = NativeBuildError      # the kernel could not be compiled; the message says why
 #: order of the output offsets kernel.c takes
 OUTPUT_ORDER = ("theta", "theta_dot", "phi", "phi_dot", "xi", "w_x", "w_y", "w_x_dot", "w_y_dot",
                 "v", "x", "y", "power", "contact_force_x", "contact_force_y", "contact_count")
-
-_DOUBLE_P = ctypes.POINTER(ctypes.c_double)
-_INT_P = ctypes.POINTER(ctypes.c_int)
-
 
 def compile_kernel(dest_folder, cc: str | None = None) -> Path:
     """kernel.c compiled into ``dest_folder``/LIBRARY (see fmu_runtime.compile_library)."""
@@ -44,15 +32,15 @@ def compile_kernel(dest_folder, cc: str | None = None) -> Path:
 
 
 def _declare(lib):
-    lib.snake_step.argtypes = [_DOUBLE_P, _DOUBLE_P, _DOUBLE_P, ctypes.c_double, ctypes.c_int,
-                               _DOUBLE_P, _DOUBLE_P]
+    lib.snake_step.argtypes = [DOUBLE_P, DOUBLE_P, DOUBLE_P, ctypes.c_double, ctypes.c_int,
+                               DOUBLE_P, DOUBLE_P]
     lib.snake_step.restype = ctypes.c_int
-    lib.snake_rhs.argtypes = [_DOUBLE_P, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P, _DOUBLE_P]
+    lib.snake_rhs.argtypes = [DOUBLE_P, DOUBLE_P, DOUBLE_P, DOUBLE_P, DOUBLE_P]
     lib.snake_rhs.restype = ctypes.c_int
-    lib.snake_outputs.argtypes = [_DOUBLE_P, _DOUBLE_P, _DOUBLE_P, _INT_P, _DOUBLE_P]
+    lib.snake_outputs.argtypes = [DOUBLE_P, DOUBLE_P, DOUBLE_P, INT_P, DOUBLE_P]
     lib.snake_outputs.restype = None
-    lib.snake_advance.argtypes = [_DOUBLE_P, _DOUBLE_P, _DOUBLE_P, ctypes.c_double, ctypes.c_int,
-                                  _DOUBLE_P, _DOUBLE_P, _INT_P, _DOUBLE_P]
+    lib.snake_advance.argtypes = [DOUBLE_P, DOUBLE_P, DOUBLE_P, ctypes.c_double, ctypes.c_int,
+                                  DOUBLE_P, DOUBLE_P, INT_P, DOUBLE_P]
     lib.snake_advance.restype = ctypes.c_int
     lib.snake_work_size.argtypes = [ctypes.c_int]
     lib.snake_work_size.restype = ctypes.c_int
@@ -92,10 +80,6 @@ def pack(model) -> np.ndarray:
          model.params.l ** 2 / model.J, base, patches, pegs]))
 
 
-def _ptr(a):
-    return a.ctypes.data_as(_DOUBLE_P)
-
-
 class CompiledPlant:
     """``SnakeModel.step`` and ``OutputMap.fill`` of one model, computed by kernel.c.
 
@@ -111,16 +95,16 @@ class CompiledPlant:
         self.n = model.n
         self.state_size = model.state_size
         self._params = pack(model)
-        self._p = _ptr(self._params)
+        self._p = double_pointer(self._params)
         self._work = np.zeros(lib.snake_work_size(model.n))
-        self._w = _ptr(self._work)
+        self._w = double_pointer(self._work)
         self._u = u                                    # the FMU's input array, read in place
-        self._u_p = _ptr(u)
+        self._u_p = double_pointer(u)
         at = [layout[k].start if k in layout else -1 for k in OUTPUT_ORDER]
         self._at = (ctypes.c_int * len(at))(*at)
         self._power = layout["power"].start
         self._buffers = [np.zeros(model.state_size), np.zeros(model.state_size)]
-        self._pointers = [_ptr(b) for b in self._buffers]
+        self._pointers = [double_pointer(b) for b in self._buffers]
         self._y, self._y_p = None, None
 
     def _state_pointer(self, q):
@@ -134,7 +118,7 @@ class CompiledPlant:
         """dq/dt at the torques u (tests compare it with SnakeModel.rhs)."""
         q = np.ascontiguousarray(q, dtype=float)
         out = np.empty(self.state_size)
-        if not self._lib.snake_rhs(self._p, _ptr(q), self._u_p, _ptr(out), self._w):
+        if not self._lib.snake_rhs(self._p, double_pointer(q), self._u_p, double_pointer(out), self._w):
             out[:] = np.nan
         return out
 
@@ -158,11 +142,11 @@ class CompiledPlant:
         return self._buffers[1 - k], finite == 1
 
     def _u_pointer(self, u):
-        return self._u_p if u is self._u else _ptr(np.ascontiguousarray(u, dtype=float))
+        return self._u_p if u is self._u else double_pointer(np.ascontiguousarray(u, dtype=float))
 
     def _y_pointer(self, y):
         if y is not self._y:
-            self._y, self._y_p = y, _ptr(y)
+            self._y, self._y_p = y, double_pointer(y)
         return self._y_p
 
     def fill(self, y, q, u) -> float:

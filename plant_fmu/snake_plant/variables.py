@@ -4,9 +4,8 @@ Index ranges, fixed at build time: ``n`` links, ``n-1`` joints, ``K`` ground pat
 pegs. Defaults come from the model (:data:`SnakeParameters.DEFAULTS`, :data:`MAX_STEP`,
 :class:`GroundSettings`).
 """
-from .fmu_runtime import Variable
+from .fmu_runtime import KERNEL_CODES, Variable
 from .ground import FRICTION_LAWS, GroundSettings
-from .kernel import KERNEL_CODES
 from .model import MAX_STEP, SnakeParameters
 
 P = SnakeParameters.DEFAULTS

@@ -65,6 +65,12 @@ def _call_sequence(fmu, workdir) -> list:
     must serve them."""
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
+
+    from cosim.instance import claim_logger_proxy
+    # fmpy's default callbacks log through its process-wide logger proxy, which still points at
+    # the logger of the last fmpy.simulate_fmu(logger=...) call, freed since (a test before this
+    # one's): point it at the project's, which lives as long as the process
+    claim_logger_proxy()
     md = read_model_description(fmu)
     vr = {v.name: v.valueReference for v in md.modelVariables}
     outputs = [v.valueReference for v in md.modelVariables if v.causality == "output"]

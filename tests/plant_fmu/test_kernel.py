@@ -20,7 +20,7 @@ from fmpy import simulate_fmu
 
 from controller_fmu.snake_controller.kernel import SOURCE as CONTROLLER_SOURCE
 from fmu_framework.build import build_fmu
-from fmu_framework.runtime import compile_library, layout
+from fmu_framework.runtime import KERNEL_CODES, NativeBuildError, compile_library, layout
 from plant_fmu.snake_plant import kernel
 from plant_fmu.snake_plant.ground import GroundSettings, Patch
 from plant_fmu.snake_plant.model import OutputMap, SnakeModel, SnakeParameters
@@ -161,7 +161,7 @@ def test_build_without_a_compiler_ships_the_numpy_model(tmp_path, monkeypatch):
     logs = []
     r = simulate_fmu(plant, stop_time=0.02, output=["kernel", "theta[1]"],
                      debug_logging=True, logger=lambda *a: logs.append(a[-1].decode()))
-    assert r["kernel"][-1] == kernel.KERNEL_CODES["numpy"]
+    assert r["kernel"][-1] == KERNEL_CODES["numpy"]
     assert any("plant step: numpy model" in m and "no C compiler" in m for m in logs), logs
-    with pytest.raises(kernel.KernelBuildError, match="no-such-compiler"):
+    with pytest.raises(NativeBuildError, match="no-such-compiler"):
         build_fmu(SPEC, tmp_path / "c.fmu", 3, DEFAULT_EXPERIMENT, kernel="c")
