@@ -127,6 +127,8 @@ def resolve_run(ssp_path, parameter_set, start_values, step_size, start_time, st
         raise ValueError(f"step_size={h!r} is invalid: {stop - start!r} s would take {steps:.3g} "
                          f"steps, at most {MAX_STEPS:.0e}")
     n_steps = max(1, math.ceil(steps - 1e-9))
+    # from the arithmetic, before anything is allocated: every connector is at most one column
+    _check_result_size(n_steps + 1, 1 + sum(len(c.connectors) for c in system.components.values()), h)
     times = start + h * np.arange(n_steps + 1)
     times[-1] = stop
     return Run(system, parameter_set, overrides, start, stop, h, times, algorithm)
@@ -342,16 +344,43 @@ def check_time_limit(time_limit):
                          "seconds > 0")
 
 
-def check_output_path(output):
-    """ValueError naming ``output`` unless a file can be written there (checked before a run)."""
+def check_output_path(output, what="output"):
+    """ValueError naming ``output`` (as ``what``) unless a file can be written there (checked
+    before a run)."""
     path = Path(output)
     if path.is_dir():
-        raise ValueError(f"output {str(path)!r} is a directory, not a file")
+        raise ValueError(f"{what} {str(path)!r} is a directory, not a file")
     folder = path.parent if str(path.parent) else Path(".")
     existing = next((p for p in (folder, *folder.parents) if p.exists()), Path("."))
     if not existing.is_dir() or not os.access(existing, os.W_OK):
-        raise ValueError(f"output {str(path)!r} cannot be written: {str(existing)!r} is not a "
+        raise ValueError(f"{what} {str(path)!r} cannot be written: {str(existing)!r} is not a "
                          "writable folder")
+
+
+def check_output_paths(outputs: dict, inputs=()):
+    """ValueError unless every output ({what: path}, None for none) can be written, no two
+    outputs are the same file, and none is one of ``inputs`` (an output written over the
+    archive it was computed from loses the archive)."""
+    seen = {}
+    for what, path in outputs.items():
+        if path is None:
+            continue
+        check_output_path(path, what)
+        real = os.path.realpath(path)
+        for src in inputs:
+            if real == os.path.realpath(src):
+                raise ValueError(f"{what} {str(path)!r} would overwrite the input {str(src)!r}")
+        if real in seen:
+            raise ValueError(f"{what} {str(path)!r} is the same file as {seen[real][0]} "
+                             f"{str(seen[real][1])!r}: give them different names")
+        seen[real] = (what, path)
+
+
+def csv_outputs(output) -> dict:
+    """What a CSV result at ``output`` writes: the CSV and its ``.meta.json`` side-car."""
+    if output is None:
+        return {}
+    return {"output": output, "its metadata": Path(output).with_suffix(".meta.json")}
 
 
 def _check_finite(plan, row, t):
@@ -493,8 +522,7 @@ def simulate(ssp_path, parameter_set: str | None = None, start_values: dict | No
     """
     run = resolve_run(ssp_path, parameter_set, start_values, step_size, start_time, stop_time,
                       algorithm)
-    if output is not None:
-        check_output_path(output)
+    check_output_paths(csv_outputs(output), inputs=[ssp_path])
     loaded = _take_loaded(run.system)
     check_time_limit(time_limit)
     result = loaded.run(run, timings, time_limit)

@@ -17,7 +17,8 @@ libcosim, ecos and fmpy's minimal runner step every FMU and then exchange (Jacob
 controller sees the plant one communication step late; the project master (default) and fmpy's
 container exchange along the signal flow first (Gauss-Seidel); ``master-jacobi`` reproduces the
 Jacobi masters. Adding a tool: write ``run_<tool>(package, parameter_set, step_size,
-stop_time) -> dict of columns`` and register it with :func:`register`.
+stop_time) -> dict of columns`` and register it with :func:`register`; ``Runner.run`` wraps it
+in a temporary folder of its own (:func:`own_temp_folder`) and returns a :class:`RunResult`.
 """
 from __future__ import annotations
 
@@ -86,9 +87,34 @@ class Runner:
 
     def run(self, package, parameter_set=None, step_size=wiring.STEP_SIZE,
             stop_time=wiring.STOP_TIME) -> RunResult:
-        parameter_set = parameter_set or next(iter(wiring.PARAMETER_SETS))
-        columns = self.function(package, parameter_set, step_size, stop_time)
+        """Run ``parameter_set`` (default: the archive's default set) of ``package``; whatever
+        the tool unpacks into the temporary folder is removed when it returns."""
+        if parameter_set is None:
+            from .system import cached_system
+            parameter_set = cached_system(package).parameter_set_names[0]
+        with own_temp_folder():
+            columns = self.function(package, parameter_set, step_size, stop_time)
         return RunResult(self.name, parameter_set, step_size, stop_time, columns)
+
+
+@contextlib.contextmanager
+def own_temp_folder():
+    """A fresh temporary folder as TMPDIR (for this process, its C++ libraries and the tools it
+    starts) while a tool runs, removed afterwards with whatever the tool left there (ecos leaves
+    its unpacked FMUs, ~6 MB a run)."""
+    import shutil
+    folder = tempfile.mkdtemp(prefix="snake_tool_")
+    saved_env, saved_default = os.environ.get("TMPDIR"), tempfile.tempdir
+    os.environ["TMPDIR"], tempfile.tempdir = folder, folder
+    try:
+        yield folder
+    finally:
+        tempfile.tempdir = saved_default
+        if saved_env is None:
+            os.environ.pop("TMPDIR", None)
+        else:
+            os.environ["TMPDIR"] = saved_env
+        shutil.rmtree(folder, ignore_errors=True)
 
 
 RUNNERS: dict[str, Runner] = {}
@@ -172,7 +198,7 @@ def _master(algorithm):
     def run(package, parameter_set, step_size, stop_time):
         from .master import simulate
         r = simulate(package, parameter_set, step_size=step_size, stop_time=stop_time,
-                     algorithm=algorithm)
+                     algorithm=algorithm, reuse=False)     # its folder goes with the run
         return {k: r[k] for k in r.dtype.names}
     return run
 
@@ -419,6 +445,7 @@ def run_fmpy_ssp(package, parameter_set, step_size, stop_time):
 
 
 # ----------------------------------------------------------------------------- single FMUs
+@own_temp_folder()
 def run_fmu_in_libcosim(fmu, outputs, start_values=None, stop_time=1.0, step_size=wiring.STEP_SIZE):
     """One FMU alone in libcosim: {output: final value}."""
     try:
@@ -445,6 +472,7 @@ def run_fmu_in_libcosim(fmu, outputs, start_values=None, stop_time=1.0, step_siz
     return dict(zip(outputs, values))
 
 
+@own_temp_folder()
 def run_fmu_in_ecos(fmu, outputs, start_values=None, stop_time=1.0, step_size=wiring.STEP_SIZE):
     """One FMU alone in ecos (ecospy, in-process): {output: final value}."""
     ecospy = _ecospy()
@@ -459,6 +487,7 @@ def run_fmu_in_ecos(fmu, outputs, start_values=None, stop_time=1.0, step_size=wi
             return {o: sim.get_real(f"fmu::{o}") for o in outputs}
 
 
+@own_temp_folder()
 def run_fmu_in_ecos_cli(fmu, stop_time=1.0, step_size=wiring.STEP_SIZE):
     """``ecos simulate --path X.fmu`` (non-Python host, libpython preloaded): the CSV columns."""
     with tempfile.TemporaryDirectory() as tmp:

@@ -7,6 +7,7 @@ read here (fmpy's reader skips them).
 from __future__ import annotations
 
 import functools
+import hashlib
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -42,9 +43,9 @@ class SystemInfo:
 
 
 def cached_system(path) -> SystemInfo:
-    """:func:`read_system`, once per process for an archive of the same path, size and
-    modification time (the SSD's schema validation costs ~20 ms). The SystemInfo returned is
-    shared: read it, do not modify it."""
+    """:func:`read_system`, once per process for each archive content (the SSD's schema
+    validation costs ~20 ms): an archive rebuilt at the same path is read again. The
+    SystemInfo returned is shared: read it, do not modify it."""
     try:
         key = archive_key(path)
     except OSError:
@@ -53,9 +54,30 @@ def cached_system(path) -> SystemInfo:
 
 
 def archive_key(path) -> tuple:
-    """(resolved path, modification time, size): what tells one archive file from another."""
+    """(resolved path, content digest): what tells one archive from another. A rebuilt archive
+    gets a new key even with the same size and modification time."""
+    return str(Path(path).resolve()), archive_digest(path)
+
+
+def archive_digest(path) -> str:
+    """SHA-256 of the archive's bytes (hex). Computed again only when the file's inode, size or
+    modification time changed since the last call for that path."""
     st = Path(path).stat()
-    return str(Path(path).resolve()), st.st_mtime_ns, st.st_size
+    stamp = (str(Path(path).resolve()), st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
+    digest = _digests.get(stamp)
+    if digest is None:
+        h = hashlib.sha256()
+        with open(path, "rb") as f:
+            for block in iter(lambda: f.read(1 << 20), b""):
+                h.update(block)
+        digest = h.hexdigest()
+        if len(_digests) > 64:
+            _digests.clear()
+        _digests[stamp] = digest
+    return digest
+
+
+_digests: dict = {}
 
 
 @functools.lru_cache(maxsize=16)
@@ -84,7 +106,7 @@ def read_system(path) -> SystemInfo:
         if name not in set_names:
             set_names.append(name)
     connections = [_checked_connection(c, components) for c in ssd.system.connections]
-    return SystemInfo(path, components, connections, _experiment(root), set_names)
+    return SystemInfo(path, components, connections, _experiment(root, path), set_names)
 
 
 def _variant_sets(path: Path, names: set, components: dict) -> list:
@@ -147,14 +169,26 @@ def _checked_connection(c, components) -> tuple:
     return c.startElement, c.startConnector, c.endElement, c.endConnector
 
 
-def _experiment(root) -> Experiment:
+def _experiment(root, path) -> Experiment:
     """The SSD's DefaultExperiment and the OSP FixedStepAlgorithm step (default: 1/100 of it)."""
     exp = root.find("ssd:DefaultExperiment", NS)
-    start = float(exp.get("startTime", 0.0)) if exp is not None else 0.0
-    stop = float(exp.get("stopTime", start + 1.0)) if exp is not None else start + 1.0
+    exp = exp if exp is not None else etree.Element("none")
+    start = _number(path, "DefaultExperiment", "startTime", exp.get("startTime", "0.0"))
+    stop = _number(path, "DefaultExperiment", "stopTime", exp.get("stopTime", repr(start + 1.0)))
     step_el = root.find(".//osp:FixedStepAlgorithm", NS)
-    step = float(step_el.get("baseStepSize")) if step_el is not None else (stop - start) / 100
+    if step_el is None:
+        return Experiment(start, stop, (stop - start) / 100)
+    step = _number(path, "FixedStepAlgorithm", "baseStepSize", step_el.get("baseStepSize"))
     return Experiment(start, stop, step)
+
+
+def _number(path, element, attribute, text) -> float:
+    """float(text), or ValueError naming the archive, the element's attribute and the text."""
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        raise ValueError(f"{str(path)!r}: SystemStructure.ssd {element} {attribute}={text!r} is "
+                         "not a number") from None
 
 
 def _which_file_is_invalid(path, exc) -> str:

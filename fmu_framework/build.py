@@ -46,7 +46,11 @@ class FmuSpec:
     ``check_links``: validates n (raises ValueError naming it) and returns it;
     ``native(package_copy, **options) -> dict``: optional, compiles what the FMU ships besides
     Python into its staged package (e.g. the plant's C kernel) and returns what it built, for
-    the build config."""
+    the build config;
+    ``ignored(values) -> {name: reason}``: optional, given the component's parameter values
+    ({table name: value}, every parameter), the parameters among them that have no effect under
+    the others (e.g. the controller's v_ref while reference_source = 1), each with the reason.
+    Masters and studies refuse a value the user gives to one of them."""
 
     identifier: str
     script: Path
@@ -57,6 +61,7 @@ class FmuSpec:
     options: dict = field(default_factory=lambda: {"canGetAndSetFMUstate": True,
                                                    "canSerializeFMUstate": True})
     native: Callable[..., dict] | None = None
+    ignored: Callable[[dict], dict] | None = None
 
 
 def complete_model_description(xml_bytes: bytes, extras: dict) -> bytes:

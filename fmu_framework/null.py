@@ -51,8 +51,8 @@ def null_script(spec: FmuSpec, sizes: dict) -> str:
     zero = {"Real": 0.0, "Integer": 0, "Boolean": False}
     variables = [(name, row.type, row.causality,
                   row.variability or DEFAULT_VARIABILITY[row.causality],
-                  zero[row.type] if row.start is None else row.start)
-                 for name, row, _ in expand(spec.table, sizes)]
+                  zero[row.type] if row.start is None else row.start_of(i))
+                 for name, row, i in expand(spec.table, sizes)]
     return _SCRIPT.format(identifier=spec.identifier, variables=variables)
 
 

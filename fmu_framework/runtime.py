@@ -67,7 +67,9 @@ class Variable:
     ``description`` may use ``{k}`` (the index) and ``{k1}`` (index + 1). ``min`` is inclusive
     unless ``min_exclusive``; ``max`` may name an index range (e.g. ``max="K"`` for a count of
     at most K build-time slots). ``depends_on`` (outputs): the table names of the inputs the output
-    depends on, ``()`` for none. ``exposed``: the system's container FMU exposes it.
+    depends on, ``()`` for none. ``exposed``: the system's container FMU exposes it. ``start`` of
+    an indexed row may be a tuple: the starts of its first elements, the last one repeated for
+    the rest (``wp_x`` = (0, 10): a default path from x = 0 to x = 10).
     """
 
     name: str
@@ -95,6 +97,16 @@ class Variable:
 
     def text(self, k: int) -> str:
         return self.description.format(k=k, k1=k + 1)
+
+    def start_of(self, i: int):
+        """The start value of element ``i`` (0-based)."""
+        if isinstance(self.start, tuple):
+            return self.start[min(i, len(self.start) - 1)]
+        return self.start
+
+    def starts(self, sizes: dict) -> list:
+        """The start values of every element of the row."""
+        return [self.start_of(i) for i in range(self.count(sizes))]
 
     def upper(self, sizes: dict):
         """The declared max, an index range's size where ``max`` names one."""
@@ -215,7 +227,10 @@ class TableSlave(Fmi2Slave):
         self.default_experiment = DefaultExperiment(**config["default_experiment"])
         self.input_layout = layout(self.TABLE, self.sizes, "input")
         self.output_layout = layout(self.TABLE, self.sizes, "output")
-        self.inputs = np.zeros(sum(s.stop - s.start for s in self.input_layout.values()))
+        # inputs hold their declared start values until a master sets them (FMI 2.0: an
+        # unconnected input keeps its start)
+        self.inputs = np.array([float(x) for row in self.TABLE if row.causality == "input"
+                                for x in row.starts(self.sizes)], dtype=float)
         self.outputs = np.zeros(sum(s.stop - s.start for s in self.output_layout.values()))
         self.parameters = self.default_parameters()
         self.calculated = {row.name: np.zeros(row.count(self.sizes))
@@ -225,7 +240,7 @@ class TableSlave(Fmi2Slave):
     # ------------------------------------------------------------------ the table
     def default_parameters(self) -> dict:
         dtype = {"Boolean": bool, "Integer": np.int64, "Real": float}
-        return {row.name: np.full(row.count(self.sizes), row.start, dtype=dtype[row.type])
+        return {row.name: np.array(row.starts(self.sizes), dtype=dtype[row.type])
                 for row in self.TABLE if row.causality == "parameter"}
 
     def _register_table(self):
@@ -243,7 +258,7 @@ class TableSlave(Fmi2Slave):
                 getter, setter = ((lambda k=k: self.inputs[k]), self._input_setter(name, row, k)) \
                     if row.causality == "input" else ((lambda k=k: self.current_outputs()[k]), None)
             cls = VARIABLE_CLASS[row.type]
-            start = None if row.causality == "output" else row.start
+            start = None if row.causality == "output" else row.start_of(i)
             var = cls(name, start=start, causality=CAUSALITY[row.causality],
                       variability=VARIABILITY[row.variability or DEFAULT_VARIABILITY[row.causality]],
                       description=row.text(i + 1), getter=getter, setter=setter)

@@ -15,4 +15,5 @@ def check_links(n_links) -> int:
 SPEC = FmuSpec(identifier="SnakeGuidance", script=HERE / "SnakeGuidance.py",
                package=HERE / "snake_guidance", table=variables.TABLE,
                sizes=lambda n_links, waypoints=variables.WAYPOINTS, **_: variables.sizes(waypoints),
-               check_links=check_links)
+               check_links=check_links,
+               ignored=variables.ignored_parameters)

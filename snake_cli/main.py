@@ -13,7 +13,8 @@ import zipfile
 
 #: command -> (module with create_command_parser, help)
 COMMANDS = {
-    "build": ("ssp.build", "build both FMUs, the container FMU and system.ssp"),
+    "build": ("ssp.build", "build the plant, controller and guidance FMUs, the container FMUs, "
+                          "system.ssp and path_following.ssp"),
     "run": ("studies.run", "simulate an SSP with the project master, write CSV"),
     "paper": ("studies.paper", "build everything and run the paper's closed loop (main job)"),
     "sweep": ("studies.sweep", "run many variants of an SSP (processes or Dask)"),

@@ -59,7 +59,7 @@ def add_package_argument(parser, default="build/system.ssp"):
 
 
 def create_command_parser(parser):
-    """``build``: the FMUs and system.ssp."""
+    """``build``: the three FMUs, the two systems' container FMUs and SSP archives."""
     parser.add_argument("--n-links", type=int, default=DEFAULT_LINKS,
                         help=f"number of links n, 2..64 (default {DEFAULT_LINKS})")
     parser.add_argument("--patches", type=int, default=PATCHES,

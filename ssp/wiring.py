@@ -204,3 +204,6 @@ PATH_FOLLOWING = System("path_following", "SnakePathFollowing",
 
 #: every system the build packages, by archive stem
 SYSTEMS = {s.archive: s for s in (SNAKE_ROBOT, PATH_FOLLOWING)}
+
+#: every FMU's build spec, by model identifier (the archive's resources/<identifier>.fmu)
+SPECS = {spec.identifier: spec for spec in (PLANT_SPEC, CONTROLLER_SPEC, GUIDANCE_SPEC)}

@@ -55,7 +55,8 @@ def format_table(rows) -> str:
 def create_command_parser(parser):
     """``cross-tool``: run the package in every registered runner and print the table."""
     parser.add_argument("ssp", nargs="?", default="build/system.ssp",
-                        help="SSP package (default build/system.ssp)")
+                        help="SSP archive (default build/system.ssp; also build/path_following.ssp "
+                             "with --set line, zigzag or circle)")
     parser.add_argument("--set", dest="sets", action="append", default=None,
                         help=f"parameter set, repeatable (default: {', '.join(SETS)})")
     parser.add_argument("--tool", dest="tools", action="append", default=None,
@@ -65,4 +66,11 @@ def create_command_parser(parser):
 
 def _execute(args):
     runners = [RUNNERS[t] for t in args.tools] if args.tools else None
-    print(format_table(compare(args.ssp, tuple(args.sets or SETS), runners)))
+    rows = compare(args.ssp, tuple(args.sets or SETS), runners)
+    print(format_table(rows))
+    failed = sum("error" in r for r in rows)
+    if failed == len(rows):
+        raise ValueError(f"no tool could run {args.ssp!r}: every one of the {len(rows)} runs failed "
+                         "(reasons in the table)")
+    if failed:
+        print(f"{failed} of {len(rows)} runs could not run (reasons in the table)")

@@ -21,7 +21,7 @@ def run_paper(out_dir="build"):
     png = plot_closed_loop(result, out / "closed_loop.png", values["v_ref"], values["xi_ref"],
                            "closed loop, v* = 1 m/s, xi* = pi/4 (paper Fig. 12-15)")
     sel = result["time"] >= result["time"][-1] - 5.0
-    print(f"built {built['plant']}, {built['controller']}, {built['ssp']}")
+    print("built " + ", ".join(str(path) for path in built.values()))
     print(f"wrote {csv} ({len(result)} rows) and {png}")
     print(f"mean v over the last 5 s: {result['plant.v'][sel].mean():.4f} m/s (v* = 1); "
           f"mean xi: {result['plant.xi'][sel].mean():.4f} rad (xi* = {values['xi_ref']:.4f})")

@@ -10,6 +10,16 @@ from cosim.results import write_csv
 from fmu_framework.atomic import atomic_output
 
 
+def _reference(axis, t, ref, label):
+    """A set-point: a dashed line, constant or along time."""
+    if ref is None:
+        return
+    if np.ndim(ref) == 0:
+        axis.axhline(ref, color="k", ls="--", label=label)
+    else:
+        axis.plot(t, ref, color="k", ls="--", lw=1, label=label)
+
+
 def link_count(result) -> int:
     """Number of links n of a run (from its plant.theta[i] columns)."""
     return sum(1 for name in result.dtype.names if name.startswith("plant.theta["))
@@ -47,9 +57,11 @@ def body(result, k, half_lengths=None):
     return ex, ey
 
 
-def plot_closed_loop(result, path, v_ref=None, xi_ref=None, title="") -> Path:
+def plot_closed_loop(result, path, v_ref=None, xi_ref=None, title="", reference_path=None) -> Path:
     """Four panels: v with v*, xi with xi*, phi_i with phi*_i, and the CoM path with the body
-    drawn at a few instants. Written atomically as PNG."""
+    drawn at a few instants. ``v_ref``, ``xi_ref``: a constant or one value per row (the
+    set-points a guidance gave); ``reference_path``: (x, y) points of the path to follow.
+    Written atomically as PNG."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -57,18 +69,18 @@ def plot_closed_loop(result, path, v_ref=None, xi_ref=None, title="") -> Path:
     t = result["time"]
     fig, ax = plt.subplots(2, 2, figsize=(12, 8))
     ax[0, 0].plot(t, result["plant.v"], label="v")
-    if v_ref is not None:
-        ax[0, 0].axhline(v_ref, color="k", ls="--", label="v*")
+    _reference(ax[0, 0], t, v_ref, "v*")
     ax[0, 0].set(xlabel="t [s]", ylabel="v [m/s]", title="forward speed (Fig. 12)")
     ax[0, 1].plot(t, result["plant.xi"], label="xi")
-    if xi_ref is not None:
-        ax[0, 1].axhline(xi_ref, color="k", ls="--", label="xi*")
+    _reference(ax[0, 1], t, xi_ref, "xi*")
     ax[0, 1].set(xlabel="t [s]", ylabel="xi [rad]", title="heading (Fig. 13)")
     for i in range(1, link_count(result)):
         line, = ax[1, 0].plot(t, result[f"plant.phi[{i}]"], lw=1, label=f"phi{i}")
         if f"controller.phi_ref[{i}]" in result.dtype.names:
             ax[1, 0].plot(t, result[f"controller.phi_ref[{i}]"], lw=0.7, ls=":", color=line.get_color())
     ax[1, 0].set(xlabel="t [s]", ylabel="phi [rad]", title="joint angles (Fig. 14; dotted: phi*)")
+    if reference_path is not None:
+        ax[1, 1].plot(*reference_path, color="0.6", ls="--", lw=1.5, label="path")
     ax[1, 1].plot(result["plant.w_x"], result["plant.w_y"], "k-", lw=1, label="centre of mass")
     for k in np.linspace(0, len(t) - 1, 6).astype(int):
         ex, ey = body(result, k)

@@ -5,12 +5,13 @@ import argparse
 import sys
 from pathlib import Path
 
-from cosim.master import SimulationError, simulate
-from cosim.results import write_csv
-from cosim.system import read_system
-from ssp import wiring
+import numpy as np
 
-from .sweep import qualify
+from cosim.master import SimulationError, check_output_paths, csv_outputs, simulate
+from cosim.results import write_csv
+from cosim.system import SystemInfo, cached_system
+
+from .parameters import check_effective, default_set, effective, qualify, received_references
 
 
 def start_value(text: str):
@@ -21,13 +22,39 @@ def start_value(text: str):
     return name.strip(), value.strip()
 
 
+def once(pairs) -> dict:
+    """{name: value} of ``-v`` pairs; ValueError for a name given twice."""
+    out = {}
+    for name, value in pairs:
+        if name in out:
+            raise ValueError(f"-v {name} is given twice ({out[name]} and {value}): give it once")
+        out[name] = value
+    return out
+
+
+def run_outputs(out=None, plot=None) -> dict:
+    """{what: path} of every file a run may write."""
+    outputs = {f"--out{'' if what == 'output' else ' (' + what + ')'}": path
+               for what, path in csv_outputs(out).items()}
+    if out is not None:
+        outputs["--out (rows kept on failure)"] = Path(out).with_suffix(".partial.csv")
+    outputs["--plot"] = plot
+    return outputs
+
+
 def run_scenario(ssp, parameter_set=None, start_values=None, step=None, start=None, stop=None,
                  out=None, plot=None):
     """Simulate; on failure keep the rows computed so far in ``<out>.partial.csv``. Start values
-    may use bare names and per-link names without index (``v_ref``, ``plant.c_n``), as sweeps do."""
-    system = read_system(ssp)
+    may use bare names and per-link names without index (``v_ref``, ``plant.c_n``), as sweeps
+    do; a value the run would not use (``v_ref`` while the guidance gives the set-points) and
+    outputs that would overwrite an input or each other are refused before the run."""
+    system = cached_system(ssp)
     given = dict(start_values or {})
-    start_values = _qualified(given, system)
+    start_values = qualify(given, system, unknown="pass")
+    parameter_set = parameter_set or default_set(system)
+    if parameter_set in system.parameter_set_names:
+        check_effective(system, parameter_set, start_values)
+    check_output_paths(run_outputs(out, plot), inputs=[ssp])
     try:
         result = simulate(ssp, parameter_set, start_values, step_size=step, start_time=start,
                           stop_time=stop, output=out)
@@ -36,43 +63,52 @@ def run_scenario(ssp, parameter_set=None, start_values=None, step=None, start=No
             partial = Path(out).with_suffix(".partial.csv")
             write_csv(exc.partial, partial)
             print(f"error: rows up to the failure kept in {partial}", file=sys.stderr)
+        if given and exc.args:          # the values the user gave, beside what went wrong
+            exc.args = (f"{exc.args[0]} (run with " + ", ".join(f"{k}={v}" for k, v in
+                                                                 given.items()) + ")", *exc.args[1:])
         raise
     if plot:
-        _plot(result, plot, system, parameter_set or system.parameter_set_names[0], start_values, given)
+        _plot(result, plot, system, parameter_set, start_values, given)
     return result
 
 
-def _qualified(values, system) -> dict:
-    """Bare and per-link names resolved as sweeps resolve them; a name they cannot resolve (an
-    input, a typo) is passed on as given, and the master says what is wrong with it."""
-    out = {}
-    for key, value in values.items():
-        try:
-            out.update(qualify({key: value}, system))
-        except ValueError:
-            out[key] = value
-    return out
+def guidance_path(system: SystemInfo, parameter_set, values, points=200):
+    """(x, y) of the guidance's path (polyline or circle) where the system has a guidance."""
+    if "guidance" not in system.components:
+        return None
+    value = effective(system, parameter_set, values)
+    g = lambda name, default: value(f"guidance.{name}", default)
+    if g("path_type", 0) == 1:
+        s = np.linspace(0.0, 2.0 * np.pi, points)
+        r = g("circle_radius", 10.0)
+        return g("circle_x", 0.0) + r * np.cos(s), g("circle_y", 10.0) + r * np.sin(s)
+    k = range(1, int(g("wp_count", 2)) + 1)
+    x, y = [g(f"wp_x[{i}]", 0.0) for i in k], [g(f"wp_y[{i}]", 0.0) for i in k]
+    if g("closed", 0) == 1:
+        x, y = x + x[:1], y + y[:1]
+    return np.array(x), np.array(y)
 
 
 def _plot(result, path, system, parameter_set, start_values, given):
-    """The four panels, with v* and xi* where the outer loop is on, titled with the set."""
+    """The four panels, with the set-points the controller received, titled with the set."""
     from .plots import plot_closed_loop
-    values = {f"controller.{n}": v for n, _, v in
-              system.components["controller"].parameter_sets.get(parameter_set, [])}
-    values.update(start_values)
-    closed = str(values.get("controller.outer_loop", "true")).strip().lower() in ("true", "1")
-    refs = {k: float(values[f"controller.{k}"]) if closed and f"controller.{k}" in values else None
-            for k in ("v_ref", "xi_ref")}
-    plot_closed_loop(result, path, refs["v_ref"], refs["xi_ref"],
-                     f"{parameter_set} ({system.path.name})" + ("" if not given else
-                     ", " + ", ".join(f"{k}={v}" for k, v in given.items())))
+    refs = received_references(result, system, parameter_set, start_values)
+    title = f"{parameter_set} ({system.path.name})" + ("" if not given else ", " + ", ".join(
+        f"{k}={v}" for k, v in given.items()))
+    try:
+        plot_closed_loop(result, path, refs["v_ref"], refs["xi_ref"], title,
+                         guidance_path(system, parameter_set, start_values))
+    except OSError as exc:
+        raise ValueError(f"--plot {str(path)!r} cannot be written: {exc.strerror or exc}") from None
 
 
 def create_command_parser(parser):
     """``run``: simulate an SSP with the project master, write CSV."""
-    parser.add_argument("ssp", help="path of system.ssp")
+    parser.add_argument("ssp", help="SSP archive to run (build/system.ssp, build/path_following.ssp)")
     parser.add_argument("--set", dest="parameter_set", default=None,
-                        help=f"parameter set ({', '.join(wiring.PARAMETER_SETS)}; default: the first)")
+                        help="parameter set of the archive (default: its default set, the one "
+                             "SystemStructure.ssd binds; the sets are listed by `cross-tool`, "
+                             "and an unknown name is refused with the list)")
     parser.add_argument("--out", default=None,
                         help="CSV file (a .meta.json with units goes beside it); without it, "
                              "nothing is written")
@@ -88,7 +124,7 @@ def create_command_parser(parser):
 
 
 def _execute(args):
-    result = run_scenario(args.ssp, args.parameter_set, dict(args.start_value), args.step,
+    result = run_scenario(args.ssp, args.parameter_set, once(args.start_value), args.step,
                           args.start, args.stop, args.out, args.plot)
     print(f"{len(result)} rows, t = {result['time'][0]:g} .. {result['time'][-1]:g} s"
           + (f", written to {args.out}" if args.out else "; nothing written (give --out FILE.csv)"))

@@ -68,3 +68,13 @@ TABLE = (
         "reference controller, where the kernel is not built, does not load or lacks a feature; "
         "the log says why)", type="Integer", variability="fixed"),
 )
+
+
+def ignored_parameters(values: dict) -> dict:
+    """{parameter: reason} of the parameters ``values`` (table names) make ineffective: the
+    set-point parameters while the set-points come from the inputs (reference_source = 1)."""
+    if int(float(values.get("reference_source", 0))) == 1:
+        why = ("reference_source = 1 takes the set-points from the inputs xi_ref_in, v_ref_in "
+               "(in path_following.ssp the guidance's outputs: set guidance.speed for the speed)")
+        return {"v_ref": why, "xi_ref": why}
+    return {}

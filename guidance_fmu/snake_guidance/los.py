@@ -61,11 +61,15 @@ class Polyline:
             raise PathError("waypoints must be finite")
         ends = list(range(len(pts))) if self.closed else list(range(len(pts) - 1))
         for k in ends:
-            a, b = pts[k], pts[(k + 1) % len(pts)]
-            if np.hypot(*(b - a)) == 0.0:
-                j = (k + 1) % len(pts)
-                raise PathError(f"wp_x[{j + 1}], wp_y[{j + 1}] = ({float(b[0])!r}, {float(b[1])!r}) equals waypoint "
+            (ax, ay), (bx, by) = pts[k].tolist(), pts[(k + 1) % len(pts)].tolist()
+            length = math.hypot(bx - ax, by - ay)      # Python floats: inf, not a numpy warning
+            j = (k + 1) % len(pts)
+            if length == 0.0:
+                raise PathError(f"wp_x[{j + 1}], wp_y[{j + 1}] = ({bx!r}, {by!r}) equals waypoint "
                                 f"{k + 1}: consecutive waypoints must differ")
+            if not math.isfinite(length):
+                raise PathError(f"waypoints {k + 1} ({ax!r}, {ay!r}) and {j + 1} ({bx!r}, {by!r}) "
+                                f"are invalid: the segment between them is {length!r} m long")
 
     @property
     def segments(self) -> int:

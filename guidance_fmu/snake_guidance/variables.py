@@ -41,7 +41,8 @@ TABLE = (
            type="Integer", min=0, max=max(PATH_TYPES)),
     _fixed("wp_count", None, "number of waypoints used (the first ones)", 2, type="Integer", min=2,
            max="K"),
-    Variable("wp_x", "parameter", "m", "x of waypoint {k}", start=0.0, size="K",
+    # the defaults make a valid path: a 10 m line along +x from the origin
+    Variable("wp_x", "parameter", "m", "x of waypoint {k}", start=(0.0, 10.0), size="K",
              variability="fixed", exposed=True),
     Variable("wp_y", "parameter", "m", "y of waypoint {k}", start=0.0, size="K",
              variability="fixed", exposed=True),
@@ -63,3 +64,16 @@ TABLE = (
     Variable("speed", "parameter", "m/s", "speed reference given out as v_ref", start=1.0,
              exposed=True),
 )
+
+
+CIRCLE_PARAMETERS = ("circle_x", "circle_y", "circle_radius", "circle_direction")
+POLYLINE_PARAMETERS = ("wp_count", "wp_x", "wp_y", "closed", "switch_rule", "acceptance_radius")
+
+
+def ignored_parameters(values: dict) -> dict:
+    """{parameter: reason} of the parameters the path type makes ineffective: a circle's
+    with a polyline, the waypoints' with a circle."""
+    circle = PATH_TYPES.get(int(float(values.get("path_type", 0)))) == "circle"
+    unused = POLYLINE_PARAMETERS if circle else CIRCLE_PARAMETERS
+    why = f"path_type = {'1 (circle)' if circle else '0 (polyline)'} does not use it"
+    return {name: why for name in unused}

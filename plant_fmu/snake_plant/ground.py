@@ -128,12 +128,20 @@ def lattice(spacing, x_min, x_max, y_min, y_max, radius) -> list:
     if x_max < x_min or y_max < y_min:
         raise ModelInputError(f"lattice extent x [{x_min!r}, {x_max!r}], y [{y_min!r}, {y_max!r}] "
                               "is invalid: min must be <= max")
-    nx = int(math.floor((x_max - x_min) / spacing + 1e-9)) + 1
-    ny = int(math.floor((y_max - y_min) / spacing + 1e-9)) + 1
-    if nx * ny > MAX_LATTICE_PEGS:
-        raise ModelInputError(f"lattice_spacing={spacing!r} gives {nx * ny} pegs over the extent: "
-                              f"at most {MAX_LATTICE_PEGS}")
+    # counts as floats first: an extent of 1e308 - (-1e308) or a spacing of 1e-320 gives inf
+    fx, fy = (_lattice_count((hi - lo) / spacing) for lo, hi in ((x_min, x_max), (y_min, y_max)))
+    if not fx * fy <= MAX_LATTICE_PEGS:
+        count = f"{int(fx * fy)}" if math.isfinite(fx * fy) else "infinitely many"
+        raise ModelInputError(f"lattice_spacing={spacing!r} over x [{x_min!r}, {x_max!r}], "
+                              f"y [{y_min!r}, {y_max!r}] gives {count} pegs: at most "
+                              f"{MAX_LATTICE_PEGS}")
+    nx, ny = int(fx), int(fy)
     return [(x_min + i * spacing, y_min + j * spacing, radius) for i in range(nx) for j in range(ny)]
+
+
+def _lattice_count(ratio: float) -> float:
+    """Pegs along one axis for extent / spacing = ``ratio`` (inf where that overflows)."""
+    return math.floor(ratio + 1e-9) + 1.0 if math.isfinite(ratio) else math.inf
 
 
 def _smooth_inside(u, width):

@@ -100,6 +100,25 @@ class SnakeParameters:
                     bound = "> 0" if name in ("m", "l") else ">= 0"
                     raise ModelInputError(
                         f"{name}[{i + 1}]={float(v)!r} is invalid: it must be finite and {bound}")
+        self._check_derived(arrays)
+
+    @staticmethod
+    def _check_derived(arrays):
+        """The constants eq. (4)-(6) divide by, 1/m_i and 1/J_i with J_i = m_i l_i^2 / 3, must be
+        finite (m = 1e-320 passes "> 0" but 1/m overflows; l = 1e200 makes J overflow)."""
+        rows = zip(arrays["m"].tolist(), arrays["l"].tolist(), arrays["c_t"].tolist(),
+                   arrays["c_n"].tolist())
+        for i, (m, l, c_t, c_n) in enumerate(rows, start=1):
+            J = m * l * l / 3.0
+            if not all(math.isfinite(x) and x > 0.0 for x in (1.0 / m, J, 1.0 / J if J else 0.0)):
+                raise ModelInputError(
+                    f"m[{i}]={m!r}, l[{i}]={l!r} are invalid: the link's 1/m, inertia "
+                    f"J = m l^2/3 = {J!r} or 1/J is not a finite positive number")
+            # eq. (2)-(3): C_t M, C_n M and C_n J
+            if not all(math.isfinite(x) for x in (c_t * m, c_n * m, c_n * J)):
+                raise ModelInputError(
+                    f"c_t[{i}]={c_t!r}, c_n[{i}]={c_n!r} are invalid with m[{i}]={m!r}, "
+                    f"l[{i}]={l!r}: the friction coefficients c m and c_n J overflow")
 
     @property
     def n(self) -> int:
@@ -121,9 +140,13 @@ class SnakeModel:
         self.A = addition_matrix(n)
         Minv = np.diag(1.0 / params.m)
         L = np.diag(params.l)
-        W = np.linalg.inv(self.D @ Minv @ self.D.T)
-        self.N = Minv @ self.D.T @ W @ self.A @ L
-        self.H = L @ self.A.T @ W @ self.A @ L
+        with np.errstate(all="ignore"):          # checked below, named in the error
+            W = np.linalg.inv(self.D @ Minv @ self.D.T)
+            self.N = Minv @ self.D.T @ W @ self.A @ L
+            self.H = L @ self.A.T @ W @ self.A @ L
+        if not (np.isfinite(self.N).all() and np.isfinite(self.H).all()):
+            raise ModelInputError(f"m={params.m.tolist()!r}, l={params.l.tolist()!r} are invalid: "
+                                  "the constant matrices N, H of eq. (6) are not finite")
         self.H = 0.5 * (self.H + self.H.T)  # symmetric by construction; remove round-off
         self.N_T = np.ascontiguousarray(self.N.T)
         self.J = params.m * params.l ** 2 / 3.0

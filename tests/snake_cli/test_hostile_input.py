@@ -51,7 +51,7 @@ def test_output_paths_are_checked_before_the_run(ssp_path, tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("x")
     line = one_error_line(cli("run", ssp_path, "--out", blocker / "r.csv"))
-    assert f"output {str(blocker / 'r.csv')!r} cannot be written" in line
+    assert f"--out {str(blocker / 'r.csv')!r} cannot be written" in line
 
 
 def test_sweep_axes_given_twice_or_under_two_names_are_refused(ssp_path, tmp_path):

@@ -142,7 +142,7 @@ def test_cli_sweep(ssp_path, tmp_path):
     bad = subprocess.run([sys.executable, "-m", "ssp", "sweep", str(ssp_path), "--grid", "wingspan=1,2",
                           "--out", str(tmp_path / "b")], capture_output=True, text=True)
     assert bad.returncode == 2 and bad.stderr.strip() == (
-        "error: variant parameter 'wingspan': no such parameter (components: plant, controller)")
+        "error: parameter 'wingspan': no such parameter (components: plant, controller)")
 
 
 def test_grid_points_carry_no_float_noise():

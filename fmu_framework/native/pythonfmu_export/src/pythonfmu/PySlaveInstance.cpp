@@ -290,17 +290,22 @@ public:
         });
     }
 
-    void ExitInitializationMode() override
+    bool ExitInitializationMode() override
     {
         changed();
-        py_safe_run([this](PyGILState_STATE gilState) {
+        bool ok = true;
+        py_safe_run([this, &ok](PyGILState_STATE gilState) {
             auto f = PyObject_CallMethod(pInstance_, "exit_initialization_mode", nullptr);
             if (f == nullptr) {
                 handle_py_exception("[exitInitializationMode] PyObject_CallMethod", gilState);
             }
+            // snake-cosim patch 12: a slave that returns False refused (its reason is logged);
+            // None, pythonfmu's default, and anything else mean success
+            ok = (f != Py_False);
             Py_DECREF(f);
             clearLogBuffer();
         });
+        return ok;
     }
 
     bool Step(double currentTime, double stepSize) override

@@ -28,7 +28,8 @@ public:
 
     virtual void EnterInitializationMode() = 0;
 
-    virtual void ExitInitializationMode() = 0;
+    // snake-cosim patch 12: false when the slave refused to leave initialisation mode
+    virtual bool ExitInitializationMode() = 0;
 
     virtual void Terminate() = 0;
 

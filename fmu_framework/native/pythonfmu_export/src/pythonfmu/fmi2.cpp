@@ -219,8 +219,8 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 {
     const auto component = static_cast<Fmi2Component*>(c);
     try {
-        component->slave->ExitInitializationMode();
-        return fmi2OK;
+        // snake-cosim patch 12: the slave's refusal is fmi2Error (pythonfmu returned fmi2OK)
+        return component->slave->ExitInitializationMode() ? fmi2OK : fmi2Error;
     } catch (const pythonfmu::fatal_error& e) {
         component->logger->log(fmi2Fatal, e.what());
         return fmi2Fatal;
