@@ -2,14 +2,15 @@
 
 Step order (fixed step h, communication points t_k = t_0 + k h), Gauss-Seidel on the signal flow:
 
-1. Components are ordered so that those whose connected outputs do not depend on their inputs
-   (ModelStructure/Outputs dependencies: the plant) come before those with direct feedthrough
-   (the controller).
-2. At t_k, in that order, each component's outputs are read and passed along its connections:
-   plant -> (phi, phi_dot, xi, v) -> controller -> u -> plant. So u_k = C(y_k): a sampled-data
-   controller with zero-order hold and no extra delay.
-3. Every connector is recorded at t_k (one row of the result), after all transfers.
-4. Every component steps from t_k to t_k + h (fmi2DoStep), in the same order.
+1. The order of the exchanges comes from the graph of the ports (:mod:`cosim.graph`): the
+   connections and each FMU's direct feed-through (ModelStructure/Outputs dependencies). An
+   input is set after the output that feeds it is read, an output read after the inputs it
+   depends on are set: plant -> (phi, phi_dot, xi, v) -> controller -> u -> plant (and through
+   the guidance where there is one). So u_k = C(y_k): a sampled-data controller with
+   zero-order hold and no extra delay. How the SSD lists components and connections does not
+   matter; an algebraic loop over ports is refused, naming its ports.
+2. Every connector is recorded at t_k (one row of the result), after all transfers.
+3. Every component steps from t_k to t_k + h (fmi2DoStep).
 
 With ``algorithm="jacobi"`` all outputs are read first and then all inputs set, as libcosim's and
 ecos's fixed-step masters do: the feedback then sees the plant one step late. In both orders the
@@ -43,6 +44,7 @@ import numpy as np
 
 from fmu_framework.runtime import block_indices
 
+from .graph import exchange_stages, port_graph
 from .instance import FmuInstance, SimulationError, claim_logger_proxy
 from .results import connector_units, structured, write_csv
 from .system import SystemInfo, archive_key, cached_system
@@ -70,15 +72,13 @@ class Run:
 
 @dataclass
 class Plan:
-    """What one communication point does, built once: the component order, the recorded
-    columns, and per component (instance, value references, ctypes buffer, its numpy view,
-    result columns[, source columns]) for the outputs it reads and the inputs it is given."""
+    """What one communication point does, built once: the components (in the order of their
+    first exchange; they step in it), the recorded columns, and the stages in exchange order,
+    ("get", (instance, value references, ctypes buffer, its numpy view, result columns)) or
+    ("set", (... the same, source columns))."""
     order: list
     columns: list
-    reads: dict = field(default_factory=dict)
-    rereads: dict = field(default_factory=dict)   # outputs fed by inputs, feeding nothing
-    early: dict = field(default_factory=dict)     # inputs set before the component's reads
-    late: dict = field(default_factory=dict)      # inputs set after every read
+    stages: list = field(default_factory=list)
 
 
 def check_experiment(start, stop, step):
@@ -173,14 +173,45 @@ def load_instances(system: SystemInfo, workdir, instances: dict) -> dict:
     return instances
 
 
-def feedthrough_order(system: SystemInfo, instances: dict) -> list:
-    """Components whose connected outputs have no input dependencies come first."""
-    def has_feedthrough(comp):
-        used = {sc for (se, sc, _, _) in system.connections if se == comp}
-        return any(u.variable.name in used and u.dependencies != []
-                   for u in instances[comp].md.outputs)
-    names = list(system.components)
-    return sorted(names, key=lambda c: (has_feedthrough(c), names.index(c)))
+def _depends_on(instances: dict):
+    """depends_on(component, output): the inputs an output depends on (None: all of them, as FMI
+    2.0 reads an output without a ``dependencies`` attribute)."""
+    def depends_on(comp, name):
+        unknown = next((u for u in instances[comp].md.outputs if u.variable.name == name), None)
+        if unknown is None or unknown.dependencies is None:
+            return None
+        return [v.name for v in unknown.dependencies]
+    return depends_on
+
+
+def exchange_order(system: SystemInfo, instances: dict, algorithm: str = "gauss-seidel") -> list:
+    """[("get" | "set", component, [connectors])] for one communication point: Gauss-Seidel in
+    topological order of the port graph (:func:`cosim.graph.exchange_stages`; AlgebraicLoop, a
+    ValueError, names a loop), Jacobi all gets, then all sets, then the outputs that depend on
+    those inputs and feed nothing (read again, e.g. the plant's power)."""
+    real = lambda comp, kind: [n for n, k in system.components[comp].connectors
+                               if k == kind and instances[comp].variables[n].type == "Real"]
+    comps = sorted(system.components)
+    connected = {(ee, ec) for (_, _, ee, ec) in system.connections}
+    outputs = {c: real(c, "output") for c in comps}
+    inputs = {c: [n for n in real(c, "input") if (c, n) in connected] for c in comps}
+    graph = port_graph(system.connections, outputs, inputs, _depends_on(instances))
+    if algorithm == "gauss-seidel":
+        feeding = {(se, sc) for (se, sc, _, _) in system.connections}
+        return exchange_stages(graph, lambda p: p[1] in inputs[p[0]], lambda p: p in feeding,
+                               key=lambda p: instances[p[0]].variables[p[1]].valueReference)
+    by_vr = lambda c, names: sorted(names, key=lambda n: instances[c].variables[n].valueReference)
+    outputs = {c: by_vr(c, names) for c, names in outputs.items()}
+    inputs = {c: by_vr(c, names) for c, names in inputs.items()}
+    stages = [("get", c, outputs[c]) for c in comps if outputs[c]]
+    stages += [("set", c, inputs[c]) for c in comps if inputs[c]]
+    fed = {port for port in graph if port[1] in inputs[port[0]]}
+    for c in comps:
+        again = [n for n in outputs[c] if not graph[c, n]
+                 and any((c, n) in graph[i] for i in fed if i[0] == c)]
+        if again:
+            stages.append(("get", c, again))
+    return stages
 
 
 def initialise(run: Run, instances: dict, order: list):
@@ -207,35 +238,23 @@ def _block(inst, names, cols):
     return inst, vrs, buf, np.ctypeslib.as_array(buf), _columns(cols)
 
 
-def plan_exchange(system: SystemInfo, instances: dict, order: list, algorithm: str) -> Plan:
-    """Columns (every Real connector) and, per component, the blocks it reads and is given."""
-    plan = Plan(order, [])
+def plan_exchange(system: SystemInfo, instances: dict, algorithm: str) -> Plan:
+    """Columns (every Real connector) and the blocks of each stage of :func:`exchange_order`."""
+    stages = exchange_order(system, instances, algorithm)
+    plan = Plan(list(dict.fromkeys(comp for _, comp, _ in stages)), [])
+    plan.order += [c for c in system.components if c not in plan.order]
     col = {}
     for comp, info in system.components.items():
         for name, _kind in info.connectors:
             if instances[comp].variables[name].type == "Real":
                 col[comp, name] = 1 + len(plan.columns)
                 plan.columns.append(f"{comp}.{name}")
-    connected_outputs = {(se, sc) for (se, sc, _, _) in system.connections}
-    rank = {comp: i for i, comp in enumerate(order)}
-    for comp in order:
-        inst = instances[comp]
-        outs = [n for n, k in system.components[comp].connectors
-                if k == "output" and (comp, n) in col]
-        if outs:
-            plan.reads[comp] = _block(inst, outs, [col[comp, n] for n in outs])
-        dependent = {u.variable.name for u in inst.md.outputs if u.dependencies != []}
-        again = [n for n in outs if n in dependent and (comp, n) not in connected_outputs]
-        if again:   # e.g. the plant's power = u . phi_dot, read once u is set
-            plan.rereads[comp] = _block(inst, again, [col[comp, n] for n in again])
-        wires = [(se, sc, ec) for (se, sc, ee, ec) in system.connections if ee == comp]
-        for early in (True, False):
-            chosen = [(se, sc, ec) for (se, sc, ec) in wires
-                      if (algorithm == "gauss-seidel" and rank[se] < rank[comp]) == early]
-            if chosen:
-                b = _block(inst, [ec for _, _, ec in chosen], [col[comp, ec] for _, _, ec in chosen])
-                group = plan.early if early else plan.late
-                group[comp] = (*b, _columns([col[se, sc] for se, sc, _ in chosen]))
+    source = {(ee, ec): (se, sc) for (se, sc, ee, ec) in system.connections}
+    for kind, comp, names in stages:
+        block = _block(instances[comp], names, [col[comp, n] for n in names])
+        if kind == "set":
+            block = (*block, _columns([col[source[comp, n]] for n in names]))
+        plan.stages.append((kind, block))
     return plan
 
 
@@ -255,22 +274,14 @@ def _deliver(entry, row, t):
 
 
 def exchange(plan: Plan, row, t):
-    """One communication point into ``row``: Gauss-Seidel, per component in order, sets the
-    inputs whose sources were read already, then reads its outputs; Jacobi reads all, then sets
-    all. Then the remaining inputs, and outputs that depend on them but feed nothing (power)
-    are read again."""
+    """One communication point into ``row``: the plan's stages in order (Gauss-Seidel along
+    the port graph, or Jacobi: every output read, then every input set)."""
     row[0] = t
-    for comp in plan.order:
-        if comp in plan.early:
-            _deliver(plan.early[comp], row, t)
-        if comp in plan.reads:
-            _read(plan.reads[comp], row)
-    for comp in plan.order:
-        if comp in plan.late:
-            _deliver(plan.late[comp], row, t)
-    for comp in plan.order:
-        if comp in plan.rereads and comp in plan.late:
-            _read(plan.rereads[comp], row)
+    for kind, entry in plan.stages:
+        if kind == "set":
+            _deliver(entry, row, t)
+        else:
+            _read(entry, row)
 
 
 @contextlib.contextmanager
@@ -420,7 +431,7 @@ class LoadedSystem:
         except BaseException:
             self.close()
             raise
-        self.order = feedthrough_order(self.system, self.instances)
+        self.order = plan_exchange(self.system, self.instances, "gauss-seidel").order
 
     def run(self, run: Run, timings: dict | None = None, time_limit: float | None = None) -> np.ndarray:
         """Run ``run`` (whose system is this one) and return the structured result; stop with
@@ -429,10 +440,10 @@ class LoadedSystem:
             self._ready()
             order, instances = self.order, self.instances
             initialise(run, instances, order)
-            plan = plan_exchange(run.system, instances, order, run.algorithm)
+            plan = plan_exchange(run.system, instances, run.algorithm)
             # at t_0 values go along the signal flow in either order (libcosim and ecos also
             # initialise chains of direct feedthrough, e.g. guidance -> controller, so)
-            initial = plan_exchange(run.system, instances, order, "gauss-seidel")
+            initial = plan_exchange(run.system, instances, "gauss-seidel")
             _check_result_size(len(run.times), 1 + len(plan.columns), run.step)
             data = np.full((len(run.times), 1 + len(plan.columns)), np.nan)
             fmus = [instances[c] for c in order]

@@ -314,17 +314,15 @@ def component_costs(ssp, repeats=5, number=2000):
     run = master.resolve_run(ssp, "closed_loop", None, None, None, 1.0, "gauss-seidel")
     loaded = master.LoadedSystem(run.system)
     loaded.run(run)
-    plan = master.plan_exchange(run.system, loaded.instances, loaded.order, "gauss-seidel")
+    plan = master.plan_exchange(run.system, loaded.instances, "gauss-seidel")
     row = np.zeros(1 + len(plan.columns))
     master.exchange(plan, row, 0.0)
     out = {}
     try:
         for comp in loaded.order:
             inst = loaded.instances[comp]
-            sets = [plan.early[comp]] if comp in plan.early else []
-            sets += [plan.late[comp]] if comp in plan.late else []
-            reads = [plan.reads[comp]] if comp in plan.reads else []
-            reads += [plan.rereads[comp]] if comp in plan.rereads and comp in plan.late else []
+            sets = [e for kind, e in plan.stages if kind == "set" and e[0] is inst]
+            reads = [e for kind, e in plan.stages if kind == "get" and e[0] is inst]
 
             def once(inst=inst, sets=sets, reads=reads):
                 for entry in sets:

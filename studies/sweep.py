@@ -41,6 +41,7 @@ import itertools
 import json
 import math
 import os
+import shutil
 import signal
 import sys
 import tempfile
@@ -333,9 +334,12 @@ def _task(ssp, base_set, values, time_limit=VARIANT_TIME_LIMIT, csv_path=None):
     return record, result
 
 
-def _worker_init():
+def _worker_init(temp_folder=None):
     """In each local worker process: die with the sweep process (Linux: the kernel sends
-    SIGKILL when the parent exits, however it exits, SIGKILL included)."""
+    SIGKILL when the parent exits, however it exits, SIGKILL included); unpack FMUs into the
+    sweep's ``temp_folder`` (the sweep removes it, also after killing its workers)."""
+    if temp_folder is not None:
+        os.environ["TMPDIR"] = tempfile.tempdir = temp_folder
     signal.signal(signal.SIGINT, signal.SIG_IGN)   # Ctrl-C is the sweep process's to handle
     if sys.platform.startswith("linux"):
         import ctypes
@@ -557,9 +561,10 @@ def _run_local(payload, base_set, todo, finish, executor, workers, time_limit, c
     from concurrent.futures import ProcessPoolExecutor, as_completed
     own = executor is None
     if own:
+        temp_folder = tempfile.mkdtemp(prefix="snake_sweep_workers_")
         executor = ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1,
                                        mp_context=multiprocessing.get_context("spawn"),
-                                       initializer=_worker_init)
+                                       initializer=_worker_init, initargs=(temp_folder,))
     done = 0
     try:
         with _signals_stop():
@@ -578,6 +583,7 @@ def _run_local(payload, base_set, todo, finish, executor, workers, time_limit, c
     finally:
         if own:
             executor.shutdown(cancel_futures=True)
+            shutil.rmtree(temp_folder, ignore_errors=True)   # what killed workers left
 
 
 class _Stop(BaseException):

@@ -1,6 +1,9 @@
 """Shared fixtures: the FMUs and system.ssp are built once per test session into a temp dir."""
 from __future__ import annotations
 
+import os
+import tempfile
+
 import pytest
 
 from ssp.build import build_all
@@ -27,3 +30,19 @@ def path_ssp(built):
 def numpy_built(tmp_path_factory):
     """The same build with the numpy plant and controller forced (``kernel="numpy"``)."""
     return build_all(tmp_path_factory.mktemp("build_numpy"), n_links=6, kernel="numpy")
+
+
+@pytest.fixture(scope="session", autouse=True)
+def session_temp_folder(tmp_path_factory):
+    """Every temporary file of the tests and of the processes they start (unpacked FMUs, tool
+    folders) goes below pytest's own base folder, which pytest keeps for the last three runs
+    only; a test that checks for leftovers looks here (tempfile.gettempdir())."""
+    folder = str(tmp_path_factory.mktemp("tmp"))
+    saved_env, saved = os.environ.get("TMPDIR"), tempfile.tempdir
+    os.environ["TMPDIR"], tempfile.tempdir = folder, folder
+    yield folder
+    tempfile.tempdir = saved
+    if saved_env is None:
+        os.environ.pop("TMPDIR", None)
+    else:
+        os.environ["TMPDIR"] = saved_env

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import contextlib
+import shutil
 import tempfile
 
 import numpy as np
@@ -23,6 +24,7 @@ def fmu_instance(path, name="fmu", parameters=None):
         yield inst
     finally:
         inst.close()
+        shutil.rmtree(workdir, ignore_errors=True)
 
 
 def get(inst, *names):

@@ -327,11 +327,15 @@ def test_resume_removes_the_part_files_of_a_killed_sweep(ssp_path, tmp_path):
     assert not list(vdir.glob(".*.part"))
 
 
-def test_sigterm_leaves_a_summary_of_what_finished(ssp_path, tmp_path):
+def test_sigterm_leaves_a_summary_of_what_finished_and_no_temporary_file(ssp_path, tmp_path):
+    temp = tmp_path / "tmp"
+    temp.mkdir()
     proc = subprocess.Popen([sys.executable, "-m", "ssp", "sweep", str(ssp_path), "--grid",
-                             "alpha=0.3:0.6:40", "--set", "straight_gait", "--out", str(tmp_path),
-                             "--workers", "1", "--no-progress"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                             "alpha=0.3:0.6:40", "--set", "straight_gait", "--out", str(tmp_path / "o"),
+                             "--workers", "2", "--no-progress"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "TMPDIR": str(temp)})
+    tmp_path = tmp_path / "o"
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and len(list((tmp_path / "variants").glob("*.meta.json"))) < 2:
         time.sleep(0.1)
@@ -341,6 +345,7 @@ def test_sigterm_leaves_a_summary_of_what_finished(ssp_path, tmp_path):
     finished = len(list((tmp_path / "variants").glob("*.meta.json")))
     assert 2 <= finished < 40
     assert len(summary_rows(tmp_path / "summary.csv")) == finished
+    assert list(temp.iterdir()) == []          # the killed workers' unpacked FMUs too
 
 
 def test_dask_workers_remove_their_copies_of_the_archive(ssp_path, tmp_path):
