@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: setup run build test cross-tool bench report design clean
+.PHONY: setup run build test test-fast cross-tool bench report design clean
 
 $(STAMP): pyproject.toml
 	bash scripts/install_system_deps.sh
@@ -26,6 +26,11 @@ build: $(STAMP)
 test: $(STAMP)
 	$(VENV)/bin/ruff check .
 	$(PY) -m pytest -q
+
+# the unit tier: no test marked slow or cross_tool (under a minute)
+test-fast: $(STAMP)
+	$(VENV)/bin/ruff check .
+	$(PY) -m pytest -q -m "not slow and not cross_tool"
 
 cross-tool: $(STAMP)
 	$(PY) -m ssp build --out-dir build

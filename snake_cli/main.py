@@ -26,14 +26,23 @@ COMMANDS = {
 }
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(commands=()) -> argparse.ArgumentParser:
+    """The parser; the sub-parsers of ``commands`` are complete (their modules imported), the
+    others only named, so that ``--help`` and a command start without importing what the other
+    commands need (python-control, scipy, matplotlib)."""
     parser = argparse.ArgumentParser(prog="snake-cosim",
                                      description="Snake robot co-simulation (FMI 2.0 / SSP 1.0)")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, (module, text) in COMMANDS.items():
         command = sub.add_parser(name, help=text, description=text)
-        importlib.import_module(module).create_command_parser(command)
+        if name in commands:
+            importlib.import_module(module).create_command_parser(command)
     return parser
+
+
+def command_named(argv) -> str | None:
+    """The command ``argv`` asks for: its first word that is one."""
+    return next((word for word in argv if word in COMMANDS), None)
 
 
 def _one_line(message) -> str:
@@ -41,7 +50,8 @@ def _one_line(message) -> str:
 
 
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = build_parser([command_named(argv)]).parse_args(argv)
     from cosim.master import SimulationError
     try:
         args.execute(args)

@@ -42,9 +42,10 @@ from ssp import wiring
 #: issue #14's targets: master step <= 3x the do-nothing pair; simulate() >= 1.5x the in-process
 #: numpy model; controller doStep + get/set <= 2x its twin; set-up <= 30 ms; fmpy simulate
 #: without start-up >= the numpy model; sweep overhead <= 20 %; n = 48 >= 100x; RSS <= 250 MB
+#: issue #20's: ``snake-cosim --help`` <= 0.3 s; ``snake-cosim run`` <= 2x ``fmpy simulate``
 TARGETS = {"step_over_null": 3.0, "speedup_over_numpy": 1.5, "controller_over_null": 2.0,
            "setup_ms": 30.0, "fmpy_over_numpy": 1.0, "sweep_overhead": 0.20, "rtf_n48": 100.0,
-           "rss_mb": 250.0}
+           "rss_mb": 250.0, "help_s": 0.3, "run_over_fmpy": 2.0}
 
 
 def _stats(samples):
@@ -123,6 +124,23 @@ def fmpy_cli_run(ssp, repeats=7, warmup=1):
             "startup_share": statistics.median(starts) / statistics.median(walls),
             "rtf_without_startup": wiring.STOP_TIME / max(without, 1e-9),
             "csv_s": statistics.median(c - w for c, w in zip(times["csv"], walls))}
+
+
+def cli_start(ssp, repeats=7, warmup=1):
+    """Wall seconds of ``snake-cosim --help``, ``snake-cosim run SSP`` (the 20 s closed loop, no
+    output file) and ``fmpy simulate SSP``, run in turns (a slow spell hits all three alike)."""
+    exe = lambda name: str(Path(sys.executable).with_name(name))
+    commands = {"help": [exe("snake-cosim"), "--help"], "run": [exe("snake-cosim"), "run", str(ssp)],
+                "fmpy": [exe("fmpy"), "simulate", str(ssp)]}
+    times = {key: [] for key in commands}
+    for k in range(warmup + repeats):
+        for key, cmd in commands.items():
+            t0 = time.perf_counter()
+            subprocess.run(cmd, check=True, capture_output=True)
+            if k >= warmup:
+                times[key].append(time.perf_counter() - t0)
+    return {key: _stats(samples) for key, samples in times.items()} | {
+        "run_over_fmpy": statistics.median(r / f for r, f in zip(times["run"], times["fmpy"]))}
 
 
 def model_costs(n_links=6, repeats=5):
@@ -490,6 +508,7 @@ def run_all(ssp, quick=False):
                                        for comp in parts[name][0]} for name in builds}
     result["setup"] = setup_times(ssp)
     result["fmpy_simulate"] = fmpy_cli_run(ssp, repeats=3 if quick else 7)
+    result["cli"] = cli_start(ssp, repeats=3 if quick else 7)
     result["model"] = model_costs()
     result["accuracy"] = accuracy(ssp)
     result["peak_rss_mb"] = peak_rss_mb(ssp)
@@ -579,6 +598,11 @@ def format_report(r) -> str:
         f"{fm['rtf_without_startup']:.0f}, {d['fmpy_over_numpy']:.2f} | ≥ {TARGETS['fmpy_over_numpy']:g}: "
         f"{ok(d['fmpy_over_numpy'] >= TARGETS['fmpy_over_numpy'])} |",
         f"| … with `--output-file`: fmpy's CSV writer adds [s] | {fm['csv_s']:.2f} | |",
+        f"| `snake-cosim --help` [s] | {st(r['cli']['help'], '{:.3f}')} | ≤ {TARGETS['help_s']:g}: "
+        f"{ok(r['cli']['help']['median'] <= TARGETS['help_s'])} |",
+        f"| `snake-cosim run build/system.ssp` [s], / `fmpy simulate build/system.ssp` in the same "
+        f"turns | {st(r['cli']['run'], '{:.2f}')}, {r['cli']['run_over_fmpy']:.2f} | ≤ "
+        f"{TARGETS['run_over_fmpy']:g}: {ok(r['cli']['run_over_fmpy'] <= TARGETS['run_over_fmpy'])} |",
         f"| one RK4 step of the plant: numpy / kernel (10 per call) [µs] | {r['model']['rk4_step_us']['median']:.1f} / "
         f"{r['scaling'][6]['kernel']['rk4_step_us']['median']:.2f} | |" if r["scaling"][6]["kernel"] else
         "| kernel | not built (no C compiler) | |",

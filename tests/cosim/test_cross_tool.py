@@ -26,6 +26,8 @@ from cosim import runners
 from cosim.master import simulate
 from ssp import wiring
 
+pytestmark = pytest.mark.cross_tool
+
 SETS = ["closed_loop", "straight_gait"]
 CROSS_ORDER_BOUND = {"closed_loop": 0.03, "straight_gait": 0.005}
 

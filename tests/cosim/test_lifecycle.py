@@ -18,6 +18,8 @@ from plant_fmu.spec import SPEC
 from ssp.wiring import DEFAULT_EXPERIMENT
 from tests.helpers import get
 
+pytestmark = pytest.mark.slow
+
 H = 0.01
 CONN = ([f"phi[{i}]" for i in range(1, 6)] + [f"phi_dot[{i}]" for i in range(1, 6)] + ["xi", "v"])
 U = [f"u[{i}]" for i in range(1, 6)]

@@ -20,6 +20,8 @@ from cosim import runners
 from cosim.master import SimulationError, simulate
 from cosim.results import read_csv
 
+pytestmark = pytest.mark.slow
+
 
 def mutate(src, dst, edits=None, drop=()):
     """Copy an SSP archive, replacing entries by edits[name](bytes) -> bytes, dropping others."""

@@ -90,7 +90,7 @@ def test_every_command_and_every_option_has_help_text():
     import argparse
 
     from snake_cli.main import COMMANDS, build_parser
-    parser = build_parser()
+    parser = build_parser(COMMANDS)
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     assert set(sub.choices) == {"build", "run", "paper", "sweep", "sweep-example", "report",
                                 "design", "bench", "cross-tool"} == set(COMMANDS)
@@ -117,3 +117,19 @@ def test_the_drawn_body_has_the_runs_link_lengths(ssp_path):
     from studies.plots import link_half_lengths
     r = simulate(ssp_path, "closed_loop", stop_time=3.0, start_values={"plant.l[2]": 0.5, "plant.l[5]": 1.5})
     assert link_half_lengths(r) == pytest.approx([1.0, 0.5, 1.0, 1.0, 1.5, 1.0], rel=1e-9)
+
+
+@pytest.mark.parametrize("argv,absent", [
+    (["--help"], ("numpy", "fmpy", "control", "scipy", "matplotlib")),
+    (["run", "--help"], ("control", "scipy", "matplotlib", "dask")),
+])
+def test_a_command_imports_only_what_it_needs(argv, absent):
+    """The parser of a command is built from its own module only: --help imports nothing
+    heavy, `run` no python-control, scipy, matplotlib or dask (issue #20: a CLI that starts at
+    once; its times are in `make bench`)."""
+    code = ("import sys\nfrom snake_cli.main import main\ntry:\n    main(sys.argv[1:])\n"
+            "except SystemExit:\n    pass\nprint('\\n' + ' '.join(sorted(m for m in sys.modules if '.' not in m)))")
+    proc = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True, timeout=60)
+    loaded = set(proc.stdout.splitlines()[-1].split())
+    assert proc.returncode == 0 and "snake_cli" in loaded, proc.stderr
+    assert loaded.isdisjoint(absent), sorted(loaded & set(absent))

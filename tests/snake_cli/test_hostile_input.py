@@ -14,6 +14,8 @@ import pytest
 from cosim.master import simulate
 from cosim.results import read_csv
 
+pytestmark = pytest.mark.slow
+
 
 def cli(*args, **kw):
     return subprocess.run([sys.executable, "-m", "ssp", *map(str, args)], capture_output=True,

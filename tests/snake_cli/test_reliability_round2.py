@@ -24,6 +24,8 @@ from studies.sweep import MAX_VARIANTS, Progress, locked_folder, plan_variants, 
 
 from .test_hostile_input import cli, one_error_line
 
+pytestmark = pytest.mark.slow
+
 FMPY = str(Path(sys.executable).with_name("fmpy"))
 
 

@@ -10,6 +10,7 @@ import json
 import math
 import warnings
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -174,6 +175,7 @@ def _one_run(argv, out_dir):
     return code, stderr.getvalue()
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=st.data(), archive=st.sampled_from(["ssp", "path_following_ssp"]))

@@ -8,6 +8,8 @@ from cosim.results import read_csv
 from studies import metrics
 from studies.report import build_report
 
+pytestmark = pytest.mark.slow
+
 FIGURES = ["fig04", "fig05", "fig06", "fig07", "fig08", "fig09", "fig12", "fig13", "fig14", "fig15"]
 
 

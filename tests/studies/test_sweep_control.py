@@ -15,8 +15,8 @@ import pytest
 
 from studies.sweep import run_sweep
 
-pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"),
-                                reason="reads /proc; the parent-death signal is Linux's")
+pytestmark = [pytest.mark.slow, pytest.mark.skipif(not sys.platform.startswith("linux"),
+                                reason="reads /proc; the parent-death signal is Linux's")]
 
 
 def children(pid) -> set[int]:
