@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: setup run build test test-fast cross-tool bench report design clean
+.PHONY: setup run build test test-fast cross-tool bench report design docs clean
 
 $(STAMP): pyproject.toml
 	bash scripts/install_system_deps.sh
@@ -47,6 +47,9 @@ report: $(STAMP)
 design: $(STAMP)
 	$(PY) -m ssp build --out-dir build
 	$(PY) -m ssp design --ssp build/system.ssp --out build/design
+
+docs: $(STAMP)
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --site-dir build/site
 
 clean:
 	rm -rf build

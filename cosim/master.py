@@ -139,7 +139,7 @@ def ascii_temp_dir() -> str:
 
     pythonfmu 0.7.0's C++ wrapper crashes the host (segfault in fmi2Instantiate) when the FMU's
     resources path holds a non-ASCII character (e.g. TMPDIR=/tmp/tmpü); other hosts must
-    unpack pythonfmu FMUs under an ASCII path too (README, "Known limits")."""
+    unpack pythonfmu FMUs under an ASCII path too (docs/limits.md)."""
     for folder in (tempfile.gettempdir(), "/tmp"):
         if folder.isascii() and os.path.isdir(folder) and os.access(folder, os.W_OK):
             return folder

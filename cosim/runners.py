@@ -174,7 +174,7 @@ def _set_values(package, parameter_set):
 def chosen_set(package, parameter_set):
     """The archive for a tool that runs what SystemStructure.ssd binds: the package itself for
     its default set, else a temporary copy whose SystemStructure.ssd is the set's variant
-    ``<set>.ssd`` (how a user picks a set in libcosim, ecos or OMSimulator: README)."""
+    ``<set>.ssd`` (how a user picks a set in libcosim, ecos or OMSimulator: docs/running.md)."""
     from .system import read_system
     if parameter_set == read_system(package).parameter_set_names[0]:
         yield Path(package)

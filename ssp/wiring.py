@@ -2,7 +2,7 @@
 path_following.ssp (plant, LOS guidance, controller): components, connections, parameter sets,
 experiment.
 
-Everything else (the SSD, the .ssv files, the master's transfer order, the README's scenario
+Everything else (the SSD, the .ssv files, the master's transfer order, the docs' scenario
 table) is generated from these declarations.
 """
 from __future__ import annotations
@@ -79,7 +79,7 @@ def _tuned_gains() -> dict:
 if _tuned_gains():
     PARAMETER_SETS["tuned"] = {**PARAMETER_SETS["closed_loop"], **_tuned_gains()}
 
-# ---- beyond the paper (plant_fmu/snake_plant/ground.py); README "Beyond the paper"
+# ---- beyond the paper (plant_fmu/snake_plant/ground.py); docs/beyond.md
 #: RK4 sub-step the Coulomb law's default smoothing needs (tests/plant_fmu/test_ground.py)
 COULOMB_MAX_STEP = 0.001
 #: contact slip smoothing and RK4 sub-step of the peg field (tests/plant_fmu/test_ground.py)

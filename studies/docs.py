@@ -1,8 +1,9 @@
-"""Interface tables for the README, generated from the FMUs' model descriptions.
+"""Interface tables for the docs (``docs/interfaces.md``), generated from the FMUs' model
+descriptions (themselves written from each FMU's variable table).
 
 Indexed variables (``theta[1]`` ... ``theta[6]``) are folded into one row ``theta[1..6]``.
-``python scripts/update_readme.py`` rewrites the README between the markers below; a test
-checks that the README matches a fresh build.
+``python scripts/update_docs.py`` rewrites the page between the markers below; a test checks
+that the page matches a fresh build.
 """
 from __future__ import annotations
 
@@ -39,6 +40,7 @@ def _rows(md):
 
 
 def interface_table(fmu_path) -> str:
+    """The interface of one FMU as a Markdown table."""
     md = read_model_description(str(fmu_path))
     lines = [f"**{md.modelName}** ({md.coSimulation.modelIdentifier}.fmu, FMI {md.fmiVersion} "
              f"co-simulation) - {md.description}", "",
@@ -52,12 +54,13 @@ def interface_table(fmu_path) -> str:
 
 
 def interface_tables(*fmus) -> str:
+    """The tables of several FMUs."""
     return "\n\n".join(interface_table(f) for f in fmus)
 
 
-def update_readme(readme, *fmus) -> bool:
-    """Replace the generated section of ``readme``; return True if it changed."""
-    path = Path(readme)
+def update_page(page, *fmus) -> bool:
+    """Replace the generated section of ``page``; return True if it changed."""
+    path = Path(page)
     text = path.read_text()
     head, _, rest = text.partition(BEGIN)
     _, _, tail = rest.partition(END)
@@ -67,6 +70,7 @@ def update_readme(readme, *fmus) -> bool:
     return new != text
 
 
-def readme_section(readme) -> str:
-    text = Path(readme).read_text()
+def page_section(page) -> str:
+    """The generated section of ``page``."""
+    text = Path(page).read_text()
     return text.partition(BEGIN)[2].partition(END)[0].strip("\n")

@@ -1,5 +1,5 @@
 """The three extension points each have today's behaviour as their one implementation, and a
-new implementation plugs in without touching anything else (README, "Architecture")."""
+new implementation plugs in without touching anything else (docs/architecture.md)."""
 from __future__ import annotations
 
 import math

@@ -50,7 +50,7 @@ def tool_or_skip(fn):
     """fn()'s result; skipped where the tool is absent. A tool process killed by a signal is
     run once more, with a warning: the ecos CLI aborted once in a CI run ("corrupted
     double-linked list", SIGABRT) and in none of 2096 runs repeated here, so one crash is
-    taken as the tool's rare defect (README, "Importing the FMUs into other tools"); two in a row fail."""
+    taken as the tool's rare defect (docs/tools.md); two in a row fail."""
     try:
         try:
             return fn()
@@ -128,7 +128,7 @@ def masters(ssp_path, path_ssp):
 @pytest.mark.parametrize("tool", MATRIX_TOOLS)
 def test_every_tool_runs_every_set(ssp_path, path_ssp, masters, pset, tool):
     """Every parameter set of system.ssp and path_following.ssp in every tool, each choosing the
-    set its own way (README table), against the project master of the tool's step order."""
+    set its own way (docs/running.md, the table), against the project master of the tool's step order."""
     package = path_ssp if pset in PATH_SETS else ssp_path
     runner = runners.RUNNERS[tool]
     r = tool_or_skip(lambda: runner.run(package, pset, stop_time=MATRIX_STOP))

@@ -376,8 +376,9 @@ def test_runners_remove_what_the_tools_unpack(ssp_path):
 
 
 # ----------------------------------------------------------------------------- 19 README
-def test_readme_names_the_ecos_csv_and_the_runner_result():
-    text = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+def test_the_docs_name_the_ecos_csv_and_the_runner_result():
+    root = Path(__file__).resolve().parents[2]
+    text = (root / "README.md").read_text() + (root / "docs" / "running.md").read_text()
     assert "writes system.csv (named after the archive" in text and "SnakeRobot.csv" not in text
     assert "which returns a\n`RunResult`" in text
 

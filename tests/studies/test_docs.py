@@ -1,17 +1,78 @@
-"""The README's interface tables are those generated from a fresh build."""
+"""The documentation: a short README with the two commands, the interface tables of a fresh
+build, a site that mkdocs builds with --strict, and every command in it runs."""
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
 from pathlib import Path
 
-from studies.docs import interface_tables, readme_section
+import pytest
 
-README = Path(__file__).resolve().parents[2] / "README.md"
+from studies.docs import interface_tables, page_section
+
+ROOT = Path(__file__).resolve().parents[2]
+README = ROOT / "README.md"
+PAGES = sorted((ROOT / "docs").glob("*.md"))
 
 
-def test_readme_interface_tables_match_the_built_fmus(built):
-    assert readme_section(README) == interface_tables(built["plant"], built["controller"], built["guidance"],
-                                                      built["container"])
+def test_interface_tables_match_the_built_fmus(built):
+    assert page_section(ROOT / "docs" / "interfaces.md") == interface_tables(
+        built["plant"], built["controller"], built["guidance"], built["container"])
 
 
-def test_readme_starts_with_the_two_commands():
+def test_readme_starts_with_the_two_commands_and_stays_short():
     lines = [ln for ln in README.read_text().splitlines() if ln.strip()]
     assert lines[1] == "```sh"
     assert lines[2].startswith("make run ") and lines[3].startswith("make test ") and lines[4] == "```"
+    assert len(README.read_text().splitlines()) <= 250
+
+
+def test_every_page_is_linked_and_every_link_resolves():
+    text = README.read_text()
+    linked = set(re.findall(r"\]\((docs/[^)#]+)\)", text))
+    assert {f"docs/{p.name}" for p in PAGES} - {"docs/index.md"} <= linked
+    assert all((ROOT / link).exists() for link in linked | set(re.findall(r"\]\((docs/images/[^)]+)\)", text)))
+
+
+def test_the_site_builds_strictly(tmp_path):
+    mkdocs = Path(sys.executable).with_name("mkdocs")
+    proc = subprocess.run([str(mkdocs), "build", "--strict", "--site-dir", str(tmp_path / "site")],
+                          cwd=ROOT, capture_output=True, text=True, env={**os.environ, "NO_MKDOCS_2_WARNING": "1"})
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert (tmp_path / "site" / "interfaces" / "index.html").exists()
+
+
+def shell_blocks():
+    """(page, block) of every ```sh block of the README and the docs: what a reader runs."""
+    for page in [README, *PAGES]:
+        for block in re.findall(r"^```sh\n(.*?)^```", page.read_text(), re.S | re.M):
+            yield page.relative_to(ROOT).as_posix(), block
+
+
+#: commands a test cannot run: the test suite itself (it is what runs this test)
+NOT_FROM_A_TEST = ("make test",)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("page,block", list(shell_blocks()),
+                         ids=[f"{p}:{k}" for k, (p, _) in enumerate(shell_blocks())])
+def test_every_command_in_the_docs_runs(page, block, tmp_path):
+    """Each block runs as one bash script (set -e) from a folder that sees the repository's
+    .venv, build/ (built first), .tools and Makefile, so that files the commands write stay out
+    of the work tree."""
+    script = "\n".join(ln for ln in block.splitlines()
+                       if not ln.strip().startswith(NOT_FROM_A_TEST))
+    if ".tools/omsimulator" in script and not (ROOT / ".tools" / "omsimulator").is_dir():
+        pytest.skip("OMSimulator is not unpacked here (make setup does where the machine has it)")
+    if not (ROOT / "build" / "system.ssp").exists():
+        subprocess.run([sys.executable, "-m", "ssp", "build", "--out-dir", str(ROOT / "build")], check=True)
+    for name in (".venv", "build", ".tools", "Makefile", "pyproject.toml", "scripts"):
+        if (ROOT / name).exists():
+            (tmp_path / name).symlink_to(ROOT / name)
+    proc = subprocess.run(["bash", "-e", "-c", script], cwd=tmp_path, capture_output=True, text=True,
+                          timeout=900, env={**os.environ, "NO_MKDOCS_2_WARNING": "1"})
+    assert proc.returncode == 0, f"{page}:\n{script}\n{proc.stderr[-1500:]}"
+    shutil.rmtree(tmp_path, ignore_errors=True)
