@@ -46,8 +46,8 @@ from fmu_framework.runtime import block_indices
 
 from .graph import exchange_stages, port_graph
 from .instance import FmuInstance, SimulationError, claim_logger_proxy
-from .results import connector_units, structured, write_csv
-from .system import SystemInfo, archive_key, cached_system
+from .results import structured, write_csv
+from .system import SystemInfo, archive_key, as_system
 
 __all__ = ["ALGORITHMS", "LoadedSystem", "SimulationError", "release_loaded", "simulate"]
 
@@ -100,7 +100,7 @@ def resolve_run(ssp_path, parameter_set, start_values, step_size, start_time, st
     """Read the system and check every argument against it (ValueError naming the bad one)."""
     if algorithm not in ALGORITHMS:
         raise ValueError(f"algorithm={algorithm!r} is unknown; use one of {', '.join(ALGORITHMS)}")
-    system = cached_system(ssp_path)
+    system = as_system(ssp_path)
     exp = system.experiment
     start = exp.start_time if start_time is None else start_time
     stop = exp.stop_time if stop_time is None else stop_time
@@ -514,8 +514,9 @@ def simulate(ssp_path, parameter_set: str | None = None, start_values: dict | No
              stop_time: float | None = None, output: str | os.PathLike | None = None,
              algorithm: str = "gauss-seidel", timings: dict | None = None,
              reuse: bool = True, time_limit: float | None = None) -> np.ndarray:
-    """Run the system and return a structured array: ``time`` and every connector as
-    ``component.variable``, one row per communication point (t_0 ... t_end).
+    """Run the system (``ssp_path``: an archive's path or its :class:`SystemInfo`) and return a
+    structured array: ``time`` and every connector as ``component.variable``, one row per
+    communication point (t_0 ... t_end).
 
     ``parameter_set``: name of the ssv ParameterSet to apply (default: the first bound one);
     ``start_values``: {"component.variable": value} applied after it; ``step_size``,
@@ -533,7 +534,7 @@ def simulate(ssp_path, parameter_set: str | None = None, start_values: dict | No
     """
     run = resolve_run(ssp_path, parameter_set, start_values, step_size, start_time, stop_time,
                       algorithm)
-    check_output_paths(csv_outputs(output), inputs=[ssp_path])
+    check_output_paths(csv_outputs(output), inputs=[run.system.path])
     loaded = _take_loaded(run.system)
     check_time_limit(time_limit)
     result = loaded.run(run, timings, time_limit)
@@ -551,4 +552,4 @@ def _meta(run: Run, start_values, order) -> dict:
             "start_values": dict(start_values or {}), "start_time": run.start,
             "stop_time": run.stop, "step_size": run.step, "order": order,
             "algorithm": run.algorithm,
-            "units": {"time": "s", **connector_units(run.system.path)}}
+            "units": {"time": "s", **run.system.units()}}

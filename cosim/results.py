@@ -3,14 +3,11 @@
 from __future__ import annotations
 
 import json
-import zipfile
 from pathlib import Path
 
 import numpy as np
-from lxml import etree
 
 from fmu_framework.atomic import write_text
-from ssp.package import NS
 
 
 def structured(data: np.ndarray, columns: list) -> np.ndarray:
@@ -21,19 +18,6 @@ def structured(data: np.ndarray, columns: list) -> np.ndarray:
     if data.ndim != 2 or data.shape[1] != len(dtype.names):
         raise ValueError(f"data of shape {data.shape} does not hold time and {len(columns)} columns")
     return data.view(dtype).reshape(data.shape[0])
-
-
-def connector_units(ssp_path) -> dict:
-    """{"component.connector": unit} of every Real connector declared in the SSD."""
-    units = {}
-    with zipfile.ZipFile(ssp_path) as z:
-        root = etree.fromstring(z.read("SystemStructure.ssd"))
-    for comp in root.iterfind(".//ssd:Component", NS):
-        for con in comp.iterfind("ssd:Connectors/ssd:Connector", NS):
-            real = con.find("ssc:Real", NS)
-            if real is not None and real.get("unit"):
-                units[f"{comp.get('name')}.{con.get('name')}"] = real.get("unit")
-    return units
 
 
 def write_csv(result: np.ndarray, path, meta: dict | None = None) -> Path:

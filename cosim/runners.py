@@ -89,9 +89,10 @@ class Runner:
             stop_time=wiring.STOP_TIME) -> RunResult:
         """Run ``parameter_set`` (default: the archive's default set) of ``package``; whatever
         the tool unpacks into the temporary folder is removed when it returns."""
-        if parameter_set is None:
-            from .system import cached_system
-            parameter_set = cached_system(package).parameter_set_names[0]
+        from .system import as_system
+        system = as_system(package)
+        package = system.path
+        parameter_set = parameter_set or system.default_set
         with own_temp_folder():
             columns = self.function(package, parameter_set, step_size, stop_time)
         return RunResult(self.name, parameter_set, step_size, stop_time, columns)
@@ -164,8 +165,8 @@ def _n_steps(stop, step):
 
 def _set_values(package, parameter_set):
     """[(component, variable, type, value text)] of a parameter set, as the SSD binds it."""
-    from .system import read_system
-    system = read_system(package)
+    from .system import as_system
+    system = as_system(package)
     return [(comp, name, typ, value) for comp, info in system.components.items()
             for name, typ, value in info.parameter_sets[parameter_set]]
 
@@ -175,8 +176,8 @@ def chosen_set(package, parameter_set):
     """The archive for a tool that runs what SystemStructure.ssd binds: the package itself for
     its default set, else a temporary copy whose SystemStructure.ssd is the set's variant
     ``<set>.ssd`` (how a user picks a set in libcosim, ecos or OMSimulator: docs/running.md)."""
-    from .system import read_system
-    if parameter_set == read_system(package).parameter_set_names[0]:
+    from .system import as_system
+    if parameter_set == as_system(package).default_set:
         yield Path(package)
         return
     with zipfile.ZipFile(package) as z, tempfile.TemporaryDirectory(prefix="snake_set_") as tmp:

@@ -33,13 +33,139 @@ class ComponentInfo:
     parameter_sets: dict  # set name -> [(variable, type, value-as-text)]
 
 
+@dataclass(frozen=True)
+class VariableInfo:
+    """One variable of a component's FMU, as its model description declares it."""
+    name: str
+    causality: str
+    type: str
+    unit: str | None = None
+    start: str | None = None
+    min: float | None = None
+    max: float | None = None
+
+
+#: run settings a variant or a set of start values may carry besides variables
+RUN_KEYS = ("step_size", "stop_time")
+
+
 @dataclass
 class SystemInfo:
+    """An SSP archive as the project runs it, read once per content (:func:`cached_system`):
+    components and their connectors, connections, parameter sets, experiment, and - read from
+    the FMUs when first asked - every variable with causality, type, unit, start and bounds.
+    It resolves the names users give (:meth:`resolve`), for every command alike."""
     path: Path
     components: dict
     connections: list  # [(start element, start connector, end element, end connector)]
     experiment: Experiment
     parameter_set_names: list = field(default_factory=list)
+    _variables: dict | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def default_set(self) -> str | None:
+        """The parameter set SystemStructure.ssd binds (the first)."""
+        return self.parameter_set_names[0] if self.parameter_set_names else None
+
+    @property
+    def variables(self) -> dict[str, dict[str, VariableInfo]]:
+        """{component: {variable: VariableInfo}} from the FMUs' model descriptions."""
+        if self._variables is None:
+            self._variables = _read_variables(self.path, self.components)
+        return self._variables
+
+    @property
+    def n_links(self) -> int:
+        """Links of the snake: the ``theta[i]`` outputs of the component that has them."""
+        return max((sum(1 for n in v if n.startswith("theta[")) for v in self.variables.values()),
+                   default=0)
+
+    def parameter_types(self) -> dict[str, dict[str, str]]:
+        """{component: {parameter: FMI type}}."""
+        return {c: {n: v.type for n, v in vs.items() if v.causality == "parameter"}
+                for c, vs in self.variables.items()}
+
+    def units(self) -> dict[str, str]:
+        """{"component.connector": unit} of every connector with a unit."""
+        return {f"{c}.{name}": self.variables[c][name].unit for c, info in self.components.items()
+                for name, _ in info.connectors if self.variables[c].get(name) and self.variables[c][name].unit}
+
+    def set_values(self, parameter_set: str) -> dict[str, str]:
+        """{"component.variable": value text} of a parameter set."""
+        return {f"{comp}.{name}": value for comp, info in self.components.items()
+                for name, _typ, value in info.parameter_sets.get(parameter_set, [])}
+
+    def resolve(self, values: dict, unknown: str = "refuse") -> dict:
+        """Names users give resolved to ``component.variable``: an index-less per-link name means
+        every link, a bare name one that exactly one component has; a parameter given twice
+        under two names is refused. ``unknown``: "refuse" (ValueError naming the key) or "pass"
+        (kept as given: the master says what is wrong with it, e.g. an input)."""
+        params = self.parameter_types()
+        out, given_as = {}, {}
+        for key, value in values.items():
+            if key in RUN_KEYS:
+                out[key] = float(value)
+                continue
+            resolved = _candidates(key, params)
+            if len(resolved) != 1:
+                if unknown == "pass" and not resolved:
+                    resolved = [[tuple(key.split(".", 1)) if "." in key else ("", key)]]
+                else:
+                    where = "several components have it" if resolved else "no such parameter"
+                    raise ValueError(f"parameter {key!r}: {where} (components: {', '.join(params)})")
+            for comp, var in resolved[0]:
+                name = f"{comp}.{var}" if comp else var
+                if name in out:
+                    raise ValueError(f"parameter {key}={value!r} sets {name} again (given already as "
+                                     f"{given_as[name]}={values[given_as[name]]!r}): give it once")
+                out[name], given_as[name] = value, key
+        return out
+
+
+def _candidates(key, params):
+    """Every resolution of ``key``: one list of (component, variable) per component that has it."""
+    if "." in key:
+        comp, var = key.split(".", 1)
+        pairs = [(comp, var)] if comp in params else []
+    else:
+        pairs = [(c, key) for c in params]
+    resolved = []
+    for comp, var in pairs:
+        if var in params[comp]:
+            resolved.append([(comp, var)])
+        else:
+            indexed = [v for v in params[comp] if v.startswith(var + "[")]
+            if indexed:
+                resolved.append([(comp, v) for v in indexed])
+    return resolved
+
+
+def _read_variables(path, components) -> dict:
+    """{component: {name: VariableInfo}} from the model descriptions of the archive's FMUs."""
+    import os
+    import tempfile
+
+    from fmpy import read_model_description
+    out = {}
+    with zipfile.ZipFile(path) as z, tempfile.TemporaryDirectory() as tmp:
+        for comp, info in components.items():
+            fmu = os.path.join(tmp, f"{comp}.fmu")
+            with open(fmu, "wb") as f:
+                f.write(z.read(info.source))
+            md = read_model_description(fmu)
+            out[comp] = {v.name: VariableInfo(v.name, v.causality, v.type, v.unit, v.start,
+                                              _float(v.min), _float(v.max))
+                         for v in md.modelVariables}
+    return out
+
+
+def _float(x):
+    return None if x is None else float(x)
+
+
+def as_system(system_or_path) -> SystemInfo:
+    """A SystemInfo as given, or the cached one of an archive's path."""
+    return system_or_path if isinstance(system_or_path, SystemInfo) else cached_system(system_or_path)
 
 
 def cached_system(path) -> SystemInfo:

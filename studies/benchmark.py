@@ -439,12 +439,12 @@ def sweep_overhead(ssp, n_variants=8):
     from cosim.master import simulate
     from cosim.system import cached_system
 
-    from .sweep import qualify, run_variant
+    from .sweep import run_variant
     system = cached_system(ssp)
     walls, stepping = [], []
-    run_variant(ssp, "closed_loop", qualify({"v_ref": 0.55}, system))       # warm-up
+    run_variant(ssp, "closed_loop", system.resolve({"v_ref": 0.55}))       # warm-up
     for k in range(n_variants):
-        values = qualify({"v_ref": 0.6 + 0.03 * k}, system)
+        values = system.resolve({"v_ref": 0.6 + 0.03 * k})
         t0 = time.perf_counter()
         run_variant(ssp, "closed_loop", values)
         walls.append(time.perf_counter() - t0)

@@ -343,11 +343,11 @@ def tune_heading_on_cosim(ssp, gains, candidates=(0.3, 0.5, 0.7, 1.0, 1.4), max_
     <= ``max_speed_error`` %, heading error < 0.02 rad (the loops interact through the gait).
     Returns (Kp_xi, metrics of every candidate)."""
     from cosim.master import SimulationError, simulate
-    from cosim.system import read_system
+    from cosim.system import as_system
 
     from .metrics import snake_parameters
     from .report import closed_loop_metrics
-    mass = float(snake_parameters(read_system(ssp), "closed_loop").m.sum())
+    mass = float(snake_parameters(as_system(ssp), "closed_loop").m.sum())
     results = {}
     for kp in candidates:
         sv = {f"controller.{k}": v for k, v in {**gains, "Kp_xi": kp, "Kd_xi": 0.0}.items()}
@@ -377,10 +377,10 @@ def optimise_gait(ssp, objective="speed", c_t=SnakeParameters.DEFAULTS["c_t"],
     from scipy.optimize import minimize
 
     from cosim.master import SimulationError, simulate
-    from cosim.system import read_system
+    from cosim.system import as_system
 
     from .metrics import cost_of_transport, snake_parameters
-    params = snake_parameters(read_system(ssp), "straight_gait")
+    params = snake_parameters(as_system(ssp), "straight_gait")
     links = range(1, params.n + 1)
     evaluations = []
 

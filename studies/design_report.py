@@ -16,7 +16,7 @@ import control as ct
 import numpy as np
 
 from cosim.master import simulate
-from cosim.system import read_system
+from cosim.system import as_system
 from fmu_framework.atomic import write_text
 from ssp import wiring
 
@@ -37,7 +37,7 @@ def run_design(ssp, out="build/design", write_gains=False, gait_iterations=30):
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     plt = pyplot()
-    params = snake_parameters(read_system(ssp), "closed_loop")
+    params = snake_parameters(as_system(ssp), "closed_loop")
     paper = design.PAPER_GAINS
     # --- inner loop
     Kp, Kd = design.design_inner_loop(params)

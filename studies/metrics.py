@@ -87,7 +87,7 @@ def snake_parameters(system, parameter_set):
     of links n is the system's."""
     from plant_fmu.snake_plant.model import SnakeParameters
     plant = system.components["plant"]
-    n = 1 + sum(1 for name, kind in plant.connectors if kind == "input" and name.startswith("u["))
+    n = system.n_links
     values = {name: float(value) for name, _, value in plant.parameter_sets.get(parameter_set, [])}
     return SnakeParameters(**{key: [values.get(f"{key}[{i}]", default) for i in range(1, n + 1)]
                               for key, default in SnakeParameters.DEFAULTS.items()})

@@ -23,7 +23,7 @@ import numpy as np
 from controller_fmu.snake_controller.gait import serpenoid_curve, serpenoid_segments
 from cosim.master import simulate
 from cosim.results import read_csv
-from cosim.system import read_system
+from cosim.system import as_system
 from fmu_framework.atomic import write_text
 from ssp import wiring
 
@@ -197,7 +197,7 @@ def build_report(ssp, out="build/report", frames=100, variants=True, beyond=True
     out = Path(out)
     (out / "data").mkdir(parents=True, exist_ok=True)
     closed_values = wiring.PARAMETER_SETS["closed_loop"]
-    system = read_system(ssp)
+    system = as_system(ssp)
     mass = float(metrics.snake_parameters(system, "closed_loop").m.sum())
     runs = {}
     for name, stop in (("straight_gait", None), ("turning_gait", TURNING_STOP), ("closed_loop", None)):

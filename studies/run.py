@@ -9,9 +9,9 @@ import numpy as np
 
 from cosim.master import SimulationError, check_output_paths, csv_outputs, simulate
 from cosim.results import write_csv
-from cosim.system import SystemInfo, cached_system
+from cosim.system import SystemInfo, as_system
 
-from .parameters import check_effective, default_set, effective, qualify, received_references
+from .parameters import check_effective, effective, received_references
 
 
 def start_value(text: str):
@@ -48,10 +48,11 @@ def run_scenario(ssp, parameter_set=None, start_values=None, step=None, start=No
     may use bare names and per-link names without index (``v_ref``, ``plant.c_n``), as sweeps
     do; a value the run would not use (``v_ref`` while the guidance gives the set-points) and
     outputs that would overwrite an input or each other are refused before the run."""
-    system = cached_system(ssp)
+    system = as_system(ssp)
+    ssp = system.path
     given = dict(start_values or {})
-    start_values = qualify(given, system, unknown="pass")
-    parameter_set = parameter_set or default_set(system)
+    start_values = system.resolve(given, unknown="pass")
+    parameter_set = parameter_set or system.default_set
     if parameter_set in system.parameter_set_names:
         check_effective(system, parameter_set, start_values)
     check_output_paths(run_outputs(out, plot), inputs=[ssp])

@@ -54,23 +54,14 @@ import numpy as np
 from controller_fmu.snake_controller.heading import wrap_angle
 from cosim.master import SimulationError, check_time_limit, simulate
 from cosim.results import write_csv
-from cosim.system import archive_digest, cached_system
+from cosim.system import RUN_KEYS, archive_digest, as_system, cached_system
 from fmu_framework import __version__
 from fmu_framework.atomic import write_bytes, write_text
 from plant_fmu.snake_plant.model import SnakeParameters
 from ssp.package import NS, SSV, value_text
 
 from . import metrics
-from .parameters import (
-    RUN_KEYS,
-    check_effective,
-    default_set,
-    effective,
-    parameter_types,
-    qualify,
-    received_references,
-    set_values,
-)
+from .parameters import check_effective, effective, received_references
 from .plots import link_count
 
 PLANT = SnakeParameters.DEFAULTS
@@ -444,7 +435,7 @@ def plan_variants(system, variants, base_set, max_variants=MAX_VARIANTS, progres
     digest = archive_digest(system.path)
     qualified, ids, distinct = [], [], {}
     for values in variants:
-        q = qualify(values, system)
+        q = system.resolve(values)
         check_effective(system, base_set, q)
         vid = variant_id(base_set, q, digest)
         qualified.append(q)
@@ -475,8 +466,9 @@ def run_sweep(ssp, variants, out_dir, base_set=None, workers=None, executor=None
     """
     check_time_limit(time_limit)
     ssp = Path(ssp)
-    system = cached_system(ssp)
-    base_set = base_set or default_set(system)
+    system = as_system(ssp)
+    ssp = system.path
+    base_set = base_set or system.default_set
     if base_set not in system.parameter_set_names:
         raise ValueError(f"base parameter set {base_set!r} is not in {str(ssp)!r}; known: "
                          f"{', '.join(system.parameter_set_names)}")
@@ -497,9 +489,9 @@ def _sweep_in(ssp, system, base_set, ids, distinct, out, workers, executor, clie
     vdir = out / "variants"
     vdir.mkdir(parents=True, exist_ok=True)
     remove_partial_files(vdir)
-    types = parameter_types(system)
+    types = system.parameter_types()
     base = {k: (v if types[k.split(".", 1)[0]].get(k.split(".", 1)[1]) != "Boolean"
-                else v.strip().lower() == "true") for k, v in set_values(system, base_set).items()}
+                else v.strip().lower() == "true") for k, v in system.set_values(base_set).items()}
     records, todo, previous = {}, [], {}
     for vid, values in distinct.items():
         record = _earlier(vdir / f"{vid}.meta.json")

@@ -159,8 +159,7 @@ EXTREMES = st.one_of(st.sampled_from(["1e308", "-1e308", "5e-324", "-5e-324", "1
 @functools.lru_cache(maxsize=4)
 def _parameters_of(path) -> list[str]:
     from cosim.system import cached_system
-    from studies.parameters import parameter_types
-    return sorted(f"{c}.{n}" for c, names in parameter_types(cached_system(path)).items() for n in names)
+    return sorted(f"{c}.{n}" for c, names in cached_system(path).parameter_types().items() for n in names)
 
 
 def _one_run(argv, out_dir):

@@ -14,7 +14,7 @@ from fmpy.ssp.ssd import read_ssv
 from cosim.master import simulate
 from cosim.results import read_csv
 from cosim.system import read_system
-from studies.sweep import grid, parse_grid, qualify, read_variants_file, run_sweep
+from studies.sweep import grid, parse_grid, read_variants_file, run_sweep
 
 STOP = 2.0
 
@@ -47,13 +47,13 @@ def test_variant_files(tmp_path):
 
 def test_names_resolve_to_fmu_parameters(ssp_path):
     system = read_system(ssp_path)
-    q = qualify({"alpha": 0.5, "plant.c_n": 3.0, "m[2]": 2.0, "step_size": 0.005}, system)
+    q = system.resolve({"alpha": 0.5, "plant.c_n": 3.0, "m[2]": 2.0, "step_size": 0.005})
     assert q["controller.alpha"] == 0.5 and q["plant.m[2]"] == 2.0 and q["step_size"] == 0.005
     assert [k for k in q if k.startswith("plant.c_n[")] == [f"plant.c_n[{i}]" for i in range(1, 7)]
     with pytest.raises(ValueError, match="'wingspan': no such parameter"):
-        qualify({"wingspan": 1.0}, system)
+        system.resolve({"wingspan": 1.0})
     with pytest.raises(ValueError, match="'plant.alpha': no such parameter"):
-        qualify({"plant.alpha": 1.0}, system)
+        system.resolve({"plant.alpha": 1.0})
 
 
 @pytest.fixture(scope="module")
