@@ -25,11 +25,13 @@ build: $(STAMP)
 
 test: $(STAMP)
 	$(VENV)/bin/ruff check .
+	$(VENV)/bin/mypy
 	$(PY) -m pytest -q
 
 # the unit tier: no test marked slow or cross_tool (under a minute)
 test-fast: $(STAMP)
 	$(VENV)/bin/ruff check .
+	$(VENV)/bin/mypy
 	$(PY) -m pytest -q -m "not slow and not cross_tool"
 
 cross-tool: $(STAMP)

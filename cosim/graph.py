@@ -23,19 +23,25 @@ calls as the graph allows. Ties are broken by component and connector name, not 
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Callable, Iterable
+from typing import Any
+
+#: a port: (component, connector)
+Port = tuple[str, str]
 
 
 class AlgebraicLoop(ValueError):
     """The connections and the components' direct feed-through form a loop over ports."""
 
 
-def port_graph(connections, outputs: dict, inputs: dict, depends_on) -> dict:
+def port_graph(connections: Iterable[tuple[str, str, str, str]], outputs: dict, inputs: dict,
+               depends_on: Callable[[str, str], list[str] | None]) -> dict:
     """{port: [successor ports]} over ports ``(component, connector)``.
 
     ``connections``: (start component, output, end component, input) tuples; ``outputs``,
     ``inputs``: {component: [connector, ...]} (the ports exchanged); ``depends_on(component,
     output)``: the names of the inputs it depends on, or None for all of them."""
-    graph = {(c, name): [] for ports in (outputs, inputs) for c, names in ports.items()
+    graph: dict[Port, list[Port]] = {(c, name): [] for ports in (outputs, inputs) for c, names in ports.items()
              for name in names}
     for se, sc, ee, ec in connections:
         if (se, sc) in graph and (ee, ec) in graph:
@@ -49,7 +55,8 @@ def port_graph(connections, outputs: dict, inputs: dict, depends_on) -> dict:
     return graph
 
 
-def exchange_stages(graph: dict, is_input, feeds, key=None) -> list[tuple[str, str, list[str]]]:
+def exchange_stages(graph: dict, is_input: Callable[[Port], bool], feeds: Callable[[Port], bool],
+                    key: Callable[[Port], Any] | None = None) -> list[tuple[str, str, list[str]]]:
     """The ports in topological order, grouped: [("set" | "get", component, [connectors])].
 
     Each stage takes every ready port of one component and kind (``is_input(port)``). A group
@@ -58,11 +65,11 @@ def exchange_stages(graph: dict, is_input, feeds, key=None) -> list[tuple[str, s
     (``feeds(port)``), the larger first; ties by component name. Within a stage the ports are
     sorted by ``key`` (e.g. the value reference: contiguous blocks). Raises AlgebraicLoop where
     ports remain on a cycle."""
-    indegree = defaultdict(int)
+    indegree: dict[Port, int] = defaultdict(int)
     for successors in graph.values():
         for port in successors:
             indegree[port] += 1
-    pending = defaultdict(int)
+    pending: dict[tuple[str, bool], int] = defaultdict(int)
     for port in graph:
         pending[port[0], is_input(port)] += 1
     ready = {port for port in graph if indegree[port] == 0}
@@ -91,7 +98,7 @@ def exchange_stages(graph: dict, is_input, feeds, key=None) -> list[tuple[str, s
     return stages
 
 
-def find_cycle(graph: dict, remaining) -> list:
+def find_cycle(graph: dict, remaining: Iterable[Port]) -> list:
     """A cycle among the ``remaining`` ports of ``graph`` (those a topological sort could not
     place: each has a predecessor among them), first port repeated at the end."""
     remaining = set(remaining)

@@ -10,6 +10,8 @@ import contextlib
 import ctypes
 import itertools
 import os
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 from fmpy import extract, read_model_description
@@ -53,7 +55,7 @@ except Exception:  # pragma: no cover - fmpy without its native logging proxy
     _add_logger_proxy = None
 
 
-def claim_logger_proxy():
+def claim_logger_proxy() -> None:
     """Point fmpy's process-wide native logger proxy at this module's logger again.
 
     The proxy keeps ONE Python logger per process, the last one registered: code that runs
@@ -88,8 +90,8 @@ class FmuInstance:
         self.md = read_model_description(str(fmu_path))
         self.variables = {v.name: v for v in self.md.modelVariables}
         self.unzipdir = extract(str(fmu_path), unzipdir=os.path.join(workdir, name))
-        self.messages = []
-        self._errors = []
+        self.messages: list[tuple[int, str]] = []
+        self._errors: list[str] = []
         # fmpy's native logger proxy keeps ONE Python logger per process, so every instance
         # shares _dispatch_log and is told apart by its componentEnvironment value.
         self._key = next(_instance_keys)
@@ -118,7 +120,7 @@ class FmuInstance:
         self.set_real_raw = functions["fmi2SetReal"]
         self.do_step_raw = functions["fmi2DoStep"]
 
-    def check_status(self, status, what, time=None):
+    def check_status(self, status: int, what: str, time: float | None = None) -> None:
         """Raise SimulationError for a status above fmi2Warning, or for error messages the FMU
         logged during a call that returned ok (pythonfmu setters cannot return fmi2Error)."""
         if status <= 1 and not self._errors:
@@ -132,12 +134,12 @@ class FmuInstance:
             message = f"{self.name}{at}: {what}: " + "; ".join(errors)
         raise SimulationError(message, self.name, time)
 
-    def receive_log(self, status, text):
+    def receive_log(self, status: int, text: str) -> None:
         self.messages.append((status, text))
         if status >= 3:
             self._errors.append(text)
 
-    def call(self, what, fn, *args, time=None):
+    def call(self, what: str, fn: Callable[..., Any], *args: Any, time: float | None = None) -> Any:
         """Call one of fmpy's checked wrappers; its FMICallException becomes SimulationError."""
         try:
             result = fn(*args)
@@ -147,12 +149,13 @@ class FmuInstance:
         self.check_status(0, what, time)
         return result
 
-    def reals(self, names):
+    def reals(self, names: Sequence[str]) -> tuple[Any, Any]:
         """(ctypes value-reference array, ctypes value buffer) for fast get/set of Reals."""
         vrs = (fmi2ValueReference * len(names))(*[self.variables[n].valueReference for n in names])
         return vrs, (fmi2Real * len(names))()
 
-    def set_value(self, name, value, time=None, check_bounds=False):
+    def set_value(self, name: str, value: Any, time: float | None = None,
+                  check_bounds: bool = False) -> None:
         """Set a parameter or input by name; ``check_bounds``: refuse a value outside the
         declared min/max here, before the FMU sees it (the master does, for every run)."""
         var = self.variables.get(name)
@@ -179,7 +182,7 @@ class FmuInstance:
         except ValueError as exc:
             raise SimulationError(f"{self.name}.{exc}", self.name, time) from None
 
-    def close(self):
+    def close(self) -> None:
         if self.alive:
             self.alive = False
             with contextlib.suppress(Exception):

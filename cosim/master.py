@@ -37,6 +37,7 @@ import tempfile
 import threading
 import time
 import zipfile
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -81,7 +82,7 @@ class Plan:
     stages: list = field(default_factory=list)
 
 
-def check_experiment(start, stop, step):
+def check_experiment(start: float, stop: float, step: float) -> None:
     """ValueError naming the argument unless start < stop, 0 < step <= stop - start."""
     for name, value in (("start_time", start), ("stop_time", stop), ("step_size", step)):
         if not (isinstance(value, (int, float)) and math.isfinite(value)):
@@ -95,8 +96,9 @@ def check_experiment(start, stop, step):
                          f"= {stop - start!r}")
 
 
-def resolve_run(ssp_path, parameter_set, start_values, step_size, start_time, stop_time,
-                algorithm) -> Run:
+def resolve_run(ssp_path: SystemInfo | str | os.PathLike, parameter_set: str | None,
+                start_values: dict | None, step_size: float | None, start_time: float | None,
+                stop_time: float | None, algorithm: str) -> Run:
     """Read the system and check every argument against it (ValueError naming the bad one)."""
     if algorithm not in ALGORITHMS:
         raise ValueError(f"algorithm={algorithm!r} is unknown; use one of {', '.join(ALGORITHMS)}")
@@ -111,7 +113,7 @@ def resolve_run(ssp_path, parameter_set, start_values, step_size, start_time, st
     elif parameter_set not in system.parameter_set_names:
         raise ValueError(f"parameter set {parameter_set!r} is not in {str(system.path)!r}; "
                          f"known: {', '.join(system.parameter_set_names) or 'none'}")
-    overrides = {}
+    overrides: dict[str, dict] = {}
     fed = {(ee, ec): (se, sc) for (se, sc, ee, ec) in system.connections}
     for key, value in (start_values or {}).items():
         comp, _, var = key.partition(".")
@@ -148,7 +150,7 @@ def ascii_temp_dir() -> str:
                      "ASCII folder")
 
 
-def load_instances(system: SystemInfo, workdir, instances: dict) -> dict:
+def load_instances(system: SystemInfo, workdir: str, instances: dict) -> dict:
     """Extract and instantiate every component into ``instances`` (so that the caller can
     close what was loaded if a later one fails); check the connectors against the FMUs."""
     with zipfile.ZipFile(system.path) as z:
@@ -214,7 +216,7 @@ def exchange_order(system: SystemInfo, instances: dict, algorithm: str = "gauss-
     return stages
 
 
-def initialise(run: Run, instances: dict, order: list):
+def initialise(run: Run, instances: dict, order: list) -> None:
     """Set up, apply the parameter set and the overrides, leave initialisation mode."""
     for comp in order:
         inst = instances[comp]
@@ -273,7 +275,7 @@ def _deliver(entry, row, t):
                       "setting inputs", t)
 
 
-def exchange(plan: Plan, row, t):
+def exchange(plan: Plan, row: np.ndarray, t: float) -> None:
     """One communication point into ``row``: the plan's stages in order (Gauss-Seidel along
     the port graph, or Jacobi: every output read, then every input set)."""
     row[0] = t
@@ -285,11 +287,11 @@ def exchange(plan: Plan, row, t):
 
 
 @contextlib.contextmanager
-def interruptible():
+def interruptible() -> Iterator[list]:
     """While a run steps (in the main thread): SIGINT (Ctrl-C) and SIGTERM only set a flag that
     the loop checks between steps, so no KeyboardInterrupt is raised inside an FMU's Python
     callback (pythonfmu would turn it into fmi2Fatal). Yields a list: [signal name or None]."""
-    flag = [None]
+    flag: list[str | None] = [None]
     if threading.current_thread() is not threading.main_thread():
         yield flag
         return
@@ -304,8 +306,9 @@ def interruptible():
             signal.signal(s, handler)
 
 
-def step_loop(plan: Plan, fmus: list, times, data, spent: dict, initial: Plan | None = None,
-              stop: list | None = None, deadline: float | None = None) -> int:
+def step_loop(plan: Plan, fmus: list, times: np.ndarray, data: np.ndarray, spent: dict,
+              initial: Plan | None = None, stop: list | None = None,
+              deadline: float | None = None) -> int:
     """Exchange at t_0 (with ``initial``, default ``plan``), then step every FMU and exchange at
     each t_k; ``spent`` collects the wall seconds per FMU doStep and for the exchanges. Returns
     the last row written. A failure raises SimulationError with ``partial`` = the rows computed
@@ -347,7 +350,7 @@ def _check_result_size(rows, columns, step):
                          "GiB: shorten the run or lengthen the step")
 
 
-def check_time_limit(time_limit):
+def check_time_limit(time_limit: float | None) -> None:
     """ValueError naming ``time_limit`` unless it is None or a finite number of seconds > 0."""
     if time_limit is not None and not (isinstance(time_limit, (int, float))
                                        and math.isfinite(time_limit) and time_limit > 0):
@@ -355,7 +358,7 @@ def check_time_limit(time_limit):
                          "seconds > 0")
 
 
-def check_output_path(output, what="output"):
+def check_output_path(output: str | os.PathLike, what: str = "output") -> None:
     """ValueError naming ``output`` (as ``what``) unless a file can be written there (checked
     before a run)."""
     path = Path(output)
@@ -368,11 +371,11 @@ def check_output_path(output, what="output"):
                          "writable folder")
 
 
-def check_output_paths(outputs: dict, inputs=()):
+def check_output_paths(outputs: dict, inputs: Iterable = ()) -> None:
     """ValueError unless every output ({what: path}, None for none) can be written, no two
     outputs are the same file, and none is one of ``inputs`` (an output written over the
     archive it was computed from loses the archive)."""
-    seen = {}
+    seen: dict[str, tuple[str, object]] = {}
     for what, path in outputs.items():
         if path is None:
             continue
@@ -387,7 +390,7 @@ def check_output_paths(outputs: dict, inputs=()):
         seen[real] = (what, path)
 
 
-def csv_outputs(output) -> dict:
+def csv_outputs(output: str | os.PathLike | None) -> dict:
     """What a CSV result at ``output`` writes: the CSV and its ``.meta.json`` side-car."""
     if output is None:
         return {}
@@ -413,7 +416,7 @@ class LoadedSystem:
 
     def __init__(self, system: SystemInfo):
         self.system = system
-        self.workdir = None
+        self.workdir: str | None = None
         self.instances: dict = {}
         self.order: list = []
         self.runs = 0
@@ -425,9 +428,9 @@ class LoadedSystem:
                 inst.call("fmi2Reset", inst.fmu.reset)
                 inst.messages.clear()
             return
-        self.workdir = tempfile.mkdtemp(prefix="snake_master_", dir=ascii_temp_dir())
+        self.workdir = workdir = tempfile.mkdtemp(prefix="snake_master_", dir=ascii_temp_dir())
         try:
-            load_instances(self.system, self.workdir, self.instances)
+            load_instances(self.system, workdir, self.instances)
         except BaseException:
             self.close()
             raise
@@ -461,7 +464,7 @@ class LoadedSystem:
             timings.update(spent, steps=len(run.times) - 1)
         return structured(data, plan.columns)
 
-    def close(self):
+    def close(self) -> None:
         """Free the instances and remove the extracted FMUs."""
         for inst in self.instances.values():
             inst.close()
@@ -497,7 +500,7 @@ def _keep_loaded(loaded: LoadedSystem):
         other.close()
 
 
-def release_loaded():
+def release_loaded() -> None:
     """Free every loaded system simulate() keeps (also done at interpreter exit)."""
     with _idle_lock:
         loaded = list(_idle.values())
@@ -509,7 +512,8 @@ def release_loaded():
 atexit.register(release_loaded)
 
 
-def simulate(ssp_path, parameter_set: str | None = None, start_values: dict | None = None,
+def simulate(ssp_path: SystemInfo | str | os.PathLike, parameter_set: str | None = None,
+             start_values: dict | None = None,
              step_size: float | None = None, start_time: float | None = None,
              stop_time: float | None = None, output: str | os.PathLike | None = None,
              algorithm: str = "gauss-seidel", timings: dict | None = None,

@@ -31,14 +31,23 @@ import sys
 import sysconfig
 import tempfile
 import zipfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from fmpy.util import read_csv
 
 from ssp import wiring
+
+if TYPE_CHECKING:
+    from .system import SystemInfo
+
+#: an archive or FMU as a path
+Package = str | os.PathLike
+#: what a runner is: (package, parameter set, step, stop time) -> {column: values}
+ToolFunction = Callable[[Package, str, float, float], dict]
 
 #: the plant outputs every runner returns (with ``time``)
 PLANT_OUTPUTS = ("w_x", "w_y", "v", "xi")
@@ -52,7 +61,7 @@ class ToolCrashed(RuntimeError):
     """An external tool's process was killed by a signal (a crash inside the tool's process)."""
 
 
-def check_process(proc, tool: str):
+def check_process(proc: subprocess.CompletedProcess, tool: str) -> None:
     """Raise ToolCrashed (killed by a signal) or RuntimeError (non-zero exit) for ``proc``."""
     if proc.returncode < 0:
         try:
@@ -85,21 +94,21 @@ class Runner:
     step_order: str            # "gauss-seidel" or "jacobi"
     function: Callable
 
-    def run(self, package, parameter_set=None, step_size=wiring.STEP_SIZE,
-            stop_time=wiring.STOP_TIME) -> RunResult:
+    def run(self, package: Package | SystemInfo, parameter_set: str | None = None,
+            step_size: float = wiring.STEP_SIZE, stop_time: float = wiring.STOP_TIME) -> RunResult:
         """Run ``parameter_set`` (default: the archive's default set) of ``package``; whatever
         the tool unpacks into the temporary folder is removed when it returns."""
         from .system import as_system
         system = as_system(package)
         package = system.path
-        parameter_set = parameter_set or system.default_set
+        parameter_set = parameter_set or system.default_set or ""
         with own_temp_folder():
             columns = self.function(package, parameter_set, step_size, stop_time)
         return RunResult(self.name, parameter_set, step_size, stop_time, columns)
 
 
 @contextlib.contextmanager
-def own_temp_folder():
+def own_temp_folder() -> Iterator[str]:
     """A fresh temporary folder as TMPDIR (for this process, its C++ libraries and the tools it
     starts) while a tool runs, removed afterwards with whatever the tool left there (ecos leaves
     its unpacked FMUs, ~6 MB a run)."""
@@ -121,7 +130,7 @@ def own_temp_folder():
 RUNNERS: dict[str, Runner] = {}
 
 
-def register(name, label, step_order):
+def register(name: str, label: str, step_order: str) -> Callable[[ToolFunction], ToolFunction]:
     """Decorator: add ``function(package, parameter_set, step_size, stop_time)`` to RUNNERS."""
     def add(function):
         RUNNERS[name] = Runner(name, label, step_order, function)
@@ -172,7 +181,7 @@ def _set_values(package, parameter_set):
 
 
 @contextlib.contextmanager
-def chosen_set(package, parameter_set):
+def chosen_set(package: str | os.PathLike, parameter_set: str) -> Iterator[Path]:
     """The archive for a tool that runs what SystemStructure.ssd binds: the package itself for
     its default set, else a temporary copy whose SystemStructure.ssd is the set's variant
     ``<set>.ssd`` (how a user picks a set in libcosim, ecos or OMSimulator: docs/running.md)."""
@@ -200,7 +209,7 @@ def _master(algorithm):
         from .master import simulate
         r = simulate(package, parameter_set, step_size=step_size, stop_time=stop_time,
                      algorithm=algorithm, reuse=False)     # its folder goes with the run
-        return {k: r[k] for k in r.dtype.names}
+        return {k: r[k] for k in r.dtype.names or ()}
     return run
 
 
@@ -210,7 +219,7 @@ register("master-jacobi", "project master (Jacobi)", "jacobi")(_master("jacobi")
 
 # ----------------------------------------------------------------------------- fmpy CLI
 @register("fmpy-container", "fmpy simulate (container)", "gauss-seidel")
-def run_fmpy_container(package, parameter_set, step_size, stop_time):
+def run_fmpy_container(package: Package, parameter_set: str, step_size: float, stop_time: float) -> dict:
     """``fmpy simulate SSP --start-values ...``: the container FMU at the archive root. Its own
     start values are the default set; the chosen set's values are given as start values (the
     container exposes every parameter a set binds, under the inner variable's name, or as
@@ -222,7 +231,8 @@ def run_fmpy_container(package, parameter_set, step_size, stop_time):
     return run_fmpy_cli(package, stop_time, step_size, values)
 
 
-def run_fmpy_cli(package, stop_time=None, step_size=None, start_values=None) -> dict:
+def run_fmpy_cli(package: Package, stop_time: float | None = None, step_size: float | None = None,
+                 start_values: dict | None = None) -> dict:
     """``fmpy simulate SSP --output-file out.csv`` with optional start values."""
     fmpy_exe = Path(sys.executable).with_name("fmpy")
     cmd = [str(fmpy_exe) if fmpy_exe.exists() else "fmpy", "simulate", str(package)]
@@ -241,7 +251,7 @@ def run_fmpy_cli(package, stop_time=None, step_size=None, start_values=None) -> 
 
 # ----------------------------------------------------------------------------- libcosim
 @register("libcosim", "libcosim", "jacobi")
-def run_libcosim(package, parameter_set, step_size, stop_time):
+def run_libcosim(package: Package, parameter_set: str, step_size: float, stop_time: float) -> dict:
     """libcosim's fixed-step (Jacobi) master, results through its CSV file observer. It applies
     the binding of SystemStructure.ssd; another set runs from its variant (:func:`chosen_set`)."""
     try:
@@ -276,7 +286,7 @@ def _ecospy():
 
 
 @register("ecos", "ecos (ecospy)", "jacobi")
-def run_ecos(package, parameter_set, step_size, stop_time):
+def run_ecos(package: Package, parameter_set: str, step_size: float, stop_time: float) -> dict:
     """ecos in-process through ecospy, CSV writer; the set's binding (from SystemStructure.ssd or
     its variant, :func:`chosen_set`) applied by name, as ecos applies a set only when named."""
     ecospy = _ecospy()
@@ -340,7 +350,7 @@ def _ecos_cli(path, step_size, stop_time, cwd, *extra_args) -> list[Path]:
 
 
 @register("ecos-cli", "ecos CLI", "jacobi")
-def run_ecos_cli(package, parameter_set, step_size, stop_time):
+def run_ecos_cli(package: Package, parameter_set: str, step_size: float, stop_time: float) -> dict:
     """``ecos simulate --path SSP ... --parameterSet NAME`` on the set's archive
     (:func:`chosen_set`); it writes ``<system>.csv`` into its working folder (here a temporary
     one)."""
@@ -371,7 +381,7 @@ inst.initialize(); inst.simulate(); inst.terminate(); inst.delete()
 
 
 @register("omsimulator", "OMSimulator (Python API)", "gauss-seidel")
-def run_omsimulator(package, parameter_set, step_size, stop_time):
+def run_omsimulator(package: Package, parameter_set: str, step_size: float, stop_time: float) -> dict:
     """OMSimulator's Python API (``SSP(path).instantiate()``, Gauss-Seidel), in a child process,
     on the set's archive (:func:`chosen_set`: OMSimulator applies every binding of
     SystemStructure.ssd, of which there is one). Its CSV holds every time point twice: the last
@@ -401,7 +411,7 @@ def _omsimulator_columns(path) -> dict:
 
 
 @register("omsimulator-cli", "OMSimulator CLI", "gauss-seidel")
-def run_omsimulator_cli(package, parameter_set, step_size, stop_time):
+def run_omsimulator_cli(package: Package, parameter_set: str, step_size: float, stop_time: float) -> dict:
     """``OMSimulator SSP --stopTime=T --stepSize=h --resultFile=out.csv`` (a C++ host: libpython
     preloaded, as for the ecos CLI) on the set's archive (:func:`chosen_set`)."""
     exe = omsimulator_home() / "bin" / "OMSimulator"
@@ -418,7 +428,7 @@ def run_omsimulator_cli(package, parameter_set, step_size, stop_time):
 
 # ----------------------------------------------------------------------------- fmpy SSP
 @register("fmpy-ssp", "fmpy.ssp.simulate_ssp", "jacobi")
-def run_fmpy_ssp(package, parameter_set, step_size, stop_time):
+def run_fmpy_ssp(package: Package, parameter_set: str, step_size: float, stop_time: float) -> dict:
     """fmpy's minimal runner ``simulate_ssp`` with an explicit step size.
 
     It ignores the SSD's bindings, so the chosen set is passed as its ``parameter_set``
@@ -433,8 +443,7 @@ def run_fmpy_ssp(package, parameter_set, step_size, stop_time):
     for comp, name, typ, value in _set_values(package, parameter_set):
         p = Parameter(name=f"{comp}.{name}")
         p.type = typ
-        p.value = {"Boolean": lambda x: 1.0 if x.strip().lower() == "true" else 0.0,
-                   "Integer": int}.get(typ, float)(value)
+        p.value = _ssp_number(typ, value)
         ps.parameters.append(p)
     # stop slightly below the last point: its `while time < stop` loop accumulates round-off
     r = simulate_ssp(str(package), stop_time=stop_time - 0.5 * step_size, step_size=step_size,
@@ -445,9 +454,17 @@ def run_fmpy_ssp(package, parameter_set, step_size, stop_time):
     return out
 
 
+def _ssp_number(typ: str, text: str) -> float:
+    """A set's value as fmpy's runner takes it: Booleans as 0/1 (it tests ``value != 0.0``)."""
+    if typ == "Boolean":
+        return 1.0 if text.strip().lower() == "true" else 0.0
+    return int(text) if typ == "Integer" else float(text)
+
+
 # ----------------------------------------------------------------------------- single FMUs
 @own_temp_folder()
-def run_fmu_in_libcosim(fmu, outputs, start_values=None, stop_time=1.0, step_size=wiring.STEP_SIZE):
+def run_fmu_in_libcosim(fmu: Package, outputs: Sequence[str], start_values: dict | None = None,
+                        stop_time: float = 1.0, step_size: float = wiring.STEP_SIZE) -> dict:
     """One FMU alone in libcosim: {output: final value}."""
     try:
         from libcosimpy.CosimExecution import CosimExecution
@@ -474,7 +491,8 @@ def run_fmu_in_libcosim(fmu, outputs, start_values=None, stop_time=1.0, step_siz
 
 
 @own_temp_folder()
-def run_fmu_in_ecos(fmu, outputs, start_values=None, stop_time=1.0, step_size=wiring.STEP_SIZE):
+def run_fmu_in_ecos(fmu: Package, outputs: Sequence[str], start_values: dict | None = None,
+                    stop_time: float = 1.0, step_size: float = wiring.STEP_SIZE) -> dict:
     """One FMU alone in ecos (ecospy, in-process): {output: final value}."""
     ecospy = _ecospy()
     from ecospy.EcosSimulationStructure import EcosSimulationStructure
@@ -489,7 +507,7 @@ def run_fmu_in_ecos(fmu, outputs, start_values=None, stop_time=1.0, step_size=wi
 
 
 @own_temp_folder()
-def run_fmu_in_ecos_cli(fmu, stop_time=1.0, step_size=wiring.STEP_SIZE):
+def run_fmu_in_ecos_cli(fmu: Package, stop_time: float = 1.0, step_size: float = wiring.STEP_SIZE) -> dict:
     """``ecos simulate --path X.fmu`` (non-Python host, libpython preloaded): the CSV columns."""
     with tempfile.TemporaryDirectory() as tmp:
         return _read_columns(_ecos_cli(fmu, step_size, stop_time, tmp)[0])

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import os
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -87,8 +88,9 @@ class SystemInfo:
 
     def units(self) -> dict[str, str]:
         """{"component.connector": unit} of every connector with a unit."""
-        return {f"{c}.{name}": self.variables[c][name].unit for c, info in self.components.items()
-                for name, _ in info.connectors if self.variables[c].get(name) and self.variables[c][name].unit}
+        found = {f"{c}.{name}": self.variables[c][name].unit for c, info in self.components.items()
+                 for name, _ in info.connectors if name in self.variables[c]}
+        return {name: unit for name, unit in found.items() if unit}
 
     def set_values(self, parameter_set: str) -> dict[str, str]:
         """{"component.variable": value text} of a parameter set."""
@@ -101,7 +103,8 @@ class SystemInfo:
         under two names is refused. ``unknown``: "refuse" (ValueError naming the key) or "pass"
         (kept as given: the master says what is wrong with it, e.g. an input)."""
         params = self.parameter_types()
-        out, given_as = {}, {}
+        out: dict[str, object] = {}
+        given_as: dict[str, str] = {}
         for key, value in values.items():
             if key in RUN_KEYS:
                 out[key] = float(value)
@@ -163,12 +166,12 @@ def _float(x):
     return None if x is None else float(x)
 
 
-def as_system(system_or_path) -> SystemInfo:
+def as_system(system_or_path: SystemInfo | str | os.PathLike) -> SystemInfo:
     """A SystemInfo as given, or the cached one of an archive's path."""
     return system_or_path if isinstance(system_or_path, SystemInfo) else cached_system(system_or_path)
 
 
-def cached_system(path) -> SystemInfo:
+def cached_system(path: str | os.PathLike) -> SystemInfo:
     """:func:`read_system`, once per process for each archive content (the SSD's schema
     validation costs ~20 ms): an archive rebuilt at the same path is read again. The
     SystemInfo returned is shared: read it, do not modify it."""
@@ -179,13 +182,13 @@ def cached_system(path) -> SystemInfo:
     return _cached_system(key, str(path))
 
 
-def archive_key(path) -> tuple:
+def archive_key(path: str | os.PathLike) -> tuple:
     """(resolved path, content digest): what tells one archive from another. A rebuilt archive
     gets a new key even with the same size and modification time."""
     return str(Path(path).resolve()), archive_digest(path)
 
 
-def archive_digest(path) -> str:
+def archive_digest(path: str | os.PathLike) -> str:
     """SHA-256 of the archive's bytes (hex). Computed again only when the file's inode, size or
     modification time changed since the last call for that path."""
     st = Path(path).stat()
@@ -211,7 +214,7 @@ def _cached_system(_key, path) -> SystemInfo:
     return read_system(path)
 
 
-def read_system(path) -> SystemInfo:
+def read_system(path: str | os.PathLike) -> SystemInfo:
     """Read and validate an SSP archive: what the master needs to run it."""
     path = Path(path)
     ssd = _read_ssd(path)

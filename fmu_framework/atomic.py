@@ -8,7 +8,12 @@ from __future__ import annotations
 import contextlib
 import os
 import tempfile
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any
+
+#: a file's path as callers give it
+PathLike = str | os.PathLike
 
 
 def _default_mode() -> int:
@@ -22,7 +27,7 @@ _MODE = _default_mode()
 
 
 @contextlib.contextmanager
-def atomic_output(dest, suffix=None):
+def atomic_output(dest: PathLike, suffix: str | None = None) -> Iterator[str]:
     """Yield a temporary path in dest's folder; on success it replaces ``dest``. ``suffix``
     (default ".part") matters to writers that pick a format from the name (matplotlib)."""
     dest = Path(dest)
@@ -38,15 +43,15 @@ def atomic_output(dest, suffix=None):
             os.unlink(tmp)
 
 
-def write_text(dest, write, binary=False):
+def write_text(dest: PathLike, write: Callable[[Any], Any], binary: bool = False) -> Path:
     """Atomically write ``dest`` with ``write(f)`` on an open file (fsync'd before the rename)."""
     with atomic_output(dest) as tmp:
-        with open(tmp, "wb" if binary else "w", **({} if binary else {"newline": ""})) as f:
+        with open(tmp, "wb") if binary else open(tmp, "w", newline="") as f:
             write(f)
             f.flush()
             os.fsync(f.fileno())
     return Path(dest)
 
 
-def write_bytes(dest, data: bytes):
+def write_bytes(dest: PathLike, data: bytes) -> Path:
     return write_text(dest, lambda f: f.write(data), binary=True)

@@ -22,12 +22,13 @@ import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import pythonfmu
 from pythonfmu.builder import FmuBuilder
 
 from . import __version__
-from .atomic import atomic_output
+from .atomic import PathLike, atomic_output
 from .runtime import BUILD_CONFIG, model_description_extras
 from .units import base_unit_attributes, number
 from .wrapper import choose_wrapper
@@ -69,7 +70,7 @@ def complete_model_description(xml_bytes: bytes, extras: dict) -> bytes:
     root = ET.fromstring(xml_bytes)
     root.set("generationTool", f"snake-cosim {__version__} (pythonfmu {pythonfmu.__version__})")
     root.set("version", __version__)
-    variables = root.find("ModelVariables")
+    variables = _child(root, "ModelVariables")
     used_units = set()
     for sv in variables:
         extra = extras.get(sv.get("name"), {})
@@ -87,7 +88,15 @@ def complete_model_description(xml_bytes: bytes, extras: dict) -> bytes:
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
-def insert_unit_definitions(root, units):
+def _child(root: ET.Element, tag: str) -> ET.Element:
+    """The child ``tag`` of a model description (ValueError where it has none)."""
+    element = root.find(tag)
+    if element is None:
+        raise ValueError(f"modelDescription.xml has no <{tag}>")
+    return element
+
+
+def insert_unit_definitions(root: ET.Element, units: set) -> None:
     """(Re)write <UnitDefinitions> right after <CoSimulation> (the schema's order)."""
     for old in root.findall("UnitDefinitions"):
         root.remove(old)
@@ -96,10 +105,10 @@ def insert_unit_definitions(root, units):
         for unit in sorted(units):
             u = ET.SubElement(unit_defs, "Unit", name=unit)
             ET.SubElement(u, "BaseUnit", base_unit_attributes(unit))
-        root.insert(list(root).index(root.find("CoSimulation")) + 1, unit_defs)
+        root.insert(list(root).index(_child(root, "CoSimulation")) + 1, unit_defs)
 
 
-def write_model_structure(root, variables, extras):
+def write_model_structure(root: ET.Element, variables: ET.Element, extras: dict) -> None:
     """<ModelStructure>: outputs with their input dependencies (``extras[name]["depends_on"]``,
     FMI names; None: not stated); every output and calculated parameter is an initial
     unknown (FMI 2.0, section 2.2.8)."""
@@ -125,7 +134,8 @@ def write_model_structure(root, variables, extras):
         ET.SubElement(node, "Unknown", index=str(index[sv.get("name")]))
 
 
-def build_fmu(spec: FmuSpec, dest, n_links: int, default_experiment: dict, **options) -> Path:
+def build_fmu(spec: FmuSpec, dest: PathLike, n_links: int, default_experiment: dict,
+              **options: Any) -> Path:
     """Build ``dest`` (an .fmu) for a snake of ``n_links`` links; ``default_experiment``:
     {"start_time", "stop_time", "step_size"} written into the FMU's DefaultExperiment;
     ``options``: ``wrapper`` (fmu_framework.wrapper: "auto", "patched" or "pythonfmu"), and the

@@ -11,7 +11,9 @@ from __future__ import annotations
 import dataclasses
 import tempfile
 from pathlib import Path
+from typing import Any
 
+from .atomic import PathLike
 from .build import FmuSpec, build_fmu
 from .runtime import DEFAULT_VARIABILITY, expand
 
@@ -56,7 +58,8 @@ def null_script(spec: FmuSpec, sizes: dict) -> str:
     return _SCRIPT.format(identifier=spec.identifier, variables=variables)
 
 
-def build_null_fmu(spec: FmuSpec, dest, n_links: int, default_experiment: dict, **options) -> Path:
+def build_null_fmu(spec: FmuSpec, dest: PathLike, n_links: int, default_experiment: dict,
+                   **options: Any) -> Path:
     """Build the do-nothing twin of ``spec``'s FMU at ``dest`` (same identifier, same table)."""
     sizes = spec.sizes(spec.check_links(n_links), **options)
     with tempfile.TemporaryDirectory(prefix="snake_null_") as tmp:

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Callable
+from typing import Any
 
 from .runtime import KERNEL_CHOICES, NativeBuildError
 
 
-def optional_build(option: str, value: str, choices: tuple, build: Callable, error: type,
-                   fallback: str):
+def optional_build(option: str, value: str, choices: tuple, build: Callable,
+                   error: type[Exception], fallback: str) -> Any:
     """``choices`` = (auto, required, off) names of ``option``; returns (what ``build()``
     returned, None), or (None, the reason) when ``value`` is off or, for auto, when ``build``
     raised ``error`` (warned, saying ``fallback``). ValueError names a value not in ``choices``."""

@@ -34,7 +34,9 @@ import shutil
 import subprocess
 import sys
 import traceback
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from pythonfmu import DefaultExperiment, Fmi2Slave
@@ -98,7 +100,7 @@ class Variable:
     def text(self, k: int) -> str:
         return self.description.format(k=k, k1=k + 1)
 
-    def start_of(self, i: int):
+    def start_of(self, i: int) -> Any:
         """The start value of element ``i`` (0-based)."""
         if isinstance(self.start, tuple):
             return self.start[min(i, len(self.start) - 1)]
@@ -108,11 +110,11 @@ class Variable:
         """The start values of every element of the row."""
         return [self.start_of(i) for i in range(self.count(sizes))]
 
-    def upper(self, sizes: dict):
+    def upper(self, sizes: dict) -> float | None:
         """The declared max, an index range's size where ``max`` names one."""
         return sizes[self.max] if isinstance(self.max, str) else self.max
 
-    def check(self, name: str, value, sizes: dict):
+    def check(self, name: str, value: Any, sizes: dict) -> Any:
         """The value as the row's type, or FmuInputError naming ``name`` and the value."""
         if self.type == "Boolean":
             return bool(value)
@@ -123,12 +125,12 @@ class Variable:
         return int(x) if self.type == "Integer" else x
 
 
-def expand(table, sizes) -> list[tuple[str, Variable, int]]:
+def expand(table: Sequence[Variable], sizes: dict) -> list[tuple[str, Variable, int]]:
     """Every FMI variable of a table in declaration order: (name, row, 0-based index)."""
     return [(name, row, i) for row in table for i, name in enumerate(row.names(sizes))]
 
 
-def layout(table, sizes, causality) -> dict[str, slice]:
+def layout(table: Sequence[Variable], sizes: dict, causality: str) -> dict[str, slice]:
     """Row name -> slice of the array that holds the rows of ``causality`` in table order."""
     out, offset = {}, 0
     for row in table:
@@ -138,7 +140,7 @@ def layout(table, sizes, causality) -> dict[str, slice]:
     return out
 
 
-def model_description_extras(table, sizes) -> dict:
+def model_description_extras(table: Sequence[Variable], sizes: dict) -> dict:
     """name -> unit, min, max, dependencies (FMI names): what pythonfmu cannot write."""
     extras = {}
     for name, row, _ in expand(table, sizes):
@@ -150,7 +152,8 @@ def model_description_extras(table, sizes) -> dict:
     return extras
 
 
-def checked_real(name, value, *, lower=None, lower_inclusive=True, upper=None):
+def checked_real(name: str, value: Any, *, lower: float | None = None, lower_inclusive: bool = True,
+                 upper: float | None = None) -> float:
     """Return float(value) or raise FmuInputError naming the variable and the value."""
     try:
         x = float(value)
@@ -166,12 +169,12 @@ def checked_real(name, value, *, lower=None, lower_inclusive=True, upper=None):
     return x
 
 
-def report_error(slave, message):
+def report_error(slave: Fmi2Slave, message: str) -> None:
     """Log an error through the FMI logger (status fmi2Error, category logStatusError)."""
     slave.log(f"[{slave.instance_name}] {message}", Fmi2Status.error)
 
 
-def never_raise(method):
+def never_raise(method: Callable[..., Any]) -> Callable[..., Any]:
     """Wrap an FMI callback: an unexpected exception is logged and turned into False."""
     def wrapper(self, *args):
         try:
@@ -184,7 +187,7 @@ def never_raise(method):
     return wrapper
 
 
-def block_indices(vrs, lo, size):
+def block_indices(vrs: Sequence[int], lo: int, size: int) -> slice | np.ndarray | None:
     """vrs - lo if every vr lies in [lo, lo + size): a slice for a run of consecutive ones (a
     view, not a gather), else an index array; None otherwise."""
     idx = np.asarray(vrs, dtype=np.intp) - lo
@@ -244,7 +247,7 @@ class TableSlave(Fmi2Slave):
                 for row in self.TABLE if row.causality == "parameter"}
 
     def _register_table(self):
-        first = {}
+        first: dict[str, int] = {}
         offsets = {"input": 0, "output": 0}
         for name, row, i in expand(self.TABLE, self.sizes):
             if row.causality == "parameter":
@@ -302,13 +305,13 @@ class TableSlave(Fmi2Slave):
         """The output array (table order) for the current inputs and state."""
         return self.outputs
 
-    def inputs_changed(self):
+    def inputs_changed(self) -> None:
         """Called after an input was set (one variable or a block)."""
 
-    def parameter_changed(self, name):
+    def parameter_changed(self, name: str) -> None:
         """Called after a value of the parameter row ``name`` was set."""
 
-    def log_kernel(self, what: str, reason: str | None):
+    def log_kernel(self, what: str, reason: str | None) -> None:
         """Log which step ``what`` ("plant step", ...) runs: the compiled C kernel (``reason``
         None) or the numpy model, and why."""
         if reason is None:
@@ -317,14 +320,15 @@ class TableSlave(Fmi2Slave):
             self.log(f"[{self.instance_name}] {what}: numpy model ({reason})")
 
     # ------------------------------------------------------------------ checks
-    def invalid_settings(self, when) -> bool:
+    def invalid_settings(self, when: str) -> bool:
         """If any variable holds a rejected value, log why ``when`` cannot proceed."""
         if not self.invalid:
             return False
         report_error(self, f"cannot {when}: invalid setting(s): " + "; ".join(self.invalid.values()))
         return True
 
-    def initialise_model(self, build, error_type, key="parameters") -> bool:
+    def initialise_model(self, build: Callable[[], Any], error_type: type[Exception],
+                         key: str = "parameters") -> bool:
         """At exit_initialization_mode: refuse while a variable holds a rejected value, else run
         ``build()`` (the model from the parameters); its ``error_type`` (a refused combination
         of values, e.g. a patch with min > max) is logged and marks the instance invalid under
@@ -340,7 +344,7 @@ class TableSlave(Fmi2Slave):
             return False
         return True
 
-    def check_step(self, current_time, step_size) -> bool:
+    def check_step(self, current_time: float, step_size: float) -> bool:
         """True when the step may be taken (valid settings, finite positive step)."""
         if self.invalid_settings(f"step from t={current_time!r}"):
             return False
@@ -368,14 +372,14 @@ class TableSlave(Fmi2Slave):
             self._blocks[key] = idx
         return idx
 
-    def get_real(self, vrs):
+    def get_real(self, vrs: Sequence[int]) -> list:
         y = self.current_outputs()
         idx = self._block(vrs, "output", self._output_vr0, y.size)
         if idx is None:
             return super().get_real(vrs)
         return [float(y[idx])] if isinstance(idx, int) else y[idx].tolist()
 
-    def set_real(self, vrs, values):
+    def set_real(self, vrs: Sequence[int], values: Sequence[float]) -> None:
         if not self.invalid:
             idx = self._block(vrs, "input", self._input_vr0, self.inputs.size)
             total = sum(values)
@@ -390,13 +394,13 @@ class TableSlave(Fmi2Slave):
 
     # The two calls of the FMUs' own wrapper (fmu_framework/native, patch 11); pythonfmu's
     # binary never calls them, and get_real/set_real stay the reference.
-    def real_snapshot(self):
+    def real_snapshot(self) -> tuple[int, bytes]:
         """(first value reference, float64 bytes) of the output block in the current state: the
         wrapper serves fmi2GetReal of outputs from a copy until the next call that can change
         a value (a set, doStep, reset, ...)."""
         return self._output_vr0, self.current_outputs().tobytes()
 
-    def set_real_block(self, vrs, values):
+    def set_real_block(self, vrs: bytes, values: bytes) -> None:
         """fmi2SetReal of several finite values (the wrapper checked) as bytes: uint32 value
         references, float64 values."""
         refs, v = np.frombuffer(vrs, dtype=np.uint32), np.frombuffer(values, dtype=np.float64)
@@ -426,11 +430,11 @@ class TableSlave(Fmi2Slave):
         except Exception as exc:   # never raise into pythonfmu (it would be fatal)
             report_error(self, f"cannot restore the FMU state: {exc!r}")
 
-    def get_model_state(self):
+    def get_model_state(self) -> Any:
         """JSON-able state of the model beyond inputs and parameters."""
         return None
 
-    def set_model_state(self, state):
+    def set_model_state(self, state: Any) -> None:
         """Restore what :meth:`get_model_state` returned."""
 
 
@@ -446,7 +450,7 @@ DOUBLE_P = ctypes.POINTER(ctypes.c_double)
 INT_P = ctypes.POINTER(ctypes.c_int)
 
 
-def double_pointer(a: np.ndarray):
+def double_pointer(a: np.ndarray) -> Any:
     """The ``double *`` of a C-contiguous float64 array, for a kernel's functions."""
     return a.ctypes.data_as(DOUBLE_P)
 
@@ -460,7 +464,7 @@ def library_name(stem: str) -> str:
     return f"lib{stem}" + (".dll" if os.name == "nt" else ".dylib" if sys.platform == "darwin" else ".so")
 
 
-def compile_library(source, dest, cc: str | None = None):
+def compile_library(source: str | os.PathLike, dest: str | os.PathLike, cc: str | None = None) -> Any:
     """Compile the C file ``source`` into the shared library ``dest`` with the system C compiler
     (``cc``, else $CC, else ``cc``). IEEE arithmetic is kept (-O3 without -ffast-math: no
     reassociation, no FMA contraction on the default x86-64 target; no -march=native, whose code
@@ -478,7 +482,8 @@ def compile_library(source, dest, cc: str | None = None):
     return dest
 
 
-def load_library(path, declare, why_not_built=None):
+def load_library(path: str | os.PathLike, declare: Callable[[Any], None],
+                 why_not_built: str | None = None) -> tuple[Any, str | None]:
     """(library, None) if the shared library at ``path`` loads (``declare(lib)`` sets its
     function signatures), else (None, the reason); ``why_not_built``: the build's reason for
     not shipping it. Loaded once per path and process (an FMU loads it at every initialisation)."""

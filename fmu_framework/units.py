@@ -16,7 +16,7 @@ UNITS = {
 }
 
 
-def number(x) -> str:
+def number(x: float) -> str:
     """A real as text: the shortest form that reads back as the same double (``repr``)."""
     return repr(float(x))
 

@@ -1,6 +1,8 @@
 """Build everything: the FMUs, and per system its container FMU and SSP package."""
 from __future__ import annotations
 
+import argparse
+import os
 from pathlib import Path
 
 from fmu_framework.build import build_fmu
@@ -16,7 +18,7 @@ from .package import build_system_ssp
 DEFAULT_LINKS = 6
 
 
-def build_all(out_dir="build", n_links: int = DEFAULT_LINKS, patches: int = PATCHES,
+def build_all(out_dir: str | os.PathLike = "build", n_links: int = DEFAULT_LINKS, patches: int = PATCHES,
               pegs: int = PEGS, waypoints: int = WAYPOINTS, kernel: str = "auto",
               wrapper: str = "auto") -> dict[str, Path]:
     """Build the FMUs, and for each system (ssp.wiring.SYSTEMS) its container FMU and its SSP
@@ -44,7 +46,7 @@ def build_all(out_dir="build", n_links: int = DEFAULT_LINKS, patches: int = PATC
     return built
 
 
-def ensure_built(ssp) -> Path:
+def ensure_built(ssp: str | os.PathLike) -> Path:
     """``ssp``; if it does not exist, build the default system into its folder first."""
     ssp = Path(ssp)
     if not ssp.exists():
@@ -52,13 +54,13 @@ def ensure_built(ssp) -> Path:
     return ssp
 
 
-def add_package_argument(parser, default="build/system.ssp"):
+def add_package_argument(parser: argparse.ArgumentParser, default: str = "build/system.ssp") -> None:
     """The ``--ssp`` option of the studies that run a package (built if missing)."""
     parser.add_argument("--ssp", default=default,
                         help=f"SSP package; built (n = {DEFAULT_LINKS}) if missing (default {default})")
 
 
-def create_command_parser(parser):
+def create_command_parser(parser: argparse.ArgumentParser) -> None:
     """``build``: the three FMUs, the two systems' container FMUs and SSP archives."""
     parser.add_argument("--n-links", type=int, default=DEFAULT_LINKS,
                         help=f"number of links n, 2..64 (default {DEFAULT_LINKS})")

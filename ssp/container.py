@@ -20,11 +20,13 @@ from __future__ import annotations
 
 import copy
 import json
+import os
 import shutil
 import tempfile
 import uuid
 import xml.etree.ElementTree as ET
 import zipfile
+from collections.abc import Sequence
 from pathlib import Path
 
 from fmpy import read_model_description
@@ -44,7 +46,8 @@ from .package import n_links_of, value_text
 CONTAINER_IDENTIFIER = "container_fmu"     # fixed by fmpy's container binary
 
 
-def exposed_variables(n_links: int, system: wiring.System = wiring.SNAKE_ROBOT, sizes=None):
+def exposed_variables(n_links: int, system: wiring.System = wiring.SNAKE_ROBOT,
+                      sizes: dict | None = None) -> list[tuple[str, str]]:
     """[(component, variable name)] the container exposes, in order: the rows marked
     ``exposed`` in each component's variable table, parameters first, then outputs.
     ``sizes``: {component: the table's sizes} of the built FMUs (default: the spec's)."""
@@ -56,10 +59,10 @@ def exposed_variables(n_links: int, system: wiring.System = wiring.SNAKE_ROBOT, 
             for name in row.names(sizes[comp])]
 
 
-def container_names(exposed) -> list[str]:
+def container_names(exposed: Sequence[tuple[str, str]]) -> list[str]:
     """The container's name of each exposed variable: its own, or ``component.name`` where
     two components expose the same name."""
-    count = {}
+    count: dict[str, int] = {}
     for _, name in exposed:
         count[name] = count.get(name, 0) + 1
     return [name if count[name] == 1 else f"{comp}.{name}" for comp, name in exposed]
@@ -75,14 +78,14 @@ def _sizes_of(md, spec) -> dict:
     return out
 
 
-def build_container_fmu(fmus: dict, dest, system: wiring.System = wiring.SNAKE_ROBOT,
-                        step_size=wiring.STEP_SIZE) -> Path:
+def build_container_fmu(fmus: dict, dest: str | os.PathLike, system: wiring.System = wiring.SNAKE_ROBOT,
+                        step_size: float = wiring.STEP_SIZE) -> Path:
     """Write the container FMU of ``system`` ({component: .fmu path}) to ``dest`` (atomically)."""
     paths = {comp: Path(fmus[comp]) for comp in system.components}
     mds = {c: read_model_description(str(p)) for c, p in paths.items()}
     n = n_links_of(mds["plant"])
-    with tempfile.TemporaryDirectory(prefix="snake_container_") as tmp:
-        tmp = Path(tmp)
+    with tempfile.TemporaryDirectory(prefix="snake_container_") as tmp_name:
+        tmp = Path(tmp_name)
         comps = {}
         for c, p in paths.items():
             # the container extracts each FMU to resources/<file stem>; keep the identifier
@@ -132,10 +135,9 @@ def build_container_fmu(fmus: dict, dest, system: wiring.System = wiring.SNAKE_R
         raw = tmp / "raw.fmu"
         (tmp / "unzipped").mkdir()   # create_container_fmu deletes the folder it is given
         create_container_fmu(config, tmp / "unzipped", raw)
-        dest = Path(dest)
         with atomic_output(dest) as partial:
             _patch(raw, partial, variables)
-    return dest
+    return Path(dest)
 
 
 def _patch(raw, out, variables):
@@ -162,6 +164,8 @@ def _patch(raw, out, variables):
 def _complete_container_xml(data: bytes, variables) -> bytes:
     root = ET.fromstring(data)
     mvars = root.find("ModelVariables")
+    if mvars is None:
+        raise ValueError("the container's modelDescription.xml has no <ModelVariables>")
     units = set()
     for k, sv in enumerate(mvars):
         sv.set("valueReference", str(k + 1))                              # correction 3

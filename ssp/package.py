@@ -16,8 +16,10 @@ and the communication step, also as the OSP annotation libcosim reads.
 """
 from __future__ import annotations
 
+import os
 import zipfile
 from pathlib import Path
+from typing import Any
 
 from fmpy import read_model_description
 from lxml import etree
@@ -37,7 +39,7 @@ NS = {
 SSD, SSC, SSV, OSP, OMS = (f"{{{NS[k]}}}" for k in ("ssd", "ssc", "ssv", "osp", "oms"))
 
 
-def fmu_connectors(md):
+def fmu_connectors(md: Any) -> list:
     """(name, kind, type, unit) for every input and output of a model description."""
     out = []
     for v in md.modelVariables:
@@ -46,12 +48,12 @@ def fmu_connectors(md):
     return out
 
 
-def n_links_of(plant_md) -> int:
+def n_links_of(plant_md: Any) -> int:
     return 1 + sum(1 for v in plant_md.modelVariables
                    if v.causality == "input" and v.name.startswith("u["))
 
 
-def value_text(vtype: str, value) -> str:
+def value_text(vtype: str, value: Any) -> str:
     """A parameter value as SSV text for its type (Boolean true/false, Integer digits, Real the
     shortest exact form)."""
     if vtype == "Boolean":
@@ -70,7 +72,7 @@ def _value_element(parent, ns, vtype, value):
     etree.SubElement(parent, f"{ns}{vtype}", {"value": value_text(vtype, value)})
 
 
-def parameter_set_xml(name: str, values: dict, md) -> bytes:
+def parameter_set_xml(name: str, values: dict, md: Any) -> bytes:
     """One ssv file: the ParameterSet ``name`` for the component described by ``md``."""
     variables = {v.name: v for v in md.modelVariables}
     root = etree.Element(f"{SSV}ParameterSet", nsmap={"ssv": NS["ssv"], "ssc": NS["ssc"]},
@@ -159,8 +161,9 @@ def system_structure_xml(mds: dict, n_links: int, step_size: float,
     return etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
 
 
-def build_system_ssp(fmus: dict, dest="build/system.ssp", system: wiring.System = wiring.SNAKE_ROBOT,
-                     step_size: float = wiring.STEP_SIZE, container_fmu=None) -> Path:
+def build_system_ssp(fmus: dict, dest: str | os.PathLike = "build/system.ssp",
+                     system: wiring.System = wiring.SNAKE_ROBOT, step_size: float = wiring.STEP_SIZE,
+                     container_fmu: str | os.PathLike | None = None) -> Path:
     """Write the SSP archive of ``system`` from ``fmus`` ({component: .fmu path}) atomically and
     return its path.
 

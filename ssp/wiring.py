@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -120,7 +121,7 @@ class System:
     name: str                    # the SSD's system name
     description: str
     components: dict             # component -> FmuSpec
-    wire: object                 # n_links -> [Connection], in signal-flow order
+    wire: Callable[[int], list[Connection]]   # n_links -> [Connection], in signal-flow order
     parameter_sets: dict         # set -> {"[component.]variable": value}; first = default
     descriptions: dict
     stop_time: float = STOP_TIME
@@ -139,7 +140,7 @@ class System:
         if name not in self.parameter_sets:
             raise KeyError(f"parameter set {name!r} is unknown; known: {', '.join(self.parameter_sets)}")
         links = range(1, n_links + 1)
-        values = {comp: {} for comp in self.components}
+        values: dict[str, dict[str, object]] = {comp: {} for comp in self.components}
         values["plant"] = {f"{key}[{i}]": value for key, value in PAPER_PLANT.items() for i in links}
         for key, value in self.parameter_sets[name].items():
             comp, _, var = key.rpartition(".")
@@ -173,7 +174,7 @@ def path_following_connections(n_links: int) -> list[Connection]:
 
 
 def _waypoints(points) -> dict:
-    out = {"guidance.path_type": 0, "guidance.wp_count": len(points)}
+    out: dict[str, float] = {"guidance.path_type": 0, "guidance.wp_count": len(points)}
     for k, (x, y) in enumerate(points, start=1):
         out[f"guidance.wp_x[{k}]"], out[f"guidance.wp_y[{k}]"] = float(x), float(y)
     return out
