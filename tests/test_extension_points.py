@@ -137,7 +137,9 @@ def test_the_registry_holds_every_supported_tool_with_one_signature():
 
 def test_a_registered_runner_joins_the_comparison(ssp_path, monkeypatch):
     """A new tool is one function and one register call; the comparison loops over it."""
-    monkeypatch.setattr(runners, "RUNNERS", dict(runners.RUNNERS))
+    from cosim.runners import registry
+    monkeypatch.setattr(registry, "RUNNERS", dict(runners.RUNNERS))     # register() adds there
+    monkeypatch.setattr(runners, "RUNNERS", registry.RUNNERS)
 
     @runners.register("shifted", "the master, 1 m east", "gauss-seidel")
     def run_shifted(package, parameter_set, step_size, stop_time):

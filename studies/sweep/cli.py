@@ -1,0 +1,62 @@
+"""``sweep``: the command line over :func:`~studies.sweep.runs.run_sweep`."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from .outputs import RETRIED
+from .runs import run_sweep
+from .spec import MAX_VARIANTS, grid, parse_grid, read_variants_file
+from .variant import VARIANT_TIME_LIMIT
+
+
+def create_command_parser(parser):
+    """``sweep``: many variants of an SSP, in local processes or on Dask."""
+    parser.add_argument("ssp", help="SSP archive whose variants to run (build/system.ssp, "
+                                    "build/path_following.ssp)")
+    parser.add_argument("--grid", action="append", default=[], metavar="NAME=START:STOP:NUM",
+                        help="a grid axis (or NAME=v1,v2,...); axes combine as a Cartesian product")
+    parser.add_argument("--file", default=None,
+                        help="variants from a CSV (UTF-8; header = names, a cell per column, empty: "
+                             "the base set's value) or TOML file ([[variant]] tables)")
+    parser.add_argument("--set", dest="base_set", default=None,
+                        help="base parameter set of the archive (default: its default set, the "
+                             "one SystemStructure.ssd binds)")
+    parser.add_argument("--stop", type=float, default=None, help="stop time of every variant [s]")
+    parser.add_argument("--step", type=float, default=None, help="communication step [s]")
+    parser.add_argument("--out", default="build/sweep",
+                        help="output folder; an existing one is resumed, and its summary lists "
+                             "every variant in it (default build/sweep)")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="worker processes (default: the number of cores)")
+    parser.add_argument("--scheduler", default=None, help="Dask scheduler address, tcp://HOST:PORT")
+    parser.add_argument("--time-limit", type=float, default=VARIANT_TIME_LIMIT, metavar="SECONDS",
+                        help="wall-time limit of one variant; past it the variant stops with "
+                             f"status timeout (default {VARIANT_TIME_LIMIT:g})")
+    parser.add_argument("--max-variants", type=int, default=MAX_VARIANTS, metavar="N",
+                        help=f"refuse a sweep of more variants (default {MAX_VARIANTS})")
+    parser.add_argument("--retry-failed", action="store_true",
+                        help="on resume, run variants recorded as timeout, error or failed again")
+    parser.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
+    parser.set_defaults(execute=_execute)
+
+
+def _execute(args):
+    variants = grid([parse_grid(g, args.max_variants) for g in args.grid], args.max_variants) \
+        if args.grid else []
+    if args.file:
+        variants += read_variants_file(args.file)
+    if not variants:
+        raise ValueError("no variants: give --grid NAME=START:STOP:NUM and/or --file")
+    for v in variants:
+        if args.stop is not None:
+            v.setdefault("stop_time", args.stop)
+        if args.step is not None:
+            v.setdefault("step_size", args.step)
+    rows = run_sweep(args.ssp, variants, args.out, base_set=args.base_set, workers=args.workers,
+                     scheduler=args.scheduler, progress=not args.no_progress,
+                     time_limit=args.time_limit, max_variants=args.max_variants,
+                     retry_failed=args.retry_failed)
+    bad = sum(r["status"] != "ok" for r in rows)
+    kept = sum(r["status"] in RETRIED for r in rows) if not args.retry_failed else 0
+    print(f"{len(rows)} variants, {bad} failed; summary: {Path(args.out) / 'summary.csv'}"
+          + (f" ({kept} not ok: --retry-failed runs them again)" if kept else ""))

@@ -1,0 +1,133 @@
+"""A sweep's folder: the lock that keeps one sweep in it, the progress line, resuming from
+the records there, and ``summary.csv`` over every variant in it."""
+from __future__ import annotations
+
+import contextlib
+import csv
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+from fmu_framework.atomic import write_text
+
+from .variant import SUMMARY_METRICS
+
+
+class Progress:
+    """One-line progress bar with ETA on stderr (nothing when disabled), redrawn at most every
+    ``every`` seconds and at the end."""
+
+    def __init__(self, total, enabled=True, stream=None, label="", every=0.2):
+        self.total, self.done, self.enabled, self.label = total, 0, enabled, label
+        self.stream = stream or sys.stderr
+        self.t0 = self.shown = time.perf_counter()
+        self.every = every
+        if enabled and label:
+            self.stream.write(f"{label}: 0/{total}")
+            self.stream.flush()
+
+    def update(self, n=1):
+        self.done += n
+        now = time.perf_counter()
+        if not self.enabled or (now - self.shown < self.every and self.done < self.total):
+            return
+        self.shown = now
+        elapsed = now - self.t0
+        rate = self.done / elapsed if elapsed > 0 else 0.0
+        eta = (self.total - self.done) / rate if rate > 0 else float("inf")
+        width = 30
+        filled = int(width * self.done / max(self.total, 1))
+        eta_text = "--:--" if not math.isfinite(eta) else f"{int(eta // 60):02d}:{int(eta % 60):02d}"
+        label = f"{self.label}: " if self.label else ""
+        self.stream.write(f"\r{label}[{'#' * filled}{'.' * (width - filled)}] {self.done}/{self.total} "
+                          f"{rate * 60:.1f}/min ETA {eta_text}")
+        if self.done == self.total:
+            self.stream.write("\n")
+        self.stream.flush()
+
+
+@contextlib.contextmanager
+def locked_folder(out: Path):
+    """Hold ``out/.sweep.lock`` for the sweep: a second sweep into the same folder, at the same
+    time, is refused with the first one's process id (one after the other is fine: the summary
+    covers every variant in the folder)."""
+    import fcntl
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / ".sweep.lock", "a+") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            f.seek(0)
+            pid = f.read().strip() or "?"
+            raise ValueError(f"output folder {str(out)!r} is in use by another sweep (process "
+                             f"{pid}): wait for it to end, or give another --out") from None
+        f.seek(0)
+        f.truncate()
+        f.write(str(os.getpid()))
+        f.flush()
+        try:
+            yield
+        finally:
+            f.truncate(0)
+
+
+def remove_partial_files(vdir: Path) -> int:
+    """Remove the temporary files of atomic writes a killed sweep left (``.<id>.*.part``)."""
+    count = 0
+    for part in vdir.glob(".*.part"):
+        with contextlib.suppress(OSError):
+            part.unlink()
+            count += 1
+    return count
+
+
+#: statuses ``retry_failed`` runs again on resume
+RETRIED = ("timeout", "error", "failed")
+
+
+def _earlier(meta: Path) -> dict | None:
+    """The record of a variant finished before, None where there is none (or it is unreadable:
+    the variant runs again)."""
+    if not meta.exists():
+        return None
+    try:
+        return json.loads(meta.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def _folder_records(vdir: Path, records: dict, ids: list) -> list[dict]:
+    """This sweep's records (in its order, those that finished), then every other variant
+    recorded in the folder (earlier sweeps), by id."""
+    ordered = list(dict.fromkeys(vid for vid in ids if vid in records))
+    others = []
+    for meta in sorted(vdir.glob("*.meta.json")):
+        vid = meta.name[:-len(".meta.json")]
+        if vid in records:
+            continue
+        with contextlib.suppress(OSError, ValueError):
+            record = json.loads(meta.read_text())
+            record.setdefault("id", vid)
+            others.append(record)
+    return [records[vid] for vid in ordered] + others
+
+
+def write_summary(rows, path) -> Path:
+    """One row per variant: id, base set, values, status (``retried_after``: the status of the
+    earlier run a ``retry_failed`` resume replaced), reason, metrics, wall time."""
+    names = sorted({k for r in rows for k in r["values"]})
+    header = ["id", "base_set", *names, "status", "retried_after", "reason", *SUMMARY_METRICS,
+              "wall_s"]
+
+    def write(f):
+        w = csv.writer(f)
+        w.writerow(header)
+        for r in rows:
+            w.writerow([r["id"], r.get("base_set", ""), *[r["values"].get(n, "") for n in names],
+                        r["status"], r.get("retried_after", ""),
+                        r.get("reason", "").replace("\n", " "),
+                        *[r.get(m, "") for m in SUMMARY_METRICS], f"{r.get('wall_s', 0):.3f}"])
+    return write_text(path, write)

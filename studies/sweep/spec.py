@@ -1,0 +1,140 @@
+"""What a sweep is made of, as users give it: grid axes (``name=start:stop:num``, lists),
+their Cartesian product, and sweep files (CSV, TOML), each checked before anything is built."""
+from __future__ import annotations
+
+import csv
+import io
+import itertools
+import math
+from pathlib import Path
+
+import numpy as np
+
+#: most variants a sweep builds unless told otherwise (``max_variants``, ``--max-variants``)
+MAX_VARIANTS = 100_000
+
+
+def parse_grid(spec: str, max_points: int = MAX_VARIANTS):
+    """``name=start:stop:num`` (inclusive, num points) or ``name=v1,v2,...`` -> (name, values);
+    an axis of more than ``max_points`` points is refused before it is built."""
+    name, sep, rhs = spec.partition("=")
+    if not sep or not name.strip() or not rhs.strip():
+        raise ValueError(f"grid {spec!r}: expected name=start:stop:num or name=v1,v2,...")
+    try:
+        if ":" in rhs:
+            start, stop, num = rhs.split(":")
+            num = int(num)
+            if num < 1:
+                raise ValueError
+            if num > max_points:
+                raise OverflowError
+            # linspace's points rounded to 12 digits: 0.6, not 0.6000000000000001, in files
+            values = [float(f"{v:.12g}") for v in np.linspace(float(start), float(stop), num)]
+        else:
+            values = [_value(v) for v in rhs.split(",")]
+    except OverflowError:
+        raise ValueError(f"grid {spec!r}: {num} points, at most {max_points} variants (raise the "
+                         "limit with --max-variants)") from None
+    except ValueError:
+        raise ValueError(f"grid {spec!r}: values must be numbers (start:stop:num with num >= 1, "
+                         "or a comma-separated list)") from None
+    if not all(isinstance(v, bool) or math.isfinite(v) for v in values):
+        raise ValueError(f"grid {spec!r}: values must be finite numbers")
+    return name.strip(), values
+
+
+def _value(text):
+    text = str(text).strip()
+    if text.lower() in ("true", "false"):
+        return text.lower() == "true"
+    return float(text)
+
+
+def grid(axes, max_variants: int = MAX_VARIANTS) -> list[dict]:
+    """Cartesian product of {name: values} (or a list of (name, values)), first name slowest.
+    Its size is checked before anything is built: at most ``max_variants``."""
+    axes = list(axes.items()) if isinstance(axes, dict) else list(axes)
+    names = [n for n, _ in axes]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ValueError(f"grid axis {twice[0]!r} is given twice")
+    check_count(math.prod(len(v) for _, v in axes), max_variants,
+                " x ".join(f"{len(v)} {n}" for n, v in axes))
+    return [dict(zip(names, combo)) for combo in itertools.product(*[v for _, v in axes])]
+
+
+def check_count(count: int, max_variants: int, what: str = ""):
+    """ValueError giving the count when a sweep would have more than ``max_variants``."""
+    if count > max_variants:
+        raise ValueError(f"the sweep would have {count} variants{f' ({what})' if what else ''}: "
+                         f"at most {max_variants}; raise the limit with --max-variants")
+
+
+def read_text_file(path) -> str:
+    """A sweep file's text: UTF-8, with or without a byte-order mark (as spreadsheets save it);
+    ValueError naming the file for UTF-16/32 or other bytes."""
+    data = Path(path).read_bytes()
+    for bom, name in ((b"\xff\xfe\x00\x00", "UTF-32"), (b"\x00\x00\xfe\xff", "UTF-32"),
+                      (b"\xff\xfe", "UTF-16"), (b"\xfe\xff", "UTF-16")):
+        if data.startswith(bom):
+            raise ValueError(f"{path}: the file is {name} text; save it as UTF-8")
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}: the file is not UTF-8 text (byte {data[exc.start]:#04x} at "
+                         f"offset {exc.start}); save it as UTF-8") from None
+
+
+def read_variants_file(path) -> list[dict]:
+    """Variants from a CSV (header = names, one row per variant with a cell for every column;
+    an empty cell keeps the base set's value) or a TOML file (``[[variant]]`` tables of name =
+    number or true/false)."""
+    path = Path(path)
+    text = read_text_file(path)
+    if path.suffix.lower() == ".toml":
+        return _toml_variants(path, text)
+    rows = [row for row in csv.reader(io.StringIO(text, newline="")) if row]
+    if not rows:
+        raise ValueError(f"{path}: empty file (expected a header of parameter names)")
+    header = [h.strip() for h in rows[0]]
+    if any(not h for h in header):
+        raise ValueError(f"{path}, line 1: column {header.index('') + 1} has no name")
+    return [_csv_variant(path, line, header, row) for line, row in enumerate(rows[1:], start=2)]
+
+
+def _csv_variant(path, line, header, row) -> dict:
+    if len(row) != len(header):
+        raise ValueError(f"{path}, line {line}: {len(row)} values for {len(header)} columns "
+                         f"({', '.join(header)}): give every column a cell (an empty cell keeps "
+                         "the base set's value)")
+    variant = {}
+    for column, (name, text) in enumerate(zip(header, row), start=1):
+        where = f"{path}, line {line}, column {column} ({name})"
+        if text.strip() == "":
+            continue                      # an empty cell, written as such: the base set's value
+        try:
+            variant[name] = _value(text)
+        except ValueError:
+            raise ValueError(f"{where}: {text.strip()!r} is not a number or true/false") from None
+        if not isinstance(variant[name], bool) and not math.isfinite(variant[name]):
+            raise ValueError(f"{where}: {text.strip()!r} is not a finite number")
+    return variant
+
+
+def _toml_variants(path, text) -> list[dict]:
+    import tomllib
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{path}: not valid TOML: {exc}") from None
+    rows = data.get("variant")
+    if not isinstance(rows, list) or not all(isinstance(r, dict) for r in rows):
+        raise ValueError(f"{path}: expected [[variant]] tables")
+    for k, row in enumerate(rows, start=1):
+        for name, value in row.items():
+            if isinstance(value, bool):
+                continue
+            if not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ValueError(f"{path}, variant {k}: {name} = {value!r} is not a finite number "
+                                 "or true/false")
+    return [dict(r) for r in rows]
