@@ -1,9 +1,8 @@
 """Build spec of SnakeController.fmu (see fmu_framework.build): n links, n-1 joints."""
 from pathlib import Path
 
-from controller_fmu.snake_controller import variables
-from controller_fmu.snake_controller.kernel import compile_kernel
-from fmu_framework.build import FmuSpec
+from controller_fmu.snake_controller import kernel, variables
+from fmu_framework.build import FmuSpec, compile_library
 from fmu_framework.options import kernel_build
 
 HERE = Path(__file__).resolve().parent
@@ -17,6 +16,11 @@ def check_links(n_links) -> int:
 
 
 #: the controller's compiled step (kernel.c), with the plant's build option ``kernel``
+def compile_kernel(dest_folder, cc: str | None = None) -> Path:
+    """kernel.c compiled into ``dest_folder``/LIBRARY (fmu_framework.build.compile_library)."""
+    return Path(compile_library(kernel.SOURCE, Path(dest_folder) / kernel.LIBRARY, cc))
+
+
 build_kernel = kernel_build(compile_kernel, "SnakeController.fmu runs the numpy controller")
 
 

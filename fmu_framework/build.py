@@ -14,7 +14,9 @@ The finished FMU is written atomically (temporary file in the destination folder
 from __future__ import annotations
 
 import json
+import os
 import shutil
+import subprocess
 import sys
 import tempfile
 import xml.etree.ElementTree as ET
@@ -29,7 +31,7 @@ from pythonfmu.builder import FmuBuilder
 
 from . import __version__
 from .atomic import PathLike, atomic_output
-from .runtime import BUILD_CONFIG, model_description_extras
+from .runtime import BUILD_CONFIG, NativeBuildError, model_description_extras
 from .units import base_unit_attributes, number
 from .wrapper import choose_wrapper
 
@@ -192,4 +194,22 @@ def _build(spec: FmuSpec, dest: Path, n: int, sizes: dict, default_experiment: d
                 elif item.filename == patched:
                     data = Path(library).read_bytes()      # the patched wrapper (wrapper.py)
                 zout.writestr(item.filename, data)
+    return dest
+
+
+def compile_library(source: str | os.PathLike, dest: str | os.PathLike, cc: str | None = None) -> Any:
+    """Compile the C file ``source`` into the shared library ``dest`` with the system C compiler
+    (``cc``, else $CC, else ``cc``). IEEE arithmetic is kept (-O3 without -ffast-math: no
+    reassociation, no FMA contraction on the default x86-64 target; no -march=native, whose code
+    would not run on another CPU), so results match numpy's to round-off."""
+    compiler = shutil.which(cc or os.environ.get("CC") or "cc")
+    if compiler is None:
+        raise NativeBuildError(f"no C compiler found (tried {cc or os.environ.get('CC') or 'cc'!r})")
+    cmd = [compiler, "-O3", "-shared", "-fPIC", "-std=c99", "-o", str(dest), str(source), "-lm"]
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        raise NativeBuildError(f"{' '.join(cmd)} failed: {exc}") from None
+    if proc.returncode != 0:
+        raise NativeBuildError(f"{' '.join(cmd)} failed ({proc.returncode}): {proc.stderr.strip()[-400:]}")
     return dest

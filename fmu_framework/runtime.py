@@ -3,8 +3,8 @@
 The build copies this file into each FMU as ``<package>/fmu_runtime.py`` (two FMUs in one
 process must not bundle modules of the same top-level name), so it needs only pythonfmu, numpy
 and the standard library. In the source tree ``<package>/fmu_runtime.py`` re-exports it. Its
-last section compiles and loads the C kernels an FMU may ship (the plant's and the
-controller's step), with numpy as reference and fallback.
+last section loads the C kernels an FMU may ship (the plant's and the controller's step), with
+numpy as reference and fallback; compiling them is the build's (fmu_framework.build).
 
 One table per FMU. Each FMU's ``variables.py`` lists its variables as :class:`Variable` rows
 (name, causality, variability, type, unit, start, min/max, index range, description). The table
@@ -30,8 +30,6 @@ import functools
 import json
 import math
 import os
-import shutil
-import subprocess
 import sys
 import traceback
 from collections.abc import Callable, Sequence
@@ -462,24 +460,6 @@ class NativeBuildError(RuntimeError):
 def library_name(stem: str) -> str:
     """The file name of shared library ``stem`` on this platform (libstem.so, .dylib, .dll)."""
     return f"lib{stem}" + (".dll" if os.name == "nt" else ".dylib" if sys.platform == "darwin" else ".so")
-
-
-def compile_library(source: str | os.PathLike, dest: str | os.PathLike, cc: str | None = None) -> Any:
-    """Compile the C file ``source`` into the shared library ``dest`` with the system C compiler
-    (``cc``, else $CC, else ``cc``). IEEE arithmetic is kept (-O3 without -ffast-math: no
-    reassociation, no FMA contraction on the default x86-64 target; no -march=native, whose code
-    would not run on another CPU), so results match numpy's to round-off."""
-    compiler = shutil.which(cc or os.environ.get("CC") or "cc")
-    if compiler is None:
-        raise NativeBuildError(f"no C compiler found (tried {cc or os.environ.get('CC') or 'cc'!r})")
-    cmd = [compiler, "-O3", "-shared", "-fPIC", "-std=c99", "-o", str(dest), str(source), "-lm"]
-    try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
-    except (OSError, subprocess.TimeoutExpired) as exc:
-        raise NativeBuildError(f"{' '.join(cmd)} failed: {exc}") from None
-    if proc.returncode != 0:
-        raise NativeBuildError(f"{' '.join(cmd)} failed ({proc.returncode}): {proc.stderr.strip()[-400:]}")
-    return dest
 
 
 def load_library(path: str | os.PathLike, declare: Callable[[Any], None],

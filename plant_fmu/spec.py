@@ -1,13 +1,19 @@
 """Build spec of SnakePlant.fmu (see fmu_framework.build)."""
 from pathlib import Path
 
-from fmu_framework.build import FmuSpec
+from fmu_framework.build import FmuSpec, compile_library
 from fmu_framework.options import kernel_build
-from plant_fmu.snake_plant import variables
-from plant_fmu.snake_plant.kernel import compile_kernel
+from plant_fmu.snake_plant import kernel, variables
 from plant_fmu.snake_plant.model import check_link_count
 
 HERE = Path(__file__).resolve().parent
+
+
+def compile_kernel(dest_folder, cc: str | None = None) -> Path:
+    """kernel.c compiled into ``dest_folder``/LIBRARY (fmu_framework.build.compile_library)."""
+    return Path(compile_library(kernel.SOURCE, Path(dest_folder) / kernel.LIBRARY, cc))
+
+
 #: the plant's compiled step (kernel.c), with the build option ``kernel``
 build_kernel = kernel_build(compile_kernel, "SnakePlant.fmu runs the numpy model")
 

@@ -158,14 +158,15 @@ def model_costs(n_links=6, repeats=5):
     return {"rhs_us": _stats(rhs), "rk4_step_us": _stats(step)}
 
 
-#: the commit before the ground laws (issue #12): its numpy model is the "before" of the default
-BEFORE_GROUND = "907302e"
+#: the "before" of the default right-hand side: the numpy model of commit 907302e (before the
+#: ground laws, issue #12), measured once and recorded with its machine and date
+BEFORE_GROUND = Path(__file__).with_name("data") / "rhs_before_ground.json"
 
 
 def ground_costs(links=(6, 24), repeats=5):
     """Plant right-hand side and one RK4 step [us] for each ground feature, and per
     communication step with the sub-steps each scenario's max_step needs; plus the paper's
-    default against the model of commit BEFORE_GROUND (loaded from git, when there is one)."""
+    default against the recorded model before the ground laws (BEFORE_GROUND)."""
     from plant_fmu.snake_plant import SnakeModel, SnakeParameters
     from plant_fmu.snake_plant.ground import GroundContact, GroundSettings, Patch, lattice
     pegs = lattice(*(wiring.PEG_LATTICE[f"plant.lattice_{k}"]
@@ -214,33 +215,20 @@ def _per_call_us(fn, repeats, number=500):
 
 
 def _before_after(repeats):
-    """RHS of the default model now and at BEFORE_GROUND, same state, same run (n = 6)."""
-    import types
-
+    """RHS of the default model now (n = 6, the recorded state) against the recorded figure of
+    the model before the ground laws (BEFORE_GROUND: another run, on the machine it names)."""
     from plant_fmu.snake_plant import SnakeModel, SnakeParameters
-    root = Path(__file__).resolve().parents[1]
-    try:
-        source = subprocess.run(["git", "-C", str(root), "show",
-                                 f"{BEFORE_GROUND}:plant_fmu/snake_plant/model.py"],
-                                check=True, capture_output=True, text=True).stdout
-    except (OSError, subprocess.CalledProcessError):
-        return None
-    old = types.ModuleType("model_before")
-    exec(compile(source, "model_before.py", "exec"), old.__dict__)
+    recorded = json.loads(BEFORE_GROUND.read_text())
     rng = np.random.default_rng(2)
     q = SnakeModel(SnakeParameters.uniform(6)).initial_state(theta=rng.normal(size=6),
                                                              theta_dot=rng.normal(size=6))
     u = rng.normal(size=5)
-    new_model = SnakeModel(SnakeParameters.uniform(6))
-    old_model = old.SnakeModel(old.SnakeParameters.uniform(6))
-    assert np.array_equal(new_model.rhs(q, u), old_model.rhs(q, u))    # same numbers, bit for bit
-    samples = {"now": [], "before": []}
-    for _ in range(3 * repeats):          # interleaved: drifts of a shared machine hit both alike
-        for key, m in (("now", new_model), ("before", old_model)):
-            samples[key].append(1e6 * timeit.timeit(lambda m=m: m.rhs(q, u), number=500) / 500)
-    now, before = _stats(samples["now"]), _stats(samples["before"])
-    return {"commit": BEFORE_GROUND, "rhs_now_us": now, "rhs_before_us": before,
-            "ratio": now["median"] / before["median"]}
+    model = SnakeModel(SnakeParameters.uniform(6))
+    now = _stats([1e6 * timeit.timeit(lambda: model.rhs(q, u), number=500) / 500
+                  for _ in range(3 * repeats)])
+    before = recorded["rhs_before_us"]
+    return {"commit": recorded["commit"], "recorded": recorded["recorded"]["date"],
+            "rhs_now_us": now, "rhs_before_us": before, "ratio": now["median"] / before["median"]}
 
 
 def in_process_baseline(n_links=6, repeats=5, warmup=1):
@@ -395,11 +383,12 @@ def kernel_library():
     """The plant's kernel compiled once for this process (None without a C compiler), for the
     in-process kernel costs; its folder goes at exit."""
     from fmu_framework.runtime import NativeBuildError
+    from plant_fmu import spec
     from plant_fmu.snake_plant import kernel
     folder = tempfile.mkdtemp(prefix="snake_bench_kernel_")
     atexit.register(shutil.rmtree, folder, ignore_errors=True)
     try:
-        kernel.compile_kernel(folder)
+        spec.compile_kernel(folder)
     except NativeBuildError:
         return None
     return kernel.load_kernel(folder)[0]
@@ -644,8 +633,8 @@ def format_ground(g) -> list[str]:
     b = g["before"]
     if b:
         lines += ["", f"default (viscous) right-hand side now {st(b['rhs_now_us'])} us against "
-                      f"{st(b['rhs_before_us'])} us at {b['commit']} (same numbers bit for bit): "
-                      f"ratio {b['ratio']:.2f}"]
+                      f"{st(b['rhs_before_us'])} us at {b['commit']} (recorded {b['recorded']}, "
+                      f"another run; same numbers bit for bit then): ratio {b['ratio']:.2f}"]
     return lines
 
 

@@ -36,11 +36,11 @@ def errors(inst):
     return [text for status, text in inst.messages if status >= 3]
 
 
-def compiled_kernel(tmp_path_factory, kernel_module):
+def compiled_kernel(tmp_path_factory, kernel_module, spec_module):
     """The C kernel of ``kernel_module`` (the plant's or the controller's kernel.py) compiled
     into a fresh folder and loaded."""
     folder = tmp_path_factory.mktemp("kernel")
-    kernel_module.compile_kernel(folder)
+    spec_module.compile_kernel(folder)
     loaded, reason = kernel_module.load_kernel(folder)
     assert loaded is not None, reason
     return loaded

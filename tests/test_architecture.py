@@ -98,3 +98,11 @@ def test_the_graph_is_read_at_all():
     assert "cosim.master" in g["studies.run"]
     assert "ssp.package" in g["cosim.system"]
     assert len(g) > 40
+
+
+def test_the_runtime_inside_every_fmu_compiles_nothing():
+    """Build-time compilation is the build's (fmu_framework/build.py); the runtime each FMU
+    carries only loads what the build made."""
+    imported = imports_of("fmu_framework.runtime", ROOT / "fmu_framework" / "runtime.py", set())
+    source = (ROOT / "fmu_framework" / "runtime.py").read_text()
+    assert "subprocess" not in source and "compile_library" not in source and imported == set()

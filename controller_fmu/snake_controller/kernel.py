@@ -2,8 +2,8 @@
 and heading.py's PIDHeading in C) through ctypes, with the numpy controller as the reference
 and the fallback, as the plant's kernel.
 
-* :func:`compile_kernel` builds the shared library with the system C compiler (the FMU build
-  calls it); :func:`load_kernel` loads it, or says why it cannot;
+* the FMU build compiles ``SOURCE`` into ``LIBRARY`` (``controller_fmu.spec.compile_kernel``);
+  :func:`load_kernel` loads it, or says why it cannot;
 * :class:`CompiledController` and :class:`NumpyController` offer the FMU the same calls
   (``evaluate``, ``advance``, ``settings_changed``, ``reset``, ``get_state``, ``set_state``),
   writing the outputs straight into the FMU's output array; their states have one format;
@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from .controller import ControllerSettings, HierarchicalController
-from .fmu_runtime import DOUBLE_P, INT_P, compile_library, double_pointer, library_name, load_library
+from .fmu_runtime import DOUBLE_P, INT_P, double_pointer, library_name, load_library
 from .heading import PIDHeading
 
 SOURCE = Path(__file__).with_name("kernel.c")
@@ -28,11 +28,6 @@ SETTINGS = tuple(f.name for f in fields(ControllerSettings))
 #: state array of kernel.c: phase, speed PID, heading PID (5 each), then the inner integrals
 PHASE, SPEED, HEADING, INNER = 0, slice(1, 6), slice(6, 11), 11
 OUTPUTS = ("u", "phi_ref", "omega", "gamma")
-
-def compile_kernel(dest_folder, cc: str | None = None) -> Path:
-    """kernel.c compiled into ``dest_folder``/LIBRARY (see fmu_runtime.compile_library)."""
-    return compile_library(SOURCE, Path(dest_folder) / LIBRARY, cc)
-
 
 def _declare(lib):
     lib.controller_evaluate.argtypes = [DOUBLE_P, DOUBLE_P, ctypes.c_int, DOUBLE_P, DOUBLE_P,

@@ -1,8 +1,8 @@
 """The compiled plant step: ``kernel.c`` (the equations of model.py and ground.py in C) through
 ctypes, with the numpy model as the reference and the fallback.
 
-* :func:`compile_kernel` builds the shared library with the system C compiler (the FMU build
-  calls it; ``$CC`` or ``cc``; fmu_runtime.compile_library);
+* the FMU build compiles ``SOURCE`` into ``LIBRARY`` (``spec.compile_kernel``, with
+  fmu_framework.build.compile_library: ``$CC`` or ``cc``);
 * :func:`load_kernel` loads it next to this module, or says why it cannot;
 * :class:`CompiledPlant` packs a :class:`SnakeModel`'s constant matrices and ground settings
   once and offers :meth:`step` and :meth:`fill`, the same calls (and results, to round-off) as
@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .fmu_runtime import DOUBLE_P, INT_P, compile_library, double_pointer, library_name, load_library
+from .fmu_runtime import DOUBLE_P, INT_P, double_pointer, library_name, load_library
 from .ground import GroundContact, ViscousGround
 
 SOURCE = Path(__file__).with_name("kernel.c")
@@ -25,11 +25,6 @@ LIBRARY = library_name("snake_kernel")
 #: order of the output offsets kernel.c takes
 OUTPUT_ORDER = ("theta", "theta_dot", "phi", "phi_dot", "xi", "w_x", "w_y", "w_x_dot", "w_y_dot",
                 "v", "x", "y", "power", "contact_force_x", "contact_force_y", "contact_count")
-
-def compile_kernel(dest_folder, cc: str | None = None) -> Path:
-    """kernel.c compiled into ``dest_folder``/LIBRARY (see fmu_runtime.compile_library)."""
-    return compile_library(SOURCE, Path(dest_folder) / LIBRARY, cc)
-
 
 def _declare(lib):
     lib.snake_step.argtypes = [DOUBLE_P, DOUBLE_P, DOUBLE_P, ctypes.c_double, ctypes.c_int,

@@ -26,7 +26,8 @@ TOL = 1e-12
 
 @pytest.fixture(scope="module")
 def lib(tmp_path_factory):
-    return compiled_kernel(tmp_path_factory, kernel)
+    from controller_fmu import spec
+    return compiled_kernel(tmp_path_factory, kernel, spec)
 
 
 def random_settings(rng, outer_loop) -> ControllerSettings:

@@ -19,8 +19,8 @@ import pytest
 from fmpy import simulate_fmu
 
 from controller_fmu.snake_controller.kernel import SOURCE as CONTROLLER_SOURCE
-from fmu_framework.build import build_fmu
-from fmu_framework.runtime import KERNEL_CODES, NativeBuildError, compile_library, layout
+from fmu_framework.build import build_fmu, compile_library
+from fmu_framework.runtime import KERNEL_CODES, NativeBuildError, layout
 from plant_fmu.snake_plant import kernel
 from plant_fmu.snake_plant.ground import GroundSettings, Patch
 from plant_fmu.snake_plant.model import OutputMap, SnakeModel, SnakeParameters
@@ -35,7 +35,8 @@ GROUNDS = ("paper", "viscous+coulomb", "coulomb+patches", "pegs", "everything")
 
 @pytest.fixture(scope="module")
 def lib(tmp_path_factory):
-    return compiled_kernel(tmp_path_factory, kernel)
+    from plant_fmu import spec
+    return compiled_kernel(tmp_path_factory, kernel, spec)
 
 
 def random_case(rng, n, ground):
