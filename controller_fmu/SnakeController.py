@@ -39,9 +39,11 @@ class SnakeController(rt.TableSlave):
 
     # ------------------------------------------------------------------ table hooks
     def inputs_changed(self):
+        """New measurements or set-points: the outputs are recomputed when next read."""
         self._dirty = True
 
     def parameter_changed(self, name):
+        """A gain, gait or set-point parameter changed: the controller takes the new settings."""
         if name != "reference_source":
             value = self.parameters[name][0]
             setattr(self.settings, name, bool(value) if name == "outer_loop" else float(value))
@@ -66,6 +68,8 @@ class SnakeController(rt.TableSlave):
     # ------------------------------------------------------------------ FMI calls
     @rt.never_raise
     def exit_initialization_mode(self):
+        """Reset the controller's phase and memories; False (fmi2Error) with the reason logged
+        where a value is refused."""
         if self.invalid_settings("initialize"):
             return False
         self._step.reset()
@@ -75,6 +79,8 @@ class SnakeController(rt.TableSlave):
 
     @rt.never_raise
     def do_step(self, current_time, step_size):
+        """Advance the gait phase and the PID memories by ``step_size``; False (fmi2Discard) with
+        the reason on invalid settings."""
         if not self.check_step(current_time, step_size):
             return False
         self.current_outputs()          # evaluates only if an input or parameter changed
@@ -84,9 +90,11 @@ class SnakeController(rt.TableSlave):
 
     # ------------------------------------------------------------------ FMU state
     def get_model_state(self):
+        """The phase and the PID memories, for the FMU state."""
         return self._step.get_state()
 
     def set_model_state(self, state):
+        """Restore the phase and the PID memories of a saved FMU state."""
         for name in self.parameters:
             self.parameter_changed(name)
         self._step.set_state(state)

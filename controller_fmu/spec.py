@@ -9,6 +9,7 @@ HERE = Path(__file__).resolve().parent
 
 
 def check_links(n_links) -> int:
+    """``n_links`` as given, or ValueError unless it is an integer >= 2."""
     if isinstance(n_links, bool) or not isinstance(n_links, int) or n_links < 2:
         raise ValueError(f"n_links={n_links!r} is invalid: the controller needs at least one "
                          "joint (an integer n_links >= 2)")

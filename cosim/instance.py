@@ -135,6 +135,7 @@ class FmuInstance:
         raise SimulationError(message, self.name, time)
 
     def receive_log(self, status: int, text: str) -> None:
+        """Keep a message the FMU logged; errors (status >= fmi2Error) also for the failure text."""
         self.messages.append((status, text))
         if status >= 3:
             self._errors.append(text)
@@ -183,6 +184,7 @@ class FmuInstance:
             raise SimulationError(f"{self.name}.{exc}", self.name, time) from None
 
     def close(self) -> None:
+        """Terminate and free the instance (once; its unpacked folder is the caller's)."""
         if self.alive:
             self.alive = False
             with contextlib.suppress(Exception):

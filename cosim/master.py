@@ -410,7 +410,7 @@ class LoadedSystem:
     The first run instantiates the components; each later run resets them (fmi2Reset, which
     rebuilds pythonfmu's Python slave from its class without reading the slave script again)
     and initialises them anew, so it computes exactly what fresh instances compute
-    (tests/cosim/test_reuse.py compares the CSV bytes) without the ~40 ms of extraction and
+    (tests/cosim/test_reuse.py compares the CSV bytes) without the extraction and
     instantiation, and without pythonfmu's memory growth per fmi2Instantiate. A run that fails
     frees the instances; the next run instantiates again."""
 

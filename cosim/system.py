@@ -173,7 +173,7 @@ def as_system(system_or_path: SystemInfo | str | os.PathLike) -> SystemInfo:
 
 def cached_system(path: str | os.PathLike) -> SystemInfo:
     """:func:`read_system`, once per process for each archive content (the SSD's schema
-    validation costs ~20 ms): an archive rebuilt at the same path is read again. The
+    validation is the costly part): an archive rebuilt at the same path is read again. The
     SystemInfo returned is shared: read it, do not modify it."""
     try:
         key = archive_key(path)

@@ -54,4 +54,5 @@ def write_text(dest: PathLike, write: Callable[[Any], Any], binary: bool = False
 
 
 def write_bytes(dest: PathLike, data: bytes) -> Path:
+    """Atomically write ``data`` to ``dest``."""
     return write_text(dest, lambda f: f.write(data), binary=True)

@@ -87,6 +87,7 @@ class Variable:
     exposed: bool = False
 
     def count(self, sizes: dict) -> int:
+        """How many FMI variables the row stands for (1 for a scalar)."""
         return 1 if self.size is None else int(sizes[self.size])
 
     def names(self, sizes: dict) -> list[str]:
@@ -96,6 +97,7 @@ class Variable:
         return [f"{self.name}[{k}]" for k in range(1, self.count(sizes) + 1)]
 
     def text(self, k: int) -> str:
+        """The description of element ``k`` (1-based)."""
         return self.description.format(k=k, k1=k + 1)
 
     def start_of(self, i: int) -> Any:
@@ -240,6 +242,7 @@ class TableSlave(Fmi2Slave):
 
     # ------------------------------------------------------------------ the table
     def default_parameters(self) -> dict:
+        """{row: array of its start values} of every parameter row."""
         dtype = {"Boolean": bool, "Integer": np.int64, "Real": float}
         return {row.name: np.array(row.starts(self.sizes), dtype=dtype[row.type])
                 for row in self.TABLE if row.causality == "parameter"}
@@ -371,6 +374,7 @@ class TableSlave(Fmi2Slave):
         return idx
 
     def get_real(self, vrs: Sequence[int]) -> list:
+        """fmi2GetReal: a block of inputs or outputs in one indexing, else pythonfmu's getters."""
         y = self.current_outputs()
         idx = self._block(vrs, "output", self._output_vr0, y.size)
         if idx is None:
@@ -378,6 +382,7 @@ class TableSlave(Fmi2Slave):
         return [float(y[idx])] if isinstance(idx, int) else y[idx].tolist()
 
     def set_real(self, vrs: Sequence[int], values: Sequence[float]) -> None:
+        """fmi2SetReal: a block of inputs checked and set at once, else pythonfmu's setters."""
         if not self.invalid:
             idx = self._block(vrs, "input", self._input_vr0, self.inputs.size)
             total = sum(values)

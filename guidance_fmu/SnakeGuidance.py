@@ -33,9 +33,11 @@ class SnakeGuidance(rt.TableSlave):
                                 float(p["acceptance_radius"]))
 
     def inputs_changed(self):
+        """A new position or heading: the outputs are recomputed when next read."""
         self._dirty = True
 
     def parameter_changed(self, name):
+        """A path or law parameter changed: the guidance is rebuilt when next needed."""
         self._los = None            # rebuilt from the new parameters when next needed
         self._dirty = True
 
@@ -61,6 +63,8 @@ class SnakeGuidance(rt.TableSlave):
 
     @rt.never_raise
     def exit_initialization_mode(self):
+        """Build the path and the LOS law; False (fmi2Error) with the reason logged where the
+        path is refused."""
         if not self.initialise_model(self._build, PathError):
             return False
         self._dirty = True
@@ -68,6 +72,8 @@ class SnakeGuidance(rt.TableSlave):
 
     @rt.never_raise
     def do_step(self, current_time, step_size):
+        """Commit the sample (active segment, path covered); False (fmi2Discard) on invalid
+        settings."""
         if not self.check_step(current_time, step_size):
             return False
         if self._los is None:
@@ -78,9 +84,11 @@ class SnakeGuidance(rt.TableSlave):
         return True
 
     def get_model_state(self):
+        """The active segment and the path covered, for the FMU state."""
         return None if self._los is None else self._los.get_state()
 
     def set_model_state(self, state):
+        """Restore the guidance of a saved FMU state."""
         if state is None:
             self._los = None
         else:

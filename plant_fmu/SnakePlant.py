@@ -69,6 +69,8 @@ class SnakePlant(rt.TableSlave):
     # ------------------------------------------------------------------ FMI calls
     @rt.never_raise
     def exit_initialization_mode(self):
+        """Build the model from the parameters and the initial state from the start values; False
+        (fmi2Error) with the reason logged where a value is refused."""
         if not self.initialise_model(self._build_model, ModelInputError):
             return False
         p = self.parameters
@@ -81,6 +83,8 @@ class SnakePlant(rt.TableSlave):
 
     @rt.never_raise
     def do_step(self, current_time, step_size):
+        """Advance the plant by ``step_size`` with RK4 sub-steps, the torques held; False
+        (fmi2Discard) with the reason on invalid settings or a blow-up."""
         self.current_outputs()         # the power of the torques held: refuses an overflow
         if not self.check_step(current_time, step_size):
             return False
@@ -100,9 +104,11 @@ class SnakePlant(rt.TableSlave):
 
     # ------------------------------------------------------------------ outputs
     def inputs_changed(self):
+        """New torques: the power output is recomputed when next read."""
         self._power_stale = True       # power = u . phi_dot, refreshed when next read or stepped
 
     def current_outputs(self):
+        """The outputs at the current state and torques (the power brought up to date)."""
         if self._power_stale:
             self._power_stale = False
             self._check_power(self._output_map.fill_power(self.outputs, self._u))
@@ -123,9 +129,11 @@ class SnakePlant(rt.TableSlave):
 
     # ------------------------------------------------------------------ FMU state
     def get_model_state(self):
+        """The state vector, for the FMU state."""
         return {"q": self._q.tolist()}
 
     def set_model_state(self, state):
+        """Restore the state vector of a saved FMU state."""
         self._build_model()
         self._q = np.array(state["q"], dtype=float)
         self._update_outputs()

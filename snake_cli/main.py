@@ -50,6 +50,8 @@ def _one_line(message) -> str:
 
 
 def main(argv=None) -> int:
+    """Run the command ``argv`` asks for: 0, or 2 (130/143 for a signal) with one line 'error:
+    ...' on stderr."""
     argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser([command_named(argv)]).parse_args(argv)
     from cosim.master import SimulationError

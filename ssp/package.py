@@ -49,6 +49,7 @@ def fmu_connectors(md: Any) -> list:
 
 
 def n_links_of(plant_md: Any) -> int:
+    """The link count of a plant FMU, from its model description."""
     return 1 + sum(1 for v in plant_md.modelVariables
                    if v.causality == "input" and v.name.startswith("u["))
 

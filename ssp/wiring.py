@@ -128,9 +128,11 @@ class System:
     default_component: str = "controller"   # of set values without a component prefix
 
     def connections(self, n_links: int) -> list[Connection]:
+        """The system's connections for a snake of ``n_links`` links, in signal-flow order."""
         return self.wire(n_links)
 
     def experiment(self) -> dict:
+        """The DefaultExperiment of the system's SSD."""
         return {"start_time": START_TIME, "stop_time": self.stop_time, "step_size": STEP_SIZE}
 
     def parameter_set_values(self, name: str, n_links: int) -> dict[str, dict[str, object]]:

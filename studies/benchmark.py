@@ -359,7 +359,7 @@ def setup_times(ssp, repeats=7):
 
 def kernel_model_costs(n_links, repeats=3, substeps=10):
     """One RK4 step [us] of the compiled kernel (called in-process), from ``substeps`` steps per
-    call as the FMU's doStep makes them, so that the ctypes call (~1 us) is spread; and per
+    call as the FMU's doStep makes them, so that the cost of the ctypes call is spread; and per
     right-hand side, a quarter of that."""
     from fmu_framework.runtime import layout
     from plant_fmu.snake_plant import SnakeModel, SnakeParameters, kernel, variables
@@ -446,6 +446,7 @@ def sweep_overhead(ssp, n_variants=8):
 
 
 def machine():
+    """The machine and the package versions a benchmark ran with."""
     cpu = platform.processor()
     try:
         with open("/proc/cpuinfo") as f:
@@ -471,6 +472,7 @@ def accuracy(ssp):
 
 
 def run_all(ssp, quick=False):
+    """Every measurement of ``make bench`` on the archive ``ssp`` (``quick``: fewer repeats)."""
     repeats, rounds = (2, 2) if quick else (3, 3)
     result = {"machine": machine(), "step_size": wiring.STEP_SIZE, "stop_time": wiring.STOP_TIME,
               "kernels": shipped_kernels(ssp)}
@@ -531,13 +533,24 @@ def derived(r) -> dict:
     }
 
 
+def _st(x, fmt="{:.1f}"):
+    """median (min–max) of a statistic."""
+    return f"{fmt.format(x['median'])} ({fmt.format(x['min'])}–{fmt.format(x['max'])})"
+
+
+def _ok(good) -> str:
+    return "met" if good else "**not met**"
+
+
 def format_report(r) -> str:
-    d, b, c = r["derived"], r["builds"], r["components"]
-    ok = lambda good: "met" if good else "**not met**"  # noqa: E731
+    """The benchmark's tables (Markdown) from one run's result: per-step costs of the builds,
+    the targets, the scaling in n and the ground features."""
+    lines = _step_table(r) + _targets_table(r) + _scaling_table(r)
+    return "\n".join(lines + [""] + format_ground(r["ground"]))
 
-    def st(x, fmt="{:.1f}"):
-        return f"{fmt.format(x['median'])} ({fmt.format(x['min'])}–{fmt.format(x['max'])})"
 
+def _step_table(r) -> list[str]:
+    b, c, st = r["builds"], r["components"], _st
     m = r["machine"]
     names = ("null pair", "numpy build", "kernel build")
     lines = [
@@ -559,10 +572,15 @@ def format_report(r) -> str:
     lines.append("| real-time factor | " + " | ".join(st(b[n]["rtf"]) for n in names) + " |")
     lines.append("| plant: doStep + its get/set | " + " | ".join(st(c[n]["plant"]) for n in names) + " |")
     lines.append("| controller: doStep + its get/set | " + " | ".join(st(c[n]["controller"]) for n in names) + " |")
+    return lines
+
+
+def _targets_table(r) -> list[str]:
+    d, st, ok = r["derived"], _st, _ok
     base = r["baseline"]
     fm = r["fmpy_simulate"]
     so = r["sweep_overhead"]
-    lines += [
+    lines = [
         "",
         "| quantity | value | target |",
         "|---|---|---|",
@@ -608,6 +626,11 @@ def format_report(r) -> str:
         "| plant rhs, kernel (a quarter of an RK4 step) [µs] | target |",
         "|---|---|---|---|---|---|",
     ]
+    return lines
+
+
+def _scaling_table(r) -> list[str]:
+    st, ok, lines = _st, _ok, []
     for n, row in r["scaling"].items():
         target = ""
         if int(n) == 48:
@@ -615,7 +638,7 @@ def format_report(r) -> str:
         kern = f"{row['kernel']['rhs_us']['median']:.2f}" if row["kernel"] else "–"
         lines.append(f"| {n} | {st(row['rtf'])} | {st(row['per_step_us'])} | "
                      f"{row['rhs_us']['median']:.1f} | {kern} | {target} |")
-    return "\n".join(lines + [""] + format_ground(r["ground"]))
+    return lines
 
 
 def format_ground(g) -> list[str]:
@@ -639,6 +662,7 @@ def format_ground(g) -> list[str]:
 
 
 def write_json(result, path):
+    """Write the benchmark's result as JSON (atomically)."""
     from fmu_framework.atomic import write_text
     return write_text(path, lambda f: json.dump(result, f, indent=1, default=float))
 

@@ -30,11 +30,13 @@ def scenario_pegs(values: dict) -> list:
 
 
 def late_mean(r, key, seconds):
+    """Mean of column ``key`` over the last ``seconds`` of the run."""
     t = r["time"]
     return float(np.mean(r[key][t >= t[-1] - seconds]))
 
 
 def spacing_variant(spacing):
+    """The lattice values of a peg-field variant of spacing ``spacing`` (three rows around y = 0)."""
     return {"plant.lattice_spacing": spacing, "plant.lattice_y_min": -1.5 * spacing,
             "plant.lattice_y_max": 1.5 * spacing}
 
@@ -55,6 +57,7 @@ def _max_contacts(csv) -> int:
 
 
 def figure_patch(patch, plain, out, values):
+    """The figure of the run crossing onto the friction patch, against the plain ground."""
     plt = pyplot()
     fig, ax = plt.subplots(1, 2, figsize=(12, 4.5))
     x0 = values["plant.patch_x_min[1]"]
@@ -87,6 +90,7 @@ def figure_patch(patch, plain, out, values):
 
 
 def figure_pegs(r, out, pegs, free):
+    """The figure of the snake among the pegs, against free ground."""
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(10, 4.5))
     for x, y, radius in pegs:
@@ -105,6 +109,7 @@ def figure_pegs(r, out, pegs, free):
 
 
 def figure_spacing(rows, free_v, out):
+    """Speed against peg spacing."""
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 4))
     s = [r[0] for r in rows]
@@ -138,6 +143,7 @@ def beyond_the_paper(ssp, out, frames=100, spacings=SPACINGS):
 
 
 def render(runs, free, sweep, crossed) -> str:
+    """The Markdown of the report's section beyond the paper."""
     c, s = runs["coulomb_gait"], runs["straight_gait"]
     p, cl, pf = runs["friction_patch"], runs["closed_loop"], runs["peg_field"]
     lines = [

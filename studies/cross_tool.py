@@ -40,6 +40,7 @@ def compare(ssp, parameter_sets=SETS, runners=None) -> list[dict]:
 
 
 def format_table(rows) -> str:
+    """The comparison as a fixed-width table, a line per (set, tool)."""
     lines = [f"{'set':14} {'tool':32} {'w_x [m]':>10} {'w_y [m]':>10} {'mean v':>8} "
              f"{'d pos':>8} {'d v':>8} {'wall s':>7}"]
     for r in rows:

@@ -206,8 +206,8 @@ def _phase_margins_on_grid(Gjw, w, Kp, Kd, h):
     grid (the lowest gain crossover; 180 if |L| never reaches 1).
 
     Not ``ct.stability_margins(ct.frd(L, w))``: it gives the same margins (85.435 deg for the
-    paper's gains, as ``ct.margin`` on the transfer function) but costs ~0.5 s per call on this
-    grid, and the design's search calls this ~600 times."""
+    paper's gains, as ``ct.margin`` on the transfer function) but is much slower on this grid,
+    and the design's search calls this some hundred times."""
     L = (Kp + 1j * w * Kd)[:, None] * Gjw * np.exp(-0.5j * w * h)[:, None]
     out = []
     for i in range(L.shape[1]):

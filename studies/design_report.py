@@ -34,16 +34,34 @@ def _tight_save(fig, path):
 
 
 def run_design(ssp, out="build/design", write_gains=False, gait_iterations=30):
+    """The controller design report: inner loop, its tracking in the co-simulation, outer
+    loops, gait optimisation, joint transfer functions; ``out``/index.md and its figures.
+    ``write_gains``: store the designed gains as the ``tuned`` set (ssp/tuned_gains.json)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    plt = pyplot()
     params = snake_parameters(as_system(ssp), "closed_loop")
+    plant = design.shape_plant(params)
+    Kp, Kd, a_paper, a_tuned = _inner_loop(params, plant, out)
+    track = _tracking(ssp, params, Kp, Kd, out)
+    outer_plant, gains, checks, model_kp_xi, candidates, m = _outer_loops(ssp, params, Kp, Kd, out)
+    speed, cot = _gait_optimum(ssp, gait_iterations, out)
+    if write_gains:
+        data = {"note": "written by python -m ssp design --write-gains; see ssp/design_report.py",
+                "gains": gains}
+        write_text(TUNED_GAINS, lambda f: json.dump(data, f, indent=1))
+    text = render(a_paper, a_tuned, track, outer_plant, gains, checks, model_kp_xi, candidates, m,
+                  speed, cot, _joint_tfs(params, plant))
+    write_text(out / "index.md", lambda f: f.write(text))
+    return out / "index.md", gains
+
+
+def _inner_loop(params, plant, out):
+    """C_phi designed and analysed against the paper's gains; the Bode plot of both."""
+    plt = pyplot()
     paper = design.PAPER_GAINS
-    # --- inner loop
     Kp, Kd = design.design_inner_loop(params)
     a_paper = design.analyse_inner_loop(paper["Kp_phi"], paper["Kd_phi"], params)
     a_tuned = design.analyse_inner_loop(Kp, Kd, params)
-    plant = design.shape_plant(params)
     w = np.logspace(-1, 3, 500)
     fig, ax = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
     for label, (kp, kd) in (("paper", (paper["Kp_phi"], paper["Kd_phi"])), ("tuned", (Kp, Kd))):
@@ -60,7 +78,13 @@ def run_design(ssp, out="build/design", write_gains=False, gait_iterations=30):
     for x in ax:
         x.grid(alpha=0.3, which="both")
     _tight_save(fig, out / "bode_inner.png")
-    # before/after tracking in the co-simulation (open-loop gait, omega = 3)
+    return Kp, Kd, a_paper, a_tuned
+
+
+def _tracking(ssp, params, Kp, Kd, out) -> dict:
+    """Joint tracking with the paper's and the designed C_phi in the co-simulation (open-loop
+    gait, omega = 3): RMS error and torques after 5 s; the plot of joint 3."""
+    plt = pyplot()
     straight = {name: simulate(ssp, "straight_gait", start_values=sv, stop_time=10.0)
                 for name, sv in (("paper", {}), ("tuned", {"controller.Kp_phi": Kp, "controller.Kd_phi": Kd}))}
     fig, ax = plt.subplots(figsize=(8, 4))
@@ -79,7 +103,13 @@ def run_design(ssp, out="build/design", write_gains=False, gait_iterations=30):
     ax.legend()
     ax.grid(alpha=0.3)
     _tight_save(fig, out / "tracking.png")
-    # --- outer loops
+    return track
+
+
+def _outer_loops(ssp, params, Kp, Kd, out):
+    """C_v and C_xi designed on the identified outer plant (with the designed C_phi), C_xi tuned
+    on the co-simulation; the closed loops of both gain sets and their step plot."""
+    plt = pyplot()
     inner = {"Kp_phi": Kp, "Kd_phi": Kd}
     outer_plant = design.identify_outer_plant(ssp, inner=inner)
     gains, checks = design.design_outer_loops(outer_plant)
@@ -102,24 +132,31 @@ def run_design(ssp, out="build/design", write_gains=False, gait_iterations=30):
         x.legend()
         x.grid(alpha=0.3)
     _tight_save(fig, out / "steps.png")
-    # --- gait optimisation
-    a_v, b_v, best_v, ev_v = design.optimise_gait(ssp, "speed", maxiter=gait_iterations)
-    a_c, b_c, best_c, ev_c = design.optimise_gait(ssp, "cot", maxiter=gait_iterations)
+    return outer_plant, gains, checks, model_kp_xi, candidates, m
+
+
+def _gait_optimum(ssp, gait_iterations, out):
+    """The gait (alpha, beta) of the largest speed and of the least cost of transport, and the
+    map of the optimiser's runs."""
+    plt = pyplot()
+    speed = design.optimise_gait(ssp, "speed", maxiter=gait_iterations)
+    cot = design.optimise_gait(ssp, "cot", maxiter=gait_iterations)
     fig, ax = plt.subplots(1, 2, figsize=(12, 4.5))
-    for x, ev, key, title, best in ((ax[0], ev_v, 2, "mean speed [m/s]", (a_v, b_v)),
-                                    (ax[1], ev_c, 3, "cost of transport", (a_c, b_c))):
+    for x, (a, b, _best, ev), key, title in ((ax[0], speed, 2, "mean speed [m/s]"),
+                                            (ax[1], cot, 3, "cost of transport")):
         ev = np.array(ev)
         sc = x.scatter(ev[:, 0], ev[:, 1], c=ev[:, key], cmap="viridis")
-        x.plot(*best, "r*", ms=14, label="optimum")
+        x.plot(a, b, "r*", ms=14, label="optimum")
         x.plot(math.pi / 6, math.pi / 3, "wo", mec="k", label="paper gait")
         x.set(xlabel="alpha [rad]", ylabel="beta [rad]", title=f"{title} over the optimiser's runs")
         x.legend()
         fig.colorbar(sc, ax=x)
     _tight_save(fig, out / "gait_map.png")
-    if write_gains:
-        data = {"note": "written by python -m ssp design --write-gains; see ssp/design_report.py",
-                "gains": gains}
-        write_text(TUNED_GAINS, lambda f: json.dump(data, f, indent=1))
+    return speed, cot
+
+
+def _joint_tfs(params, plant) -> list:
+    """(joint, |G_ii(3j)|, its phase [deg], B_ii of eq. (8)) at the straight posture."""
     from plant_fmu.snake_plant import SnakeModel
     model = SnakeModel(params)
     B = model.D @ np.linalg.solve(np.diag(model.J) + model.H, model.D.T)   # eq. (8) at theta = 0
@@ -128,21 +165,25 @@ def run_design(ssp, out="build/design", write_gains=False, gait_iterations=30):
         G = design.joint_transfer_function(plant, i)
         g = complex(G(3.0j))
         joint_tfs.append((i, abs(g), math.degrees(math.atan2(g.imag, g.real)), B[i - 1, i - 1]))
-    text = render(a_paper, a_tuned, track, outer_plant, gains, checks, model_kp_xi, candidates, m,
-                  (a_v, b_v, best_v, ev_v), (a_c, b_c, best_c, ev_c), joint_tfs)
-    write_text(out / "index.md", lambda f: f.write(text))
-    return out / "index.md", gains
+    return joint_tfs
+
+
+def _f(x, d=1):
+    return f"{x:.{d}f}"
 
 
 def render(a_paper, a_tuned, track, op, gains, checks, model_kp_xi, candidates, m, opt_v, opt_c,
-           joint_tfs=()):
-    def f(x, d=1):
-        return f"{x:.{d}f}"
+           joint_tfs=()) -> str:
+    """The design report's Markdown: plant, inner loop, outer loops, gait optimisation."""
+    lines = ["# Controller analysis and design", "", *_plant_section(joint_tfs),
+             *_inner_section(a_paper, a_tuned, track),
+             *_outer_section(op, gains, checks, model_kp_xi, candidates, m),
+             *_gait_section(opt_v, opt_c)]
+    return "\n".join(lines) + "\n"
 
-    default_v = next((e for e in opt_v[3] if abs(e[0] - math.pi / 6) < 1e-9 and abs(e[1] - math.pi / 3) < 1e-9), None)
-    lines = [
-        "# Controller analysis and design",
-        "",
+
+def _plant_section(joint_tfs) -> list[str]:
+    return [
         "## Plant: per-joint transfer functions u_i -> phi_i (linearised, straight posture at rest)",
         "",
         "G_ii(s) has one integrator (the free rotation of the body) and tends to B_ii / s^2 at high "
@@ -152,6 +193,12 @@ def render(a_paper, a_tuned, track, op, gains, checks, model_kp_xi, candidates, 
         "|---|---|---|---|",
         *[f"| {i} | {mag:.4f} | {ph:.1f} | {b:.3f} |" for i, mag, ph, b in joint_tfs],
         "",
+    ]
+
+
+def _inner_section(a_paper, a_tuned, track) -> list[str]:
+    f = _f
+    return [
         "## Inner loop C_phi (linearised at the straight posture, sampled at h = 0.01 s)",
         "",
         "| | paper (Kp 39.58, Kd 9.14) | tuned |",
@@ -174,6 +221,11 @@ def render(a_paper, a_tuned, track, op, gains, checks, model_kp_xi, candidates, 
         "the paper's (the error at t = 0 is alpha sin((i-1) beta)).",
         "",
         "![Bode](bode_inner.png)", "", "![tracking](tracking.png)", "",
+    ]
+
+
+def _outer_section(op, gains, checks, model_kp_xi, candidates, m) -> list[str]:
+    lines = [
         "## Outer loops",
         "",
         f"Identified from open-loop co-simulation runs with the tuned inner loop: v* = 1 m/s needs "
@@ -197,7 +249,7 @@ def render(a_paper, a_tuned, track, op, gains, checks, model_kp_xi, candidates, 
             lines.append(f"| {kp:.2f} | failed: {r['error'][:60]} | | |")
         else:
             lines.append(f"| {kp:.2f} | {r['xi_overshoot']:.1f} % | {r['xi_settling']:.1f} s | {r['xi_error']:+.3f} rad |")
-    lines += [
+    return lines + [
         "",
         "Specs of the tuned set (checked by tests/ssp/test_design.py on the co-simulation): speed "
         "overshoot <= 10 %, settling <= 5 s, steady error <= 1 %; heading overshoot <= 10 %, final "
@@ -216,6 +268,12 @@ def render(a_paper, a_tuned, track, op, gains, checks, model_kp_xi, candidates, 
         "",
         "![steps](steps.png)",
         "",
+    ]
+
+
+def _gait_section(opt_v, opt_c) -> list[str]:
+    default_v = next((e for e in opt_v[3] if abs(e[0] - math.pi / 6) < 1e-9 and abs(e[1] - math.pi / 3) < 1e-9), None)
+    return [
         "## Gait optimisation (open loop, omega = 3 rad/s, c_t = 0.1, c_n = 10)",
         "",
         "| objective | alpha | beta | value | paper gait (pi/6, pi/3) |",
@@ -230,7 +288,6 @@ def render(a_paper, a_tuned, track, op, gains, checks, model_kp_xi, candidates, 
         "",
         "![gait map](gait_map.png)",
     ]
-    return "\n".join(lines) + "\n"
 
 
 def create_command_parser(parser):

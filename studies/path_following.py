@@ -42,6 +42,7 @@ def corner_errors(r, points, window=5.0):
 
 
 def figures_of_merit(runs) -> dict:
+    """Arrival, overshoot, steady RMS and corner errors of the path-following runs."""
     line, circle, zigzag = runs["line"], runs["circle"], runs["zigzag"]
     t, e = line["time"], line["guidance.cross_track_error"]
     first, stays = arrival(t, e)
@@ -68,6 +69,7 @@ def lookahead_sweep(ssp, lookaheads=LOOKAHEADS):
 
 
 def figure_paths(runs, out):
+    """The paths and the snake's centre of mass on each."""
     plt = pyplot()
     fig, axes = plt.subplots(1, 3, figsize=(16, 5))
     for ax, name in zip(axes, SETS):
@@ -95,6 +97,7 @@ def figure_paths(runs, out):
 
 
 def figure_signals(runs, out):
+    """Cross-track error and heading along time on each path."""
     plt = pyplot()
     fig, ax = plt.subplots(2, 1, figsize=(10, 7), sharex=True)
     columns = {"time": runs["line"]["time"]}
@@ -117,6 +120,7 @@ def figure_signals(runs, out):
 
 
 def figure_sweep(rows, out):
+    """Cross-track error against the look-ahead distance."""
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 4))
     d = [r[0] for r in rows]
@@ -148,6 +152,7 @@ def _s(x):
 
 
 def render(m, rows) -> str:
+    """The Markdown of the report's path-following section."""
     corners = ", ".join(f"{c:.2f}" for c in m["corners"])
     lines = [
         "", "## Path following (path_following.ssp)", "",

@@ -43,6 +43,7 @@ def gait_period(r):
 
 # ----------------------------------------------------------------------------- figures 4-7
 def figure_serpenoids(out):
+    """Fig. 4-7: serpenoid curves, eq. (9)-(13)."""
     plt = pyplot()
     s = np.linspace(0.0, 1.0, 2001)
     families = {
@@ -85,6 +86,7 @@ def figure_serpenoids(out):
 
 # ----------------------------------------------------------------------------- run figures
 def figure_path(r, out, key, title, snapshots=6):
+    """A path figure (Fig. 8, 9, 15): the centre of mass and the body at a few instants."""
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 5.5))
     ax.plot(r["plant.w_x"], r["plant.w_y"], "k-", lw=1, label="centre of mass")
@@ -101,6 +103,7 @@ def figure_path(r, out, key, title, snapshots=6):
 
 
 def figure_step(r, out, key, signal, ref, label, unit, fig_no):
+    """A step figure (Fig. 12, 13): the signal, its gait-cycle average and the set-point."""
     plt = pyplot()
     t, y = r["time"], r[f"plant.{signal}"]
     avg = metrics.phase_average(t, y, r["controller.omega"])
@@ -117,6 +120,7 @@ def figure_step(r, out, key, signal, ref, label, unit, fig_no):
 
 
 def figure_joints(r, out):
+    """Fig. 14: the joint angles and their references."""
     plt = pyplot()
     t = r["time"]
     k = link_count(r) - 1
@@ -161,6 +165,8 @@ def closed_loop_metrics(r, v_ref, xi_ref, mass):
 
 
 def open_loop_metrics(straight, turning, mass):
+    """Speed, heading drift and cost of transport of the straight gait, and the turning gait's
+    circle."""
     t = straight["time"]
     late = t >= t[-1] - 10.0
     cot, work, dist = metrics.cost_of_transport(t, straight["plant.power"], straight["plant.w_x"],
@@ -246,7 +252,16 @@ def build_report(ssp, out="build/report", frames=100, variants=True, beyond=True
 
 
 def render(m, ol, rows, params) -> str:
-    lines = [
+    """The report's Markdown: the figures, the figures of merit against the paper's, and (with
+    ``rows``, the variants) where the model differs from the paper and why."""
+    lines = [*_intro(m, params), *_figures_of_merit(m, ol, params)]
+    if rows:
+        lines += _differences(rows, ol)
+    return "\n".join(lines) + "\n"
+
+
+def _intro(m, params) -> list[str]:
+    return [
         "# Reproducing Nguyen Van Phuoc, *Modeling and control of snake robots*",
         "",
         "Every simulated number and figure below comes from runs of `system.ssp` through the two "
@@ -267,6 +282,11 @@ def render(m, ol, rows, params) -> str:
         "",
         "![the closed loop](snake.gif)",
         "",
+    ]
+
+
+def _figures_of_merit(m, ol, params) -> list[str]:
+    return [
         "## Figures of merit",
         "",
         "Step figures are computed on the gait-cycle average (the average over one cycle of the "
@@ -296,40 +316,41 @@ def render(m, ol, rows, params) -> str:
         f"Cost of transport = positive motor work / (m g distance), m = {params.m.sum():g} kg, g = 9.81 m/s^2.",
         "",
     ]
-    if rows:
-        lines += [
-            "## Where we differ from the paper, and why",
-            "",
-            "The paper gives gains but not the controller's structure in full. The runs below vary "
-            "the choices it leaves open, on the same plant and gait (closed loop, 20 s):",
-            "",
-            "| variant | v final | v overshoot | v settling | xi final | xi overshoot | xi settling | max u |",
-            "|---|---|---|---|---|---|---|---|",
-        ]
-        for label, r in rows:
-            lines.append(f"| {label} | {r['v_final']:.3f} | {r['v_overshoot']:.1f} % | {r['v_settling']:.1f} s | "
-                         f"{r['xi_final']:.3f} | {r['xi_overshoot']:.1f} % | {r['xi_settling']:.1f} s | {r['u_max']:.0f} |")
-        base = rows[0][1]
-        lines += [
-            "",
-            f"* **Speed.** With omega = omega0 + C_v(v* - v) and no integral action, the speed loop is "
-            f"a proportional loop around a gait that alone would go {ol['straight_mean_v']:.1f} m/s: it "
-            f"settles {base['v_error']:+.1f} % off v* instead of on it, and the large initial error "
-            f"(v = 0) drives omega high at once, so the speed rises fast with "
-            f"{base['v_overshoot']:.0f} % overshoot rather than the paper's 30 %. The paper's "
-            "Fig. 12 shape (30 % overshoot, settling in 5 s) needs a different structure: without the "
-            "nominal frequency (omega0 = 0) or with integral action the final error and the "
-            "overshoot change as the table shows. The paper does not say which it used.",
-            f"* **Heading.** The paper's Kp3, Kd3 reach xi* ({base['xi_error']:+.3f} rad) with "
-            f"{base['xi_overshoot']:.1f} % overshoot of the gait average and settle in "
-            f"{base['xi_settling']:.1f} s (paper: about 15 %, 8 s). Read off the raw signal, which "
-            f"is what a figure shows, the overshoot is {base['xi_overshoot_raw']:.0f} %: part of the "
-            "paper's figure is likely the gait ripple on xi, which the paper does not separate.",
-            "* **Derivative filtering and sampling** (T_f, h) change the figures little: the paper's "
-            "Simulink model is continuous-time; ours samples at 10 ms, which the h = 0.005 s row "
-            "shows to be converged to within the differences listed.",
-        ]
-    return "\n".join(lines) + "\n"
+
+
+def _differences(rows, ol) -> list[str]:
+    lines = [
+        "## Where we differ from the paper, and why",
+        "",
+        "The paper gives gains but not the controller's structure in full. The runs below vary "
+        "the choices it leaves open, on the same plant and gait (closed loop, 20 s):",
+        "",
+        "| variant | v final | v overshoot | v settling | xi final | xi overshoot | xi settling | max u |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for label, r in rows:
+        lines.append(f"| {label} | {r['v_final']:.3f} | {r['v_overshoot']:.1f} % | {r['v_settling']:.1f} s | "
+                     f"{r['xi_final']:.3f} | {r['xi_overshoot']:.1f} % | {r['xi_settling']:.1f} s | {r['u_max']:.0f} |")
+    base = rows[0][1]
+    return lines + [
+        "",
+        f"* **Speed.** With omega = omega0 + C_v(v* - v) and no integral action, the speed loop is "
+        f"a proportional loop around a gait that alone would go {ol['straight_mean_v']:.1f} m/s: it "
+        f"settles {base['v_error']:+.1f} % off v* instead of on it, and the large initial error "
+        f"(v = 0) drives omega high at once, so the speed rises fast with "
+        f"{base['v_overshoot']:.0f} % overshoot rather than the paper's 30 %. The paper's "
+        "Fig. 12 shape (30 % overshoot, settling in 5 s) needs a different structure: without the "
+        "nominal frequency (omega0 = 0) or with integral action the final error and the "
+        "overshoot change as the table shows. The paper does not say which it used.",
+        f"* **Heading.** The paper's Kp3, Kd3 reach xi* ({base['xi_error']:+.3f} rad) with "
+        f"{base['xi_overshoot']:.1f} % overshoot of the gait average and settle in "
+        f"{base['xi_settling']:.1f} s (paper: about 15 %, 8 s). Read off the raw signal, which "
+        f"is what a figure shows, the overshoot is {base['xi_overshoot_raw']:.0f} %: part of the "
+        "paper's figure is likely the gait ripple on xi, which the paper does not separate.",
+        "* **Derivative filtering and sampling** (T_f, h) change the figures little: the paper's "
+        "Simulink model is continuous-time; ours samples at 10 ms, which the h = 0.005 s row "
+        "shows to be converged to within the differences listed.",
+    ]
 
 
 def create_command_parser(parser):

@@ -30,6 +30,7 @@ EXAMPLES = {
 
 
 def run_example(name, ssp, out, workers=None, scheduler=None, progress=True):
+    """Run the shipped sweep ``name`` into ``out`` and plot it."""
     base, make = EXAMPLES[name]
     rows = run_sweep(ssp, make(), out, base_set=base, workers=workers, scheduler=scheduler,
                      progress=progress)
@@ -57,6 +58,7 @@ def _heatmap(ax, rows, xkey, ykey, value, title, fmt="{:.2f}"):
 
 
 def plot_example(name, rows, out: Path) -> Path:
+    """The figure of a shipped sweep."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

@@ -106,3 +106,38 @@ def test_the_runtime_inside_every_fmu_compiles_nothing():
     imported = imports_of("fmu_framework.runtime", ROOT / "fmu_framework" / "runtime.py", set())
     source = (ROOT / "fmu_framework" / "runtime.py").read_text()
     assert "subprocess" not in source and "compile_library" not in source and imported == set()
+
+
+def _functions(packages):
+    for package in packages:
+        for path in sorted((ROOT / package).rglob("*.py")):
+            tree = ast.parse(path.read_text())
+            for node in ast.walk(tree):
+                if isinstance(node, ast.FunctionDef):
+                    yield path.relative_to(ROOT), node, tree
+
+
+CODE = ("fmu_framework", "plant_fmu", "controller_fmu", "guidance_fmu", "ssp", "cosim", "studies",
+        "snake_cli")
+
+
+def test_no_function_is_longer_than_sixty_lines():
+    long = [f"{p}:{f.lineno} {f.name} ({f.end_lineno - f.lineno + 1} lines)"
+            for p, f, _ in _functions(CODE) if f.end_lineno - f.lineno + 1 > 60]
+    assert long == []
+
+
+def test_every_public_function_says_what_it_does():
+    """Module-level functions and methods of public classes, whose names are public, have a
+    docstring (nested helpers and private ones may go without)."""
+    missing = []
+    for package in CODE:
+        for path in sorted((ROOT / package).rglob("*.py")):
+            tree = ast.parse(path.read_text())
+            for node in tree.body:
+                members = [node] if isinstance(node, ast.FunctionDef) else \
+                    [m for m in node.body if isinstance(m, ast.FunctionDef)] \
+                    if isinstance(node, ast.ClassDef) and not node.name.startswith("_") else []
+                missing += [f"{path.relative_to(ROOT)}:{m.lineno} {m.name}" for m in members
+                            if not m.name.startswith("_") and ast.get_docstring(m) is None]
+    assert missing == []

@@ -41,6 +41,7 @@ class ControllerSettings:
 
     @classmethod
     def names(cls):
+        """The names of the settings (the controller's parameters), in declaration order."""
         return [f.name for f in fields(cls)]
 
 
@@ -59,6 +60,7 @@ class HierarchicalController:
         self.reset()
 
     def reset(self):
+        """Phase 0 and every PID and heading memory cleared (the initial state)."""
         self.phase = 0.0
         for part in (self.inner, self.speed, self.heading):
             part.reset()
@@ -122,6 +124,7 @@ class HierarchicalController:
                 "speed": self.speed.get_state(), "heading": self.heading.get_state()}
 
     def set_state(self, state: dict):
+        """Restore a state made by ``get_state``."""
         self.phase = float(state["phase"])
         self.inner.set_state(state["inner"])
         self.speed.set_state(state["speed"])

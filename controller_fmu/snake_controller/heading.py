@@ -42,19 +42,25 @@ class PIDHeading:
         self.pid = PID()
 
     def reset(self):
+        """Clear the PID's memories (integral and filtered derivative)."""
         self.pid.reset()
 
     def gamma(self, xi, settings):
+        """(gamma, memo): the turning offset gamma = gamma0 - C_xi(wrap(xi* - xi)) and what
+        ``advance`` needs."""
         pid = self.pid
         pid.Kp, pid.Ki, pid.Kd, pid.T_f = settings.Kp_xi, settings.Ki_xi, settings.Kd_xi, settings.T_f
         e_xi = wrap_angle(settings.xi_ref - xi)
         return settings.gamma0 + HEADING_SIGN * pid.output(e_xi), e_xi
 
     def advance(self, e_xi, h):
+        """Commit the heading error ``e_xi`` of this sample over ``h`` seconds."""
         self.pid.advance(e_xi, h)
 
     def get_state(self):
+        """The PID's memories, for the FMU state."""
         return self.pid.get_state()
 
     def set_state(self, state):
+        """Restore memories made by ``get_state``."""
         self.pid.set_state(state)

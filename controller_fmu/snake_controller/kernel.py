@@ -92,13 +92,17 @@ class CompiledController:
         self._settings[:] = [float(getattr(self.settings, name)) for name in SETTINGS]
 
     def evaluate(self, xi, v):
+        """Write the outputs for the heading ``xi`` and speed ``v`` into the FMU's output array
+        (kernel.c)."""
         self._lib.controller_evaluate(self._s, self._q, self.k, self._phi, self._phi_dot, xi, v,
                                       self._at, self._y, self._m)
 
     def advance(self, h):
+        """Commit the sample over ``h`` seconds (kernel.c)."""
         self._lib.controller_advance(self._s, self._q, self.k, self._m, h)
 
     def reset(self):
+        """The initial state: phase 0, memories cleared."""
         self._state[:] = 0.0
 
     def get_state(self) -> dict:
@@ -110,6 +114,7 @@ class CompiledController:
                 "speed": pid_state(q[SPEED]), "heading": pid_state(q[HEADING])}
 
     def set_state(self, state: dict):
+        """Restore a state made by ``get_state`` (the numpy controller's format)."""
         q = self._state
         q[PHASE] = float(state["phase"])
         q[INNER:] = np.asarray(state["inner"]["integral"], dtype=float)
@@ -133,21 +138,27 @@ class NumpyController:
         """HierarchicalController reads its settings at every evaluation."""
 
     def evaluate(self, xi, v):
+        """Write the outputs for the heading ``xi`` and speed ``v`` into the FMU's output array
+        (numpy)."""
         self._evaluated = self.controller.evaluate(self._phi, self._phi_dot, xi, v)
         for where, value in zip(self._where, self._evaluated[:4]):
             self._outputs[where] = value
 
     def advance(self, h):
+        """Commit the sample over ``h`` seconds (numpy)."""
         self.controller.advance_from(self._evaluated, h)
 
     def reset(self):
+        """The initial state: phase 0, memories cleared."""
         self.controller.reset()
         self._evaluated = None
 
     def get_state(self) -> dict:
+        """The controller's state (phase, PID memories), for the FMU state."""
         return self.controller.get_state()
 
     def set_state(self, state: dict):
+        """Restore a state made by ``get_state``."""
         self.controller.set_state(state)
 
 

@@ -24,6 +24,7 @@ class PID:
         self.reset()
 
     def reset(self):
+        """Clear the integral and the filtered derivative."""
         zero = 0.0 if self.size is None else np.zeros(self.size)
         self.integral = zero
         self.derivative = zero
@@ -36,6 +37,7 @@ class PID:
         return (self.T_f * self.derivative + (e - self._previous_error)) / (self.T_f + self._last_h)
 
     def output(self, e, e_dot=None):
+        """The PID's output for the error ``e`` (and its derivative ``e_dot`` where measured)."""
         d = self._difference_derivative(e) if e_dot is None else e_dot
         return self.Kp * e + self.Ki * self.integral + self.Kd * d
 

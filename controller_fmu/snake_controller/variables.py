@@ -12,6 +12,7 @@ REFERENCE_SOURCES = {0: "parameters xi_ref, v_ref", 1: "inputs xi_ref_in, v_ref_
 
 
 def sizes(n_joints: int) -> dict:
+    """The index ranges of the table for ``n_joints`` joints."""
     return {"k": n_joints}
 
 

@@ -73,6 +73,7 @@ class Polyline:
 
     @property
     def segments(self) -> int:
+        """The number of segments (one more for a closed path)."""
         n = len(self.points)
         return n if self.closed else n - 1
 
@@ -118,6 +119,7 @@ class LineOfSight:
         self.reset()
 
     def reset(self):
+        """Back to the first segment with nothing covered."""
         self.completed = 0          # segment traversals completed (polyline)
         self.covered = 0.0          # their length
         self.angle = None           # last polar angle around a circle's centre
@@ -170,6 +172,7 @@ class LineOfSight:
 
     # ------------------------------------------------------------------ interface
     def evaluate(self, x, y, xi) -> GuidanceOutput:
+        """The LOS output at the position (x, y) and heading xi, without committing it."""
         p = np.array([x, y], dtype=float)
         return self._circle(p, xi) if isinstance(self.path, Circle) else self._polyline(p, xi)
 
@@ -184,10 +187,12 @@ class LineOfSight:
             self.completed, self.covered = self._active(p)
 
     def get_state(self) -> dict:
+        """The active segment and the path covered, for the FMU state."""
         return {"completed": self.completed, "covered": self.covered, "angle": self.angle,
                 "travelled": self.travelled}
 
     def set_state(self, state: dict):
+        """Restore a state made by ``get_state``."""
         self.completed, self.covered = int(state["completed"]), float(state["covered"])
         self.angle = None if state["angle"] is None else float(state["angle"])
         self.travelled = float(state["travelled"])

@@ -9,6 +9,7 @@ WAYPOINTS = 16
 
 
 def sizes(waypoints: int = WAYPOINTS) -> dict:
+    """The index ranges of the table for ``waypoints`` waypoint slots."""
     if isinstance(waypoints, bool) or not isinstance(waypoints, int) or not 2 <= waypoints <= 1024:
         raise ValueError(f"waypoints={waypoints!r} is invalid: the number of waypoint slots must be "
                          "an integer in [2, 1024]")

@@ -53,6 +53,7 @@ def addition_matrix(n: int) -> np.ndarray:
 
 
 def check_link_count(n) -> int:
+    """``n`` as an int, or ModelInputError unless it is an integer in [MIN_LINKS, MAX_LINKS]."""
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not MIN_LINKS <= n <= MAX_LINKS:
         raise ModelInputError(
             f"n_links={n!r} is invalid: the number of links must be an integer in "
@@ -122,6 +123,7 @@ class SnakeParameters:
 
     @property
     def n(self) -> int:
+        """The number of links."""
         return self.m.size
 
 

@@ -15,6 +15,7 @@ MU_T, MU_N = 0.1, 0.5          # default Coulomb coefficients (normal > tangenti
 
 
 def sizes(n_links: int, patches: int = PATCHES, pegs: int = PEGS) -> dict:
+    """The index ranges of the table for n links and the build-time patch and peg slots."""
     for name, value in (("patches", patches), ("pegs", pegs)):
         if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 1024:
             raise ValueError(f"{name}={value!r} is invalid: the number of build-time slots must "

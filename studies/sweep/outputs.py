@@ -30,6 +30,7 @@ class Progress:
             self.stream.flush()
 
     def update(self, n=1):
+        """Count ``n`` more finished items and redraw the line (at most every ``every`` seconds)."""
         self.done += n
         now = time.perf_counter()
         if not self.enabled or (now - self.shown < self.every and self.done < self.total):

@@ -80,7 +80,7 @@ def summary_metrics(r, xi_ref, mass) -> dict:
             "cot": float(cot), "max_abs_u": float(np.max(np.abs(u)))}
 
 
-#: default wall-time limit of one variant [s]: generous (a 20 s run takes ~0.2 s here)
+#: default wall-time limit of one variant [s]: generous (a 20 s run takes a fraction of a second)
 VARIANT_TIME_LIMIT = 600.0
 
 
