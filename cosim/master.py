@@ -47,7 +47,7 @@ from fmu_framework.runtime import block_indices
 
 from .graph import exchange_stages, port_graph
 from .instance import FmuInstance, SimulationError, claim_logger_proxy
-from .results import structured, write_csv
+from .results import SimulationResult, described, structured
 from .system import SystemInfo, archive_key, as_system
 
 __all__ = ["ALGORITHMS", "LoadedSystem", "SimulationError", "release_loaded", "simulate"]
@@ -517,7 +517,7 @@ def simulate(ssp_path: SystemInfo | str | os.PathLike, parameter_set: str | None
              step_size: float | None = None, start_time: float | None = None,
              stop_time: float | None = None, output: str | os.PathLike | None = None,
              algorithm: str = "gauss-seidel", timings: dict | None = None,
-             reuse: bool = True, time_limit: float | None = None) -> np.ndarray:
+             reuse: bool = True, time_limit: float | None = None) -> SimulationResult:
     """Run the system (``ssp_path``: an archive's path or its :class:`SystemInfo`) and return a
     structured array: ``time`` and every connector as ``component.variable``, one row per
     communication point (t_0 ... t_end).
@@ -541,19 +541,36 @@ def simulate(ssp_path: SystemInfo | str | os.PathLike, parameter_set: str | None
     check_output_paths(csv_outputs(output), inputs=[run.system.path])
     loaded = _take_loaded(run.system)
     check_time_limit(time_limit)
-    result = loaded.run(run, timings, time_limit)
+    rows = loaded.run(run, timings, time_limit)
     if reuse:
         _keep_loaded(loaded)
     else:
         loaded.close()
+    result = described(rows, _meta(run, start_values, loaded.order))
     if output is not None:
-        write_csv(result, output, _meta(run, start_values, loaded.order))
+        result.to_csv(output)
     return result
 
 
 def _meta(run: Run, start_values, order) -> dict:
-    return {"ssp": str(run.system.path), "parameter_set": run.parameter_set,
+    """What a run was: archive, set, start values, times, step order, units, and the snake's
+    link half lengths and mass (from the set and the start values)."""
+    meta = {"ssp": str(run.system.path), "parameter_set": run.parameter_set,
             "start_values": dict(start_values or {}), "start_time": run.start,
             "stop_time": run.stop, "step_size": run.step, "order": order,
             "algorithm": run.algorithm,
             "units": {"time": "s", **run.system.units()}}
+    if "plant" in run.system.components and run.system.n_links >= 2:
+        from plant_fmu.snake_plant.errors import ModelInputError
+
+        from .metrics import snake_parameters
+        with contextlib.suppress(ModelInputError, ValueError):
+            params = snake_parameters(run.system, run.parameter_set, run_values(run))
+            meta.update(link_half_lengths=params.l.tolist(), mass=float(params.m.sum()))
+    return meta
+
+
+def run_values(run: Run) -> dict:
+    """The run's start values as {"component.variable": value}."""
+    return {f"{comp}.{name}": value for comp, values in run.overrides.items()
+            for name, value in values.items()}

@@ -1,10 +1,14 @@
-"""Results of a run: a numpy structured array (``time`` and every connector as
-``component.variable``), written to CSV with a ``.meta.json`` side-car, atomically."""
+"""Results of a run: :class:`SimulationResult`, a numpy structured array (``time`` and every
+connector as ``component.variable``) that knows what it is - units, archive, parameter set,
+start values, step, the snake's link half lengths - in the manner of python-control's
+``TimeResponseData``; it writes itself to CSV with a ``.meta.json`` side-car (atomically),
+plots itself (:mod:`cosim.plots`) and gives its figures of merit (:mod:`cosim.metrics`)."""
 from __future__ import annotations
 
 import json
 import os
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -19,6 +23,70 @@ def structured(data: np.ndarray, columns: list) -> np.ndarray:
     if data.ndim != 2 or data.shape[1] != 1 + len(columns):
         raise ValueError(f"data of shape {data.shape} does not hold time and {len(columns)} columns")
     return data.view(dtype).reshape(data.shape[0])
+
+
+class SimulationResult(np.ndarray):
+    """A run's rows (index a column by name: ``r["plant.v"]``; ``len(r)`` rows) and what the run
+    was: ``units`` {column: unit}, ``archive`` (the SSP's path), ``parameter_set``,
+    ``start_values`` (as the user gave them), ``step_size`` and ``link_half_lengths`` (l_i of
+    the plant, m). Slicing rows keeps that; a column is a plain float array."""
+
+    INFO = ("units", "archive", "parameter_set", "start_values", "step_size", "link_half_lengths",
+            "meta")
+    units: dict | None
+    archive: str | None
+    parameter_set: str | None
+    start_values: dict | None
+    step_size: float | None
+    link_half_lengths: np.ndarray | None
+    meta: dict | None
+
+    def __new__(cls, rows: np.ndarray, **info: Any) -> SimulationResult:
+        result = np.asarray(rows).view(cls)
+        for key in cls.INFO:
+            setattr(result, key, info.get(key))
+        return result
+
+    def __array_finalize__(self, obj: Any) -> None:
+        for key in self.INFO:
+            setattr(self, key, getattr(obj, key, None))
+
+    def __getitem__(self, key: Any) -> Any:
+        item = super().__getitem__(key)
+        return np.asarray(item) if isinstance(key, str) else item
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The column names, ``time`` first."""
+        return self.dtype.names or ()
+
+    def to_csv(self, path: str | os.PathLike) -> Path:
+        """Write the rows as CSV and the run's description as ``<stem>.meta.json``."""
+        return write_csv(self, path, self.meta)
+
+    def plot(self, path: str | os.PathLike, title: str = "", **references: Any) -> Path:
+        """The run's four panels as PNG (:func:`cosim.plots.plot_closed_loop`; ``references``:
+        ``v_ref``, ``xi_ref``, ``reference_path``)."""
+        from .plots import plot_closed_loop
+        return plot_closed_loop(self, path, title=title, **references)
+
+    def mean_of(self, name: str, last: float | None = None, since: float | None = None) -> float:
+        """Mean of a column over the last ``last`` seconds, or from ``since`` (default: all)."""
+        from . import metrics
+        return metrics.mean_over(self["time"], self[name], last=last, since=since)
+
+    def final(self, name: str) -> float:
+        """A column's last value."""
+        return float(self[name][-1])
+
+    def cost_of_transport(self, since: float | None = None) -> float:
+        """Positive motor work per weight and distance (:func:`cosim.metrics.cost_of_transport`)
+        from ``since``, with the snake's mass from the run's parameters."""
+        from . import metrics
+        if self.meta is None or "mass" not in self.meta:
+            raise ValueError("the result does not carry the snake's mass")
+        return metrics.cost_of_transport(self["time"], self["plant.power"], self["plant.w_x"],
+                                         self["plant.w_y"], mass=self.meta["mass"], t_from=since)[0]
 
 
 def write_csv(result: np.ndarray, path: str | os.PathLike, meta: dict | None = None) -> Path:
@@ -37,10 +105,24 @@ def write_csv(result: np.ndarray, path: str | os.PathLike, meta: dict | None = N
     return path
 
 
-def read_csv(path: str | os.PathLike) -> np.ndarray:
-    """Read a CSV written by :func:`write_csv` back into a structured array."""
+def read_csv(path: str | os.PathLike) -> SimulationResult:
+    """Read a CSV written by :func:`write_csv` back, with its ``.meta.json`` where there is one."""
     path = Path(path)
     with open(path) as f:
         names = f.readline().strip().split(",")
     data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    return structured(data, names[1:])
+    meta_path = path.with_suffix(".meta.json")
+    meta = json.loads(meta_path.read_text()) if meta_path.exists() else None
+    return described(structured(data, names[1:]), meta)
+
+
+def described(rows: np.ndarray, meta: dict | None) -> SimulationResult:
+    """``rows`` as a :class:`SimulationResult` described by a run's metadata (``meta``, as
+    :func:`cosim.master.simulate` writes it; None: nothing known)."""
+    meta = meta or {}
+    lengths = meta.get("link_half_lengths")
+    return SimulationResult(rows, units=meta.get("units"), archive=meta.get("ssp"),
+                            parameter_set=meta.get("parameter_set"),
+                            start_values=meta.get("start_values"), step_size=meta.get("step_size"),
+                            link_half_lengths=None if lengths is None else np.asarray(lengths, float),
+                            meta=meta or None)

@@ -11,13 +11,14 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim import metrics
 from cosim.master import simulate
+from cosim.plots import body
 from cosim.results import read_csv
 from plant_fmu.snake_plant.ground import lattice
 from ssp import wiring
 
-from . import metrics
-from .plots import animation, body, pyplot, save_figure, write_table
+from .plots import animation, pyplot, save_figure, write_table
 from .sweep import run_sweep
 
 SPACINGS = (1.5, 2.0, 2.5, 3.0, 4.0)     # m, rows at y = +-s/2, +-3s/2 (the peg_field layout)
@@ -31,8 +32,7 @@ def scenario_pegs(values: dict) -> list:
 
 def late_mean(r, key, seconds):
     """Mean of column ``key`` over the last ``seconds`` of the run."""
-    t = r["time"]
-    return float(np.mean(r[key][t >= t[-1] - seconds]))
+    return metrics.mean_over(r["time"], r[key], last=seconds)
 
 
 def spacing_variant(spacing):

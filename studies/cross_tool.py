@@ -7,6 +7,7 @@ import time
 
 import numpy as np
 
+from cosim import metrics
 from cosim.runners import RUNNERS
 
 SETS = ("closed_loop", "straight_gait")
@@ -29,7 +30,7 @@ def compare(ssp, parameter_sets=SETS, runners=None) -> list[dict]:
             wall = time.perf_counter() - t0
             pos = np.array([r["plant.w_x"][-1], r["plant.w_y"][-1]])
             t = r["time"]
-            v = float(r["plant.v"][t >= t[-1] - 5.0 - 1e-9].mean())
+            v = metrics.mean_over(t, r["plant.v"], last=5.0)
             if reference is None:
                 reference = (pos, v)
             rows.append({"set": pset, "tool": runner.label, "w_x": pos[0], "w_y": pos[1],

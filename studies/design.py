@@ -271,8 +271,7 @@ def identify_outer_plant(ssp, v_ref=1.0, omegas=(0.6, 0.8, 1.0, 1.2), gamma=math
     turning rate (slope of xi over the last 10 s) at +-gamma, and L_xi as the time the averaged
     turning rate needs to reach 63 % of its final value."""
     from cosim.master import simulate
-
-    from .metrics import phase_average
+    from cosim.metrics import mean_over, phase_average
     extra = {f"controller.{k}": v for k, v in (inner or {}).items()}
 
     def run(omega, g=0.0):
@@ -286,7 +285,7 @@ def identify_outer_plant(ssp, v_ref=1.0, omegas=(0.6, 0.8, 1.0, 1.2), gamma=math
     speeds = []
     for w in omegas:
         r = run(w)
-        speeds.append(float(np.mean(r["plant.v"][r["time"] >= stop - 10.0])))
+        speeds.append(mean_over(r["time"], r["plant.v"], since=stop - 10.0))
     speeds = np.array(speeds)
     if not (speeds.min() <= v_ref <= speeds.max()):
         raise ValueError(f"v_ref={v_ref} is outside the identified speeds {speeds.round(3)}")
@@ -343,9 +342,9 @@ def tune_heading_on_cosim(ssp, gains, candidates=(0.3, 0.5, 0.7, 1.0, 1.4), max_
     <= ``max_speed_error`` %, heading error < 0.02 rad (the loops interact through the gait).
     Returns (Kp_xi, metrics of every candidate)."""
     from cosim.master import SimulationError, simulate
+    from cosim.metrics import snake_parameters
     from cosim.system import as_system
 
-    from .metrics import snake_parameters
     from .report import closed_loop_metrics
     mass = float(snake_parameters(as_system(ssp), "closed_loop").m.sum())
     results = {}
@@ -377,9 +376,8 @@ def optimise_gait(ssp, objective="speed", c_t=SnakeParameters.DEFAULTS["c_t"],
     from scipy.optimize import minimize
 
     from cosim.master import SimulationError, simulate
+    from cosim.metrics import cost_of_transport, mean_over, snake_parameters
     from cosim.system import as_system
-
-    from .metrics import cost_of_transport, snake_parameters
     params = snake_parameters(as_system(ssp), "straight_gait")
     links = range(1, params.n + 1)
     evaluations = []
@@ -396,8 +394,7 @@ def optimise_gait(ssp, objective="speed", c_t=SnakeParameters.DEFAULTS["c_t"],
         except SimulationError:
             return 1e3
         t = r["time"]
-        late = t >= stop - 10.0
-        v = float(np.mean(r["plant.v"][late]))
+        v = mean_over(t, r["plant.v"], since=stop - 10.0)
         cot = cost_of_transport(t, r["plant.power"], r["plant.w_x"], r["plant.w_y"], params.m.sum(),
                                 t_from=stop - 10.0)[0]
         evaluations.append((alpha, beta, v, cot))

@@ -16,12 +16,12 @@ import control as ct
 import numpy as np
 
 from cosim.master import simulate
+from cosim.metrics import snake_parameters, tracking_error
 from cosim.system import as_system
 from fmu_framework.atomic import write_text
 from ssp import wiring
 
 from . import design
-from .metrics import snake_parameters
 from .plots import pyplot, save_figure
 from .report import closed_loop_metrics
 
@@ -94,7 +94,7 @@ def _tracking(ssp, params, Kp, Kd, out) -> dict:
         ax.plot(t, r["plant.phi[3]"], label=f"phi3, {name} gains")
         late = t >= 5.0
         e = np.array([r[f"controller.phi_ref[{i}]"][late] - r[f"plant.phi[{i}]"][late] for i in range(1, params.n)])
-        track[name] = {"rms": float(np.sqrt(np.mean(e ** 2))),
+        track[name] = {"rms": tracking_error(e, 0.0),
                        "u_peak": float(max(np.abs(r[f"controller.u[{i}]"]).max() for i in range(1, params.n))),
                        "u_steady": float(max(np.abs(r[f"controller.u[{i}]"][late]).max() for i in range(1, params.n)))}
     ax.plot(straight["paper"]["time"], straight["paper"]["controller.phi_ref[3]"], "k:", label="phi3*")

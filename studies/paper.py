@@ -5,10 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from cosim.master import simulate
+from cosim.plots import plot_closed_loop
 from ssp import wiring
 from ssp.build import build_all
-
-from .plots import plot_closed_loop
 
 
 def run_paper(out_dir="build"):
@@ -20,11 +19,10 @@ def run_paper(out_dir="build"):
     values = wiring.PARAMETER_SETS["closed_loop"]
     png = plot_closed_loop(result, out / "closed_loop.png", values["v_ref"], values["xi_ref"],
                            "closed loop, v* = 1 m/s, xi* = pi/4 (paper Fig. 12-15)")
-    sel = result["time"] >= result["time"][-1] - 5.0
     print("built " + ", ".join(str(path) for path in built.values()))
     print(f"wrote {csv} ({len(result)} rows) and {png}")
-    print(f"mean v over the last 5 s: {result['plant.v'][sel].mean():.4f} m/s (v* = 1); "
-          f"mean xi: {result['plant.xi'][sel].mean():.4f} rad (xi* = {values['xi_ref']:.4f})")
+    print(f"mean v over the last 5 s: {result.mean_of('plant.v', last=5.0):.4f} m/s (v* = 1); "
+          f"mean xi: {result.mean_of('plant.xi', last=5.0):.4f} rad (xi* = {values['xi_ref']:.4f})")
     return result
 
 

@@ -7,10 +7,12 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim import metrics
 from cosim.master import simulate
+from cosim.plots import body
 from ssp import wiring
 
-from .plots import body, pyplot, save_figure, write_table
+from .plots import pyplot, save_figure, write_table
 
 SETS = ("line", "zigzag", "circle")
 LOOKAHEADS = (1.0, 2.0, 3.0, 5.0, 8.0, 12.0, 20.0)
@@ -51,8 +53,8 @@ def figures_of_merit(runs) -> dict:
               for k in range(1, zig["guidance.wp_count"] + 1)]
     tc, ec = circle["time"], circle["guidance.cross_track_error"]
     return {"line_first": first, "line_stays": stays, "line_overshoot": overshoot(e),
-            "line_rms": float(np.sqrt(np.mean(e[t >= 50.0] ** 2))),
-            "circle_rms": float(np.sqrt(np.mean(ec[tc >= 40.0] ** 2))),
+            "line_rms": metrics.rms_over(t, e, since=50.0),
+            "circle_rms": metrics.rms_over(tc, ec, since=40.0),
             "circle_max": float(np.abs(ec[tc >= 40.0]).max()),
             "corners": corner_errors(zigzag, points)}
 
@@ -64,7 +66,7 @@ def lookahead_sweep(ssp, lookaheads=LOOKAHEADS):
         r = simulate(ssp, "line", start_values={"guidance.lookahead": delta})
         t, e = r["time"], r["guidance.cross_track_error"]
         first, _ = arrival(t, e)
-        rows.append((delta, first, overshoot(e), float(np.sqrt(np.mean(e[t >= 50.0] ** 2)))))
+        rows.append((delta, first, overshoot(e), metrics.rms_over(t, e, since=50.0)))
     return rows
 
 

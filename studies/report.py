@@ -21,14 +21,15 @@ from pathlib import Path
 import numpy as np
 
 from controller_fmu.snake_controller.gait import serpenoid_curve, serpenoid_segments
+from cosim import metrics
 from cosim.master import simulate
+from cosim.plots import body, link_count
 from cosim.results import read_csv
 from cosim.system import as_system
 from fmu_framework.atomic import write_text
 from ssp import wiring
 
-from . import metrics
-from .plots import animation, body, link_count, pyplot, save_figure, write_table
+from .plots import animation, pyplot, save_figure, write_table
 
 PAPER = {"v_overshoot": 30.0, "v_settling": 5.0, "xi_overshoot": 15.0, "xi_settling": 8.0}
 TURNING_STOP = 60.0
@@ -36,8 +37,7 @@ TURNING_STOP = 60.0
 
 def gait_period(r):
     """Gait period of the last 5 s (2 pi / mean omega)."""
-    t = r["time"]
-    omega = float(np.mean(r["controller.omega"][t >= t[-1] - 5.0]))
+    omega = metrics.mean_over(r["time"], r["controller.omega"], last=5.0)
     return 2 * math.pi / abs(omega)
 
 
@@ -168,17 +168,16 @@ def open_loop_metrics(straight, turning, mass):
     """Speed, heading drift and cost of transport of the straight gait, and the turning gait's
     circle."""
     t = straight["time"]
-    late = t >= t[-1] - 10.0
     cot, work, dist = metrics.cost_of_transport(t, straight["plant.power"], straight["plant.w_x"],
                                                 straight["plant.w_y"], mass=mass, t_from=t[-1] - 10.0)
     tt = turning["time"]
     sel = tt >= 5.0
     cx, cy, R, resid = metrics.fit_circle(turning["plant.w_x"][sel], turning["plant.w_y"][sel])
     laps = (turning["plant.xi"][-1] - turning["plant.xi"][0]) / (2 * math.pi)
-    return {"straight_mean_v": float(np.mean(straight["plant.v"][late])), "straight_cot": cot,
-            "straight_heading_drift": float(straight["plant.xi"][late].mean()),
+    return {"straight_mean_v": metrics.mean_over(t, straight["plant.v"], last=10.0), "straight_cot": cot,
+            "straight_heading_drift": metrics.mean_over(t, straight["plant.xi"], last=10.0),
             "turning_radius": R, "turning_residual": resid / R, "turning_laps": laps,
-            "turning_mean_v": float(np.mean(turning["plant.v"][sel]))}
+            "turning_mean_v": metrics.mean_over(tt, turning["plant.v"], since=5.0)}
 
 
 # ----------------------------------------------------------------------------- report

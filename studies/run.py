@@ -92,7 +92,7 @@ def guidance_path(system: SystemInfo, parameter_set, values, points=200):
 
 def _plot(result, path, system, parameter_set, start_values, given):
     """The four panels, with the set-points the controller received, titled with the set."""
-    from .plots import plot_closed_loop
+    from cosim.plots import plot_closed_loop
     refs = received_references(result, system, parameter_set, start_values)
     title = f"{parameter_set} ({system.path.name})" + ("" if not given else ", " + ", ".join(
         f"{k}={v}" for k, v in given.items()))

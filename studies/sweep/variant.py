@@ -13,20 +13,17 @@ import time
 import numpy as np
 
 from controller_fmu.snake_controller.heading import wrap_angle
+from cosim import metrics
 from cosim.master import SimulationError, simulate
 from cosim.results import write_csv
 from cosim.system import RUN_KEYS, cached_system
 from fmu_framework import __version__
-from plant_fmu.snake_plant.model import SnakeParameters
 
-from .. import metrics
-from ..parameters import effective, received_references
-from ..plots import link_count
+from ..parameters import received_references
 
 _SSP_CACHE: dict = {}
 
 
-PLANT = SnakeParameters.DEFAULTS
 
 
 SUMMARY_METRICS = ("mean_v", "final_heading_error", "cot", "max_abs_u")
@@ -66,7 +63,6 @@ def summary_metrics(r, xi_ref, mass) -> dict:
     open-loop run, which has no heading set-point, and the error is empty), cost of transport
     over the last half (``mass``: the snake's total mass), largest |u|."""
     t = r["time"]
-    quarter = t >= t[0] + 0.75 * (t[-1] - t[0])
     half_from = t[0] + 0.5 * (t[-1] - t[0])
     final_ref = None if xi_ref is None else float(np.asarray(xi_ref).reshape(-1)[-1])
     err = "" if final_ref is None else float(wrap_angle(r["plant.xi"][-1] - final_ref))
@@ -76,7 +72,8 @@ def summary_metrics(r, xi_ref, mass) -> dict:
     except ZeroDivisionError:
         cot = float("nan")
     u = [r[c] for c in r.dtype.names if c.startswith("controller.u[")]
-    return {"mean_v": float(np.mean(r["plant.v"][quarter])), "final_heading_error": err,
+    return {"mean_v": metrics.mean_over(t, r["plant.v"], since=t[0] + 0.75 * (t[-1] - t[0])),
+            "final_heading_error": err,
             "cot": float(cot), "max_abs_u": float(np.max(np.abs(u)))}
 
 
@@ -104,11 +101,8 @@ def run_variant(ssp, base_set: str, values: dict,
         result = simulate(path, base_set, start_values=start,
                           step_size=values.get("step_size"), stop_time=values.get("stop_time"),
                           time_limit=time_limit)
-        system = cached_system(path)
-        value = effective(system, base_set, start)
-        mass = sum(value(f"plant.m[{i}]", PLANT["m"]) for i in range(1, link_count(result) + 1))
-        xi_ref = received_references(result, system, base_set, start)["xi_ref"]
-        record.update(summary_metrics(result, xi_ref, mass))
+        xi_ref = received_references(result, cached_system(path), base_set, start)["xi_ref"]
+        record.update(summary_metrics(result, xi_ref, result.meta["mass"]))
     except SimulationError as exc:
         status = "timeout" if exc.timed_out else "interrupted" if exc.interrupted else "failed"
         reason = f"{exc} (limit {time_limit:g} s)" if exc.timed_out else str(exc)

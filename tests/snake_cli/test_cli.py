@@ -113,10 +113,15 @@ def test_start_values_take_bare_and_per_link_names(ssp_path, tmp_path):
 
 
 def test_the_drawn_body_has_the_runs_link_lengths(ssp_path):
+    """The result carries the link half lengths of its parameters (set and start values), and
+    the body drawn from them has joints 2 l_i apart, the constraint the plant keeps."""
     from cosim.master import simulate
-    from studies.plots import link_half_lengths
+    from cosim.plots import body
     r = simulate(ssp_path, "closed_loop", stop_time=3.0, start_values={"plant.l[2]": 0.5, "plant.l[5]": 1.5})
-    assert link_half_lengths(r) == pytest.approx([1.0, 0.5, 1.0, 1.0, 1.5, 1.0], rel=1e-9)
+    assert r.link_half_lengths.tolist() == [1.0, 0.5, 1.0, 1.0, 1.5, 1.0]
+    for k in (0, len(r) // 2, len(r) - 1):
+        ex, ey = body(r, k)
+        np.testing.assert_allclose(np.hypot(np.diff(ex), np.diff(ey)), 2 * r.link_half_lengths, rtol=1e-9)
 
 
 @pytest.mark.parametrize("argv,absent", [

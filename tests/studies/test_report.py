@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from cosim import metrics
 from cosim.results import read_csv
-from studies import metrics
 from studies.report import build_report
 
 pytestmark = pytest.mark.slow

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from studies import metrics
+from cosim import metrics
 
 
 def test_overshoot_and_settling_of_a_piecewise_linear_step():

@@ -16,13 +16,37 @@ Step-response conventions (stated in the report):
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+if TYPE_CHECKING:
+    from plant_fmu.snake_plant.model import SnakeParameters
+
+    from .system import SystemInfo
+
 G = 9.81  # m/s^2, for the cost of transport
+#: a signal: anything numpy.asarray takes (a column of a result, a list)
+ArrayLike = Any
 
 
-def phase_average(t, y, omega):
+def mean_over(t: ArrayLike, y: ArrayLike, last: float | None = None, since: float | None = None) -> float:
+    """Mean of y over the last ``last`` seconds of the record (the samples with t >= t_end -
+    last, to a nanosecond of round-off), or over t >= ``since``; over all of it without either."""
+    t, y = np.asarray(t, float), np.asarray(y, float)
+    if last is not None:
+        since = t[-1] - last - 1e-9
+    return float(np.mean(y if since is None else y[t >= since]))
+
+
+def rms_over(t: ArrayLike, y: ArrayLike, since: float | None = None) -> float:
+    """Root mean square of y over t >= ``since`` (all of it without)."""
+    t, y = np.asarray(t, float), np.asarray(y, float)
+    sel = y if since is None else y[t >= since]
+    return float(np.sqrt(np.mean(sel ** 2)))
+
+
+def phase_average(t: ArrayLike, y: ArrayLike, omega: ArrayLike) -> np.ndarray:
     """Gait-cycle average of y: (1/2pi) int y dPhi over [Phi(t) - pi, Phi(t) + pi] with
     Phi = int omega dt (trapezoids). NaN where the window leaves the record. The phase must
     be non-decreasing (omega >= 0; a negative omega is clipped to 0 for the averaging)."""
@@ -36,7 +60,8 @@ def phase_average(t, y, omega):
     return out
 
 
-def step_metrics(t, y, y0=None, band=0.05, tail=5.0):
+def step_metrics(t: ArrayLike, y: ArrayLike, y0: float | None = None, band: float = 0.05,
+                 tail: float = 5.0) -> tuple[float, float, float]:
     """(final value, overshoot [%], settling time [s]) of a step response y(t)."""
     t, y = np.asarray(t, float), np.asarray(y, float)
     valid = np.isfinite(y)
@@ -53,7 +78,7 @@ def step_metrics(t, y, y0=None, band=0.05, tail=5.0):
     return final, overshoot, settling
 
 
-def fit_circle(x, y):
+def fit_circle(x: ArrayLike, y: ArrayLike) -> tuple[float, float, float, float]:
     """Algebraic (Kasa) least-squares circle: (centre x, centre y, radius, max |residual|)."""
     x, y = np.asarray(x, float), np.asarray(y, float)
     A = np.c_[2 * x, 2 * y, np.ones_like(x)]
@@ -62,7 +87,8 @@ def fit_circle(x, y):
     return cx, cy, R, float(np.max(np.abs(np.hypot(x - cx, y - cy) - R)))
 
 
-def cost_of_transport(t, power, w_x, w_y, mass, t_from=None):
+def cost_of_transport(t: ArrayLike, power: ArrayLike, w_x: ArrayLike, w_y: ArrayLike, mass: float,
+                      t_from: float | None = None) -> tuple[float, float, float]:
     """Positive mechanical work of the motors per weight and distance travelled by the centre
     of mass: CoT = int max(P, 0) dt / (m g d), from ``t_from`` to the end. Negative work (the
     motors braking) is not recovered, so it is not subtracted. Returns (CoT, work, distance)."""
@@ -75,19 +101,23 @@ def cost_of_transport(t, power, w_x, w_y, mass, t_from=None):
     return work / (mass * G * distance), work, distance
 
 
-def tracking_error(phi_ref, phi):
+def tracking_error(phi_ref: ArrayLike, phi: ArrayLike) -> float:
     """RMS of phi* - phi over all joints and samples given (rad)."""
     e = np.asarray(phi_ref, float) - np.asarray(phi, float)
     return float(np.sqrt(np.mean(e ** 2)))
 
 
-def snake_parameters(system, parameter_set):
+def snake_parameters(system: SystemInfo, parameter_set: str | None,
+                     start_values: dict | None = None) -> SnakeParameters:
     """The plant's SnakeParameters (m, l, c_t, c_n per link) as a parameter set of a system
-    (cosim.system.SystemInfo) binds them, the model's defaults where it binds none; the number
-    of links n is the system's."""
+    (cosim.system.SystemInfo) binds them and ``start_values`` ({"plant.l[2]": ...}) change
+    them, the model's defaults where neither gives one; the number of links n is the system's."""
     from plant_fmu.snake_plant.model import SnakeParameters
     plant = system.components["plant"]
     n = system.n_links
     values = {name: float(value) for name, _, value in plant.parameter_sets.get(parameter_set, [])}
-    return SnakeParameters(**{key: [values.get(f"{key}[{i}]", default) for i in range(1, n + 1)]
-                              for key, default in SnakeParameters.DEFAULTS.items()})
+    values.update({k.split(".", 1)[1]: float(v) for k, v in (start_values or {}).items()
+                   if k.split(".", 1)[-1].split("[")[0] in SnakeParameters.DEFAULTS and k.startswith("plant.")})
+    per_link = {key: np.array([values.get(f"{key}[{i}]", default) for i in range(1, n + 1)])
+                for key, default in SnakeParameters.DEFAULTS.items()}
+    return SnakeParameters(**per_link)
