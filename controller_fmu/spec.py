@@ -19,7 +19,8 @@ def check_links(n_links) -> int:
 #: the controller's compiled step (kernel.c), with the plant's build option ``kernel``
 def compile_kernel(dest_folder, cc: str | None = None) -> Path:
     """kernel.c compiled into ``dest_folder``/LIBRARY (fmu_framework.build.compile_library)."""
-    return Path(compile_library(kernel.SOURCE, Path(dest_folder) / kernel.LIBRARY, cc))
+    return Path(compile_library(kernel.SOURCE, Path(dest_folder) / kernel.LIBRARY, cc,
+                                headers={"kernel_layout.h": kernel.layout_header()}))
 
 
 build_kernel = kernel_build(compile_kernel, "SnakeController.fmu runs the numpy controller")

@@ -197,19 +197,26 @@ def _build(spec: FmuSpec, dest: Path, n: int, sizes: dict, default_experiment: d
     return dest
 
 
-def compile_library(source: str | os.PathLike, dest: str | os.PathLike, cc: str | None = None) -> Any:
+def compile_library(source: str | os.PathLike, dest: str | os.PathLike, cc: str | None = None,
+                    headers: dict[str, str] | None = None) -> Any:
     """Compile the C file ``source`` into the shared library ``dest`` with the system C compiler
-    (``cc``, else $CC, else ``cc``). IEEE arithmetic is kept (-O3 without -ffast-math: no
-    reassociation, no FMA contraction on the default x86-64 target; no -march=native, whose code
-    would not run on another CPU), so results match numpy's to round-off."""
+    (``cc``, else $CC, else ``cc``); ``headers`` {file name: text}: generated headers the source
+    includes (written to a temporary include folder). IEEE arithmetic is kept (-O3 without
+    -ffast-math: no reassociation, no FMA contraction on the default x86-64 target; no
+    -march=native, whose code would not run on another CPU), so results match numpy's to
+    round-off."""
     compiler = shutil.which(cc or os.environ.get("CC") or "cc")
     if compiler is None:
         raise NativeBuildError(f"no C compiler found (tried {cc or os.environ.get('CC') or 'cc'!r})")
-    cmd = [compiler, "-O3", "-shared", "-fPIC", "-std=c99", "-o", str(dest), str(source), "-lm"]
-    try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
-    except (OSError, subprocess.TimeoutExpired) as exc:
-        raise NativeBuildError(f"{' '.join(cmd)} failed: {exc}") from None
+    with tempfile.TemporaryDirectory(prefix="snake_include_") as include:
+        for name, text in (headers or {}).items():
+            Path(include, name).write_text(text)
+        cmd = [compiler, "-O3", "-shared", "-fPIC", "-std=c99", "-I", include, "-o", str(dest),
+               str(source), "-lm"]
+        try:
+            proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+        except (OSError, subprocess.TimeoutExpired) as exc:
+            raise NativeBuildError(f"{' '.join(cmd)} failed: {exc}") from None
     if proc.returncode != 0:
         raise NativeBuildError(f"{' '.join(cmd)} failed ({proc.returncode}): {proc.stderr.strip()[-400:]}")
     return dest

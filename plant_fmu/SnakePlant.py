@@ -42,11 +42,11 @@ class SnakePlant(rt.TableSlave):
         self._model = SnakeModel(SnakeParameters(**{k: p[k].copy() for k in MODEL_PARAMETERS}),
                                  ground=ground)
         self._output_map = OutputMap(self._model, self.output_layout)
-        self._advance, self._fill, name, self._kernel_reason = select_plant(
+        self._step, self._kernel_reason = select_plant(
             self._model, self._output_map, self.output_layout, self._u,
             folder=os.path.join(self.resources, "snake_plant"),   # this FMU's, not the first
             why_not_built=self.build_config.get("native", {}).get("reason"))
-        self.calculated["kernel"][0] = rt.KERNEL_CODES[name]
+        self.calculated["kernel"][0] = rt.KERNEL_CODES[self._step.name]
 
     def _ground_settings(self) -> GroundSettings:
         """The ground parameters of the table as the model's GroundSettings."""
@@ -89,7 +89,7 @@ class SnakePlant(rt.TableSlave):
         if not self.check_step(current_time, step_size):
             return False
         substeps = max(1, math.ceil(step_size / self.parameters["max_step"][0] - 1e-9))
-        q, finite = self._advance(self._q, self._u, step_size, substeps, self.outputs)
+        q, finite = self._step.advance(self._q, self._u, step_size, substeps, self.outputs)
         if not finite:
             bad = int(np.flatnonzero(~np.isfinite(q))[0])
             rt.report_error(self, f"numerical blow-up: state {self._model.state_names()[bad]}="
@@ -116,7 +116,7 @@ class SnakePlant(rt.TableSlave):
 
     def _update_outputs(self):
         self._power_stale = False
-        self._check_power(self._fill(self.outputs, self._q, self._u))
+        self._check_power(self._step.fill(self.outputs, self._q, self._u))
 
     def _check_power(self, power):
         if not math.isfinite(power):   # torques so large that u . phi_dot overflows

@@ -11,7 +11,8 @@ HERE = Path(__file__).resolve().parent
 
 def compile_kernel(dest_folder, cc: str | None = None) -> Path:
     """kernel.c compiled into ``dest_folder``/LIBRARY (fmu_framework.build.compile_library)."""
-    return Path(compile_library(kernel.SOURCE, Path(dest_folder) / kernel.LIBRARY, cc))
+    return Path(compile_library(kernel.SOURCE, Path(dest_folder) / kernel.LIBRARY, cc,
+                                headers={"kernel_layout.h": kernel.layout_header()}))
 
 
 #: the plant's compiled step (kernel.c), with the build option ``kernel``

@@ -17,14 +17,24 @@ from pathlib import Path
 
 import numpy as np
 
+from . import fmu_runtime as rt
 from .controller import ControllerSettings, HierarchicalController
 from .fmu_runtime import DOUBLE_P, INT_P, double_pointer, library_name, load_library
 from .heading import PIDHeading
+from .variables import TABLE
 
 SOURCE = Path(__file__).with_name("kernel.c")
 LIBRARY = library_name("snake_controller")
 #: ControllerSettings' fields, in the order of kernel.c's settings array
-SETTINGS = tuple(f.name for f in fields(ControllerSettings))
+#: the packed settings, in the variable table's order: the controller's parameters that are
+#: fields of ControllerSettings; kernel.c reads them through the generated kernel_layout.h
+SETTINGS = tuple(row.name for row in TABLE if row.causality == "parameter"
+                 and row.name in {f.name for f in fields(ControllerSettings)})
+
+
+def layout_header() -> str:
+    """kernel_layout.h: the settings' enum kernel.c indexes them with."""
+    return rt.layout_header("", SETTINGS, "SETTINGS")
 #: state array of kernel.c: phase, speed PID, heading PID (5 each), then the inner integrals
 PHASE, SPEED, HEADING, INNER = 0, slice(1, 6), slice(6, 11), 11
 OUTPUTS = ("u", "phi_ref", "omega", "gamma")
@@ -172,13 +182,9 @@ def uncovered(controller: HierarchicalController) -> str | None:
 def select_controller(controller: HierarchicalController, layout, outputs, phi, phi_dot,
                       folder=None, why_not_built=None):
     """(the controller step the FMU uses, None) — kernel.c's where LIBRARY loads and covers
-    ``controller`` — else (the numpy one, the reason)."""
-    reason = uncovered(controller)
-    lib = None
-    if reason is None:
-        lib, reason = load_kernel(folder, why_not_built)
-    if lib is None:
-        return NumpyController(controller, layout, outputs, phi, phi_dot), reason
-    return CompiledController(lib, controller.n_joints, controller.settings, layout, outputs,
-                              phi, phi_dot), None
-
+    ``controller`` — else (the numpy one, the reason) (fmu_runtime.select_kernel)."""
+    return rt.select_kernel(
+        uncovered(controller), lambda: load_kernel(folder, why_not_built),
+        lambda lib: CompiledController(lib, controller.n_joints, controller.settings, layout,
+                                       outputs, phi, phi_dot),
+        lambda: NumpyController(controller, layout, outputs, phi, phi_dot))

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import fmu_runtime as rt
 from .fmu_runtime import DOUBLE_P, INT_P, double_pointer, library_name, load_library
 from .ground import GroundContact, ViscousGround
 
@@ -25,6 +26,17 @@ LIBRARY = library_name("snake_kernel")
 #: order of the output offsets kernel.c takes
 OUTPUT_ORDER = ("theta", "theta_dot", "phi", "phi_dot", "xi", "w_x", "w_y", "w_x_dot", "w_y_dot",
                 "v", "x", "y", "power", "contact_force_x", "contact_force_y", "contact_count")
+
+#: the packed parameters' scalars, in order (kernel.c reads them through the generated
+#: kernel_layout.h: P_N, P_K, ... and HEADER, their count); the per-link arrays follow them
+PACKED_SCALARS = ("n", "K", "P", "flags", "mass", "v_eps", "g", "transition", "contact_k",
+                  "contact_d", "contact_mu")
+
+
+def layout_header() -> str:
+    """kernel_layout.h: the enum of the packed parameters' scalars."""
+    return rt.layout_header("P_", PACKED_SCALARS, "HEADER")
+
 
 def _declare(lib):
     lib.snake_step.argtypes = [DOUBLE_P, DOUBLE_P, DOUBLE_P, ctypes.c_double, ctypes.c_int,
@@ -70,6 +82,7 @@ def pack(model) -> np.ndarray:
         pegs = np.column_stack([g.pegs[:, 0], g.pegs[:, 1], g.reach]).reshape(-1)
     K, P = len(patches) // 8, len(pegs) // 3
     header = np.array([n, K, P, flags, model.mass, *scalars], dtype=float)
+    assert header.size == len(PACKED_SCALARS)
     return np.ascontiguousarray(np.concatenate(
         [header, model.J, model.params.m, model.params.l, 1.0 / model.params.m, 1.0 / model.J,
          model.params.l ** 2 / model.J, base, patches, pegs]))
@@ -152,34 +165,36 @@ class CompiledPlant:
         return float(y[self._power])
 
 
-def numpy_plant(model, output_map):
-    """The numpy model's (advance, fill) as :class:`CompiledPlant` offers them, with numpy's
-    floating-point warnings off: an overflow is found by the finiteness check, not printed by
-    the host."""
-    def fill(y, q, u):
-        with np.errstate(all="ignore"):
-            return output_map.fill(y, q, u)
+class NumpyPlant:
+    """The numpy model's ``advance`` and ``fill``, as :class:`CompiledPlant` offers them, with
+    numpy's floating-point warnings off: an overflow is found by the finiteness check, not
+    printed by the host."""
 
-    def advance(q, u, h, substeps, y):
+    name = "numpy"
+
+    def __init__(self, model, output_map):
+        self.model, self.output_map = model, output_map
+
+    def fill(self, y, q, u) -> float:
+        """Write every output at (q, u) into ``y``; return the power."""
         with np.errstate(all="ignore"):
-            q = model.step(q, u, h, substeps)
+            return self.output_map.fill(y, q, u)
+
+    def advance(self, q, u, h, substeps, y):
+        """(the state after h, whether it is finite); when it is, its outputs are in ``y``."""
+        with np.errstate(all="ignore"):
+            q = self.model.step(q, u, h, substeps)
         finite = bool(np.all(np.isfinite(q)))
         if finite:
-            fill(y, q, u)
+            self.fill(y, q, u)
         return q, finite
-    return advance, fill
 
 
 def select_plant(model, output_map, layout, u, folder=None, why_not_built=None):
-    """(advance, fill, name, reason): the kernel's where LIBRARY loads and covers ``model``,
-    else the numpy model's (``reason`` says why; None when the kernel runs). ``advance(q, u, h,
-    substeps, y)`` returns (the state after h, whether it is finite) and, when it is, has put
-    every output at it into ``y``; ``fill(y, q, u)`` writes every output and returns the power."""
-    reason = uncovered(model)
-    lib = None
-    if reason is None:
-        lib, reason = load_kernel(folder, why_not_built)
-    if lib is None:
-        return (*numpy_plant(model, output_map), "numpy", reason)
-    plant = CompiledPlant(lib, model, layout, u)
-    return plant.advance, plant.fill, "c", None
+    """(the plant step the FMU uses, None) — kernel.c's where LIBRARY loads and covers
+    ``model`` — else (the numpy model's, the reason) (fmu_runtime.select_kernel). Both offer
+    ``advance(q, u, h, substeps, y)`` -> (the state after h, whether it is finite; when it is,
+    every output at it is in ``y``) and ``fill(y, q, u)`` (every output; returns the power)."""
+    return rt.select_kernel(uncovered(model), lambda: load_kernel(folder, why_not_built),
+                            lambda lib: CompiledPlant(lib, model, layout, u),
+                            lambda: NumpyPlant(model, output_map))

@@ -135,3 +135,18 @@ def test_the_fmu_says_which_step_it_runs(built, numpy_built):
         runs.append(r)
     for name in ("u[1]", "omega"):
         assert_close(runs[0][name], runs[1][name])
+
+
+def test_the_settings_layout_comes_from_the_variable_table():
+    """The packed settings are the table's controller parameters that are ControllerSettings
+    fields, in table order; kernel.c indexes them through the generated enum."""
+    from dataclasses import fields
+
+    from controller_fmu.snake_controller.controller import ControllerSettings
+    from controller_fmu.snake_controller.variables import TABLE
+    table_order = [row.name for row in TABLE if row.causality == "parameter"]
+    assert set(kernel.SETTINGS) == {f.name for f in fields(ControllerSettings)}
+    assert list(kernel.SETTINGS) == [n for n in table_order if n in kernel.SETTINGS]
+    assert '#include "kernel_layout.h"' in kernel.SOURCE.read_text()
+    assert "enum { ALPHA, BETA" in kernel.layout_header() and kernel.layout_header().endswith(
+        "OUTER_LOOP, SETTINGS };\n")

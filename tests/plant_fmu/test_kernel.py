@@ -12,6 +12,7 @@ force outputs amplified by contact_k; those are held to that propagated bound.
 """
 from __future__ import annotations
 
+import re
 import warnings
 
 import numpy as np
@@ -120,7 +121,7 @@ def test_kernel_and_numpy_steps_say_when_the_state_overflows(lib):
     q[model.i_theta_dot] = 1e200
     out_layout = layout(TABLE, sizes(6), "output")
     compiled = kernel.CompiledPlant(lib, model, out_layout, u)
-    numpy_advance, _ = kernel.numpy_plant(model, OutputMap(model, out_layout))
+    numpy_advance = kernel.NumpyPlant(model, OutputMap(model, out_layout)).advance
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         for advance in (compiled.advance, numpy_advance):
@@ -134,22 +135,23 @@ def test_kernel_and_numpy_steps_say_when_the_state_overflows(lib):
 def test_missing_library_falls_back_to_numpy_with_the_reason(tmp_path):
     model, _, u = random_case(np.random.default_rng(1), 6, "paper")
     out_layout = layout(TABLE, sizes(6), "output")
-    step, fill, name, reason = kernel.select_plant(model, OutputMap(model, out_layout), out_layout,
-                                                   u, folder=tmp_path)
-    assert name == "numpy" and kernel.LIBRARY in reason
+    plant, reason = kernel.select_plant(model, OutputMap(model, out_layout), out_layout, u,
+                                        folder=tmp_path)
+    assert plant.name == "numpy" and kernel.LIBRARY in reason
     size = max(s.stop for s in out_layout.values())
     q, y, y_expected = model.initial_state(), np.zeros(size), np.zeros(size)
-    q_next, finite = step(q, u, 0.01, 1, y)
+    q_next, finite = plant.advance(q, u, 0.01, 1, y)
     assert finite and np.array_equal(q_next, model.step(q, u, 0.01))
     OutputMap(model, out_layout).fill(y_expected, q_next, u)
     assert np.array_equal(y, y_expected)
     (tmp_path / kernel.LIBRARY).write_bytes(b"not a shared library")
     assert "does not load" in kernel.select_plant(model, OutputMap(model, out_layout), out_layout,
-                                                  u, folder=tmp_path)[3]
+                                                  u, folder=tmp_path)[1]
     other = tmp_path / "other"                      # a library, but without the plant's functions
     other.mkdir()
-    compile_library(CONTROLLER_SOURCE, other / kernel.LIBRARY)
-    reason = kernel.select_plant(model, OutputMap(model, out_layout), out_layout, u, folder=other)[3]
+    from controller_fmu.snake_controller.kernel import layout_header
+    compile_library(CONTROLLER_SOURCE, other / kernel.LIBRARY, headers={"kernel_layout.h": layout_header()})
+    reason = kernel.select_plant(model, OutputMap(model, out_layout), out_layout, u, folder=other)[1]
     assert "does not load" in reason and "snake_" in reason
 
 
@@ -166,3 +168,19 @@ def test_build_without_a_compiler_ships_the_numpy_model(tmp_path, monkeypatch):
     assert any("plant step: numpy model" in m and "no C compiler" in m for m in logs), logs
     with pytest.raises(NativeBuildError, match="no-such-compiler"):
         build_fmu(SPEC, tmp_path / "c.fmu", 3, DEFAULT_EXPERIMENT, kernel="c")
+
+
+def test_the_packed_layout_is_declared_once():
+    """kernel.c reads the packed scalars through the enum the build generates from
+    kernel.PACKED_SCALARS (no offset written by hand), and pack() writes them in that order."""
+    source = kernel.SOURCE.read_text()
+    assert '#include "kernel_layout.h"' in source and "#define HEADER" not in source
+    assert not re.search(r"[^a-z_]p(arams)?\[[0-9]", source)            # no numeric offset
+    header = kernel.layout_header()
+    assert header.endswith("enum { " + ", ".join(f"P_{n.upper()}" for n in kernel.PACKED_SCALARS)
+                           + ", HEADER };\n")
+    model, _, _ = random_case(np.random.default_rng(3), 5, "pegs")
+    packed = kernel.pack(model)
+    at = {name: i for i, name in enumerate(kernel.PACKED_SCALARS)}
+    assert packed[at["n"]] == 5 and packed[at["mass"]] == model.mass
+    assert packed[at["contact_k"]] == model.ground.k and packed[at["v_eps"]] == model.ground.v_eps
