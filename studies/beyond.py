@@ -92,7 +92,7 @@ def figure_patch(patch, plain, out, values):
 def figure_pegs(r, out, pegs, free):
     """The figure of the snake among the pegs, against free ground."""
     plt = pyplot()
-    fig, ax = plt.subplots(figsize=(10, 4.5))
+    fig, ax = plt.subplots(figsize=(11, 4), layout="constrained")
     for x, y, radius in pegs:
         ax.add_patch(plt.Circle((x, y), radius, color="tab:brown", alpha=0.8))
     for k in np.linspace(0, len(r) - 1, 5).astype(int):
@@ -103,7 +103,7 @@ def figure_pegs(r, out, pegs, free):
     ax.set(title="peg_field: the paper's gait on isotropic ground among pegs", xlabel="x [m]",
            ylabel="y [m]", xlim=(-10, 10), ylim=(-4, 4))
     ax.set_aspect("equal")
-    ax.legend(fontsize=8, ncol=4, loc="lower center")
+    ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.01, 0.5))   # beside the field
     ax.grid(alpha=0.3)
     return save_figure(fig, out / "beyond_pegs.png")
 

@@ -1,5 +1,6 @@
-"""Interface tables for the docs (``docs/interfaces.md``), generated from the FMUs' model
-descriptions (themselves written from each FMU's variable table).
+"""Interface tables for the docs (``docs/interfaces.md``), generated from each FMU's variable
+table (the container's, which has none, from its model description); a test checks that the
+built model descriptions give the same tables.
 
 Indexed variables (``theta[1]`` ... ``theta[6]``) are folded into one row ``theta[1..6]``.
 ``python scripts/update_docs.py`` rewrites the page between the markers below; a test checks
@@ -39,14 +40,40 @@ def _rows(md):
     return rows
 
 
-def interface_table(fmu_path) -> str:
-    """The interface of one FMU as a Markdown table."""
+def table_rows(table, sizes) -> list[dict]:
+    """The rows of an FMU's variable table as the docs show them: indexed rows folded
+    (``theta[1..6]``), their text with the index spelled generically."""
+    from fmu_framework.runtime import DEFAULT_VARIABILITY
+    rows = []
+    for row in table:
+        count = row.count(sizes)
+        start = "" if row.causality in ("output", "calculatedParameter") or row.start is None \
+            else _start_text(row.type, row.start_of(0))
+        rows.append({"name": row.name, "indexed": row.size is not None, "count": count,
+                     "causality": row.causality,
+                     "variability": row.variability or DEFAULT_VARIABILITY[row.causality],
+                     "type": row.type, "unit": row.unit or "", "start": start,
+                     "min": "" if row.min is None else str(float(row.min) if row.type == "Real" else row.min),
+                     "text": row.description.format(k="i", k1="i+1")})
+    return rows
+
+
+def _start_text(vtype, value) -> str:
+    if vtype == "Boolean":
+        return "true" if value else "false"
+    return f"{float(value):.6g}" if vtype == "Real" else str(int(value))
+
+
+def interface_table(fmu_path, table=None, sizes=None) -> str:
+    """The interface of one FMU as a Markdown table: its rows from the FMU's variable table
+    (``table`` and its ``sizes``), else from its model description (the container FMU, which
+    has no table); the heading from its model description."""
     md = read_model_description(str(fmu_path))
     lines = [f"**{md.modelName}** ({md.coSimulation.modelIdentifier}.fmu, FMI {md.fmiVersion} "
              f"co-simulation) - {md.description}", "",
              "| variable | causality | variability | type | unit | start | min | description |",
              "|---|---|---|---|---|---|---|---|"]
-    for r in _rows(md):
+    for r in (_rows(md) if table is None else table_rows(table, sizes)):
         name = f"{r['name']}[1..{r['count']}]" if r["indexed"] else r["name"]
         lines.append(f"| `{name}` | {r['causality']} | {r['variability']} | {r['type']} | "
                      f"{r['unit']} | {r['start']} | {r['min']} | {r['text']} |")
@@ -54,17 +81,29 @@ def interface_table(fmu_path) -> str:
 
 
 def interface_tables(*fmus) -> str:
-    """The tables of several FMUs."""
-    return "\n\n".join(interface_table(f) for f in fmus)
+    """The tables of several FMUs: each a path (rows from its model description) or (path,
+    variable table, sizes)."""
+    return "\n\n".join(interface_table(*f) if isinstance(f, tuple) else interface_table(f)
+                         for f in fmus)
 
 
-def update_page(page, *fmus) -> bool:
-    """Replace the generated section of ``page``; return True if it changed."""
+def project_tables(built: dict, n_links: int = 6) -> str:
+    """The page's tables for a build (``built`` as ssp.build.build_all returns it): the plant,
+    controller and guidance from their variable tables, the container from its description."""
+    from ssp.wiring import SPECS
+    specs = {"plant": SPECS["SnakePlant"], "controller": SPECS["SnakeController"],
+             "guidance": SPECS["SnakeGuidance"]}
+    return interface_tables(*[(built[c], s.table, s.sizes(n_links)) for c, s in specs.items()],
+                            built["container"])
+
+
+def update_page(page, tables: str) -> bool:
+    """Replace the generated section of ``page`` with ``tables``; return True if it changed."""
     path = Path(page)
     text = path.read_text()
     head, _, rest = text.partition(BEGIN)
     _, _, tail = rest.partition(END)
-    new = f"{head}{BEGIN}\n{interface_tables(*fmus)}\n{END}{tail}"
+    new = f"{head}{BEGIN}\n{tables}\n{END}{tail}"
     if new != text:
         path.write_text(new)
     return new != text

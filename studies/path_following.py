@@ -3,6 +3,7 @@ on its three paths, its figures of merit, and a sweep of the look-ahead distance
 from __future__ import annotations
 
 import math
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -71,14 +72,21 @@ def lookahead_sweep(ssp, lookaheads=LOOKAHEADS):
 
 
 def figure_paths(runs, out):
-    """The paths and the snake's centre of mass on each."""
+    """The paths and the snake's centre of mass on each: each panel shows the region the snake
+    covered (a 5 m margin), at one scale in x and y, and the panels share one height, so
+    their widths follow their regions' shapes."""
     plt = pyplot()
-    fig, axes = plt.subplots(1, 3, figsize=(16, 5))
-    for ax, name in zip(axes, SETS):
+    boxes = {name: _region(runs[name]) for name in SETS}
+    ratios = [(x1 - x0) / (y1 - y0) for x0, x1, y0, y1 in boxes.values()]
+    height = 4.2
+    fig, axes = plt.subplots(1, 3, figsize=(min(18.0, 1.0 + height * sum(ratios)), height + 0.8),
+                             gridspec_kw={"width_ratios": ratios}, layout="constrained")
+    for ax, name, ratio in zip(axes, SETS, ratios):
         r, values = runs[name], wiring.PATH_SETS[name]
         if values.get("guidance.path_type", 0) == 1:
             c = (values["guidance.circle_x"], values["guidance.circle_y"])
-            ax.add_patch(plt.Circle(c, values["guidance.circle_radius"], fill=False, ls="--", color="tab:red"))
+            ax.add_patch(plt.Circle(c, values["guidance.circle_radius"], fill=False, ls="--",
+                                    color="tab:red", label="path"))
         else:
             n = values["guidance.wp_count"]
             xs = [values[f"guidance.wp_x[{k}]"] for k in range(1, n + 1)]
@@ -88,14 +96,19 @@ def figure_paths(runs, out):
         for k in np.linspace(0, len(r) - 1, 6).astype(int):
             ex, ey = body(r, k)
             ax.plot(ex, ey, "-", lw=2)
-        span = np.ptp(r["plant.w_x"]) + np.ptp(r["plant.w_y"])
-        ax.set(title=f"{name}: {wiring.PATH_DESCRIPTIONS[name]}", xlabel="x [m]", ylabel="y [m]")
-        ax.title.set_fontsize(8)
-        ax.set_aspect("equal")
+        x0, x1, y0, y1 = boxes[name]
+        title = textwrap.fill(f"{name}: {wiring.PATH_DESCRIPTIONS[name]}", width=max(24, int(40 * ratio)))
+        ax.set(xlabel="x [m]", ylabel="y [m]", xlim=(x0, x1), ylim=(y0, y1), aspect="equal")
+        ax.set_title(title, fontsize=9)
         ax.grid(alpha=0.3)
-        ax.set_xlim(r["plant.w_x"].min() - 0.1 * span - 5, r["plant.w_x"].max() + 0.1 * span + 5)
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=8, loc="best")
     return save_figure(fig, out / "pf_paths.png")
+
+
+def _region(r, margin=5.0):
+    """(x0, x1, y0, y1) of the snake's centre of mass over a run, with ``margin`` [m]."""
+    x, y = r["plant.w_x"], r["plant.w_y"]
+    return x.min() - margin, x.max() + margin, y.min() - margin, y.max() + margin
 
 
 def figure_signals(runs, out):

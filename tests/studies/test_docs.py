@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from studies.docs import interface_tables, page_section
+from studies.docs import interface_table, page_section, project_tables
 
 ROOT = Path(__file__).resolve().parents[2]
 README = ROOT / "README.md"
@@ -19,8 +19,14 @@ PAGES = sorted((ROOT / "docs").glob("*.md"))
 
 
 def test_interface_tables_match_the_built_fmus(built):
-    assert page_section(ROOT / "docs" / "interfaces.md") == interface_tables(
-        built["plant"], built["controller"], built["guidance"], built["container"])
+    """The page holds the tables generated from the variable tables, and each FMU's model
+    description, written by the build from its table, gives the same table."""
+    assert page_section(ROOT / "docs" / "interfaces.md") == project_tables(built)
+    from ssp.wiring import SPECS
+    for comp, identifier in (("plant", "SnakePlant"), ("controller", "SnakeController"),
+                             ("guidance", "SnakeGuidance")):
+        spec = SPECS[identifier]
+        assert interface_table(built[comp], spec.table, spec.sizes(6)) == interface_table(built[comp])
 
 
 def test_readme_starts_with_the_two_commands_and_stays_short():
