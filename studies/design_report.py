@@ -100,7 +100,7 @@ def _tracking(ssp, params, Kp, Kd, out) -> dict:
     ax.plot(straight["paper"]["time"], straight["paper"]["controller.phi_ref[3]"], "k:", label="phi3*")
     ax.set(title="joint 3 tracking, open-loop gait omega = 3 rad/s (co-simulation)", xlabel="t [s]",
            ylabel="phi [rad]")
-    ax.legend()
+    ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5))      # beside: the curves fill the axes
     ax.grid(alpha=0.3)
     _tight_save(fig, out / "tracking.png")
     return track

@@ -137,7 +137,7 @@ def figure_signals(runs, out):
 def figure_sweep(rows, out):
     """Cross-track error against the look-ahead distance."""
     plt = pyplot()
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig, ax = plt.subplots(figsize=(6, 4), layout="constrained")
     d = [r[0] for r in rows]
     ax.plot(d, [np.nan if r[1] is None else r[1] for r in rows], "o-", label="time to |e| < 0.2 m [s]")
     ax2 = ax.twinx()
@@ -145,7 +145,8 @@ def figure_sweep(rows, out):
     ax.set(xscale="log", xlabel="look-ahead Delta [m]", ylabel="time [s]", title="line: Delta sweep")
     ax2.set_ylabel("overshoot [m]")
     ax.grid(alpha=0.3)
-    fig.legend(loc="upper center", fontsize=8)
+    ax.legend(handles=ax.get_lines() + ax2.get_lines(), loc="upper center", bbox_to_anchor=(0.5, -0.16),
+              ncol=2, fontsize=8)                # below the axes: the curves fill them
     write_table(out / "data" / "pf_lookahead.csv",
                 {"lookahead": d, "time_to_band": [np.nan if r[1] is None else r[1] for r in rows],
                  "overshoot": [r[2] for r in rows], "rms": [r[3] for r in rows]})

@@ -86,16 +86,26 @@ def figure_serpenoids(out):
 
 # ----------------------------------------------------------------------------- run figures
 def figure_path(r, out, key, title, snapshots=6):
-    """A path figure (Fig. 8, 9, 15): the centre of mass and the body at a few instants."""
+    """A path figure (Fig. 8, 9, 15): the centre of mass and the body at a few instants, at one
+    scale in x and y, the figure shaped like the region the body covers (a straight run is a
+    wide, low figure, not a square with empty space above and below)."""
     plt = pyplot()
-    fig, ax = plt.subplots(figsize=(7, 5.5))
+    bodies = [body(r, k) for k in np.linspace(0, len(r) - 1, snapshots).astype(int)]
+    xs = np.concatenate([r["plant.w_x"], *[ex for ex, _ in bodies]])
+    ys = np.concatenate([r["plant.w_y"], *[ey for _, ey in bodies]])
+    margin = 2.0
+    dx = np.ptp(xs) + 2 * margin
+    dy = max(np.ptp(ys) + 2 * margin, dx / 4)              # at most 4:1, so the labels fit
+    width = 8.0
+    fig, ax = plt.subplots(figsize=(width, min(6.5, width * dy / dx + 1.0)),
+                           layout="constrained")
     ax.plot(r["plant.w_x"], r["plant.w_y"], "k-", lw=1, label="centre of mass")
-    for k in np.linspace(0, len(r) - 1, snapshots).astype(int):
-        ex, ey = body(r, k)
+    for ex, ey in bodies:
         ax.plot(ex, ey, "-", lw=2.5, solid_capstyle="round")
         ax.plot(ex[-1], ey[-1], "o", ms=4, color="k")            # head
-    ax.set(title=title, xlabel="x [m]", ylabel="y [m]")
-    ax.axis("equal")
+    cy = 0.5 * (ys.min() + ys.max())
+    ax.set(title=title, xlabel="x [m]", ylabel="y [m]", xlim=(xs.min() - margin, xs.max() + margin),
+           ylim=(cy - dy / 2, cy + dy / 2), aspect="equal")
     ax.grid(alpha=0.3)
     ax.legend(loc="best")
     write_table(out / "data" / f"{key}.csv", {"time": r["time"], "w_x": r["plant.w_x"], "w_y": r["plant.w_y"]})
