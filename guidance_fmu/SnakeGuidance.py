@@ -2,7 +2,7 @@
 path following). The interface is ``snake_guidance.variables.TABLE``; the outputs follow from the
 current inputs (direct feedthrough), ``do_step`` commits the active segment / the path covered."""
 from snake_guidance import fmu_runtime as rt
-from snake_guidance.los import PATH_TYPES, SWITCH_RULES, Circle, LineOfSight, PathError, Polyline
+from snake_guidance.los import GUIDANCE_LAWS, PATH_TYPES, SWITCH_RULES, Circle, LineOfSight, PathError, Polyline
 from snake_guidance.variables import TABLE
 
 
@@ -30,7 +30,8 @@ class SnakeGuidance(rt.TableSlave):
             path = Polyline(tuple(zip(self.parameters["wp_x"][:n].tolist(),
                                       self.parameters["wp_y"][:n].tolist())), bool(p["closed"]))
         self._los = LineOfSight(path, float(p["lookahead"]), SWITCH_RULES[int(p["switch_rule"])],
-                                float(p["acceptance_radius"]))
+                                float(p["acceptance_radius"]), GUIDANCE_LAWS[int(p["guidance_law"])],
+                                float(p["ilos_gain"]), float(p["ilos_bound"]))
 
     def inputs_changed(self):
         """A new position or heading: the outputs are recomputed when next read."""
@@ -79,7 +80,7 @@ class SnakeGuidance(rt.TableSlave):
         if self._los is None:
             rt.report_error(self, "doStep before initialisation")
             return False
-        self._los.advance(self.inputs[self._x], self.inputs[self._y], self.inputs[self._xi])
+        self._los.advance(self.inputs[self._x], self.inputs[self._y], self.inputs[self._xi], step_size)
         self._dirty = True
         return True
 

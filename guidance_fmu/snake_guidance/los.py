@@ -27,6 +27,8 @@ from dataclasses import dataclass
 import numpy as np
 
 SWITCH_RULES = {0: "projection", 1: "acceptance"}
+#: values of the parameter ``guidance_law``
+GUIDANCE_LAWS = {0: "los", 1: "ilos"}
 PATH_TYPES = {0: "polyline", 1: "circle"}
 
 
@@ -107,7 +109,15 @@ class LineOfSight:
     effects (the FMU's outputs); :meth:`advance` commits the sample (the FMU's doStep)."""
 
     def __init__(self, path, lookahead: float, switch_rule: str = "projection",
-                 acceptance_radius: float = 1.0):
+                 acceptance_radius: float = 1.0, law: str = "los", sigma: float = 0.0,
+                 integral_bound: float = math.inf):
+        if law not in GUIDANCE_LAWS.values():
+            raise PathError(f"guidance_law={law!r} is unknown; one of {', '.join(GUIDANCE_LAWS.values())}")
+        if not (math.isfinite(sigma) and sigma >= 0):
+            raise PathError(f"ilos_gain={sigma!r} is invalid: it must be finite and >= 0")
+        if not integral_bound > 0:
+            raise PathError(f"ilos_bound={integral_bound!r} is invalid: it must be > 0")
+        self.law, self.sigma, self.integral_bound = law, float(sigma), float(integral_bound)
         if not (math.isfinite(lookahead) and lookahead > 0):
             raise PathError(f"lookahead={lookahead!r} is invalid: it must be > 0")
         if switch_rule not in SWITCH_RULES.values():
@@ -123,6 +133,7 @@ class LineOfSight:
         self.completed = 0          # segment traversals completed (polyline)
         self.covered = 0.0          # their length
         self.angle = None           # last polar angle around a circle's centre
+        self.y_int = 0.0            # the ILOS integral state
         self.travelled = 0.0        # arc length travelled around a circle
 
     # ------------------------------------------------------------------ polyline
@@ -154,7 +165,7 @@ class LineOfSight:
         e = float(t[0] * r[1] - t[1] * r[0])
         done = (not self.path.closed) and k == last and s >= L
         along = covered + min(max(s, 0.0), L)
-        chi = math.atan2(t[1], t[0]) - math.atan(e / self.lookahead)
+        chi = math.atan2(t[1], t[0]) - self._steer(e)
         return GuidanceOutput(xi + wrap_angle(chi - xi), e, along,
                               (k % self.path.segments) + 1, done)
 
@@ -167,8 +178,26 @@ class LineOfSight:
         e = c.direction * (c.radius - rho)
         step = 0.0 if self.angle is None else wrap_angle(phi - self.angle)
         along = self.travelled + c.direction * c.radius * step
-        chi = phi + c.direction * math.pi / 2 - math.atan(e / self.lookahead)
+        chi = phi + c.direction * math.pi / 2 - self._steer(e)
         return GuidanceOutput(xi + wrap_angle(chi - xi), e, along, 1, False)
+
+    # ------------------------------------------------------------------ the law
+    def _steer(self, e) -> float:
+        """The steering angle away from the path direction: arctan(e / Delta) (LOS), or
+        arctan((e + sigma y_int) / Delta) (integral LOS: Borhaug, Pavlov and Pettersen, CDC
+        2008; Kelasidi et al., IEEE T-RO 2017, for snake robots)."""
+        if self.law == "ilos":
+            return math.atan((e + self.sigma * self.y_int) / self.lookahead)
+        return math.atan(e / self.lookahead)
+
+    def _integrate(self, e, h):
+        """ILOS: y_int' = Delta e / ((e + sigma y_int)^2 + Delta^2), forward Euler over h, with
+        |sigma y_int| held within the bound (anti-wind-up)."""
+        d = self.lookahead
+        self.y_int += h * d * e / ((e + self.sigma * self.y_int) ** 2 + d * d)
+        if self.sigma > 0:
+            limit = self.integral_bound / self.sigma
+            self.y_int = min(max(self.y_int, -limit), limit)
 
     # ------------------------------------------------------------------ interface
     def evaluate(self, x, y, xi) -> GuidanceOutput:
@@ -176,23 +205,32 @@ class LineOfSight:
         p = np.array([x, y], dtype=float)
         return self._circle(p, xi) if isinstance(self.path, Circle) else self._polyline(p, xi)
 
-    def advance(self, x, y, xi):
-        """Commit the sample at (x, y): the switched segment, or the angle travelled."""
+    def advance(self, x, y, xi, h=0.0):
+        """Commit the sample at (x, y): the switched segment, or the angle travelled; with ILOS
+        the integral over the step ``h``, reset when the active segment changes (the new
+        segment's cross-track error starts afresh: the old integral held the offset of another
+        direction, and carrying it over would kick the snake off the new segment)."""
         p = np.array([x, y], dtype=float)
+        if self.law == "ilos":
+            self._integrate(self.evaluate(x, y, xi).cross_track_error, h)
         if isinstance(self.path, Circle):
             self.travelled = self._circle(p, xi).along_track
             r = p - np.asarray(self.path.centre, float)
             self.angle = math.atan2(r[1], r[0]) if np.hypot(*r) > 0 else 0.0
         else:
+            completed = self.completed
             self.completed, self.covered = self._active(p)
+            if self.completed != completed:
+                self.y_int = 0.0
 
     def get_state(self) -> dict:
         """The active segment and the path covered, for the FMU state."""
         return {"completed": self.completed, "covered": self.covered, "angle": self.angle,
-                "travelled": self.travelled}
+                "travelled": self.travelled, "y_int": self.y_int}
 
     def set_state(self, state: dict):
         """Restore a state made by ``get_state``."""
         self.completed, self.covered = int(state["completed"]), float(state["covered"])
         self.angle = None if state["angle"] is None else float(state["angle"])
         self.travelled = float(state["travelled"])
+        self.y_int = float(state.get("y_int", 0.0))

@@ -3,7 +3,7 @@
 Index range ``K``: the waypoint slots (fixed at build time, default 16).
 """
 from .fmu_runtime import Variable
-from .los import PATH_TYPES, SWITCH_RULES
+from .los import GUIDANCE_LAWS, PATH_TYPES, SWITCH_RULES
 
 WAYPOINTS = 16
 
@@ -64,11 +64,19 @@ TABLE = (
            min=0.0, min_exclusive=True),
     Variable("speed", "parameter", "m/s", "speed reference given out as v_ref", start=1.0,
              exposed=True),
+    _fixed("guidance_law", None, "guidance law: " + ", ".join(f"{k} = {v}" for k, v in GUIDANCE_LAWS.items())
+           + " (integral LOS: xi_ref = gamma_p - arctan((e + sigma y_int) / Delta))", 0, type="Integer",
+           min=0, max=max(GUIDANCE_LAWS)),
+    _fixed("ilos_gain", "m/s", "integral gain sigma of the ILOS law (y_int is in seconds)", 0.5,
+           min=0.0),
+    _fixed("ilos_bound", "m", "anti-wind-up bound of the ILOS integral term sigma y_int", 5.0, min=0.0,
+           min_exclusive=True),
 )
 
 
 CIRCLE_PARAMETERS = ("circle_x", "circle_y", "circle_radius", "circle_direction")
 POLYLINE_PARAMETERS = ("wp_count", "wp_x", "wp_y", "closed", "switch_rule", "acceptance_radius")
+ILOS_PARAMETERS = ("ilos_gain", "ilos_bound")
 
 
 def ignored_parameters(values: dict) -> dict:
@@ -77,4 +85,7 @@ def ignored_parameters(values: dict) -> dict:
     circle = PATH_TYPES.get(int(float(values.get("path_type", 0)))) == "circle"
     unused = POLYLINE_PARAMETERS if circle else CIRCLE_PARAMETERS
     why = f"path_type = {'1 (circle)' if circle else '0 (polyline)'} does not use it"
-    return {name: why for name in unused}
+    out = {name: why for name in unused}
+    if GUIDANCE_LAWS.get(int(float(values.get("guidance_law", 0)))) != "ilos":
+        out.update({name: "guidance_law = 0 (los) does not use it" for name in ILOS_PARAMETERS})
+    return out

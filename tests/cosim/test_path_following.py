@@ -24,8 +24,9 @@ def test_from_2_m_off_the_line_the_snake_gets_within_0_2_m_and_stays(line):
 
 
 def test_the_snake_goes_around_the_circle_within_a_bound(path_ssp):
-    """Radius 10 m, look-ahead 5 m: after 40 s |e| stays below 1.5 m (measured 1.35 m: LOS on a
-    circle keeps a steady offset inside it, plus the heading loop's lag); it goes on round."""
+    """Radius 10 m, look-ahead 5 m: after 40 s |e| stays below 1.5 m (measured 1.35 m: plain LOS
+    on a circle keeps a steady offset, outside it, plus the heading loop's lag); it goes on
+    round."""
     r = simulate(path_ssp, "circle")
     t, e = r["time"], r["guidance.cross_track_error"]
     assert np.abs(e[t >= 40.0]).max() < 1.5
@@ -48,3 +49,22 @@ def test_the_paper_sets_ignore_the_new_set_point_inputs(ssp_path):
     from cosim.system import read_system
     connectors = dict(read_system(ssp_path).components["controller"].connectors)
     assert "xi_ref_in" not in connectors and "v_ref_in" not in connectors
+
+
+def test_integral_los_removes_the_circles_standing_offset(path_ssp):
+    """Plain LOS holds the turn only with a standing heading error, a steady offset of about
+    1.27 m outside the 10 m circle; the integral of ILOS (sigma = 0.5 m/s) takes that offset up:
+    after 40 s the gait-averaged cross-track error is within 0.05 m of the path and the RMS
+    (the gait's ripple) below 0.12 m (measured 0.005 m and 0.062 m)."""
+    from cosim import metrics
+    los = simulate(path_ssp, "circle")
+    ilos = simulate(path_ssp, "circle", {"guidance.guidance_law": 1})
+    for r, offset_bound in ((los, None), (ilos, 0.05)):
+        t, e = r["time"], r["guidance.cross_track_error"]
+        averaged = metrics.phase_average(t, e, r["controller.omega"])
+        steady = (t >= 40.0) & np.isfinite(averaged)
+        if offset_bound is None:
+            assert averaged[steady].mean() < -1.0                 # outside, by more than a metre
+        else:
+            assert np.abs(averaged[steady]).max() < offset_bound
+            assert metrics.rms_over(t, e, since=40.0) < 0.12

@@ -110,3 +110,40 @@ def test_circling_keeps_xi_ref_next_to_the_growing_heading():
 def test_degenerate_paths_are_refused_naming_the_variable(make, message):
     with pytest.raises(PathError, match=message):
         make()
+
+
+def test_integral_los_integrates_the_error_and_is_bounded():
+    """ILOS (Borhaug et al. 2008): xi_ref = gamma_p - arctan((e + sigma y) / Delta), y' = Delta e /
+    ((e + sigma y)^2 + Delta^2) by forward Euler over the step; |sigma y| held at the bound."""
+    g = los([(0, 0), (100, 0)], law="ilos", sigma=0.5, integral_bound=2.0)
+    plain = los([(0, 0), (100, 0)])
+    assert g.evaluate(3.0, 2.0, 0.0).xi_ref == plain.evaluate(3.0, 2.0, 0.0).xi_ref   # y = 0
+    g.advance(3.0, 2.0, 0.0, 0.01)
+    assert g.y_int == 0.01 * 4.0 * 2.0 / (2.0 ** 2 + 4.0 ** 2)
+    assert g.evaluate(3.0, 2.0, 0.0).xi_ref == pytest.approx(-math.atan((2.0 + 0.5 * g.y_int) / 4.0),
+                                                             rel=1e-15)
+    for _ in range(20000):
+        g.advance(3.0, 2.0, 0.0, 0.1)
+    assert 0.5 * g.y_int == pytest.approx(2.0, rel=1e-12)          # anti-wind-up
+    state = g.get_state()
+    copy = los([(0, 0), (100, 0)], law="ilos", sigma=0.5, integral_bound=2.0)
+    copy.set_state(state)
+    assert copy.y_int == g.y_int and copy.evaluate(5.0, 1.0, 0.0) == g.evaluate(5.0, 1.0, 0.0)
+
+
+def test_integral_los_starts_afresh_on_a_new_segment():
+    g = los([(0, 0), (10, 0), (10, 10)], law="ilos", sigma=0.5)
+    g.advance(5.0, 1.0, 0.0, 1.0)
+    assert g.y_int > 0
+    g.advance(10.5, 1.0, 0.0, 1.0)                 # past the first segment's end: switched
+    assert g.completed == 1 and g.y_int == 0.0
+
+
+@pytest.mark.parametrize("kw,message", [
+    ({"law": "pid"}, "guidance_law='pid' is unknown"),
+    ({"law": "ilos", "sigma": -1.0}, "ilos_gain=-1.0 is invalid"),
+    ({"law": "ilos", "integral_bound": 0.0}, "ilos_bound=0.0 is invalid"),
+])
+def test_integral_los_settings_are_checked(kw, message):
+    with pytest.raises(PathError, match=message):
+        los([(0, 0), (1, 0)], **kw)
