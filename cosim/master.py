@@ -561,10 +561,8 @@ def _meta(run: Run, start_values, order) -> dict:
             "algorithm": run.algorithm,
             "units": {"time": "s", **run.system.units()}}
     if "plant" in run.system.components and run.system.n_links >= 2:
-        from plant_fmu.snake_plant.errors import ModelInputError
-
         from .metrics import snake_parameters
-        with contextlib.suppress(ModelInputError, ValueError):
+        with contextlib.suppress(ValueError):      # ModelInputError too: the FMU said why
             params = snake_parameters(run.system, run.parameter_set, run_values(run))
             meta.update(link_half_lengths=params.l.tolist(), mass=float(params.m.sum()))
     return meta

@@ -27,29 +27,54 @@ def structured(data: np.ndarray, columns: list) -> np.ndarray:
 
 class SimulationResult(np.ndarray):
     """A run's rows (index a column by name: ``r["plant.v"]``; ``len(r)`` rows) and what the run
-    was: ``units`` {column: unit}, ``archive`` (the SSP's path), ``parameter_set``,
+    was, its ``meta`` (as :func:`cosim.master.simulate` writes it to ``.meta.json``), read
+    through ``units`` {column: unit}, ``archive`` (the SSP's path), ``parameter_set``,
     ``start_values`` (as the user gave them), ``step_size`` and ``link_half_lengths`` (l_i of
     the plant, m). Slicing rows keeps that; a column is a plain float array."""
 
-    INFO = ("units", "archive", "parameter_set", "start_values", "step_size", "link_half_lengths",
-            "meta")
-    units: dict | None
-    archive: str | None
-    parameter_set: str | None
-    start_values: dict | None
-    step_size: float | None
-    link_half_lengths: np.ndarray | None
     meta: dict | None
 
-    def __new__(cls, rows: np.ndarray, **info: Any) -> SimulationResult:
+    def __new__(cls, rows: np.ndarray, meta: dict | None = None) -> SimulationResult:
         result = np.asarray(rows).view(cls)
-        for key in cls.INFO:
-            setattr(result, key, info.get(key))
+        result.meta = meta
         return result
 
     def __array_finalize__(self, obj: Any) -> None:
-        for key in self.INFO:
-            setattr(self, key, getattr(obj, key, None))
+        self.meta = getattr(obj, "meta", None)
+
+    def _info(self, key: str) -> Any:
+        return None if self.meta is None else self.meta.get(key)
+
+    @property
+    def units(self) -> dict | None:
+        """{column: unit}."""
+        return self._info("units")
+
+    @property
+    def archive(self) -> str | None:
+        """The path of the SSP archive the run came from."""
+        return self._info("ssp")
+
+    @property
+    def parameter_set(self) -> str | None:
+        """The parameter set the run applied."""
+        return self._info("parameter_set")
+
+    @property
+    def start_values(self) -> dict | None:
+        """The start values as the user gave them."""
+        return self._info("start_values")
+
+    @property
+    def step_size(self) -> float | None:
+        """The communication step [s]."""
+        return self._info("step_size")
+
+    @property
+    def link_half_lengths(self) -> np.ndarray | None:
+        """The plant's link half lengths l_i [m] (from the set and the start values)."""
+        lengths = self._info("link_half_lengths")
+        return None if lengths is None else np.asarray(lengths, float)
 
     def __getitem__(self, key: Any) -> Any:
         item = super().__getitem__(key)
@@ -119,10 +144,4 @@ def read_csv(path: str | os.PathLike) -> SimulationResult:
 def described(rows: np.ndarray, meta: dict | None) -> SimulationResult:
     """``rows`` as a :class:`SimulationResult` described by a run's metadata (``meta``, as
     :func:`cosim.master.simulate` writes it; None: nothing known)."""
-    meta = meta or {}
-    lengths = meta.get("link_half_lengths")
-    return SimulationResult(rows, units=meta.get("units"), archive=meta.get("ssp"),
-                            parameter_set=meta.get("parameter_set"),
-                            start_values=meta.get("start_values"), step_size=meta.get("step_size"),
-                            link_half_lengths=None if lengths is None else np.asarray(lengths, float),
-                            meta=meta or None)
+    return SimulationResult(rows, meta or None)

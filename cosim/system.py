@@ -62,6 +62,7 @@ class SystemInfo:
     experiment: Experiment
     parameter_set_names: list = field(default_factory=list)
     _variables: dict | None = field(default=None, repr=False, compare=False)
+    _set_values: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def default_set(self) -> str | None:
@@ -93,9 +94,13 @@ class SystemInfo:
         return {name: unit for name, unit in found.items() if unit}
 
     def set_values(self, parameter_set: str) -> dict[str, str]:
-        """{"component.variable": value text} of a parameter set."""
-        return {f"{comp}.{name}": value for comp, info in self.components.items()
+        """{"component.variable": value text} of a parameter set (built once per set: a sweep
+        asks for it at every variant; read it, do not modify it)."""
+        if parameter_set not in self._set_values:
+            self._set_values[parameter_set] = {
+                f"{comp}.{name}": value for comp, info in self.components.items()
                 for name, _typ, value in info.parameter_sets.get(parameter_set, [])}
+        return self._set_values[parameter_set]
 
     def resolve(self, values: dict, unknown: str = "refuse") -> dict:
         """Names users give resolved to ``component.variable``: an index-less per-link name means

@@ -19,9 +19,7 @@ def effective(system: SystemInfo, parameter_set: str, values: dict):
     base = system.set_values(parameter_set)
 
     def value(name, default):
-        raw = values.get(name, base.get(name, default))
-        text = str(raw).strip().lower()
-        return 1.0 if text == "true" else 0.0 if text == "false" else float(raw)
+        return float(_number(values.get(name, base.get(name, default))))
     return value
 
 
@@ -47,8 +45,8 @@ def check_effective(system: SystemInfo, parameter_set: str, values: dict):
         given = {k.split(".", 1)[1]: v for k, v in values.items() if k.startswith(f"{comp}.")}
         if spec is None or spec.ignored is None or not given:
             continue
-        current = {k.split(".", 1)[1]: v for k, v in base.items() if k.startswith(f"{comp}.")}
-        current.update(given)
+        current = {**{k.split(".", 1)[1]: v for k, v in base.items() if k.startswith(f"{comp}.")},
+                   **given}
         try:
             ignored = spec.ignored({k: _number(v) for k, v in current.items()})
         except (TypeError, ValueError, OverflowError):
@@ -60,6 +58,8 @@ def check_effective(system: SystemInfo, parameter_set: str, values: dict):
 
 
 def _number(value):
+    """A parameter value as a number (booleans, also as the text an .ssv holds, as 1/0);
+    anything else as given (the FMU names what is wrong with it)."""
     text = str(value).strip().lower()
     if text in ("true", "false"):
         return 1.0 if text == "true" else 0.0
