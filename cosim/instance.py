@@ -10,11 +10,13 @@ import contextlib
 import ctypes
 import itertools
 import os
+import struct
 from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 from fmpy import extract, read_model_description
+from fmpy import platform as fmpy_platform
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
@@ -81,6 +83,39 @@ class SimulationError(RuntimeError):
 
 
 
+SHARED_SUFFIX = {"win32": ".dll", "darwin": ".dylib"}.get(__import__("sys").platform, ".so")
+
+
+def check_binary(path: str) -> None:
+    """ValueError naming the file unless the FMU's shared library for this platform exists and,
+    for ELF, every segment the loader maps and the section table lie within the file: loading
+    a truncated library kills the process with SIGBUS, the master says why instead."""
+    if not os.path.exists(path):
+        where = os.path.join(*path.split(os.sep)[-3:])
+        raise ValueError(f"it has no binary for this platform ({where})")
+    size = os.path.getsize(path)
+    with open(path, "rb") as f:
+        head = f.read(64)
+        if head[:4] != b"\x7fELF":
+            return                       # PE or Mach-O: the loader's own checks
+        if head[4] != 2 or len(head) < 64:
+            raise ValueError(f"{os.path.basename(path)} is not a 64-bit ELF library")
+        e_phoff, e_shoff = struct.unpack_from("<QQ", head, 32)
+        e_phentsize, e_phnum, e_shentsize, e_shnum = struct.unpack_from("<HHHH", head, 54)
+        ends = [e_phoff + e_phnum * e_phentsize, e_shoff + e_shnum * e_shentsize]
+        if ends[0] <= size:
+            f.seek(e_phoff)
+            table = f.read(e_phnum * e_phentsize)
+            for k in range(e_phnum):
+                p_type, _flags, p_offset = struct.unpack_from("<IIQ", table, k * e_phentsize)
+                p_filesz = struct.unpack_from("<Q", table, k * e_phentsize + 32)[0]
+                if p_type == 1:          # PT_LOAD
+                    ends.append(p_offset + p_filesz)
+    if max(ends) > size:
+        raise ValueError(f"{os.path.basename(path)} is damaged: {size} bytes, but its ELF headers "
+                         f"need {max(ends)} (a truncated copy?)")
+
+
 class FmuInstance:
     """One FMU instance with its value references, pre-built ctypes buffers and a logger
     that keeps the error messages the FMU sends."""
@@ -90,6 +125,8 @@ class FmuInstance:
         self.md = read_model_description(str(fmu_path))
         self.variables = {v.name: v for v in self.md.modelVariables}
         self.unzipdir = extract(str(fmu_path), unzipdir=os.path.join(workdir, name))
+        check_binary(os.path.join(self.unzipdir, "binaries", fmpy_platform,
+                                  self.md.coSimulation.modelIdentifier + SHARED_SUFFIX))
         self.messages: list[tuple[int, str]] = []
         self._errors: list[str] = []
         # fmpy's native logger proxy keeps ONE Python logger per process, so every instance

@@ -53,7 +53,13 @@ class FmuSpec:
     ``ignored(values) -> {name: reason}``: optional, given the component's parameter values
     ({table name: value}, every parameter), the parameters among them that have no effect under
     the others (e.g. the controller's v_ref while reference_source = 1), each with the reason.
-    Masters and studies refuse a value the user gives to one of them."""
+    Masters and studies refuse a value the user gives to one of them.
+
+    The native flavour (fmu_framework.native_build): ``c_sources``, the C files of the model
+    (its kernel and its ``fmu_model.c``; a ``.h`` of the same stem goes along), None for a model
+    without one; ``c_headers(sizes) -> {file name: text}``, the headers generated for them (e.g.
+    the kernel's packed layout); ``native_refusal(options) -> reason or None``, why build
+    options (a Python extension) cannot go native."""
 
     identifier: str
     script: Path
@@ -65,6 +71,9 @@ class FmuSpec:
                                                    "canSerializeFMUstate": True})
     native: Callable[..., dict] | None = None
     ignored: Callable[[dict], dict] | None = None
+    c_sources: tuple[Path, ...] | None = None
+    c_headers: Callable[[dict], dict] | None = None
+    native_refusal: Callable[[dict], str | None] | None = None
 
 
 def complete_model_description(xml_bytes: bytes, extras: dict) -> bytes:
@@ -80,6 +89,8 @@ def complete_model_description(xml_bytes: bytes, extras: dict) -> bytes:
         if real is not None and extra.get("unit"):
             real.set("unit", extra["unit"])
             used_units.add(extra["unit"])
+        if real is not None and extra.get("start") is not None:
+            real.set("start", number(extra["start"]))     # the exact double
         for element, text in ((real, number), (integer, lambda x: str(int(x)))):
             for key in ("min", "max"):
                 if element is not None and extra.get(key) is not None:

@@ -141,14 +141,16 @@ def layout(table: Sequence[Variable], sizes: dict, causality: str) -> dict[str, 
 
 
 def model_description_extras(table: Sequence[Variable], sizes: dict) -> dict:
-    """name -> unit, min, max, dependencies (FMI names): what pythonfmu cannot write."""
+    """name -> unit, min, max, dependencies (FMI names), start: what pythonfmu cannot write (or
+    writes rounded: a Real start of 17 significant digits comes out with 16)."""
     extras = {}
-    for name, row, _ in expand(table, sizes):
+    for name, row, i in expand(table, sizes):
         deps = None
         if row.depends_on is not None:
             deps = [d for dep in row.depends_on
                     for d in next(r for r in table if r.name == dep).names(sizes)]
-        extras[name] = {"unit": row.unit, "min": row.min, "max": row.upper(sizes), "depends_on": deps}
+        extras[name] = {"unit": row.unit, "min": row.min, "max": row.upper(sizes), "depends_on": deps,
+                        "start": row.start_of(i) if row.causality in ("parameter", "input") else None}
     return extras
 
 
@@ -423,7 +425,26 @@ class TableSlave(Fmi2Slave):
                 "parameters": {k: v.tolist() for k, v in self.parameters.items()},
                 "invalid": dict(self.invalid), "model": self.get_model_state()}
 
+    @staticmethod
+    def _fmu_state_from_bytes(state: bytes) -> dict:
+        """pythonfmu's JSON decoding, which must not raise (an exception here is fatal to the
+        instance): bytes that are no state of this flavour (e.g. the native flavour's) come
+        back as a refusal that :meth:`_set_fmu_state` reports."""
+        try:
+            return json.loads(state.decode("utf-8"))
+        except (UnicodeDecodeError, ValueError):
+            native = state.startswith(b"snake-cosim native FMU state")
+            return {"refused": "it was saved by the native flavour of this FMU (restore it there)"
+                    if native else f"{len(state)} bytes that are not a JSON FMU state of the "
+                                   "pythonfmu flavour"}
+
     def _set_fmu_state(self, state):
+        if "refused" in state:
+            message = f"cannot restore the FMU state: {state['refused']}"
+            self.invalid["state"] = message
+            report_error(self, message)
+            return
+        self.invalid.pop("state", None)
         try:
             self.inputs[:] = state["inputs"]
             for key, values in state["parameters"].items():

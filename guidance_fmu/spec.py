@@ -16,4 +16,5 @@ SPEC = FmuSpec(identifier="SnakeGuidance", script=HERE / "SnakeGuidance.py",
                package=HERE / "snake_guidance", table=variables.TABLE,
                sizes=lambda n_links, waypoints=variables.WAYPOINTS, **_: variables.sizes(waypoints),
                check_links=check_links,
-               ignored=variables.ignored_parameters)
+               ignored=variables.ignored_parameters,
+               c_sources=(HERE / "snake_guidance" / "los.c", HERE / "snake_guidance" / "fmu_model.c"))

@@ -22,4 +22,6 @@ SPEC = FmuSpec(identifier="SnakePlant", script=HERE / "SnakePlant.py",
                package=HERE / "snake_plant", table=variables.TABLE,
                sizes=lambda n_links, patches=variables.PATCHES, pegs=variables.PEGS, **_:
                variables.sizes(n_links, patches, pegs),
-               check_links=check_link_count, native=build_kernel)
+               check_links=check_link_count, native=build_kernel,
+               c_sources=(kernel.SOURCE, HERE / "snake_plant" / "fmu_model.c"),
+               c_headers=lambda sizes: {"kernel_layout.h": kernel.layout_header()})

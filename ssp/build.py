@@ -3,10 +3,13 @@ from __future__ import annotations
 
 import argparse
 import os
+import shutil
+import warnings
 from pathlib import Path
 
 from fmu_framework.build import build_fmu
-from fmu_framework.runtime import KERNEL_CHOICES
+from fmu_framework.native_build import build_native_fmu
+from fmu_framework.runtime import KERNEL_CHOICES, NativeBuildError
 from fmu_framework.wrapper import WRAPPER_CHOICES
 from guidance_fmu.snake_guidance.variables import WAYPOINTS
 from plant_fmu.snake_plant.variables import PATCHES, PEGS
@@ -18,24 +21,70 @@ from .package import build_system_ssp
 DEFAULT_LINKS = 6
 
 
+FLAVOURS = ("auto", "native", "pythonfmu")
+PYTHONFMU_FOLDER = "pythonfmu"     # out_dir/<this>/: the pythonfmu flavour and its archives
+
+
 def build_all(out_dir: str | os.PathLike = "build", n_links: int = DEFAULT_LINKS, patches: int = PATCHES,
               pegs: int = PEGS, waypoints: int = WAYPOINTS, kernel: str = "auto",
-              wrapper: str = "auto") -> dict[str, Path]:
-    """Build the FMUs, and for each system (ssp.wiring.SYSTEMS) its container FMU and its SSP
-    package (SSP + container at its root): system.ssp and path_following.ssp. ``patches``,
-    ``pegs``, ``waypoints``: build-time slots of the plant and the guidance; ``kernel``: the
-    plant's and the controller's steps, "auto" (compiled C where a compiler works, else numpy),
-    "c" or "numpy";
-    ``wrapper``: the FMUs' FMI binary, "auto" (pythonfmu's wrapper with the project's fixes,
-    compiled where a C++ compiler works), "patched" or "pythonfmu" (fmu_framework.wrapper). Returns
-    {"plant", "controller", "guidance", "container", "ssp", "path_following_container",
-    "path_following_ssp"} -> path."""
+              wrapper: str = "auto", flavour: str = "auto") -> dict[str, Path]:
+    """Build both flavours of the three FMUs, and for each system (ssp.wiring.SYSTEMS) its
+    container FMU and its SSP package (SSP + container at its root).
+
+    * ``out_dir``: system.ssp and path_following.ssp, their containers and the FMUs they carry:
+      the native FMUs (C, no Python: fmu_framework.native_build) with ``flavour`` "auto" (where
+      the system C compiler works, else the pythonfmu flavour, with a warning) or "native";
+      the pythonfmu ones with "pythonfmu" or ``kernel="numpy"`` (the numpy models are Python);
+    * ``out_dir``/pythonfmu: the pythonfmu flavour (the Python reference) and its own two
+      archives.
+
+    ``patches``, ``pegs``, ``waypoints``: build-time slots of the plant and the guidance;
+    ``kernel``: the pythonfmu flavour's plant and controller steps, "auto" (compiled C where a
+    compiler works, else numpy), "c" or "numpy"; ``wrapper``: its FMI binary, "auto" (pythonfmu's
+    wrapper with the project's fixes, compiled where a C++ compiler works), "patched" or
+    "pythonfmu" (fmu_framework.wrapper). Returns {"plant", "controller", "guidance",
+    "container", "ssp", "path_following_container", "path_following_ssp"} -> path of what
+    ``out_dir`` holds, the same keys prefixed "pythonfmu_" for the pythonfmu folder, and
+    "flavour" -> the flavour ``out_dir`` carries ("native" or "pythonfmu")."""
+    if flavour not in FLAVOURS:
+        raise ValueError(f"flavour={flavour!r} is invalid: choose one of {', '.join(FLAVOURS)}")
+    if flavour == "native" and kernel == "numpy":
+        raise ValueError("flavour='native' with kernel='numpy' is invalid: the numpy models run "
+                         "in the pythonfmu flavour only")
     out = Path(out_dir)
     specs = {comp: spec for system in wiring.SYSTEMS.values() for comp, spec in system.components.items()}
-    fmus = {comp: build_fmu(spec, out / f"{spec.identifier}.fmu", n_links,
-                            wiring.DEFAULT_EXPERIMENT, patches=patches, pegs=pegs,
-                            waypoints=waypoints, kernel=kernel, wrapper=wrapper)
-            for comp, spec in specs.items()}
+    sizes = {"patches": patches, "pegs": pegs, "waypoints": waypoints}
+    python = {comp: build_fmu(spec, out / PYTHONFMU_FOLDER / f"{spec.identifier}.fmu", n_links,
+                              wiring.DEFAULT_EXPERIMENT, kernel=kernel, wrapper=wrapper, **sizes)
+              for comp, spec in specs.items()}
+    built: dict = {f"{PYTHONFMU_FOLDER}_{k}": v for k, v in _systems(python, out / PYTHONFMU_FOLDER).items()}
+    carried = python
+    if flavour == "native" or (flavour == "auto" and kernel != "numpy"):
+        carried = _native_fmus(specs, out, n_links, sizes, required=flavour == "native") or python
+    built.update(_systems(carried, out, copy=carried is python))
+    built["flavour"] = "pythonfmu" if carried is python else "native"
+    return built
+
+
+def _native_fmus(specs: dict, out: Path, n_links: int, sizes: dict, required: bool) -> dict | None:
+    """{component: native FMU} built into ``out``, or None (warned) where no C compiler works
+    and ``required`` is false."""
+    try:
+        return {comp: build_native_fmu(spec, out / f"{spec.identifier}.fmu", n_links,
+                                       wiring.DEFAULT_EXPERIMENT, **sizes)
+                for comp, spec in specs.items()}
+    except NativeBuildError as exc:
+        if required:
+            raise
+        warnings.warn(f"{exc}; the archives carry the pythonfmu flavour", stacklevel=3)
+        return None
+
+
+def _systems(fmus: dict, out: Path, copy: bool = False) -> dict:
+    """Each system's container FMU and SSP package in ``out`` from ``fmus`` (copied into ``out``
+    first with ``copy``); {component: FMU, "container", "ssp", "<system>_container", ...}."""
+    if copy:
+        fmus = {comp: Path(shutil.copy2(path, out / path.name)) for comp, path in fmus.items()}
     built = dict(fmus)
     for stem, system in wiring.SYSTEMS.items():
         prefix = "" if stem == "system" else f"{stem}_"
@@ -71,14 +120,20 @@ def create_command_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--waypoints", type=int, default=WAYPOINTS,
                         help=f"waypoint slots of the guidance (default {WAYPOINTS})")
     parser.add_argument("--kernel", choices=KERNEL_CHOICES, default="auto",
-                        help="the plant's and the controller's steps: auto = compiled C where "
-                             "the system C compiler works, else the numpy models; c = C or "
-                             "fail; numpy (default auto)")
+                        help="the pythonfmu flavour's plant and controller steps: auto = compiled "
+                             "C where the system C compiler works, else the numpy models; c = C "
+                             "or fail; numpy (the archives then carry the pythonfmu flavour; "
+                             "default auto)")
     parser.add_argument("--wrapper", choices=WRAPPER_CHOICES, default="auto",
-                        help="the FMUs' FMI binary: auto = pythonfmu's wrapper with this project's "
+                        help="the pythonfmu flavour's FMI binary: auto = pythonfmu's wrapper with this project's "
                              "fixes, compiled by the system C++ compiler where it works, else "
                              "pythonfmu's own; patched = that or fail; pythonfmu (default auto)")
+    parser.add_argument("--flavour", choices=FLAVOURS, default="auto",
+                        help="the FMUs the archives carry: auto = native C FMUs where the system C "
+                             "compiler works, else pythonfmu; native = that or fail; pythonfmu "
+                             "(default auto; the pythonfmu flavour is built into OUT_DIR/pythonfmu "
+                             "either way)")
     parser.add_argument("--out-dir", default="build", help="output folder (default build)")
     parser.set_defaults(execute=lambda args: [print(p) for p in build_all(
         args.out_dir, args.n_links, args.patches, args.pegs, args.waypoints, args.kernel,
-        args.wrapper).values()])
+        args.wrapper, args.flavour).values() if isinstance(p, Path)])

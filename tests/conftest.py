@@ -7,12 +7,21 @@ import tempfile
 import pytest
 
 from ssp.build import build_all
+from tests.helpers import FLAVOURS, flavour_build
 
 
 @pytest.fixture(scope="session")
 def built(tmp_path_factory):
     """{'plant', 'controller', 'ssp'} -> paths of a fresh 6-link build."""
     return build_all(tmp_path_factory.mktemp("build"), n_links=6)
+
+
+@pytest.fixture(params=FLAVOURS)
+def flavoured(request, built):
+    """(flavour, its build: plant, controller, guidance, ssp, ...), for each flavour."""
+    if request.param == "native" and built["flavour"] != "native":
+        pytest.skip("no native build here (no C compiler): the archives carry pythonfmu FMUs")
+    return request.param, flavour_build(built, request.param)
 
 
 @pytest.fixture(scope="session")

@@ -6,8 +6,20 @@ import shutil
 import tempfile
 
 import numpy as np
+import pytest
 
 from cosim.instance import FmuInstance
+
+#: the two flavours of the FMUs: native C (what the archives carry) and pythonfmu (the Python
+#: reference, in build/pythonfmu)
+FLAVOURS = ("native", "pythonfmu")
+
+
+def flavour_build(built: dict, flavour: str) -> dict:
+    """The keys of ``built`` (plant, controller, guidance, ssp, ...) for one flavour."""
+    if flavour == built["flavour"]:
+        return built
+    return {k[len("pythonfmu_"):]: v for k, v in built.items() if k.startswith("pythonfmu_")}
 
 
 @contextlib.contextmanager
@@ -25,6 +37,18 @@ def fmu_instance(path, name="fmu", parameters=None):
     finally:
         inst.close()
         shutil.rmtree(workdir, ignore_errors=True)
+
+
+def set_refused(inst, flavour, vr, value):
+    """Set a value the FMU refuses. The native flavour answers the set with fmi2Error; the
+    pythonfmu flavour logs the error and refuses its next doStep (fmi2Discard). Returns the
+    pattern the next doStep's exception matches."""
+    if flavour == "native":
+        with pytest.raises(Exception, match="status 3"):
+            inst.fmu.setReal([vr], [value])
+        return "error"
+    inst.fmu.setReal([vr], [value])
+    return "discard"
 
 
 def get(inst, *names):

@@ -130,7 +130,8 @@ def test_pid_state_round_trips_exactly():
 # ----------------------------------------------------------------------------- (c) runners
 def test_the_registry_holds_every_supported_tool_with_one_signature():
     assert set(runners.RUNNERS) == {"master", "master-jacobi", "fmpy-container", "fmpy-ssp",
-                                    "libcosim", "ecos", "ecos-cli", "omsimulator", "omsimulator-cli"}
+                                    "libcosim", "ecos", "ecos-cli", "omsimulator", "omsimulator-cli",
+                                    "c-host"}
     for runner in runners.RUNNERS.values():
         assert runner.step_order in ("gauss-seidel", "jacobi")
 

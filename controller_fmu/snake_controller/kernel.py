@@ -33,8 +33,10 @@ SETTINGS = tuple(row.name for row in TABLE if row.causality == "parameter"
 
 
 def layout_header() -> str:
-    """kernel_layout.h: the settings' enum kernel.c indexes them with."""
-    return rt.layout_header("", SETTINGS, "SETTINGS")
+    """kernel_layout.h: the settings' enum kernel.c indexes them with, and ``SETTING_ROWS(X)``,
+    the same names as an X-macro (the native FMU maps them to their value references)."""
+    rows = " ".join(f"X({name.upper()})" for name in SETTINGS)
+    return rt.layout_header("", SETTINGS, "SETTINGS") + f"#define SETTING_ROWS(X) {rows}\n"
 #: state array of kernel.c: phase, speed PID, heading PID (5 each), then the inner integrals
 PHASE, SPEED, HEADING, INNER = 0, slice(1, 6), slice(6, 11), 11
 OUTPUTS = ("u", "phi_ref", "omega", "gamma")

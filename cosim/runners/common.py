@@ -136,6 +136,33 @@ def libpython_path() -> str:
     return lib
 
 
+def needs_python(package: Package) -> bool:
+    """Whether an archive (or FMU) carries an FMU that runs Python (pythonfmu: it declares
+    ``needsExecutionTool="true"``); the native FMUs do not."""
+    with zipfile.ZipFile(package) as z:
+        if "SystemStructure.ssd" not in z.namelist():          # an FMU
+            return _needs_execution_tool(z.read("modelDescription.xml"))
+        for name in (n for n in z.namelist() if n.startswith("resources/") and n.endswith(".fmu")):
+            with zipfile.ZipFile(z.open(name)) as fmu:
+                if _needs_execution_tool(fmu.read("modelDescription.xml")):
+                    return True
+    return False
+
+
+def _needs_execution_tool(model_description: bytes) -> bool:
+    import xml.etree.ElementTree as ET
+    cs = ET.fromstring(model_description).find("CoSimulation")
+    return cs is not None and cs.get("needsExecutionTool") == "true"
+
+
+def host_env(package: Package) -> dict:
+    """Environment for a non-Python host (a C or C++ tool) running ``package``: clean (no
+    LD_PRELOAD, no PYTHONPATH) where it carries native FMUs only, else :func:`ecos_cli_env`."""
+    if needs_python(package):
+        return ecos_cli_env()
+    return {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONPATH", "PYTHONHOME")}
+
+
 def ecos_cli_env() -> dict:
     """Environment for a non-Python host: libpython preloaded, this venv's packages importable."""
     env = dict(os.environ)

@@ -20,7 +20,7 @@ from .common import (
     _read_columns,
     check_process,
     chosen_set,
-    ecos_cli_env,
+    host_env,
     own_temp_folder,
 )
 from .registry import register
@@ -75,7 +75,7 @@ def _ecos_cli(path, step_size, stop_time, cwd, *extra_args) -> list[Path]:
     cmd = [str(ecos_executable()), "simulate", "--path", str(Path(path).resolve()),
            "--stopTime", repr(stop_time + 0.5 * step_size), "--stepSize", repr(step_size),
            "-l", "warn", *extra_args]
-    proc = subprocess.run(cmd, cwd=cwd, env=ecos_cli_env(), capture_output=True, text=True)
+    proc = subprocess.run(cmd, cwd=cwd, env=host_env(path), capture_output=True, text=True)
     check_process(proc, "ecos CLI")
     files = list(Path(cwd).glob("*.csv"))
     if not files:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .common import Package, ToolUnavailable, _plant_columns, _read_columns, chosen_set, ecos_cli_env
+from .common import Package, ToolUnavailable, _plant_columns, _read_columns, chosen_set, host_env
 from .registry import register
 
 
@@ -65,14 +65,15 @@ def _omsimulator_columns(path) -> dict:
 
 @register("omsimulator-cli", "OMSimulator CLI", "gauss-seidel")
 def run_omsimulator_cli(package: Package, parameter_set: str, step_size: float, stop_time: float) -> dict:
-    """``OMSimulator SSP --stopTime=T --stepSize=h --resultFile=out.csv`` (a C++ host: libpython
-    preloaded, as for the ecos CLI) on the set's archive (:func:`chosen_set`)."""
+    """``OMSimulator SSP --stopTime=T --stepSize=h --resultFile=out.csv`` (a C++ host: a clean
+    environment for native FMUs, libpython preloaded for pythonfmu ones: :func:`host_env`) on
+    the set's archive (:func:`chosen_set`)."""
     exe = omsimulator_home() / "bin" / "OMSimulator"
     with tempfile.TemporaryDirectory() as tmp, chosen_set(package, parameter_set) as archive:
         out = Path(tmp) / "oms.csv"
         cmd = [str(exe), str(Path(archive).resolve()), f"--stopTime={stop_time!r}", f"--stepSize={step_size!r}",
                f"--resultFile={out}"]
-        proc = subprocess.run(cmd, cwd=tmp, env=ecos_cli_env(), capture_output=True, text=True)
+        proc = subprocess.run(cmd, cwd=tmp, env=host_env(archive), capture_output=True, text=True)
         if proc.returncode != 0 or not out.exists():
             raise RuntimeError(f"OMSimulator CLI failed ({proc.returncode}): "
                                f"{(proc.stderr or proc.stdout).strip()[-400:]}")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
-from tests.helpers import errors, fmu_instance, get
+from tests.helpers import errors, fmu_instance, get, set_refused
 
 PAPER = dict(alpha=np.pi / 6, beta=np.pi / 3, omega0=3.0, Kp=39.5789, Kd=9.1405)
 
@@ -60,14 +60,15 @@ def test_outputs_follow_the_inputs_at_the_same_instant(built):
 @pytest.mark.parametrize("name,value", [("v", float("nan")), ("xi", float("inf")),
                                         ("phi[2]", float("nan")), ("Kp_v", float("nan")),
                                         ("T_f", -1.0)])
-def test_bad_value_is_refused_naming_it(built, name, value):
-    with fmu_instance(built["controller"]) as inst:
+def test_bad_value_is_refused_naming_it(flavoured, name, value):
+    flavour, fmus = flavoured
+    with fmu_instance(fmus["controller"]) as inst:
         vr = inst.variables[name].valueReference
-        inst.fmu.setReal([vr], [value])
+        step_refusal = set_refused(inst, flavour, vr, value)
         assert any(e.endswith(f"{name}={value!r} is invalid: it must be "
                               + ("finite" if np.isnan(value) or np.isinf(value) else ">= 0.0"))
                    for e in errors(inst)), errors(inst)
-        with pytest.raises(Exception, match="discard"):
+        with pytest.raises(Exception, match=step_refusal):
             inst.fmu.doStep(0.0, 0.01)
         assert np.all(np.isfinite(get(inst, "u[1]", "omega", "gamma")))
 

@@ -119,10 +119,12 @@ def test_without_the_library_or_with_another_heading_law_the_numpy_controller_ru
 
 
 def test_the_fmu_says_which_step_it_runs(built, numpy_built):
-    """The read-only ``kernel`` and the log: 1 and "compiled C kernel" in the default build, 0 and
-    "numpy model (... built with kernel=numpy)" where the numpy controller was forced; same u."""
+    """The read-only ``kernel`` and the log of the pythonfmu flavour: 1 and "compiled C kernel"
+    in the default build, 0 and "numpy model (... built with kernel=numpy)" where the numpy
+    controller was forced; same u."""
     runs = []
-    for fmu, code, said in ((built["controller"], KERNEL_CODES["c"], "controller step: compiled C kernel"),
+    for fmu, code, said in ((built["pythonfmu_controller"], KERNEL_CODES["c"],
+                             "controller step: compiled C kernel"),
                             (numpy_built["controller"], KERNEL_CODES["numpy"],
                              "controller step: numpy model (libsnake_controller.so is not in the "
                              "FMU: built with kernel=numpy)")):
@@ -148,5 +150,5 @@ def test_the_settings_layout_comes_from_the_variable_table():
     assert set(kernel.SETTINGS) == {f.name for f in fields(ControllerSettings)}
     assert list(kernel.SETTINGS) == [n for n in table_order if n in kernel.SETTINGS]
     assert '#include "kernel_layout.h"' in kernel.SOURCE.read_text()
-    assert "enum { ALPHA, BETA" in kernel.layout_header() and kernel.layout_header().endswith(
-        "OUTER_LOOP, SETTINGS };\n")
+    assert "enum { ALPHA, BETA" in kernel.layout_header()
+    assert "OUTER_LOOP, SETTINGS };\n#define SETTING_ROWS(X) X(ALPHA) X(BETA)" in kernel.layout_header()

@@ -106,7 +106,8 @@ PATH_SETS = list(wiring.PATH_SETS)
 
 def same_order_tolerance(tool, pset):
     """Relative bound on the final CoM against the project master of the tool's own order:
-    Gauss-Seidel tools (container, OMSimulator) exactly but for their CSV digits; libcosim and
+    Gauss-Seidel tools (container, OMSimulator) exactly but for their CSV digits (the C host's
+    17 digits: to round-off); libcosim and
     ecos to their CSV's 6 digits; fmpy's runner, whose own order (set, step, get per component
     in turn) differs from both, 2 % (measured up to 1.4 % in these 2 s runs, where the start-up
     dominates; 0.5 % over the paper's 20 s, test above); 25 % of the path among pegs, and with
@@ -114,7 +115,7 @@ def same_order_tolerance(tool, pset):
     controller starts on its inputs' start values: 0.2-0.3 m after 2 s, 1.1 % after 20 s)."""
     if tool == "fmpy-ssp":
         return 0.25 if pset == "peg_field" or pset in PATH_SETS else 0.02
-    return {"fmpy-container": 1e-9, "omsimulator": 1e-9}.get(tool, 1e-5)
+    return {"fmpy-container": 1e-9, "omsimulator": 1e-9, "c-host": 1e-12}.get(tool, 1e-5)
 
 
 @pytest.fixture(scope="module")
@@ -193,7 +194,8 @@ def test_each_fmu_alone_in_libcosim_and_ecos(built):
 
 
 def test_each_fmu_alone_in_the_ecos_cli(built):
-    """A non-Python host: the CLI needs libpython preloaded (runners.ecos_cli_env)."""
+    """A non-Python host: a clean environment for the native FMUs (libpython preloaded for
+    pythonfmu ones, runners.host_env)."""
     ctrl = tool_or_skip(lambda: runners.run_fmu_in_ecos_cli(built["controller"]))
     t = np.array(ctrl["time"])
     assert t[-1] == pytest.approx(1.0, abs=1e-9)

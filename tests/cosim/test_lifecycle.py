@@ -202,10 +202,10 @@ def pythonfmu_plant(tmp_path_factory):
 
 def test_500_instantiate_free_cycles_grow_memory_by_less_than_10_percent(built):
     """With the project's wrapper (fmu_framework.wrapper, patch 6: the strings pythonfmu made
-    per fmi2Instantiate are released) the cycles keep their memory."""
-    if _wrapper_of(built["plant"]) != "patched":
+    per fmi2Instantiate are released) the cycles keep the pythonfmu flavour's memory."""
+    if _wrapper_of(built["pythonfmu_plant"]) != "patched":
         pytest.skip("this build carries pythonfmu's own wrapper (no C++ compiler at build time)")
-    before, after = _500_cycles(built["plant"])
+    before, after = _500_cycles(built["pythonfmu_plant"])
     assert after < 1.10 * before
 
 

@@ -89,9 +89,10 @@ def test_truncated_archive(ssp_path, tmp_path):
 
 @pytest.mark.parametrize("gain", ["Kp_phi=1e9", "Kd_phi=1e7", "Kp_v=1e12"])
 def test_numerical_blow_up_is_reported_with_component_time_and_state(ssp_path, tmp_path, gain):
-    """Absurd gains make the sampled loop diverge: the plant refuses the step (fmi2Discard)
-    naming the state that overflowed; the master reports component and time and keeps the
-    rows computed so far; the CLI writes them to <out>.partial.csv."""
+    """Absurd gains make the sampled loop diverge: the plant refuses the step (the native FMU
+    with fmi2Error, the pythonfmu one with fmi2Discard) naming the state that overflowed; the
+    master reports component and time and keeps the rows computed so far; the CLI writes them
+    to <out>.partial.csv."""
     name, value = gain.split("=")
     with pytest.raises(SimulationError) as info:
         simulate(ssp_path, "closed_loop", start_values={f"controller.{name}": float(value)})
@@ -99,9 +100,9 @@ def test_numerical_blow_up_is_reported_with_component_time_and_state(ssp_path, t
     assert exc.component == "plant" and exc.time is not None and 0 < exc.time < 20
     # either the state overflows in doStep, or u . phi_dot overflows once u is set (the plant
     # computes the power when it is next read or stepped)
-    assert re.search(r"plant at t=\S+: (fmi2DoStep failed \(discard\): \[plant\] numerical blow-up: "
-                     r"state (theta|theta_dot|w_x|w_y)\S*=|(setting inputs|fmi2GetReal): \[plant\] "
-                     r"numerical blow-up: power=)", str(exc)), str(exc)
+    assert re.search(r"plant at t=\S+: (fmi2DoStep failed \((discard|error)\): \[plant\] numerical "
+                     r"blow-up: state (theta|theta_dot|w_x|w_y)\S*=|(setting inputs|fmi2GetReal)"
+                     r"( failed \(error\))?: \[plant\] numerical blow-up: power=)", str(exc)), str(exc)
     assert len(exc.partial) >= 1 and np.all(np.isfinite(exc.partial["plant.w_x"]))
     # complete rows only: up to the last communication point before the failing one
     assert exc.time - 0.01 - 1e-12 <= exc.partial["time"][-1] <= exc.time

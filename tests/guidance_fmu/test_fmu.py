@@ -9,7 +9,7 @@ import pytest
 from fmpy.validation import validate_fmu
 
 from cosim.master import SimulationError, simulate
-from tests.helpers import errors, fmu_instance, get
+from tests.helpers import errors, fmu_instance, get, set_refused
 
 LINE = {"wp_count": 2, "wp_x[1]": 0.0, "wp_y[1]": 0.0, "wp_x[2]": 10.0, "wp_y[2]": 0.0,
         "lookahead": 4.0}
@@ -29,11 +29,12 @@ def test_outputs_follow_the_inputs(built):
 
 
 @pytest.mark.parametrize("bad", [float("nan"), float("inf"), -float("inf")])
-def test_nan_or_inf_input_is_an_fmi_error_naming_it(built, bad):
-    with fmu_instance(built["guidance"], parameters=LINE) as inst:
-        inst.fmu.setReal([inst.variables["w_y"].valueReference], [bad])
+def test_nan_or_inf_input_is_an_fmi_error_naming_it(flavoured, bad):
+    flavour, fmus = flavoured
+    with fmu_instance(fmus["guidance"], parameters=LINE) as inst:
+        step_refusal = set_refused(inst, flavour, inst.variables["w_y"].valueReference, bad)
         assert any(f"w_y={bad!r} is invalid: it must be finite" in m for m in errors(inst))
-        with pytest.raises(Exception, match="discard"):
+        with pytest.raises(Exception, match=step_refusal):
             inst.fmu.doStep(0.0, 0.01)
         assert np.all(np.isfinite(get(inst, "xi_ref", "cross_track_error")))
 

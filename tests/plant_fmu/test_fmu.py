@@ -15,7 +15,7 @@ from fmu_framework.build import build_fmu
 from plant_fmu.snake_plant import ModelInputError
 from plant_fmu.spec import SPEC
 from ssp.wiring import DEFAULT_EXPERIMENT
-from tests.helpers import errors, fmu_instance, get
+from tests.helpers import errors, fmu_instance, get, set_refused
 
 
 def test_validates_and_declares_the_interface(built):
@@ -130,12 +130,13 @@ def test_bad_parameter_is_an_fmi_error_naming_it(built, name, value, message):
             pass
 
 
-def test_nan_input_is_refused_and_the_state_kept(built):
-    with fmu_instance(built["plant"]) as inst:
+def test_nan_input_is_refused_and_the_state_kept(flavoured):
+    flavour, fmus = flavoured
+    with fmu_instance(fmus["plant"]) as inst:
         vr = inst.variables["u[2]"].valueReference
-        inst.fmu.setReal([vr], [float("nan")])
+        step_refusal = set_refused(inst, flavour, vr, float("nan"))
         assert any("u[2]=nan is invalid: it must be finite" in e for e in errors(inst))
-        with pytest.raises(Exception, match="discard"):
+        with pytest.raises(Exception, match=step_refusal):
             inst.fmu.doStep(0.0, 0.01)
         assert np.all(np.isfinite(get(inst, *[n for n, v in inst.variables.items() if v.type == "Real"])))
         inst.fmu.setReal([vr], [1.0])          # a valid value clears the refusal

@@ -149,8 +149,8 @@ def test_missing_library_falls_back_to_numpy_with_the_reason(tmp_path):
                                                   u, folder=tmp_path)[1]
     other = tmp_path / "other"                      # a library, but without the plant's functions
     other.mkdir()
-    from controller_fmu.snake_controller.kernel import layout_header
-    compile_library(CONTROLLER_SOURCE, other / kernel.LIBRARY, headers={"kernel_layout.h": layout_header()})
+    from controller_fmu.spec import kernel_headers
+    compile_library(CONTROLLER_SOURCE, other / kernel.LIBRARY, headers=kernel_headers())
     reason = kernel.select_plant(model, OutputMap(model, out_layout), out_layout, u, folder=other)[1]
     assert "does not load" in reason and "snake_" in reason
 

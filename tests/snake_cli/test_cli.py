@@ -37,7 +37,8 @@ def test_run_writes_csv_with_units_and_matches_the_api(ssp_path, tmp_path):
 @pytest.mark.parametrize("args,message", [
     (["--set", "nope"], "parameter set 'nope' is not in"),
     (["-v", "controller.nope=1"], "controller.nope: SnakeController has no variable 'nope'"),
-    (["-v", "plant.m[1]=0"], "error: plant: setting m[1]='0': [plant] m[1]=0.0 is invalid: it must be > 0.0"),
+    (["-v", "plant.m[1]=0"],
+     "error: plant: setting m[1]='0' failed (error): [plant] m[1]=0.0 is invalid: it must be > 0.0"),
     (["-v", "controller.T_f=-1"], "error: controller.T_f=-1.0 is invalid: it must be >= 0.0 (its declared min)"),
     (["-v", "plant.c_t[2]=-1"], "c_t[2]=-1.0 is invalid: it must be >= 0.0"),
     (["-v", "controller.outer_loop=maybe"], "outer_loop='maybe' is not a Boolean"),

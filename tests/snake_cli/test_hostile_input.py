@@ -13,6 +13,7 @@ import pytest
 
 from cosim.master import simulate
 from cosim.results import read_csv
+from tests.helpers import FLAVOURS, flavour_build
 
 pytestmark = pytest.mark.slow
 
@@ -139,13 +140,26 @@ def fmpy_cli(*args, **kw):
 
 @pytest.fixture(scope="module")
 def patched(built):
-    with zipfile.ZipFile(built["plant"]) as z:
+    """The pythonfmu flavour, with the project's wrapper."""
+    python = flavour_build(built, "pythonfmu")
+    with zipfile.ZipFile(python["plant"]) as z:
         if '"binary": "patched"' not in z.read("resources/fmu_build.json").decode():
             pytest.skip("the FMUs carry pythonfmu's own wrapper (no C++ compiler at build time)")
+    return python
+
+
+@pytest.fixture(params=FLAVOURS)
+def hosted(request, built, patched):
+    """Each flavour: the native FMUs and the pythonfmu ones with the project's wrapper."""
+    if request.param == "pythonfmu":
+        return patched
+    if built["flavour"] != "native":
+        pytest.skip("no native build here (no C compiler)")
     return built
 
 
-def test_an_fmu_unpacked_under_a_non_ascii_path_runs(patched, tmp_path):
+def test_an_fmu_unpacked_under_a_non_ascii_path_runs(hosted, tmp_path):
+    patched = hosted
     tmp = tmp_path / "tmpü"
     tmp.mkdir()
     proc = fmpy_cli("simulate", patched["plant"], "--stop-time", "0.1", "--output-file",
@@ -159,20 +173,20 @@ def test_an_fmu_unpacked_under_a_non_ascii_path_runs(patched, tmp_path):
     (["m[1]", "-1"], "[plant] m[1]=-1.0 is invalid: it must be > 0.0"),
     (["Kp_phi", "1e6"], "[plant] numerical blow-up"),
 ])
-def test_the_container_shows_the_inner_fmus_message_and_never_crashes(patched, tmp_path, debug,
+def test_the_container_shows_the_inner_fmus_message_and_never_crashes(hosted, tmp_path, debug,
                                                                     start, message):
     """``fmpy simulate system.ssp`` runs fmpy's container FMU; with --debug-logging it crashed
     (pythonfmu's wrapper called the logger through a pointer the container does not keep), and
     without it the reason was dropped. Now: fmpy's own error exit (1), the FMU's message shown."""
     flags = ["--debug-logging"] if debug else []
-    proc = fmpy_cli("simulate", patched["ssp"], *flags, "--start-values", *start,
+    proc = fmpy_cli("simulate", hosted["ssp"], *flags, "--start-values", *start,
                     "--output-file", tmp_path / "o.csv")
     assert proc.returncode == 1, (proc.returncode, proc.stderr[-500:])
     assert message in proc.stdout + proc.stderr
 
 
-def test_a_good_container_run_with_debug_logging_completes(patched, tmp_path):
-    proc = fmpy_cli("simulate", patched["ssp"], "--debug-logging", "--stop-time", "0.5",
+def test_a_good_container_run_with_debug_logging_completes(hosted, tmp_path):
+    proc = fmpy_cli("simulate", hosted["ssp"], "--debug-logging", "--stop-time", "0.5",
                     "--output-file", tmp_path / "o.csv")
     assert proc.returncode == 0, proc.stderr[-500:]
     assert "plant step: compiled C kernel" in proc.stdout or "plant step: numpy model" in proc.stdout

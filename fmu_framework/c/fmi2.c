@@ -1,0 +1,327 @@
+/* The FMI 2.0 co-simulation layer of the project's native FMUs, written against the
+ * standard's headers (fmi2Functions.h, taken from the installed fmpy at build time).
+ *
+ * Every call checks its component and translates into fmu_instance.c; nothing here knows a
+ * model. Statuses: fmu_status has fmi2Status's values. A refused value gets fmi2Error from the
+ * call that sets it (and from fmi2ExitInitializationMode while it stands), with a logger
+ * message naming the variable and the value.
+ */
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+#include "fmu_model.h"
+
+typedef struct {
+    Instance *c;
+    fmi2CallbackFunctions callbacks;   /* the host's, copied (it may free its own) */
+} Component;
+
+#define COMPONENT(name) \
+    if (component == NULL) return fmi2Error; \
+    Instance *c = ((Component *)component)->c; \
+    (void)c
+
+static void host_log(void *env, const char *instance, fmu_status status, const char *category,
+                     const char *message)
+{
+    const fmi2CallbackFunctions *f = env;
+    if (f->logger != NULL) f->logger(f->componentEnvironment, instance, (fmi2Status)status, category, message);
+}
+
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Status fmi2SetDebugLogging(fmi2Component component, fmi2Boolean loggingOn, size_t nCategories,
+                               const fmi2String categories[])
+{
+    COMPONENT();
+    (void)nCategories;
+    (void)categories;
+    c->logging_on = loggingOn != fmi2False;
+    return fmi2OK;
+}
+
+fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                              fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
+                              fmi2Boolean visible, fmi2Boolean loggingOn)
+{
+    (void)fmuResourceLocation;
+    (void)visible;
+    Component *component = calloc(1, sizeof *component);
+    if (component == NULL) return NULL;
+    if (functions != NULL) component->callbacks = *functions;
+    const char *name = instanceName ? instanceName : MODEL_IDENTIFIER;
+    component->c = fmu_instantiate(name, host_log, &component->callbacks, loggingOn != fmi2False);
+    if (component->c == NULL) {
+        free(component);
+        return NULL;
+    }
+    const char *refusal = NULL;
+    if (fmuType != fmi2CoSimulation) refusal = "is a co-simulation FMU: fmuType must be fmi2CoSimulation";
+    else if (fmuGUID == NULL || strcmp(fmuGUID, MODEL_GUID) != 0)
+        refusal = "was given the GUID of another FMU (the modelDescription.xml of this one says " MODEL_GUID ")";
+    if (refusal != NULL) {
+        fmu_error(component->c, "%s %s", MODEL_IDENTIFIER, refusal);
+        fmu_free(component->c);
+        free(component);
+        return NULL;
+    }
+    return component;
+}
+
+void fmi2FreeInstance(fmi2Component component)
+{
+    if (component == NULL) return;
+    fmu_free(((Component *)component)->c);
+    free(component);
+}
+
+fmi2Status fmi2SetupExperiment(fmi2Component component, fmi2Boolean toleranceDefined,
+                               fmi2Real tolerance, fmi2Real startTime, fmi2Boolean stopTimeDefined,
+                               fmi2Real stopTime)
+{
+    COMPONENT();
+    (void)toleranceDefined; (void)tolerance; (void)stopTimeDefined; (void)stopTime;
+    c->time = startTime;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component component)
+{
+    COMPONENT();
+    c->mode = MODE_INITIALIZATION;
+    c->dirty = 1;
+    return fmi2OK;
+}
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component component)
+{
+    COMPONENT();
+    return (fmi2Status)fmu_exit_initialization(c);
+}
+
+fmi2Status fmi2Terminate(fmi2Component component)
+{
+    COMPONENT();
+    c->mode = MODE_TERMINATED;
+    return fmi2OK;
+}
+
+fmi2Status fmi2Reset(fmi2Component component)
+{
+    COMPONENT();
+    fmu_reset_values(c);
+    return fmi2OK;
+}
+
+/* ---------------------------------------------------------------------------- get / set */
+#define GET(kind, ctype, type_code, convert) \
+    fmi2Status fmi2Get##kind(fmi2Component component, const fmi2ValueReference vr[], size_t nvr, ctype value[]) \
+    { \
+        COMPONENT(); \
+        if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error; \
+        fmu_status worst = FMU_OK; \
+        for (size_t i = 0; i < nvr; ++i) { \
+            double x = 0.0; \
+            fmu_status s = fmu_get_value(c, vr[i], &x, type_code); \
+            if (s > worst) worst = s; \
+            if (s >= FMU_ERROR) return (fmi2Status)s; \
+            value[i] = convert; \
+        } \
+        return (fmi2Status)worst; \
+    }
+
+#define SET(kind, ctype, type_code) \
+    fmi2Status fmi2Set##kind(fmi2Component component, const fmi2ValueReference vr[], size_t nvr, const ctype value[]) \
+    { \
+        COMPONENT(); \
+        if (nvr > 0 && (vr == NULL || value == NULL)) return fmi2Error; \
+        fmu_status worst = FMU_OK; \
+        for (size_t i = 0; i < nvr; ++i) { \
+            fmu_status s = fmu_set_value(c, vr[i], (double)value[i], type_code); \
+            if (s > worst) worst = s; \
+        } \
+        return (fmi2Status)worst; \
+    }
+
+GET(Real, fmi2Real, T_REAL, x)
+GET(Integer, fmi2Integer, T_INTEGER, (fmi2Integer)x)
+GET(Boolean, fmi2Boolean, T_BOOLEAN, x != 0.0 ? fmi2True : fmi2False)
+SET(Real, fmi2Real, T_REAL)
+SET(Integer, fmi2Integer, T_INTEGER)
+SET(Boolean, fmi2Boolean, T_BOOLEAN)
+
+fmi2Status fmi2GetString(fmi2Component component, const fmi2ValueReference vr[], size_t nvr, fmi2String value[])
+{
+    COMPONENT();
+    (void)vr; (void)value;
+    if (nvr == 0) return fmi2OK;
+    fmu_error(c, "%s has no String variables", MODEL_IDENTIFIER);
+    return fmi2Error;
+}
+
+fmi2Status fmi2SetString(fmi2Component component, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[])
+{
+    COMPONENT();
+    (void)vr; (void)value;
+    if (nvr == 0) return fmi2OK;
+    fmu_error(c, "%s has no String variables", MODEL_IDENTIFIER);
+    return fmi2Error;
+}
+
+/* ---------------------------------------------------------------------------- FMU state */
+typedef struct { size_t size; unsigned char data[]; } SavedState;
+
+fmi2Status fmi2GetFMUstate(fmi2Component component, fmi2FMUstate *state)
+{
+    COMPONENT();
+    if (state == NULL) return fmi2Error;
+    size_t size = fmu_state_bytes(c);
+    SavedState *s = *state;
+    if (s == NULL || s->size != size) {
+        free(s);
+        s = malloc(sizeof *s + size);
+        if (s == NULL) { *state = NULL; return fmi2Error; }
+        s->size = size;
+    }
+    fmu_state_save(c, s->data);
+    *state = s;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component component, fmi2FMUstate state)
+{
+    COMPONENT();
+    const SavedState *s = state;
+    return (fmi2Status)fmu_state_restore(c, s ? s->data : NULL, s ? s->size : 0);
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component component, fmi2FMUstate *state)
+{
+    COMPONENT();
+    if (state != NULL) {
+        free(*state);
+        *state = NULL;
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component component, fmi2FMUstate state, size_t *size)
+{
+    COMPONENT();
+    if (state == NULL || size == NULL) return fmi2Error;
+    *size = ((const SavedState *)state)->size;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component component, fmi2FMUstate state, fmi2Byte bytes[], size_t size)
+{
+    COMPONENT();
+    const SavedState *s = state;
+    if (s == NULL || bytes == NULL || size < s->size) {
+        fmu_error(c, "fmi2SerializeFMUstate: a buffer of %zu bytes is too small (%zu needed)", size,
+                  s ? s->size : 0);
+        return fmi2Error;
+    }
+    memcpy(bytes, s->data, s->size);
+    return fmi2OK;
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component component, const fmi2Byte bytes[], size_t size,
+                                   fmi2FMUstate *state)
+{
+    COMPONENT();
+    if (state == NULL) return fmi2Error;
+    if (fmu_state_check(c, (const unsigned char *)bytes, size) != FMU_OK) return fmi2Error;
+    SavedState *s = malloc(sizeof *s + size);
+    if (s == NULL) return fmi2Error;
+    s->size = size;
+    memcpy(s->data, bytes, size);
+    free(*state);
+    *state = s;
+    return fmi2OK;
+}
+
+/* ---------------------------------------------------------------------------- not offered */
+static fmi2Status unsupported(fmi2Component component, const char *what)
+{
+    COMPONENT();
+    fmu_error(c, "%s is not supported by %s (see its modelDescription.xml capabilities)", what,
+              MODEL_IDENTIFIER);
+    return fmi2Error;
+}
+
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component component, const fmi2ValueReference vUnknown_ref[],
+                                        size_t nUnknown, const fmi2ValueReference vKnown_ref[], size_t nKnown,
+                                        const fmi2Real dvKnown[], fmi2Real dvUnknown[])
+{
+    (void)vUnknown_ref; (void)nUnknown; (void)vKnown_ref; (void)nKnown; (void)dvKnown; (void)dvUnknown;
+    return unsupported(component, "fmi2GetDirectionalDerivative");
+}
+
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
+                                       const fmi2Integer order[], const fmi2Real value[])
+{
+    (void)vr; (void)nvr; (void)order; (void)value;
+    return unsupported(component, "fmi2SetRealInputDerivatives");
+}
+
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
+                                        const fmi2Integer order[], fmi2Real value[])
+{
+    (void)vr; (void)nvr; (void)order; (void)value;
+    return unsupported(component, "fmi2GetRealOutputDerivatives");
+}
+
+fmi2Status fmi2CancelStep(fmi2Component component)
+{
+    return unsupported(component, "fmi2CancelStep");
+}
+
+/* ---------------------------------------------------------------------------- stepping */
+fmi2Status fmi2DoStep(fmi2Component component, fmi2Real currentCommunicationPoint,
+                      fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
+{
+    COMPONENT();
+    (void)noSetFMUStatePriorToCurrentPoint;
+    return (fmi2Status)fmu_do_step(c, currentCommunicationPoint, communicationStepSize);
+}
+
+fmi2Status fmi2GetStatus(fmi2Component component, const fmi2StatusKind s, fmi2Status *value)
+{
+    COMPONENT();
+    if (value == NULL || s != fmi2DoStepStatus) return fmi2Discard;
+    *value = fmi2OK;            /* doStep returns when done: never pending */
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetRealStatus(fmi2Component component, const fmi2StatusKind s, fmi2Real *value)
+{
+    COMPONENT();
+    if (value == NULL || s != fmi2LastSuccessfulTime) return fmi2Discard;
+    *value = c->time;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetIntegerStatus(fmi2Component component, const fmi2StatusKind s, fmi2Integer *value)
+{
+    COMPONENT();
+    (void)s; (void)value;
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetBooleanStatus(fmi2Component component, const fmi2StatusKind s, fmi2Boolean *value)
+{
+    COMPONENT();
+    if (value == NULL || s != fmi2Terminated) return fmi2Discard;
+    *value = fmi2False;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetStringStatus(fmi2Component component, const fmi2StatusKind s, fmi2String *value)
+{
+    COMPONENT();
+    (void)s; (void)value;
+    return fmi2Discard;
+}

@@ -1,0 +1,370 @@
+/* The FMI-version-independent part of the project's native FMUs: an instance's values, the
+ * checks of every value set against the generated variable table, the mode rules, the log,
+ * and the FMU state. fmi2.c and fmi3.c translate the standard's calls into these.
+ *
+ * The checks and their messages are those of the pythonfmu flavour (fmu_framework/runtime.py:
+ * Variable.check, checked_real, TableSlave.invalid_settings), so both flavours refuse the same
+ * values with the same words.
+ */
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmu_model.h"
+
+/* ---------------------------------------------------------------------------- messages */
+const char *fmu_repr(double x, char *buf)
+{
+    if (isnan(x)) { strcpy(buf, "nan"); return buf; }
+    if (isinf(x)) { strcpy(buf, x > 0 ? "inf" : "-inf"); return buf; }
+    int p = 1;
+    char digits[40];
+    for (; p <= 17; ++p) {                    /* the shortest %.*e that reads back as x */
+        snprintf(digits, sizeof digits, "%.*e", p - 1, x);
+        if (strtod(digits, NULL) == x) break;
+    }
+    char *e = strchr(digits, 'e');
+    int exponent = atoi(e + 1);
+    *e = '\0';
+    char mantissa[24] = {0};                  /* the significant digits without the point */
+    int m = 0;
+    for (const char *s = digits; *s; ++s)
+        if (*s >= '0' && *s <= '9') mantissa[m++] = *s;
+    const char *sign = x < 0 ? "-" : "";
+    if (exponent < -4 || exponent >= 16) {    /* Python's repr: d.ddde+XX */
+        if (m == 1) snprintf(buf, 32, "%s%ce%c%02d", sign, mantissa[0], exponent < 0 ? '-' : '+',
+                             abs(exponent));
+        else snprintf(buf, 32, "%s%c.%se%c%02d", sign, mantissa[0], mantissa + 1,
+                      exponent < 0 ? '-' : '+', abs(exponent));
+    } else if (exponent < 0) {                /* 0.000ddd */
+        snprintf(buf, 32, "%s0.%0*d%s", sign, -exponent - 1, 0, mantissa);
+        if (exponent == -1) snprintf(buf, 32, "%s0.%s", sign, mantissa);
+    } else if (m <= exponent + 1) {           /* an integer: ddd00.0 */
+        snprintf(buf, 32, "%s%s%0*d.0", sign, mantissa, exponent + 1 - m, 0);
+        if (m == exponent + 1) snprintf(buf, 32, "%s%s.0", sign, mantissa);
+    } else {                                  /* ddd.ddd */
+        snprintf(buf, 32, "%s%.*s.%s", sign, exponent + 1, mantissa, mantissa + exponent + 1);
+    }
+    return buf;
+}
+
+static void emit(const Instance *c, fmu_status status, const char *category, const char *text)
+{
+    if (c->quiet || c->log == NULL) return;
+    if (status < FMU_WARNING && !c->logging_on) return;
+    char line[2048];
+    snprintf(line, sizeof line, "[%s] %s", c->name, text);
+    c->log(c->log_env, c->name, status, category, line);
+}
+
+void fmu_log(const Instance *c, fmu_status status, const char *category, const char *format, ...)
+{
+    char text[1536];
+    va_list args;
+    va_start(args, format);
+    vsnprintf(text, sizeof text, format, args);
+    va_end(args);
+    emit(c, status, category, text);
+}
+
+fmu_status fmu_refuse(Instance *c, const char *format, ...)
+{
+    va_list args;
+    va_start(args, format);
+    vsnprintf(c->refusal, sizeof c->refusal, format, args);
+    va_end(args);
+    if (!c->quiet) c->model_refused = 1;
+    emit(c, FMU_ERROR, "logStatusError", c->refusal);
+    return FMU_ERROR;
+}
+
+/* why ``value`` is refused for variable vr (as Variable.check words it), or NULL */
+static const char *refusal(unsigned vr, double value, char *out, size_t size)
+{
+    const fmu_variable *v = &VARIABLES[vr];
+    char x[32];
+    if (v->type == T_BOOLEAN) return NULL;
+    if (!isfinite(value)) {
+        snprintf(out, size, "%s=%s is invalid: it must be finite", v->name, fmu_repr(value, x));
+    } else if ((v->flags & F_MIN) && (value < v->min || (value == v->min && (v->flags & F_MIN_EXCLUSIVE)))) {
+        snprintf(out, size, "%s=%s is invalid: it must be %s %s", v->name, fmu_repr(value, x),
+                 (v->flags & F_MIN_EXCLUSIVE) ? ">" : ">=", v->min_text);
+    } else if ((v->flags & F_MAX) && value > v->max) {
+        snprintf(out, size, "%s=%s is invalid: it must be <= %s", v->name, fmu_repr(value, x), v->max_text);
+    } else {
+        return NULL;           /* the hot path: no formatting */
+    }
+    return out;
+}
+
+int fmu_refused_settings(const Instance *c, const char *when)
+{
+    char text[1536] = "", one[256];
+    size_t used = 0;
+    int count = 0;
+    for (unsigned vr = 0; vr < N_VARIABLES; ++vr) {
+        if (!c->refused[vr] || !refusal(vr, c->rejected[vr], one, sizeof one)) continue;
+        used += (size_t)snprintf(text + used, used < sizeof text ? sizeof text - used : 0, "%s%s",
+                                 count++ ? "; " : "", one);
+        if (used >= sizeof text) break;
+    }
+    if (c->model_refused) {
+        snprintf(text + (used < sizeof text ? used : sizeof text - 1),
+                 used < sizeof text ? sizeof text - used : 1, "%s%s", count++ ? "; " : "", c->refusal);
+    }
+    if (!count) return 0;
+    fmu_error(c, "cannot %s: invalid setting(s): %s", when, text);
+    return 1;
+}
+
+/* ---------------------------------------------------------------------------- instances */
+void fmu_reset_values(Instance *c)
+{
+    for (unsigned vr = 0; vr < N_VARIABLES; ++vr) c->values[vr] = VARIABLES[vr].start;
+    memset(c->refused, 0, sizeof c->refused);
+    c->model_refused = 0;
+    c->refusal[0] = '\0';
+    memset(c->state, 0, c->state_size * sizeof(double));
+    model_release(c);
+    c->mode = MODE_INSTANTIATED;
+    c->time = 0.0;
+    c->dirty = 1;
+}
+
+Instance *fmu_instantiate(const char *name, fmu_log_function log, void *env, int logging_on)
+{
+    Instance *c = calloc(1, sizeof *c);
+    if (c == NULL) return NULL;
+    c->name = malloc(strlen(name ? name : "") + 1);
+    c->state_size = model_state_size();
+    c->state = calloc(c->state_size ? c->state_size : 1, sizeof(double));
+    if (c->name == NULL || c->state == NULL) {
+        free(c->name);
+        free(c->state);
+        free(c);
+        return NULL;
+    }
+    strcpy(c->name, name ? name : "");
+    c->log = log;
+    c->log_env = env;
+    c->logging_on = logging_on;
+    fmu_reset_values(c);
+    return c;
+}
+
+void fmu_free(Instance *c)
+{
+    if (c == NULL) return;
+    model_release(c);
+    free(c->state);
+    free(c->name);
+    free(c);
+}
+
+static const char *const TYPE_NAMES[] = {"Real", "Integer", "Boolean"};
+
+static fmu_status check_reference(const Instance *c, unsigned vr, int type, const char *what)
+{
+    if (vr >= N_VARIABLES) {
+        fmu_error(c, "%s: value reference %u is not a variable of %s (0 .. %d)", what, vr,
+                  MODEL_IDENTIFIER, N_VARIABLES - 1);
+        return FMU_ERROR;
+    }
+    if (VARIABLES[vr].type != type) {
+        fmu_error(c, "%s: %s (value reference %u) is a %s, not a %s", what, VARIABLES[vr].name, vr,
+                  TYPE_NAMES[VARIABLES[vr].type], TYPE_NAMES[type]);
+        return FMU_ERROR;
+    }
+    return FMU_OK;
+}
+
+fmu_status fmu_set_value(Instance *c, unsigned vr, double value, int type)
+{
+    if (check_reference(c, vr, type, "set") != FMU_OK) return FMU_ERROR;
+    const fmu_variable *v = &VARIABLES[vr];
+    if (v->causality == C_OUTPUT || v->causality == C_CALCULATED) {
+        fmu_error(c, "%s cannot be set: it is %s", v->name,
+                  v->causality == C_OUTPUT ? "an output" : "a calculated parameter");
+        return FMU_ERROR;
+    }
+    if (v->causality == C_PARAMETER && v->variability == V_FIXED && c->mode != MODE_INSTANTIATED
+        && c->mode != MODE_INITIALIZATION) {
+        fmu_error(c, "%s cannot be set after initialization: it is a fixed parameter", v->name);
+        return FMU_ERROR;
+    }
+    if (type == T_BOOLEAN) value = value != 0.0 ? 1.0 : 0.0;
+    char why[256];
+    if (refusal(vr, value, why, sizeof why)) {
+        c->refused[vr] = 1;
+        c->rejected[vr] = value;
+        fmu_error(c, "%s", why);
+        return FMU_ERROR;
+    }
+    c->refused[vr] = 0;
+    if (c->values[vr] != value || isnan(c->values[vr])) {
+        c->values[vr] = value;
+        c->dirty = 1;
+    }
+    return FMU_OK;
+}
+
+fmu_status fmu_refresh(Instance *c)
+{
+    if (!c->dirty) return FMU_OK;
+    fmu_status status = FMU_OK;
+    if (c->mode == MODE_INSTANTIATED || c->mode == MODE_INITIALIZATION) {
+        /* outputs from the values set so far (FMI: initial unknowns), computed quietly: a
+         * refusal is reported at fmi2ExitInitializationMode */
+        c->quiet = 1;
+        model_release(c);
+        if (model_initialize(c, 1) == FMU_OK) model_evaluate(c);
+        model_release(c);
+        c->quiet = 0;
+    } else if (c->model != NULL) {
+        status = model_evaluate(c);
+    }
+    c->dirty = 0;
+    return status;
+}
+
+fmu_status fmu_get_value(Instance *c, unsigned vr, double *value, int type)
+{
+    if (check_reference(c, vr, type, "get") != FMU_OK) return FMU_ERROR;
+    fmu_status status = FMU_OK;
+    if (VARIABLES[vr].causality == C_OUTPUT) status = fmu_refresh(c);
+    *value = c->values[vr];
+    return status;
+}
+
+fmu_status fmu_exit_initialization(Instance *c)
+{
+    c->model_refused = 0;
+    if (fmu_refused_settings(c, "initialize")) return FMU_ERROR;
+    model_release(c);
+    if (model_initialize(c, 1) != FMU_OK) return FMU_ERROR;
+    fmu_log(c, FMU_OK, "logAll", "%s", MODEL_DESCRIPTION);
+    c->mode = MODE_STEP;
+    c->dirty = 1;
+    return fmu_refresh(c);
+}
+
+fmu_status fmu_do_step(Instance *c, double t, double h)
+{
+    char at[32], step[32];
+    if (c->mode != MODE_STEP) {
+        fmu_error(c, "doStep at t=%s: the FMU is not initialized (call ExitInitializationMode "
+                  "first)", fmu_repr(t, at));
+        return FMU_ERROR;
+    }
+    snprintf(step, sizeof step, "step from t=%s", fmu_repr(t, at));
+    if (fmu_refused_settings(c, step)) return FMU_ERROR;
+    if (!(isfinite(h) && h > 0.0)) {
+        fmu_error(c, "step_size=%s at t=%s is invalid: it must be finite and > 0",
+                  fmu_repr(h, step), fmu_repr(t, at));
+        return FMU_ERROR;
+    }
+    fmu_status status = fmu_refresh(c);
+    if (status > FMU_WARNING) return status;
+    status = model_do_step(c, t, h);
+    if (status <= FMU_WARNING) c->time = t + h;
+    return status;
+}
+
+/* ---------------------------------------------------------------------------- FMU state */
+#define STATE_MAGIC "snake-cosim native FMU state 1"
+typedef struct {
+    char magic[32];
+    char guid[48];
+    unsigned long long variables, state_size;
+} state_header;
+
+size_t fmu_state_bytes(const Instance *c)
+{
+    return sizeof(state_header) + (3 + 2 * (size_t)N_VARIABLES + c->state_size) * sizeof(double)
+           + N_VARIABLES + sizeof c->refusal;
+}
+
+static unsigned char *put(unsigned char *out, const void *data, size_t size)
+{
+    memcpy(out, data, size);       /* byte copies: a host's buffer need not be aligned */
+    return out + size;
+}
+
+static const unsigned char *get(const unsigned char *in, void *data, size_t size)
+{
+    memcpy(data, in, size);
+    return in + size;
+}
+
+void fmu_state_save(const Instance *c, unsigned char *out)
+{
+    state_header h;
+    memset(&h, 0, sizeof h);
+    strncpy(h.magic, STATE_MAGIC, sizeof h.magic - 1);
+    strncpy(h.guid, MODEL_GUID, sizeof h.guid - 1);
+    h.variables = N_VARIABLES;
+    h.state_size = c->state_size;
+    const double scalars[3] = {c->time, (double)c->mode, (double)c->model_refused};
+    out = put(out, &h, sizeof h);
+    out = put(out, scalars, sizeof scalars);
+    out = put(out, c->values, sizeof c->values);
+    out = put(out, c->rejected, sizeof c->rejected);
+    out = put(out, c->state, c->state_size * sizeof(double));
+    out = put(out, c->refused, sizeof c->refused);
+    put(out, c->refusal, sizeof c->refusal);
+}
+
+fmu_status fmu_state_check(const Instance *c, const unsigned char *data, size_t size)
+{
+    state_header h;
+    if (data == NULL || size < sizeof h) {
+        fmu_error(c, "cannot restore the FMU state: %zu bytes is not an FMU state of the native "
+                  "%s (it needs %zu)", size, MODEL_IDENTIFIER, fmu_state_bytes(c));
+        return FMU_ERROR;
+    }
+    memcpy(&h, data, sizeof h);
+    if (strncmp(h.magic, STATE_MAGIC, sizeof h.magic) != 0) {
+        fmu_error(c, "cannot restore the FMU state: it was not saved by a native snake-cosim FMU "
+                  "(the pythonfmu flavour's states are JSON: restore it in the FMU that saved it)");
+        return FMU_ERROR;
+    }
+    if (strncmp(h.guid, MODEL_GUID, sizeof h.guid) != 0 || h.variables != N_VARIABLES
+        || h.state_size != c->state_size || size != fmu_state_bytes(c)) {
+        fmu_error(c, "cannot restore the FMU state: it was saved by another FMU (guid %.40s), not "
+                  "this %s (guid %s)", h.guid, MODEL_IDENTIFIER, MODEL_GUID);
+        return FMU_ERROR;
+    }
+    return FMU_OK;
+}
+
+fmu_status fmu_state_restore(Instance *c, const unsigned char *data, size_t size)
+{
+    state_header h;
+    if (fmu_state_check(c, data, size) != FMU_OK) return FMU_ERROR;
+    double scalars[3];
+    model_release(c);
+    data = get(data + sizeof h, scalars, sizeof scalars);
+    data = get(data, c->values, sizeof c->values);
+    data = get(data, c->rejected, sizeof c->rejected);
+    data = get(data, c->state, c->state_size * sizeof(double));
+    data = get(data, c->refused, sizeof c->refused);
+    get(data, c->refusal, sizeof c->refusal);
+    c->refusal[sizeof c->refusal - 1] = '\0';
+    c->time = scalars[0];
+    c->mode = (fmu_mode)(int)scalars[1];
+    c->model_refused = (int)scalars[2];
+    c->dirty = 1;
+    if (c->mode == MODE_STEP && !c->model_refused) {
+        c->quiet = 1;                 /* these values were accepted when the state was saved */
+        fmu_status status = model_initialize(c, 0);
+        c->quiet = 0;
+        if (status != FMU_OK) {
+            char why[sizeof c->refusal];
+            memcpy(why, c->refusal, sizeof why);
+            return fmu_refuse(c, "cannot restore the FMU state: %s", why);
+        }
+    }
+    return FMU_OK;
+}

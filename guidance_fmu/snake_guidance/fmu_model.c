@@ -1,0 +1,110 @@
+/* SnakeGuidance as a native FMU: the model side of fmu_framework/c/fmu_model.h.
+ *
+ * The law is los.c (the port of los.py); this file is the C side of SnakeGuidance.py: the path
+ * and the law from the parameters, their checks in los.py's words (Polyline, Circle), the
+ * outputs from the current inputs (direct feedthrough), and doStep committing the sample.
+ */
+#include <math.h>
+#include <stdlib.h>
+
+#include "fmu_model.h"
+#include "los.h"
+
+const char *const MODEL_DESCRIPTION = "line-of-sight guidance (native FMU)";
+
+typedef struct { los_path path; } Guidance;
+
+size_t model_state_size(void) { return LOS_STATE_SIZE; }
+
+void model_release(Instance *c)
+{
+    free(c->model);
+    c->model = NULL;
+}
+
+static los_path path_of(const double *v)
+{
+    los_path p;
+    p.type = (int)v[VR_PATH_TYPE];
+    p.count = (int)v[VR_WP_COUNT];
+    p.closed = v[VR_CLOSED] != 0.0;
+    p.x = v + VR_WP_X;
+    p.y = v + VR_WP_Y;
+    p.cx = v[VR_CIRCLE_X];
+    p.cy = v[VR_CIRCLE_Y];
+    p.radius = v[VR_CIRCLE_RADIUS];
+    p.direction = (int)v[VR_CIRCLE_DIRECTION];
+    p.lookahead = v[VR_LOOKAHEAD];
+    p.switch_rule = (int)v[VR_SWITCH_RULE];
+    p.acceptance_radius = v[VR_ACCEPTANCE_RADIUS];
+    p.law = (int)v[VR_GUIDANCE_LAW];
+    p.sigma = v[VR_ILOS_GAIN];
+    p.bound = v[VR_ILOS_BOUND];
+    return p;
+}
+
+/* los.py Polyline.__post_init__ and Circle.__post_init__ (the table's bounds did the rest) */
+static fmu_status check_path(Instance *c, const los_path *p)
+{
+    char a[32], b[32], d[32], e[32], f[32];
+    if (p->type == LOS_CIRCLE) {
+        if (p->direction != 1 && p->direction != -1)
+            return fmu_refuse(c, "circle_direction=%d is invalid: it must be 1 (counter-clockwise) "
+                              "or -1 (clockwise)", p->direction);
+        return FMU_OK;
+    }
+    const int ends = p->closed ? p->count : p->count - 1;
+    for (int k = 0; k < ends; ++k) {
+        const int j = (k + 1) % p->count;
+        const double ax = p->x[k], ay = p->y[k], bx = p->x[j], by = p->y[j];
+        const double length = hypot(bx - ax, by - ay);
+        if (length == 0.0)
+            return fmu_refuse(c, "wp_x[%d], wp_y[%d] = (%s, %s) equals waypoint %d: consecutive "
+                              "waypoints must differ", j + 1, j + 1, fmu_repr(bx, a), fmu_repr(by, b), k + 1);
+        if (!isfinite(length))
+            return fmu_refuse(c, "waypoints %d (%s, %s) and %d (%s, %s) are invalid: the segment "
+                              "between them is %s m long", k + 1, fmu_repr(ax, a), fmu_repr(ay, b),
+                              j + 1, fmu_repr(bx, d), fmu_repr(by, e), fmu_repr(length, f));
+    }
+    return FMU_OK;
+}
+
+fmu_status model_initialize(Instance *c, int reset_state)
+{
+    const los_path path = path_of(c->values);
+    if (check_path(c, &path) != FMU_OK) return FMU_ERROR;
+    Guidance *g = malloc(sizeof *g);
+    if (g == NULL) return fmu_refuse(c, "out of memory");
+    g->path = path;
+    c->model = g;
+    if (reset_state)                      /* LineOfSight.reset */
+        for (size_t k = 0; k < LOS_STATE_SIZE; ++k) c->state[k] = 0.0;
+    return FMU_OK;
+}
+
+static los_state *state_of(Instance *c) { return (los_state *)(void *)c->state; }
+
+fmu_status model_evaluate(Instance *c)
+{
+    const Guidance *g = c->model;
+    double *v = c->values;
+    los_output out;
+    los_evaluate(&g->path, state_of(c), v[VR_W_X], v[VR_W_Y], v[VR_XI], &out);
+    v[VR_XI_REF] = out.xi_ref;
+    v[VR_V_REF] = v[VR_SPEED];
+    v[VR_CROSS_TRACK_ERROR] = out.cross_track_error;
+    v[VR_ALONG_TRACK] = out.along_track;
+    v[VR_SEGMENT] = out.segment;
+    v[VR_DONE] = out.done ? 1.0 : 0.0;
+    return FMU_OK;
+}
+
+fmu_status model_do_step(Instance *c, double t, double h)
+{
+    (void)t;
+    const Guidance *g = c->model;
+    const double *v = c->values;
+    los_advance(&g->path, state_of(c), v[VR_W_X], v[VR_W_Y], v[VR_XI], h);
+    c->dirty = 1;
+    return FMU_OK;
+}

@@ -1,0 +1,293 @@
+/* SnakePlant as a native FMU: the model side of fmu_framework/c/fmu_model.h.
+ *
+ * The equations are kernel.c's (eq. 1-6 of the paper, RK4 with the torques held); this file
+ * is the C side of what SnakePlant.py does in Python around them, in the same order and with
+ * the same words: the ground settings and the peg lattice (ground.py: lattice, GroundContact),
+ * the checks of the derived constants (model.py: SnakeParameters._check_derived), the packed
+ * parameters (kernel.py: pack), the initial state (SnakeModel.initial_state), the sub-steps of
+ * a communication step and the blow-up check (SnakePlant.do_step).
+ */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmu_model.h"
+#include "kernel.h"
+#include "kernel_layout.h"
+
+#define N DIM_n
+#define STATE (2 * N + 4)
+#define MAX_LATTICE_PEGS 4096             /* ground.py */
+#define KERNEL_C 1                        /* fmu_runtime.KERNEL_CODES["c"] */
+
+const char *const MODEL_DESCRIPTION = "plant step: compiled C kernel (native FMU)";
+
+typedef struct {
+    double *params;                       /* kernel.c's packed parameters */
+    double *work;
+    double next[STATE];                   /* the state after a step, until it is accepted */
+    int at[16];                           /* output value references, kernel.py's OUTPUT_ORDER */
+} Plant;
+
+size_t model_state_size(void) { return STATE; }
+
+void model_release(Instance *c)
+{
+    Plant *p = c->model;
+    if (p == NULL) return;
+    free(p->params);
+    free(p->work);
+    free(p);
+    c->model = NULL;
+}
+
+/* numpy's pairwise sum of up to 128 values (numpy/_core/src/umath/loops_utils.h.src), so the
+ * mass is the numpy model's to the last bit */
+static double numpy_sum(const double *a, int n)
+{
+    if (n < 8) {
+        double s = 0.0;           /* numpy starts from -0.0; equal for any sum that is not -0 */
+        for (int i = 0; i < n; ++i) s += a[i];
+        return s;
+    }
+    double r[8];
+    for (int k = 0; k < 8; ++k) r[k] = a[k];
+    int i = 8;
+    for (; i < n - n % 8; i += 8)
+        for (int k = 0; k < 8; ++k) r[k] += a[i + k];
+    double s = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]));
+    for (; i < n; ++i) s += a[i];
+    return s;
+}
+
+/* ---------------------------------------------------------------------------- checks */
+/* SnakeParameters._check_derived: 1/m, J = m l^2/3, 1/J finite and positive; c m, c_n J finite */
+static fmu_status check_links(Instance *c)
+{
+    const double *v = c->values;
+    char a[32], b[32], d[32], e[32];
+    for (int i = 0; i < N; ++i) {
+        const double m = v[VR_M + i], l = v[VR_L + i], c_t = v[VR_C_T + i], c_n = v[VR_C_N + i];
+        const double J = m * l * l / 3.0, inv_J = J != 0.0 ? 1.0 / J : 0.0;
+        const double derived[3] = {1.0 / m, J, inv_J};
+        for (int k = 0; k < 3; ++k) {
+            if (!(isfinite(derived[k]) && derived[k] > 0.0))
+                return fmu_refuse(c, "m[%d]=%s, l[%d]=%s are invalid: the link's 1/m, inertia J = m "
+                                  "l^2/3 = %s or 1/J is not a finite positive number", i + 1,
+                                  fmu_repr(m, a), i + 1, fmu_repr(l, b), fmu_repr(J, d));
+        }
+        if (!(isfinite(c_t * m) && isfinite(c_n * m) && isfinite(c_n * J)))
+            return fmu_refuse(c, "c_t[%d]=%s, c_n[%d]=%s are invalid with m[%d]=%s, l[%d]=%s: the "
+                              "friction coefficients c m and c_n J overflow", i + 1, fmu_repr(c_t, a),
+                              i + 1, fmu_repr(c_n, b), i + 1, fmu_repr(m, d), i + 1, fmu_repr(l, e));
+    }
+    return FMU_OK;
+}
+
+/* ground.py _lattice_count: pegs along one axis for extent / spacing = ratio */
+static double lattice_count(double ratio)
+{
+    return isfinite(ratio) ? floor(ratio + 1e-9) + 1.0 : INFINITY;
+}
+
+/* ground.py lattice: the number of pegs of the lattice (0 for spacing 0), or -1 refused */
+static int lattice_pegs(Instance *c, int *nx, int *ny)
+{
+    const double *v = c->values;
+    const double s = v[VR_LATTICE_SPACING];
+    const double x0 = v[VR_LATTICE_X_MIN], x1 = v[VR_LATTICE_X_MAX];
+    const double y0 = v[VR_LATTICE_Y_MIN], y1 = v[VR_LATTICE_Y_MAX];
+    char a[32], b[32], d[32], e[32], f[32];
+    *nx = *ny = 0;
+    if (s == 0.0) return 0;
+    if (x1 < x0 || y1 < y0) {
+        fmu_refuse(c, "lattice extent x [%s, %s], y [%s, %s] is invalid: min must be <= max",
+                   fmu_repr(x0, a), fmu_repr(x1, b), fmu_repr(y0, d), fmu_repr(y1, e));
+        return -1;
+    }
+    const double fx = lattice_count((x1 - x0) / s), fy = lattice_count((y1 - y0) / s);
+    if (!(fx * fy <= MAX_LATTICE_PEGS)) {
+        char count[48];
+        if (isfinite(fx * fy)) snprintf(count, sizeof count, "%.0f", fx * fy);
+        else snprintf(count, sizeof count, "infinitely many");
+        fmu_refuse(c, "lattice_spacing=%s over x [%s, %s], y [%s, %s] gives %s pegs: at most %d",
+                   fmu_repr(s, f), fmu_repr(x0, a), fmu_repr(x1, b), fmu_repr(y0, d), fmu_repr(y1, e),
+                   count, MAX_LATTICE_PEGS);
+        return -1;
+    }
+    *nx = (int)fx;
+    *ny = (int)fy;
+    return *nx * *ny;
+}
+
+/* GroundContact._check: a patch's min <= its max, per axis */
+static fmu_status check_patches(Instance *c, int patches)
+{
+    const double *v = c->values;
+    static const char axes[2] = {'x', 'y'};
+    const int lo_vr[2] = {VR_PATCH_X_MIN, VR_PATCH_Y_MIN}, hi_vr[2] = {VR_PATCH_X_MAX, VR_PATCH_Y_MAX};
+    char a[32], b[32];
+    for (int k = 0; k < patches; ++k)
+        for (int j = 0; j < 2; ++j) {
+            const double lo = v[lo_vr[j] + k], hi = v[hi_vr[j] + k];
+            if (!(lo <= hi))
+                return fmu_refuse(c, "patch_%c_min[%d]=%s > patch_%c_max[%d]=%s: a patch's min must "
+                                  "be <= its max", axes[j], k + 1, fmu_repr(lo, a), axes[j], k + 1,
+                                  fmu_repr(hi, b));
+        }
+    return FMU_OK;
+}
+
+/* ---------------------------------------------------------------------------- packing */
+/* kernel.py pack: header, J, m, l, 1/m, 1/J, l^2/J, base coefficients, patches, pegs */
+static double *pack(const double *v, int patches, int singles, int nx, int ny)
+{
+    const int pegs = singles + nx * ny;
+    const int paper = v[VR_FRICTION_LAW] == 0.0 && patches == 0 && pegs == 0;
+    const size_t size = HEADER + 10 * (size_t)N + 8 * (size_t)patches + 3 * (size_t)pegs;
+    double *p = calloc(size, sizeof(double));
+    if (p == NULL) return NULL;
+    const int law = (int)v[VR_FRICTION_LAW];
+    const int viscous = law == 0 || law == 2, coulomb = law == 1 || law == 2;
+    p[P_N] = N;
+    p[P_K] = paper ? 0 : patches;
+    p[P_P] = paper ? 0 : pegs;
+    p[P_FLAGS] = paper ? 1 : (viscous ? 1 : 0) | (coulomb ? 2 : 0) | 4;
+    p[P_MASS] = numpy_sum(v + VR_M, N);
+    p[P_V_EPS] = paper ? 1.0 : v[VR_V_EPS];
+    p[P_G] = paper ? 0.0 : v[VR_G];
+    p[P_TRANSITION] = paper ? 0.0 : v[VR_PATCH_TRANSITION];
+    p[P_CONTACT_K] = paper ? 0.0 : v[VR_CONTACT_K];
+    p[P_CONTACT_D] = paper ? 0.0 : v[VR_CONTACT_D];
+    p[P_CONTACT_MU] = paper ? 0.0 : v[VR_CONTACT_MU];
+    double *J = p + HEADER, *m = J + N, *l = m + N, *im = l + N, *iJ = im + N, *l2J = iJ + N;
+    double *base = l2J + N, *patch = base + 4 * N, *peg = patch + 8 * patches;
+    for (int i = 0; i < N; ++i) {
+        const double mi = v[VR_M + i], li = v[VR_L + i];
+        J[i] = mi * (li * li) / 3.0;           /* numpy: m * l ** 2 / 3.0 */
+        m[i] = mi;
+        l[i] = li;
+        im[i] = 1.0 / mi;
+        iJ[i] = 1.0 / J[i];
+        l2J[i] = (li * li) / J[i];
+        base[i] = v[VR_C_T + i];
+        base[N + i] = v[VR_C_N + i];
+        base[2 * N + i] = paper ? 0.0 : v[VR_MU_T + i];
+        base[3 * N + i] = paper ? 0.0 : v[VR_MU_N + i];
+    }
+    if (paper) return p;
+    for (int k = 0; k < patches; ++k) {
+        const int row[8] = {VR_PATCH_X_MIN, VR_PATCH_X_MAX, VR_PATCH_Y_MIN, VR_PATCH_Y_MAX,
+                            VR_PATCH_C_T, VR_PATCH_C_N, VR_PATCH_MU_T, VR_PATCH_MU_N};
+        for (int j = 0; j < 8; ++j) patch[8 * k + j] = v[row[j] + k];
+    }
+    const double reach = v[VR_BODY_RADIUS];
+    for (int k = 0; k < singles; ++k) {
+        peg[3 * k] = v[VR_PEG_X + k];
+        peg[3 * k + 1] = v[VR_PEG_Y + k];
+        peg[3 * k + 2] = v[VR_PEG_R + k] + reach;
+    }
+    const double s = v[VR_LATTICE_SPACING];
+    for (int i = 0, k = singles; i < nx; ++i)
+        for (int j = 0; j < ny; ++j, ++k) {
+            peg[3 * k] = v[VR_LATTICE_X_MIN] + i * s;
+            peg[3 * k + 1] = v[VR_LATTICE_Y_MIN] + j * s;
+            peg[3 * k + 2] = v[VR_LATTICE_R] + reach;
+        }
+    return p;
+}
+
+/* ---------------------------------------------------------------------------- the model */
+fmu_status model_initialize(Instance *c, int reset_state)
+{
+    const double *v = c->values;
+    const int patches = (int)v[VR_PATCH_COUNT], singles = (int)v[VR_PEG_COUNT];
+    int nx, ny;
+    if (lattice_pegs(c, &nx, &ny) < 0 || check_links(c) != FMU_OK) return FMU_ERROR;
+    if (check_patches(c, patches) != FMU_OK) return FMU_ERROR;
+    Plant *p = calloc(1, sizeof *p);
+    if (p == NULL) return fmu_refuse(c, "out of memory");
+    c->model = p;
+    p->params = pack(v, patches, singles, nx, ny);
+    p->work = calloc((size_t)snake_work_size(N), sizeof(double));
+    if (p->params == NULL || p->work == NULL) return fmu_refuse(c, "out of memory");
+    const int at[16] = {VR_THETA, VR_THETA_DOT, VR_PHI, VR_PHI_DOT, VR_XI, VR_W_X, VR_W_Y,
+                        VR_W_X_DOT, VR_W_Y_DOT, VR_V, VR_X, VR_Y, VR_POWER, VR_CONTACT_FORCE_X,
+                        VR_CONTACT_FORCE_Y, VR_CONTACT_COUNT};
+    memcpy(p->at, at, sizeof at);
+    c->values[VR_KERNEL] = KERNEL_C;
+    if (reset_state) {                    /* SnakeModel.initial_state from the start values */
+        double *q = c->state;
+        for (int i = 0; i < N; ++i) {
+            q[i] = v[VR_THETA_START + i];
+            q[N + i] = v[VR_THETA_DOT_START + i];
+        }
+        q[2 * N] = v[VR_W_X_START];
+        q[2 * N + 1] = v[VR_W_Y_START];
+        q[2 * N + 2] = v[VR_W_X_DOT_START];
+        q[2 * N + 3] = v[VR_W_Y_DOT_START];
+    }
+    return FMU_OK;
+}
+
+static void list(const double *x, int n, char *out, size_t size)
+{
+    size_t used = (size_t)snprintf(out, size, "[");
+    char one[32];
+    for (int i = 0; i < n && used < size; ++i)
+        used += (size_t)snprintf(out + used, size - used, "%s%s", i ? ", " : "", fmu_repr(x[i], one));
+    if (used < size) snprintf(out + used, size - used, "]");
+}
+
+fmu_status model_evaluate(Instance *c)
+{
+    Plant *p = c->model;
+    snake_outputs(p->params, c->state, c->values + VR_U, p->at, c->values);
+    const double power = c->values[VR_POWER];
+    if (!isfinite(power)) {               /* torques so large that u . phi_dot overflows */
+        char x[32], u[40 * N], phi_dot[40 * N];
+        list(c->values + VR_U, N - 1, u, sizeof u);
+        list(c->values + VR_PHI_DOT, N - 1, phi_dot, sizeof phi_dot);
+        fmu_error(c, "numerical blow-up: power=%s from u=%s and phi_dot=%s", fmu_repr(power, x), u,
+                  phi_dot);
+        return FMU_ERROR;
+    }
+    return FMU_OK;
+}
+
+static void state_name(int k, char *out, size_t size)
+{
+    static const char *const tail[4] = {"w_x", "w_y", "w_x_dot", "w_y_dot"};
+    if (k < N) snprintf(out, size, "theta[%d]", k + 1);
+    else if (k < 2 * N) snprintf(out, size, "theta_dot[%d]", k - N + 1);
+    else snprintf(out, size, "%s", tail[k - 2 * N]);
+}
+
+fmu_status model_do_step(Instance *c, double t, double h)
+{
+    Plant *p = c->model;
+    const double *u = c->values + VR_U;
+    const double ratio = ceil(h / c->values[VR_MAX_STEP] - 1e-9);
+    if (!(ratio <= 1e9)) {                /* SnakePlant.do_step would loop ~forever */
+        char a[32], b[32];
+        fmu_error(c, "step_size=%s with max_step=%s needs more than 1e9 sub-steps", fmu_repr(h, a),
+                  fmu_repr(c->values[VR_MAX_STEP], b));
+        return FMU_ERROR;
+    }
+    const int substeps = ratio > 1.0 ? (int)ratio : 1;
+    if (!snake_advance(p->params, c->state, u, h, substeps, p->next, p->work, p->at, c->values)) {
+        int bad = 0;
+        while (bad < STATE - 1 && isfinite(p->next[bad])) ++bad;
+        char name[32], x[32], a[32], b[32], torques[40 * N];
+        state_name(bad, name, sizeof name);
+        list(u, N - 1, torques, sizeof torques);
+        fmu_error(c, "numerical blow-up: state %s=%s after the step from t=%s (h=%s) with u=%s; the "
+                  "state is kept at t=%s", name, fmu_repr(p->next[bad], x), fmu_repr(t, a),
+                  fmu_repr(h, b), torques, a);
+        return FMU_ERROR;
+    }
+    memcpy(c->state, p->next, sizeof p->next);
+    c->dirty = 0;                         /* snake_advance wrote the outputs at the new state */
+    return FMU_OK;
+}

@@ -1,0 +1,14 @@
+/* The plant kernel's entry points (kernel.c): what kernel.py calls through ctypes and the
+ * native FMU (fmu_model.c) calls directly. The packed-parameter layout is kernel.c's. */
+#ifndef SNAKE_PLANT_KERNEL_H
+#define SNAKE_PLANT_KERNEL_H
+
+int snake_work_size(int n);
+int snake_rhs(const double *params, const double *q, const double *u, double *out, double *work);
+int snake_step(const double *params, const double *q, const double *u, double h, int substeps,
+               double *q_next, double *work);
+void snake_outputs(const double *params, const double *q, const double *u, const int *at, double *y);
+int snake_advance(const double *params, const double *q, const double *u, double h, int substeps,
+                  double *q_next, double *work, const int *at, double *y);
+
+#endif
