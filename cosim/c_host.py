@@ -11,7 +11,6 @@ benchmark's "C master" route.
 from __future__ import annotations
 
 import functools
-import hashlib
 import os
 import shutil
 import subprocess
@@ -22,6 +21,7 @@ from pathlib import Path
 
 from fmpy import read_model_description
 
+from .compiled import cached_build
 from .master import exchange_order
 from .system import SystemInfo, as_system
 
@@ -53,16 +53,8 @@ def compile_host(dest: str | os.PathLike, cflags: tuple[str, ...] = ()) -> Path:
 
 @functools.lru_cache(maxsize=1)
 def default_host() -> Path:
-    """The host, compiled once per source into the user's cache folder ($XDG_CACHE_HOME or
-    ~/.cache, snake-cosim/): runs in temporary folders of their own keep finding it."""
-    digest = hashlib.sha256(SOURCE.read_bytes()).hexdigest()[:16]
-    folder = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "snake-cosim"
-    host = folder / f"fmi2_host-{digest}"
-    if not host.exists():
-        folder.mkdir(parents=True, exist_ok=True)
-        partial = compile_host(folder / f".{host.name}.{os.getpid()}")
-        os.replace(partial, host)             # whole or not at all, for concurrent workers
-    return host
+    """The host, compiled once per source (:func:`cached_build`)."""
+    return cached_build(SOURCE, "fmi2_host", compile_host)
 
 
 def _binary(fmu_folder: Path, md) -> Path:

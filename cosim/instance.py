@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 from fmpy import extract, read_model_description
 from fmpy import platform as fmpy_platform
+from fmpy import platform_tuple as fmpy_platform_tuple
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
@@ -83,6 +84,8 @@ class SimulationError(RuntimeError):
 
 
 
+#: an FMI 3.0 type by its FMI 2.0 name (the native FMUs declare Real as Float64, Integer as Int32)
+FMI2_TYPE_NAMES = {"Float64": "Real", "Int32": "Integer"}
 SHARED_SUFFIX = {"win32": ".dll", "darwin": ".dylib"}.get(__import__("sys").platform, ".so")
 
 
@@ -123,12 +126,18 @@ class FmuInstance:
     def __init__(self, name, fmu_path, workdir):
         self.name = name
         self.md = read_model_description(str(fmu_path))
+        for v in self.md.modelVariables:     # the master speaks FMI 2.0's type names
+            v.type = FMI2_TYPE_NAMES.get(v.type, v.type)
         self.variables = {v.name: v for v in self.md.modelVariables}
         self.unzipdir = extract(str(fmu_path), unzipdir=os.path.join(workdir, name))
-        check_binary(os.path.join(self.unzipdir, "binaries", fmpy_platform,
+        fmi3 = self.md.fmiVersion.startswith("3")
+        check_binary(os.path.join(self.unzipdir, "binaries", fmpy_platform_tuple if fmi3 else fmpy_platform,
                                   self.md.coSimulation.modelIdentifier + SHARED_SUFFIX))
         self.messages: list[tuple[int, str]] = []
         self._errors: list[str] = []
+        if fmi3:
+            self._instantiate_fmi3(name)
+            return
         # fmpy's native logger proxy keeps ONE Python logger per process, so every instance
         # shares _dispatch_log and is told apart by its componentEnvironment value.
         self._key = next(_instance_keys)
@@ -140,7 +149,7 @@ class FmuInstance:
         self.callbacks.componentEnvironment = self._key
         if _add_logger_proxy is not None:
             _add_logger_proxy(ctypes.byref(self.callbacks))
-        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzipdir,
+        self.fmu: Any = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzipdir,
                              modelIdentifier=self.md.coSimulation.modelIdentifier,
                              instanceName=name)
         try:
@@ -156,6 +165,19 @@ class FmuInstance:
         self.get_real_raw = functions["fmi2GetReal"]
         self.set_real_raw = functions["fmi2SetReal"]
         self.do_step_raw = functions["fmi2DoStep"]
+
+    def _instantiate_fmi3(self, name: str) -> None:
+        """An FMI 3.0 FMU behind FMU2Slave's calls (cosim.fmi3_slave); its log comes through a
+        callback of its own."""
+        from .fmi3_slave import Fmi3Slave
+        try:
+            self.fmu = Fmi3Slave(self.md, self.unzipdir, name, self.receive_log)
+        except Exception as exc:
+            said = "; ".join(_one_line(text) for status, text in self.messages if status >= 3)
+            raise RuntimeError(f"fmi3InstantiateCoSimulation failed: {said or exc}") from None
+        self._key = 0                       # not in _live_instances: its log comes directly
+        self.alive = True
+        self.get_real_raw, self.set_real_raw, self.do_step_raw = self.fmu.raw_functions()
 
     def check_status(self, status: int, what: str, time: float | None = None) -> None:
         """Raise SimulationError for a status above fmi2Warning, or for error messages the FMU

@@ -48,6 +48,8 @@ from fmu_framework.runtime import block_indices
 from .graph import exchange_stages, port_graph
 from .instance import FmuInstance, SimulationError, claim_logger_proxy
 from .results import SimulationResult, described, structured
+from .stepper import CHUNK as STEP_CHUNK
+from .stepper import native_loop
 from .system import SystemInfo, archive_key, as_system
 
 __all__ = ["ALGORITHMS", "LoadedSystem", "SimulationError", "release_loaded", "simulate"]
@@ -318,6 +320,13 @@ def step_loop(plan: Plan, fmus: list, times: np.ndarray, data: np.ndarray, spent
     k = 0
     try:
         exchange(initial or plan, data[0], times[0])
+        native = native_loop(plan, fmus, times, data, _check_finite)
+        if native is not None:             # the same loop in C (cosim.stepper)
+            try:
+                return _native_steps(native, times, spent, stop, deadline)
+            except _Failed as failed:
+                k = failed.step
+                raise failed.error from None
         for k in range(len(times) - 1):
             t, dt = times[k], times[k + 1] - times[k]
             for inst in fmus:
@@ -340,6 +349,43 @@ def step_loop(plan: Plan, fmus: list, times: np.ndarray, data: np.ndarray, spent
         exc.partial = structured(data[:k + 1], plan.columns)
         raise
     return k + 1
+
+
+class _Failed(Exception):
+    """A SimulationError at step ``step`` of the C loop (for the rows it keeps)."""
+
+    def __init__(self, error: SimulationError, step: int):
+        super().__init__(str(error))
+        self.error, self.step = error, step
+
+
+def _native_steps(native, times: np.ndarray, spent: dict, stop: list | None, deadline: float) -> int:
+    """step_loop's steps by the C loop, CHUNK at a time, the signals and the deadline checked
+    between chunks; a failure is raised as the Python loop raises it."""
+    n = len(times) - 1
+    try:
+        for k0 in range(0, n, STEP_CHUNK):
+            k1 = min(k0 + STEP_CHUNK, n)
+            failed = native.steps(k0, k1)
+            if failed is not None:
+                try:
+                    native.raise_failure(failed)
+                except SimulationError as exc:
+                    raise _Failed(exc, failed) from None
+            try:
+                native.check_logged(times[k1])
+            except SimulationError as exc:
+                raise _Failed(exc, k1) from None
+            if stop and stop[0]:
+                raise _Failed(SimulationError(f"interrupted ({stop[0]}) at t={times[k1]:.6g}", None,
+                                              times[k1], interrupted=stop[0]), k1)
+            if time.perf_counter() > deadline:
+                raise _Failed(SimulationError(f"wall-time limit reached at t={times[k1]:.6g}", None,
+                                              times[k1], timed_out=True), k1)
+    finally:
+        for key, seconds in native.spent().items():
+            spent[key] += seconds
+    return n
 
 
 def _check_result_size(rows, columns, step):

@@ -130,6 +130,40 @@ def write_csv(result: np.ndarray, path: str | os.PathLike, meta: dict | None = N
     return path
 
 
+def write_npz(result: np.ndarray, path: str | os.PathLike, meta: dict | None = None) -> Path:
+    """Write a result as NumPy's ``.npz`` (one structured array ``result``, the doubles as they
+    are: no text formatting or parsing, about 10x faster than CSV both ways) and
+    ``<stem>.meta.json``, each atomically. :func:`read_result` reads it back."""
+    path = Path(path)
+    write_text(path, lambda f: np.savez(f, result=np.asarray(result)), binary=True)
+    if meta is not None:
+        write_text(path.with_suffix(".meta.json"), lambda f: json.dump(meta, f, indent=1))
+    return path
+
+
+#: the result formats by file suffix: CSV (the default everywhere) and npz
+RESULT_WRITERS = {".csv": write_csv, ".npz": write_npz}
+
+
+def write_result(result: np.ndarray, path: str | os.PathLike, meta: dict | None = None) -> Path:
+    """Write a result in the format its suffix names (:data:`RESULT_WRITERS`)."""
+    suffix = Path(path).suffix
+    if suffix not in RESULT_WRITERS:
+        raise ValueError(f"{str(path)!r}: a result is written as {' or '.join(RESULT_WRITERS)}")
+    return RESULT_WRITERS[suffix](result, path, meta)
+
+
+def read_result(path: str | os.PathLike) -> SimulationResult:
+    """A result written by :func:`write_csv` or :func:`write_npz`, with its ``.meta.json``."""
+    path = Path(path)
+    if path.suffix != ".npz":
+        return read_csv(path)
+    with np.load(path) as z:
+        data = z["result"]
+    meta_path = path.with_suffix(".meta.json")
+    return described(data, json.loads(meta_path.read_text()) if meta_path.exists() else None)
+
+
 def read_csv(path: str | os.PathLike) -> SimulationResult:
     """Read a CSV written by :func:`write_csv` back, with its ``.meta.json`` where there is one."""
     path = Path(path)

@@ -154,6 +154,8 @@ def _read_variables(path, components) -> dict:
     import tempfile
 
     from fmpy import read_model_description
+
+    from .instance import FMI2_TYPE_NAMES
     out = {}
     with zipfile.ZipFile(path) as z, tempfile.TemporaryDirectory() as tmp:
         for comp, info in components.items():
@@ -161,7 +163,7 @@ def _read_variables(path, components) -> dict:
             with open(fmu, "wb") as f:
                 f.write(z.read(info.source))
             md = read_model_description(fmu)
-            out[comp] = {v.name: VariableInfo(v.name, v.causality, v.type, v.unit, v.start,
+            out[comp] = {v.name: VariableInfo(v.name, v.causality, FMI2_TYPE_NAMES.get(v.type, v.type), v.unit, v.start,
                                               _float(v.min), _float(v.max))
                          for v in md.modelVariables}
     return out
@@ -334,8 +336,9 @@ def _which_file_is_invalid(path, exc) -> str:
             validate_tree(etree.fromstring(z.read("SystemStructure.ssd")),
                           "SystemStructureDescription.xsd")
         except Exception as ssd_exc:
-            lines = str(ssd_exc).splitlines()
-            return "SystemStructure.ssd is not valid SSP 1.0: " + " ".join(l.strip() for l in lines[1:])
+            lines = [line.strip() for line in str(ssd_exc).splitlines()[1:]]
+            more = f" (and {len(lines) - 1} more)" if len(lines) > 1 else ""
+            return "SystemStructure.ssd is not valid SSP 1.0: " + (lines[0] if lines else str(ssd_exc)) + more
         for name in z.namelist():
             if name.endswith(".ssv"):
                 try:

@@ -1,60 +1,40 @@
 """Build a native FMU (C, no Python inside) from an FmuSpec: the same variable table and C
-kernels as the pythonfmu flavour (fmu_framework.build), behind the project's FMI layer
-(``fmu_framework/c``: fmu_instance.c, fmi2.c).
+kernels as the pythonfmu flavour (fmu_framework.build), behind the project's FMI layers
+(``fmu_framework/c``: fmu_instance.c under fmi2.c or fmi3.c).
 
-From the table the build generates, for the FMU's sizes:
+The build generates the variable tables and the model description (native_description), a
+GUID / instantiation token from the description and the sources (the two flavours differ, and
+a rebuild of the same sources gives the same token), and writes the FMU with:
 
-* ``fmu_variables.h`` / ``fmu_variables.c``: value references (``VR_<ROW>``, the first element
-  of each row), index ranges (``DIM_<range>``), and the table of names, types, starts and
-  bounds the FMI layer checks every value against;
-* ``modelDescription.xml``: the same variables, units, bounds and dependencies as the pythonfmu
-  flavour's, with the FMU's own GUID (a hash of the description and the sources: the two
-  flavours differ, and a rebuild of the same sources gives the same GUID).
-
-The FMU carries its binaries (``binaries/linux64`` with the system C compiler; ``win64`` and
-``darwin64`` cross-compiled with ``ziglang`` where it is installed) and every source and header
-under ``sources/``, listed in ``<SourceFiles>``, so that ``fmpy compile`` or any importer can
-rebuild it for another platform.
+* its binaries: FMI 2.0 ``linux64`` with the system C compiler, ``win64`` and ``darwin64``
+  cross-compiled with ``ziglang`` where it is installed; FMI 3.0 ``x86_64-linux``,
+  ``aarch64-linux``, ``x86_64-windows``, ``x86_64-darwin`` and ``aarch64-darwin``;
+* every source and header under ``sources/`` (FMI 2.0: listed in ``<SourceFiles>``; FMI 3.0:
+  ``sources/buildDescription.xml``), so that ``fmpy compile`` or any importer can rebuild it
+  for another platform. The FMI headers come from the installed fmpy.
 """
 from __future__ import annotations
 
-import ast
 import hashlib
-import math
 import os
-import re
 import shutil
 import subprocess
 import sys
 import tempfile
 import uuid
 import warnings
-import xml.etree.ElementTree as ET
 import zipfile
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import __version__
 from .atomic import PathLike, atomic_output
-from .build import FmuSpec, insert_unit_definitions, write_model_structure
-from .runtime import DEFAULT_VARIABILITY, NativeBuildError, expand, model_description_extras
-from .units import number
+from .build import FmuSpec
+from .native_description import build_description, model_description, variables_header, variables_source
+from .runtime import NativeBuildError
 
 FRAMEWORK = Path(__file__).with_name("c")
-FRAMEWORK_SOURCES = ("fmu_instance.c", "fmi2.c")
 FRAMEWORK_HEADERS = ("fmu_model.h", "fmu_table.h", "wrap_angle.h")
-FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
-GENERATED = ("fmu_variables.h", "fmu_variables.c")
-TYPES = {"Real": "T_REAL", "Integer": "T_INTEGER", "Boolean": "T_BOOLEAN"}
-CAUSALITIES = {"parameter": "C_PARAMETER", "calculatedParameter": "C_CALCULATED",
-               "input": "C_INPUT", "output": "C_OUTPUT"}
-VARIABILITIES = {"fixed": "V_FIXED", "tunable": "V_TUNABLE", "discrete": "V_DISCRETE",
-                 "continuous": "V_CONTINUOUS"}
-LOG_CATEGORIES = (("logStatusWarning", "Log messages with fmi2Warning status."),
-                  ("logStatusDiscard", "Log messages with fmi2Discard status."),
-                  ("logStatusError", "Log messages with fmi2Error status."),
-                  ("logStatusFatal", "Log messages with fmi2Fatal status."),
-                  ("logAll", "Log all messages."))
 
 
 @dataclass(frozen=True)
@@ -66,158 +46,60 @@ class Platform:
     target: str | None
 
 
-PLATFORMS = {"linux64": Platform("linux64", ".so", None),
-             "win64": Platform("win64", ".dll", "x86_64-windows-gnu"),
-             "darwin64": Platform("darwin64", ".dylib", "x86_64-macos")}
-CROSS_PLATFORMS = ("win64", "darwin64")
+@dataclass(frozen=True)
+class FmiVersion:
+    """What differs between FMI 2.0 and 3.0 in a native FMU: its FMI layer, the standard's
+    headers, its platforms (the first is this machine's, built with the system C compiler)."""
+    number: int
+    layer: str
+    headers: tuple[str, ...]
+    platforms: dict[str, Platform]
 
 
-def fmi_headers() -> Path:
+FMI2 = FmiVersion(2, "fmi2.c", ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"), {
+    "linux64": Platform("linux64", ".so", None),
+    "win64": Platform("win64", ".dll", "x86_64-windows-gnu"),
+    "darwin64": Platform("darwin64", ".dylib", "x86_64-macos")})
+FMI3 = FmiVersion(3, "fmi3.c", ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h"), {
+    "x86_64-linux": Platform("x86_64-linux", ".so", None),
+    "aarch64-linux": Platform("aarch64-linux", ".so", "aarch64-linux-gnu"),
+    "x86_64-windows": Platform("x86_64-windows", ".dll", "x86_64-windows-gnu"),
+    "x86_64-darwin": Platform("x86_64-darwin", ".dylib", "x86_64-macos"),
+    "aarch64-darwin": Platform("aarch64-darwin", ".dylib", "aarch64-macos")})
+VERSIONS = {2: FMI2, 3: FMI3}
+#: FMI 2.0's platforms, by folder (the tests check the cross-compiled ones)
+PLATFORMS = FMI2.platforms
+
+
+def fmi_headers(version: FmiVersion = FMI2) -> Path:
     """The FMI headers of the installed fmpy (``fmpy/c-code``): the standard's, not copies."""
     import fmpy
     folder = Path(fmpy.__file__).with_name("c-code")
-    missing = [h for h in FMI2_HEADERS if not (folder / h).exists()]
+    missing = [h for h in version.headers if not (folder / h).exists()]
     if missing:
         raise NativeBuildError(f"the installed fmpy has no {', '.join(missing)} in {folder}")
     return folder
 
 
-def c_name(name: str) -> str:
-    """A table or range name as a C identifier part: ``n-1`` -> ``n_1``, ``Kp_phi`` -> ``KP_PHI``
-    (with ``upper``)."""
-    return re.sub(r"\W", "_", name)
-
-
-def _c_double(x) -> str:
-    if x is None:
-        return "0.0"
-    x = float(x)
-    if math.isinf(x):
-        return "INFINITY" if x > 0 else "-INFINITY"
-    return repr(x)
-
-
-def _c_string(text: str) -> str:
-    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
-
-
-def variables_header(spec: FmuSpec, sizes: dict, guid: str) -> str:
-    """fmu_variables.h: identifier, GUID, sizes, the value reference and count of every row."""
-    lines = ["/* generated by fmu_framework.native_build from the variable table: do not edit */",
-             "#ifndef SNAKE_FMU_VARIABLES_H", "#define SNAKE_FMU_VARIABLES_H", "",
-             '#include "fmu_table.h"', "",
-             f"#define MODEL_IDENTIFIER {_c_string(spec.identifier)}",
-             f"#define MODEL_GUID {_c_string(guid)}"]
-    lines += [f"#define DIM_{c_name(key)} {int(value)}" for key, value in sizes.items()]
-    vr, rows = 0, []
-    for row in spec.table:
-        rows.append(f"    VR_{c_name(row.name).upper()} = {vr}, COUNT_{c_name(row.name).upper()} = "
-                    f"{row.count(sizes)},")
-        vr += row.count(sizes)
-    lines += ["", "enum {", *rows, f"    N_VARIABLES = {vr}", "};", "",
-              "extern const fmu_variable VARIABLES[N_VARIABLES];", "", "#endif", ""]
-    return "\n".join(lines)
-
-
-def variables_source(spec: FmuSpec, sizes: dict) -> str:
-    """fmu_variables.c: the table the FMI layer checks values against, one entry per variable."""
-    entries = []
-    for name, row, i in expand(spec.table, sizes):
-        upper = row.upper(sizes)
-        flags = [f for f, on in (("F_MIN", row.min is not None), ("F_MIN_EXCLUSIVE", row.min_exclusive),
-                                 ("F_MAX", upper is not None)) if on]
-        start = row.start_of(i)
-        start = 0.0 if start is None else float(start)
-        variability = row.variability or DEFAULT_VARIABILITY[row.causality]
-        entries.append(
-            f"    {{{_c_string(name)}, {TYPES[row.type]}, {CAUSALITIES[row.causality]}, "
-            f"{VARIABILITIES[variability]}, {' | '.join(flags) or '0'}, {_c_double(start)}, "
-            f"{_c_double(row.min)}, {_c_double(upper)}, {_c_string(repr(row.min))}, "
-            f"{_c_string(repr(upper))}}},")
-    return "\n".join(["/* generated by fmu_framework.native_build from the variable table: do not edit */",
-                      "#include <math.h>", "", '#include "fmu_variables.h"', "",
-                      "const fmu_variable VARIABLES[N_VARIABLES] = {", *entries, "};", ""])
-
-
-def slave_description(script: Path) -> str:
-    """The ``description`` the pythonfmu slave class of ``script`` declares (read, not imported:
-    the one text of both flavours)."""
-    tree = ast.parse(script.read_text())
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Assign) and any(getattr(t, "id", None) == "description" for t in node.targets):
-            return ast.literal_eval(node.value)
-    return ""
-
-
-def model_description(spec: FmuSpec, sizes: dict, guid: str, default_experiment: dict,
-                      sources: tuple[str, ...]) -> bytes:
-    """The FMI 2.0 modelDescription.xml of the native FMU, from the variable table."""
-    root = ET.Element("fmiModelDescription", {
-        "fmiVersion": "2.0", "modelName": spec.identifier, "guid": guid,
-        "description": slave_description(spec.script), "author": "snake-cosim developers",
-        "version": __version__, "generationTool": f"snake-cosim {__version__} (native C, FMI 2.0)",
-        "variableNamingConvention": "structured"})
-    cs = ET.SubElement(root, "CoSimulation", {
-        "modelIdentifier": spec.identifier, "needsExecutionTool": "false",
-        "canHandleVariableCommunicationStepSize": "true", "canInterpolateInputs": "false",
-        "canBeInstantiatedOnlyOncePerProcess": "false", "canNotUseMemoryManagementFunctions": "true",
-        "canGetAndSetFMUstate": "true", "canSerializeFMUstate": "true"})
-    files = ET.SubElement(cs, "SourceFiles")
-    for name in sources:
-        ET.SubElement(files, "File", name=name)
-    categories = ET.SubElement(root, "LogCategories")
-    for name, text in LOG_CATEGORIES:
-        ET.SubElement(categories, "Category", name=name, description=text)
-    ET.SubElement(root, "DefaultExperiment", {
-        "startTime": number(default_experiment["start_time"]),
-        "stopTime": number(default_experiment["stop_time"]),
-        "stepSize": number(default_experiment["step_size"])})
-    variables = ET.SubElement(root, "ModelVariables")
-    extras = model_description_extras(spec.table, sizes)
-    units = set()
-    for vr, (name, row, i) in enumerate(expand(spec.table, sizes)):
-        sv = ET.SubElement(variables, "ScalarVariable", {
-            "name": name, "valueReference": str(vr), "description": row.text(i + 1),
-            "causality": row.causality,
-            "variability": row.variability or DEFAULT_VARIABILITY[row.causality]})
-        attrs = {}
-        if row.causality in ("parameter", "input"):
-            start = row.start_of(i)
-            attrs["start"] = ("true" if start else "false") if row.type == "Boolean" else \
-                str(int(start)) if row.type == "Integer" else number(start)
-        extra = extras[name]
-        if row.type == "Real" and extra["unit"]:
-            attrs["unit"] = extra["unit"]
-            units.add(extra["unit"])
-        for key in ("min", "max"):
-            if row.type != "Boolean" and extra[key] is not None:
-                attrs[key] = str(int(extra[key])) if row.type == "Integer" else number(extra[key])
-        ET.SubElement(sv, row.type, attrs)
-    ET.SubElement(root, "ModelStructure")
-    insert_unit_definitions(root, units)
-    write_model_structure(root, variables, extras)
-    ET.indent(root)
-    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
-
-
-def native_guid(spec: FmuSpec, sizes: dict, default_experiment: dict, sources: dict[str, bytes]) -> str:
-    """A GUID from the description without GUID and the sources: the same build, the same GUID."""
-    digest = hashlib.sha256(model_description(spec, sizes, "", default_experiment, tuple(sorted(sources))))
+def native_guid(spec: FmuSpec, sizes: dict, default_experiment: dict, sources: dict[str, bytes],
+                version: FmiVersion = FMI2) -> str:
+    """A GUID (instantiation token) from the description without it and the sources: the same
+    build, the same token."""
+    digest = hashlib.sha256(model_description(spec, sizes, "", default_experiment, tuple(sorted(sources)),
+                                              version.number))
     for name in sorted(sources):
         digest.update(name.encode() + b"\0" + sources[name])
     return "{" + str(uuid.UUID(bytes=digest.digest()[:16], version=5)) + "}"
 
 
-def fmu_sources(spec: FmuSpec, sizes: dict) -> tuple[dict[str, bytes], tuple[str, ...]]:
-    """({file name: content} of every file under sources/ except the generated tables, the C
-    files to compile, in order)."""
-    files: dict[str, bytes] = {}
+def fmu_sources(spec: FmuSpec, sizes: dict, version: FmiVersion = FMI2) -> tuple[dict[str, bytes], tuple[str, ...]]:
+    """({file name: content} of every file under sources/ but the generated tables, the C files
+    to compile, in order)."""
     model_sources = spec.c_sources or ()
-    for name in FRAMEWORK_SOURCES + FRAMEWORK_HEADERS:
-        files[name] = (FRAMEWORK / name).read_bytes()
-    headers = fmi_headers()
-    for name in FMI2_HEADERS:
-        files[name] = (headers / name).read_bytes()
+    framework = ("fmu_instance.c", version.layer)
+    files = {name: (FRAMEWORK / name).read_bytes() for name in framework + FRAMEWORK_HEADERS}
+    headers = fmi_headers(version)
+    files.update({name: (headers / name).read_bytes() for name in version.headers})
     for path in model_sources:
         files[path.name] = path.read_bytes()
         header = path.with_suffix(".h")
@@ -225,16 +107,15 @@ def fmu_sources(spec: FmuSpec, sizes: dict) -> tuple[dict[str, bytes], tuple[str
             files[header.name] = header.read_bytes()
     for name, text in (spec.c_headers(sizes) if spec.c_headers else {}).items():
         files[name] = text.encode()
-    compiled = FRAMEWORK_SOURCES + ("fmu_variables.c",) + tuple(p.name for p in model_sources)
-    return files, compiled
+    return files, framework + ("fmu_variables.c",) + tuple(p.name for p in model_sources)
 
 
 def compile_binary(folder: Path, compiled: tuple[str, ...], identifier: str, platform: Platform,
                    dest: Path, cc: str | None = None, extra_flags: tuple[str, ...] = ()) -> Path:
     """Compile the sources in ``folder`` into the shared library ``dest`` for ``platform``: the
-    system C compiler for linux64 (``cc``, else $CC, else ``cc``), ``python -m ziglang cc`` with
-    the platform's target otherwise. C99, -O2, IEEE arithmetic kept (no fast-math, no FMA
-    contraction: the numpy model's results to round-off), only the FMI functions exported."""
+    system C compiler for this machine's (``cc``, else $CC, else ``cc``), ``python -m ziglang
+    cc`` with the platform's target otherwise. C99, -O2, IEEE arithmetic kept (no fast-math, no
+    FMA contraction: the numpy model's results to round-off), only the FMI functions exported."""
     if platform.target is None:
         compiler = shutil.which(cc or os.environ.get("CC") or "cc")
         if compiler is None:
@@ -248,8 +129,7 @@ def compile_binary(folder: Path, compiled: tuple[str, ...], identifier: str, pla
     if platform.target is None or "linux" in platform.target:
         command.append("-lm")
     try:
-        proc = subprocess.run(command, capture_output=True, text=True, timeout=600,
-                              cwd=folder)
+        proc = subprocess.run(command, capture_output=True, text=True, timeout=600, cwd=folder)
     except (OSError, subprocess.TimeoutExpired) as exc:
         raise NativeBuildError(f"{platform.folder}: {' '.join(command)} failed: {exc}") from None
     if proc.returncode != 0 or not dest.exists():
@@ -267,55 +147,64 @@ def cross_compiler_available() -> bool:
     return True
 
 
+def default_platforms(version: FmiVersion = FMI2) -> tuple[str, ...]:
+    """This machine's platform, and the others where ziglang is installed (else a warning)."""
+    platforms = tuple(version.platforms)
+    if cross_compiler_available():
+        return platforms
+    warnings.warn(f"ziglang is not installed: the native FMI {version.number}.0 FMUs get {platforms[0]} "
+                  "binaries only (pip install ziglang to cross-compile the others)", stacklevel=3)
+    return platforms[:1]
+
+
 def build_native_fmu(spec: FmuSpec, dest: PathLike, n_links: int, default_experiment: dict,
                      platforms: tuple[str, ...] | None = None, cc: str | None = None,
-                     cflags: tuple[str, ...] = (), **options) -> Path:
-    """Build ``dest``, the native FMI 2.0 co-simulation FMU of ``spec`` for a snake of
-    ``n_links`` links (``options``: the spec's build-time sizes, e.g. patches, pegs). Binaries:
-    ``platforms`` (default linux64, and win64 and darwin64 where ziglang is installed; without it
-    a warning, linux64 only); a cross-compile that fails is warned about, naming the target, and
-    the build goes on. NativeBuildError where linux64 does not compile. ``cflags``: more compiler
-    flags (e.g. the sanitizers of scripts/sanitize_native.py)."""
+                     cflags: tuple[str, ...] = (), fmi_version: int = 2, **options) -> Path:
+    """Build ``dest``, the native FMI 2.0 (``fmi_version`` 2) or FMI 3.0 (3) co-simulation FMU of
+    ``spec`` for a snake of ``n_links`` links (``options``: the spec's build-time sizes, e.g.
+    patches, pegs). Binaries: ``platforms`` (default :func:`default_platforms`); a cross-compile
+    that fails is warned about, naming the target, and the build goes on; NativeBuildError where
+    this machine's does not compile. ``cflags``: more compiler flags (e.g. the sanitizers of
+    scripts/sanitize_native.py)."""
     if spec.c_sources is None:
         raise NativeBuildError(f"{spec.identifier} has no C model: build its pythonfmu flavour")
     refusal = spec.native_refusal(options) if spec.native_refusal else None
     if refusal:
         raise NativeBuildError(f"{spec.identifier}: {refusal}; build the pythonfmu flavour "
                                "(fmu_framework.build.build_fmu), the home of Python extensions")
-    n = spec.check_links(n_links)
-    sizes = spec.sizes(n, **{k: v for k, v in options.items() if k not in ("kernel", "wrapper")})
-    if platforms is None:
-        platforms = ("linux64",) + (CROSS_PLATFORMS if cross_compiler_available() else ())
-        if len(platforms) == 1:
-            warnings.warn("ziglang is not installed: the native FMUs get linux64 binaries only "
-                          "(pip install ziglang to cross-compile win64 and darwin64)", stacklevel=2)
-    files, compiled = fmu_sources(spec, sizes)
-    guid = native_guid(spec, sizes, default_experiment, files)
+    version = VERSIONS[fmi_version]
+    sizes = spec.sizes(spec.check_links(n_links), **{k: v for k, v in options.items()
+                                                      if k not in ("kernel", "wrapper")})
+    files, compiled = fmu_sources(spec, sizes, version)
+    guid = native_guid(spec, sizes, default_experiment, files, version)
     files["fmu_variables.h"] = variables_header(spec, sizes, guid).encode()
     files["fmu_variables.c"] = variables_source(spec, sizes).encode()
-    description = model_description(spec, sizes, guid, default_experiment, compiled)
-    dest = Path(dest)
-    dest.parent.mkdir(parents=True, exist_ok=True)
+    if version is FMI3:
+        files["buildDescription.xml"] = build_description(spec.identifier, compiled)
+    description = model_description(spec, sizes, guid, default_experiment, compiled, version.number)
+    binaries = {}
+    Path(dest).parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="snake_native_") as tmp:
         folder = Path(tmp) / "sources"
         folder.mkdir()
         for name, data in files.items():
             (folder / name).write_bytes(data)
-        binaries = {}
-        for name in platforms:
-            platform = PLATFORMS[name]
-            out = Path(tmp) / f"{name}{platform.suffix}"
+        chosen = [version.platforms[name] for name in platforms or default_platforms(version)]
+        compile_one = lambda p: compile_binary(folder, compiled, spec.identifier, p,  # noqa: E731
+                                               Path(tmp) / f"{p.folder}{p.suffix}", cc, cflags)
+        with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:   # the compilers in parallel
+            futures = {p.folder: pool.submit(compile_one, p) for p in chosen}
+        for platform in chosen:
             try:
-                binaries[name] = compile_binary(folder, compiled, spec.identifier, platform, out, cc,
-                                                cflags)
+                binaries[platform.folder] = futures[platform.folder].result()
             except NativeBuildError as exc:
                 if platform.target is None:
                     raise
-                warnings.warn(f"{exc}; {spec.identifier}.fmu goes on without {name}", stacklevel=2)
+                warnings.warn(f"{exc}; {spec.identifier}.fmu goes on without {platform.folder}", stacklevel=2)
         with atomic_output(dest) as partial, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
             z.writestr("modelDescription.xml", description)
             for name, path in binaries.items():
-                z.write(path, f"binaries/{name}/{spec.identifier}{PLATFORMS[name].suffix}")
+                z.write(path, f"binaries/{name}/{spec.identifier}{version.platforms[name].suffix}")
             for name in sorted(files):
                 z.writestr(f"sources/{name}", files[name])
-    return dest
+    return Path(dest)

@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import signal
 import sys
+import threading
 import zipfile
 
 #: command -> (module with create_command_parser, help)
@@ -49,14 +51,40 @@ def _one_line(message) -> str:
     return " ".join(part.strip() for part in str(message).splitlines() if part.strip())
 
 
+class Terminated(BaseException):
+    """SIGTERM arrived outside a run's stepping (which stops on it by itself)."""
+
+
+def _terminate(_signum, _frame):
+    raise Terminated
+
+
 def main(argv=None) -> int:
     """Run the command ``argv`` asks for: 0, or 2 (130/143 for a signal) with one line 'error:
-    ...' on stderr."""
+    ...' on stderr. A signal at any moment ends the command so: within a run's stepping the
+    master stops between steps and keeps the rows; elsewhere (e.g. writing a CSV) SIGINT and
+    SIGTERM end it at once, the atomic writes leaving no half-written file."""
     argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser([command_named(argv)]).parse_args(argv)
     from cosim.master import SimulationError
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _terminate) if main_thread else None
+    try:
+        return _run(args, SimulationError)
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _run(args, SimulationError) -> int:
     try:
         args.execute(args)
+    except KeyboardInterrupt:
+        print("error: interrupted (SIGINT)", file=sys.stderr)
+        return 130
+    except Terminated:
+        print("error: interrupted (SIGTERM)", file=sys.stderr)
+        return 143
     except SimulationError as exc:
         print(f"error: {_one_line(exc)}", file=sys.stderr)
         return {"SIGINT": 130, "SIGTERM": 143}.get(exc.interrupted, 2)

@@ -23,11 +23,12 @@ DEFAULT_LINKS = 6
 
 FLAVOURS = ("auto", "native", "pythonfmu")
 PYTHONFMU_FOLDER = "pythonfmu"     # out_dir/<this>/: the pythonfmu flavour and its archives
+FMI3_FOLDER = "fmi3"               # out_dir/<this>/: the native FMUs as FMI 3.0 and their archives
 
 
 def build_all(out_dir: str | os.PathLike = "build", n_links: int = DEFAULT_LINKS, patches: int = PATCHES,
               pegs: int = PEGS, waypoints: int = WAYPOINTS, kernel: str = "auto",
-              wrapper: str = "auto", flavour: str = "auto") -> dict[str, Path]:
+              wrapper: str = "auto", flavour: str = "auto", fmi3: bool = True) -> dict[str, Path]:
     """Build both flavours of the three FMUs, and for each system (ssp.wiring.SYSTEMS) its
     container FMU and its SSP package (SSP + container at its root).
 
@@ -36,7 +37,9 @@ def build_all(out_dir: str | os.PathLike = "build", n_links: int = DEFAULT_LINKS
       the system C compiler works, else the pythonfmu flavour, with a warning) or "native";
       the pythonfmu ones with "pythonfmu" or ``kernel="numpy"`` (the numpy models are Python);
     * ``out_dir``/pythonfmu: the pythonfmu flavour (the Python reference) and its own two
-      archives.
+      archives;
+    * ``out_dir``/fmi3: with ``fmi3`` and a native build, the native FMUs as FMI 3.0 FMUs and
+      the two archives of them (no container: fmpy's cannot nest FMI 3.0).
 
     ``patches``, ``pegs``, ``waypoints``: build-time slots of the plant and the guidance;
     ``kernel``: the pythonfmu flavour's plant and controller steps, "auto" (compiled C where a
@@ -63,15 +66,20 @@ def build_all(out_dir: str | os.PathLike = "build", n_links: int = DEFAULT_LINKS
         carried = _native_fmus(specs, out, n_links, sizes, required=flavour == "native") or python
     built.update(_systems(carried, out, copy=carried is python))
     built["flavour"] = "pythonfmu" if carried is python else "native"
+    if fmi3 and carried is not python:
+        fmi3_fmus = _native_fmus(specs, out / FMI3_FOLDER, n_links, sizes, required=True, fmi_version=3)
+        built.update({f"{FMI3_FOLDER}_{k}": v for k, v in
+                      _systems(fmi3_fmus or {}, out / FMI3_FOLDER, container=False).items()})
     return built
 
 
-def _native_fmus(specs: dict, out: Path, n_links: int, sizes: dict, required: bool) -> dict | None:
+def _native_fmus(specs: dict, out: Path, n_links: int, sizes: dict, required: bool,
+                 fmi_version: int = 2) -> dict | None:
     """{component: native FMU} built into ``out``, or None (warned) where no C compiler works
     and ``required`` is false."""
     try:
         return {comp: build_native_fmu(spec, out / f"{spec.identifier}.fmu", n_links,
-                                       wiring.DEFAULT_EXPERIMENT, **sizes)
+                                       wiring.DEFAULT_EXPERIMENT, fmi_version=fmi_version, **sizes)
                 for comp, spec in specs.items()}
     except NativeBuildError as exc:
         if required:
@@ -80,18 +88,19 @@ def _native_fmus(specs: dict, out: Path, n_links: int, sizes: dict, required: bo
         return None
 
 
-def _systems(fmus: dict, out: Path, copy: bool = False) -> dict:
-    """Each system's container FMU and SSP package in ``out`` from ``fmus`` (copied into ``out``
-    first with ``copy``); {component: FMU, "container", "ssp", "<system>_container", ...}."""
+def _systems(fmus: dict, out: Path, copy: bool = False, container: bool = True) -> dict:
+    """Each system's container FMU (unless not ``container``: fmpy's cannot nest FMI 3.0 FMUs)
+    and SSP package in ``out`` from ``fmus`` (copied into ``out`` first with ``copy``);
+    {component: FMU, "container", "ssp", "<system>_container", ...}."""
     if copy:
         fmus = {comp: Path(shutil.copy2(path, out / path.name)) for comp, path in fmus.items()}
     built = dict(fmus)
     for stem, system in wiring.SYSTEMS.items():
         prefix = "" if stem == "system" else f"{stem}_"
-        container = build_container_fmu(fmus, out / f"{system.name}.fmu", system)
-        built[f"{prefix}container"] = container
-        built[f"{prefix}ssp"] = build_system_ssp(fmus, out / f"{stem}.ssp", system,
-                                                 container_fmu=container)
+        inner = build_container_fmu(fmus, out / f"{system.name}.fmu", system) if container else None
+        if inner is not None:
+            built[f"{prefix}container"] = inner
+        built[f"{prefix}ssp"] = build_system_ssp(fmus, out / f"{stem}.ssp", system, container_fmu=inner)
     return built
 
 
@@ -133,7 +142,9 @@ def create_command_parser(parser: argparse.ArgumentParser) -> None:
                              "compiler works, else pythonfmu; native = that or fail; pythonfmu "
                              "(default auto; the pythonfmu flavour is built into OUT_DIR/pythonfmu "
                              "either way)")
+    parser.add_argument("--no-fmi3", dest="fmi3", action="store_false",
+                        help="skip the FMI 3.0 FMUs and archives (OUT_DIR/fmi3)")
     parser.add_argument("--out-dir", default="build", help="output folder (default build)")
     parser.set_defaults(execute=lambda args: [print(p) for p in build_all(
         args.out_dir, args.n_links, args.patches, args.pegs, args.waypoints, args.kernel,
-        args.wrapper, args.flavour).values() if isinstance(p, Path)])
+        args.wrapper, args.flavour, args.fmi3).values() if isinstance(p, Path)])

@@ -39,12 +39,15 @@ NS = {
 SSD, SSC, SSV, OSP, OMS = (f"{{{NS[k]}}}" for k in ("ssd", "ssc", "ssv", "osp", "oms"))
 
 
+#: an FMI 3.0 type as SSP 1.0 names it (its connectors and .ssv values know Real and Integer)
+SSP_TYPES = {"Float64": "Real", "Float32": "Real", "Int32": "Integer"}
+
 def fmu_connectors(md: Any) -> list:
     """(name, kind, type, unit) for every input and output of a model description."""
     out = []
     for v in md.modelVariables:
         if v.causality in ("input", "output"):
-            out.append((v.name, v.causality, v.type, v.unit))
+            out.append((v.name, v.causality, SSP_TYPES.get(v.type, v.type), v.unit))
     return out
 
 
@@ -84,7 +87,7 @@ def parameter_set_xml(name: str, values: dict, md: Any) -> bytes:
         if var is None or var.causality != "parameter":
             raise KeyError(f"parameter set {name!r}: {md.modelName} has no parameter {var_name!r}")
         p = etree.SubElement(params, f"{SSV}Parameter", name=var_name)
-        _value_element(p, SSV, var.type, value)
+        _value_element(p, SSV, SSP_TYPES.get(var.type, var.type), value)
     return etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
 
 

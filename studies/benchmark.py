@@ -289,14 +289,15 @@ def light_build(out_dir, n_links=6, kernel="auto", null=False) -> Path:
     return build_system_ssp(fmus, out / "system.ssp", system)
 
 
-def in_subprocess(function: str, *args, **kwargs):
-    """``function(*args, **kwargs)`` of this module run in a fresh interpreter; its JSON result."""
+def in_subprocess(function: str, *args, env: dict | None = None, **kwargs):
+    """``function(*args, **kwargs)`` of this module run in a fresh interpreter (with ``env``
+    added to its environment); its JSON result."""
     code = ("import json, sys; from studies import benchmark; "
             f"print(json.dumps(benchmark.{function}(*json.loads(sys.argv[1]), **json.loads(sys.argv[2])), "
             "default=float))")
     out = subprocess.run([sys.executable, "-c", code, json.dumps(args), json.dumps(kwargs)],
                          check=True, capture_output=True, text=True,
-                         cwd=Path(__file__).resolve().parents[1])
+                         cwd=Path(__file__).resolve().parents[1], env={**os.environ, **(env or {})})
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -308,6 +309,9 @@ def shipped_kernels(ssp) -> dict:
     with zipfile.ZipFile(ssp) as z:
         for comp, identifier in (("plant", "SnakePlant"), ("controller", "SnakeController")):
             with zipfile.ZipFile(z.open(f"resources/{identifier}.fmu")) as fmu:
+                if "resources/fmu_build.json" not in fmu.namelist():
+                    kernels[comp] = "native C FMU"
+                    continue
                 config = json.loads(fmu.read("resources/fmu_build.json"))
             kernels[comp] = config.get("native", {}).get("kernel", "numpy")
     return kernels
@@ -445,6 +449,113 @@ def sweep_overhead(ssp, n_variants=8):
             "overhead": wall / step - 1.0}
 
 
+# ------------------------------------------------------------------------ the native routes
+def _compile_limit(folder: Path) -> Path:
+    """cosim/c_host/limit.c with both kernels, each with its generated layout header."""
+    from controller_fmu.snake_controller import kernel as ckernel
+    from controller_fmu.spec import kernel_headers
+    from plant_fmu.snake_plant import kernel as pkernel
+    root = Path(__file__).resolve().parents[1]
+    objects = []
+    for name, source, headers in (("plant", pkernel.SOURCE, {"kernel_layout.h": pkernel.layout_header()}),
+                                  ("controller", ckernel.SOURCE, kernel_headers())):
+        include = folder / name
+        include.mkdir()
+        for header, text in headers.items():
+            (include / header).write_text(text)
+        objects.append(folder / f"{name}.o")
+        subprocess.run(["cc", "-std=c99", "-O2", "-ffp-contract=off", "-c", "-I", str(include), "-o",
+                        str(objects[-1]), str(source)], check=True, capture_output=True)
+    exe = folder / "limit"
+    subprocess.run(["cc", "-std=c99", "-O2", "-I", str(root / "plant_fmu"), "-I", str(root / "controller_fmu"),
+                    "-o", str(exe), str(root / "cosim" / "c_host" / "limit.c"), *map(str, objects), "-lm"],
+                   check=True, capture_output=True)
+    return exe
+
+
+def kernel_limit(n_links=6, repeats=5) -> dict | None:
+    """The closed loop (the paper's, 20 s) as one C program calling the kernels directly
+    (cosim/c_host/limit.c): µs per step, and the final centre of mass (the routes through FMUs
+    must land there too). None without a C compiler."""
+    import struct
+
+    from controller_fmu.snake_controller import kernel as ckernel
+    from controller_fmu.snake_controller.controller import ControllerSettings
+    from fmu_framework.runtime import layout
+    from plant_fmu.snake_plant import SnakeModel, SnakeParameters, kernel, variables
+    if shutil.which("cc") is None:
+        return None
+    model = SnakeModel(SnakeParameters.uniform(n_links))
+    params = kernel.pack(model)
+    settings = ControllerSettings()
+    values = [float(getattr(settings, name)) for name in ckernel.SETTINGS]
+    out = layout(variables.TABLE, variables.sizes(n_links), "output")
+    at = [out[k].start if k in out else -1 for k in kernel.OUTPUT_ORDER]
+    steps = int(round(wiring.STOP_TIME / wiring.STEP_SIZE))
+    with tempfile.TemporaryDirectory(prefix="snake_limit_") as tmp:
+        exe = _compile_limit(Path(tmp))
+        data = (struct.pack("5i", n_links, len(params), len(values), steps, max(o.stop for o in out.values()))
+                + struct.pack("d", wiring.STEP_SIZE) + np.asarray(params, float).tobytes()
+                + np.asarray(values, float).tobytes() + model.initial_state().tobytes()
+                + np.asarray(at, np.int32).tobytes())
+        (Path(tmp) / "input").write_bytes(data)
+        runs = [subprocess.run([str(exe), str(Path(tmp) / "input")], check=True, capture_output=True,
+                               text=True).stdout.split() for _ in range(repeats)]
+    return {"per_step_us": _stats([1e6 * float(r[0]) for r in runs]),
+            "final_com": [float(runs[0][1]), float(runs[0][2])]}
+
+
+def c_host_run(ssp, repeats=5) -> dict:
+    """The closed loop in the C host (cosim.c_host, no Python in the process): µs per step of
+    its stepping (exchanges and doSteps; writing its CSV excluded), the final centre of mass."""
+    from cosim.c_host import run_c_host
+    samples, final = [], None
+    for _ in range(repeats):
+        cols, seconds = run_c_host(ssp, "closed_loop", wiring.STEP_SIZE, wiring.STOP_TIME,
+                                   watch={"x": "plant.w_x", "y": "plant.w_y"})
+        samples.append(1e6 * seconds / (len(cols["time"]) - 1))
+        final = [float(cols["x"][-1]), float(cols["y"][-1])]
+    return {"per_step_us": _stats(samples), "final_com": final}
+
+
+def sweep_rates(ssps: dict, n_variants=12) -> dict:
+    """Variants per minute with one worker (the pool's start-up included), per route:
+    {name: (archive, result format)}."""
+    from .sweep import run_sweep
+    rates = {}
+    for k, (name, (ssp, fmt)) in enumerate(ssps.items()):
+        with tempfile.TemporaryDirectory() as tmp:
+            variants = [{"v_ref": 0.6 + 0.01 * j + 0.0001 * k} for j in range(n_variants)]
+            t0 = time.perf_counter()
+            run_sweep(ssp, variants, tmp, workers=1, progress=False, result_format=fmt)
+            rates[name] = n_variants / (time.perf_counter() - t0) * 60.0
+    return rates
+
+
+def native_routes(native_ssp, python_ssp, rounds=3, repeats=3, quick=False) -> dict:
+    """Issue #24's comparison, measured in one run: the closed loop through the project master
+    with the native pair (its C stepping loop, and its Python loop), with the pythonfmu pair
+    (kernel build, patched wrapper); ``fmpy simulate`` of the native archive; the C host; the
+    kernels in one C program (the limit); sweeps per worker (pythonfmu + CSV, native + CSV,
+    native + npz)."""
+    runs = {"native pair": [], "native pair, Python loop": [], "pythonfmu pair": []}
+    for _ in range(rounds):          # interleaved: a slow spell of the machine hits all alike
+        runs["native pair"].append(in_subprocess("master_run", str(native_ssp), repeats=repeats))
+        runs["native pair, Python loop"].append(in_subprocess("master_run", str(native_ssp), repeats=repeats,
+                                                              env={"SNAKE_PYTHON_LOOP": "1"}))
+        runs["pythonfmu pair"].append(in_subprocess("master_run", str(python_ssp), repeats=repeats))
+    master = {name: merged(r) for name, r in runs.items()}
+    n = 4 if quick else 12
+    return {"master": {k: {"per_step_us": v["per_step_us"], "wall_s": v["wall_s"], "rtf": v["rtf"]}
+                       for k, v in master.items()},
+            "fmpy_simulate": fmpy_cli_run(native_ssp, repeats=3 if quick else 7),
+            "c_host": c_host_run(native_ssp, repeats=3 if quick else 5),
+            "limit": kernel_limit(repeats=3 if quick else 5),
+            "sweep": sweep_rates({"pythonfmu pair, CSV": (python_ssp, "csv"),
+                                  "native pair, CSV": (native_ssp, "csv"),
+                                  "native pair, npz": (native_ssp, "npz")}, n_variants=n)}
+
+
 def machine():
     """The machine and the package versions a benchmark ran with."""
     cpu = platform.processor()
@@ -471,8 +582,11 @@ def accuracy(ssp):
     return {"final_com_rel_error_vs_1ms": float(np.linalg.norm(a - b) / np.linalg.norm(b))}
 
 
-def run_all(ssp, quick=False):
-    """Every measurement of ``make bench`` on the archive ``ssp`` (``quick``: fewer repeats)."""
+def run_all(ssp, quick=False, python_ssp=None):
+    """Every measurement of ``make bench`` on the archive ``ssp`` (``quick``: fewer repeats);
+    with ``python_ssp`` (the pythonfmu flavour's archive, build/pythonfmu/system.ssp) the
+    native routes against it too (:func:`native_routes`). The "kernel build" of the first
+    tables is ``ssp``'s FMUs, whichever flavour it carries."""
     repeats, rounds = (2, 2) if quick else (3, 3)
     result = {"machine": machine(), "step_size": wiring.STEP_SIZE, "stop_time": wiring.STOP_TIME,
               "kernels": shipped_kernels(ssp)}
@@ -508,12 +622,26 @@ def run_all(ssp, quick=False):
     result["scaling"] = scaling(links=(6, 12) if quick else (6, 12, 24, 48),
                                 repeats=2 if quick else 3)
     result["ground"] = ground_costs(repeats=3)
+    if python_ssp is not None:
+        result["native"] = native_routes(ssp, python_ssp, rounds=2 if quick else 3, quick=quick)
     result["derived"] = derived(result)
     return result
 
 
 def derived(r) -> dict:
     """The ratios the targets are stated in, from medians of this one run."""
+    out = _derived_builds(r)
+    if "native" in r:
+        nat = r["native"]
+        m = nat["master"]
+        out["native_over_pythonfmu"] = m["pythonfmu pair"]["per_step_us"]["total"]["median"] \
+            / m["native pair"]["per_step_us"]["total"]["median"]
+        out["native_fmpy_over_numpy"] = nat["fmpy_simulate"]["rtf_without_startup"] / r["baseline"]["rtf"]["median"]
+        out["sweep_over_today"] = nat["sweep"]["native pair, npz"] / nat["sweep"]["pythonfmu pair, CSV"]
+    return out
+
+
+def _derived_builds(r) -> dict:
     b = r["builds"]
     total = {name: x["per_step_us"]["total"]["median"] for name, x in b.items()}
     walls = {name: x["wall_s"]["median"] for name, x in b.items()}
@@ -544,9 +672,61 @@ def _ok(good) -> str:
 
 def format_report(r) -> str:
     """The benchmark's tables (Markdown) from one run's result: per-step costs of the builds,
-    the targets, the scaling in n and the ground features."""
+    the targets, the scaling in n, the ground features and the native routes."""
     lines = _step_table(r) + _targets_table(r) + _scaling_table(r)
-    return "\n".join(lines + [""] + format_ground(r["ground"]))
+    lines += [""] + format_ground(r["ground"])
+    if "native" in r:
+        lines += [""] + _native_table(r)
+    return "\n".join(lines)
+
+
+#: issue #24's targets: native pair >= 3x the pythonfmu pair under the master; fmpy simulate
+#: of the native archive, start-up subtracted, >= 10x the in-process numpy model; a sweep
+#: worker with npz >= 3x today's (pythonfmu pair, CSV)
+NATIVE_TARGETS = {"native_over_pythonfmu": 3.0, "fmpy_over_numpy": 10.0, "sweep_over_today": 3.0}
+
+
+def _native_table(r) -> list[str]:
+    nat, st, ok = r["native"], _st, _ok
+    m = nat["master"]
+    limit = nat["limit"]["per_step_us"]["median"] if nat["limit"] else None
+    base_us = 1e6 * r["baseline"]["wall_s"]["median"] / (wiring.STOP_TIME / wiring.STEP_SIZE)
+    fmpy_us = 1e6 / (nat["fmpy_simulate"]["rtf_without_startup"] * wiring.STEP_SIZE) \
+        if nat["fmpy_simulate"]["rtf_without_startup"] else float("nan")
+    rows = [("in-process numpy model + controller, no FMUs", base_us, None),
+            ("project master, pythonfmu pair (kernel build, patched wrapper)",
+             m["pythonfmu pair"]["per_step_us"]["total"]["median"], m["pythonfmu pair"]),
+            ("project master, native pair, its Python stepping loop",
+             m["native pair, Python loop"]["per_step_us"]["total"]["median"], m["native pair, Python loop"]),
+            ("project master, native pair (its C stepping loop)", m["native pair"]["per_step_us"]["total"]["median"],
+             m["native pair"]),
+            ("`fmpy simulate build/system.ssp`, start-up subtracted", fmpy_us, None),
+            ("C host (cosim/c_host/fmi2_host.c), stepping", nat["c_host"]["per_step_us"]["median"], None)]
+    if limit:
+        rows.append(("the limit: both kernels in one C program (cosim/c_host/limit.c)", limit, None))
+    lines = ["| route (closed loop, 20 s, n = 6) | µs per step, median | / the limit | real-time factor |",
+             "|---|---|---|---|"]
+    for label, us, run in rows:
+        ratio = f"{us / limit:.1f}" if limit else "–"
+        rtf = st(run["rtf"], "{:.0f}") if run else f"{1e6 * wiring.STEP_SIZE / us:.0f}"
+        lines.append(f"| {label} | {us:.2f} | {ratio} | {rtf} |")
+    d = r["derived"]
+    sweep = nat["sweep"]
+    lines += ["", "| target (issue #24) | measured | target |", "|---|---|---|",
+              f"| native pair / pythonfmu pair under the project master (speed-up) | "
+              f"{d['native_over_pythonfmu']:.1f} | ≥ {NATIVE_TARGETS['native_over_pythonfmu']:g}: "
+              f"{ok(d['native_over_pythonfmu'] >= NATIVE_TARGETS['native_over_pythonfmu'])} |",
+              f"| `fmpy simulate` of the native archive without start-up / the in-process numpy model | "
+              f"{d['native_fmpy_over_numpy']:.1f} | ≥ {NATIVE_TARGETS['fmpy_over_numpy']:g}: "
+              f"{ok(d['native_fmpy_over_numpy'] >= NATIVE_TARGETS['fmpy_over_numpy'])} |",
+              *[f"| sweep, one worker, {name}: variants per minute | {rate:.0f} | |" for name, rate in sweep.items()],
+              f"| sweep worker, native + npz / today's (pythonfmu + CSV) | {d['sweep_over_today']:.1f} | ≥ "
+              f"{NATIVE_TARGETS['sweep_over_today']:g}: "
+              f"{ok(d['sweep_over_today'] >= NATIVE_TARGETS['sweep_over_today'])} |"]
+    if nat["limit"]:
+        lines.append(f"| the C host and the limit land at the same final centre of mass | "
+                     f"{nat['c_host']['final_com']} / {nat['limit']['final_com']} | equal |")
+    return lines
 
 
 def _step_table(r) -> list[str]:
@@ -673,6 +853,9 @@ def create_command_parser(parser):
     add_package_argument(parser)
     parser.add_argument("--json", default="build/bench.json",
                         help="where the JSON goes (default build/bench.json)")
+    parser.add_argument("--pythonfmu-ssp", default="build/pythonfmu/system.ssp",
+                        help="the pythonfmu flavour's archive the native routes are compared with "
+                             "(default build/pythonfmu/system.ssp; skipped where it is missing)")
     parser.add_argument("--quick", action="store_true", help="fewer repeats, n = 6 and 12 only")
     parser.set_defaults(execute=_execute)
 
@@ -680,6 +863,7 @@ def create_command_parser(parser):
 def _execute(args):
     from ssp.build import ensure_built
     ensure_built(args.ssp)
-    result = run_all(args.ssp, quick=args.quick)
+    python_ssp = args.pythonfmu_ssp if Path(args.pythonfmu_ssp).exists() else None
+    result = run_all(args.ssp, quick=args.quick, python_ssp=python_ssp)
     print(format_report(result))
     print(f"\nJSON: {write_json(result, args.json)}")

@@ -171,76 +171,41 @@ fmi2Status fmi2SetString(fmi2Component component, const fmi2ValueReference vr[],
 }
 
 /* ---------------------------------------------------------------------------- FMU state */
-typedef struct { size_t size; unsigned char data[]; } SavedState;
-
 fmi2Status fmi2GetFMUstate(fmi2Component component, fmi2FMUstate *state)
 {
     COMPONENT();
-    if (state == NULL) return fmi2Error;
-    size_t size = fmu_state_bytes(c);
-    SavedState *s = *state;
-    if (s == NULL || s->size != size) {
-        free(s);
-        s = malloc(sizeof *s + size);
-        if (s == NULL) { *state = NULL; return fmi2Error; }
-        s->size = size;
-    }
-    fmu_state_save(c, s->data);
-    *state = s;
-    return fmi2OK;
+    return (fmi2Status)fmu_state_get(c, state);
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component component, fmi2FMUstate state)
 {
     COMPONENT();
-    const SavedState *s = state;
-    return (fmi2Status)fmu_state_restore(c, s ? s->data : NULL, s ? s->size : 0);
+    return (fmi2Status)fmu_state_set(c, state);
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component component, fmi2FMUstate *state)
 {
     COMPONENT();
-    if (state != NULL) {
-        free(*state);
-        *state = NULL;
-    }
-    return fmi2OK;
+    return (fmi2Status)fmu_state_free(state);
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component component, fmi2FMUstate state, size_t *size)
 {
     COMPONENT();
-    if (state == NULL || size == NULL) return fmi2Error;
-    *size = ((const SavedState *)state)->size;
-    return fmi2OK;
+    return (fmi2Status)fmu_state_size(state, size);
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component component, fmi2FMUstate state, fmi2Byte bytes[], size_t size)
 {
     COMPONENT();
-    const SavedState *s = state;
-    if (s == NULL || bytes == NULL || size < s->size) {
-        fmu_error(c, "fmi2SerializeFMUstate: a buffer of %zu bytes is too small (%zu needed)", size,
-                  s ? s->size : 0);
-        return fmi2Error;
-    }
-    memcpy(bytes, s->data, s->size);
-    return fmi2OK;
+    return (fmi2Status)fmu_state_serialize(c, state, (unsigned char *)bytes, size);
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component component, const fmi2Byte bytes[], size_t size,
                                    fmi2FMUstate *state)
 {
     COMPONENT();
-    if (state == NULL) return fmi2Error;
-    if (fmu_state_check(c, (const unsigned char *)bytes, size) != FMU_OK) return fmi2Error;
-    SavedState *s = malloc(sizeof *s + size);
-    if (s == NULL) return fmi2Error;
-    s->size = size;
-    memcpy(s->data, bytes, size);
-    free(*state);
-    *state = s;
-    return fmi2OK;
+    return (fmi2Status)fmu_state_deserialize(c, (const unsigned char *)bytes, size, state);
 }
 
 /* ---------------------------------------------------------------------------- not offered */

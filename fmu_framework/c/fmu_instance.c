@@ -124,6 +124,7 @@ void fmu_reset_values(Instance *c)
 {
     for (unsigned vr = 0; vr < N_VARIABLES; ++vr) c->values[vr] = VARIABLES[vr].start;
     memset(c->refused, 0, sizeof c->refused);
+    c->n_refused = 0;
     c->model_refused = 0;
     c->refusal[0] = '\0';
     memset(c->state, 0, c->state_size * sizeof(double));
@@ -197,11 +198,13 @@ fmu_status fmu_set_value(Instance *c, unsigned vr, double value, int type)
     if (type == T_BOOLEAN) value = value != 0.0 ? 1.0 : 0.0;
     char why[256];
     if (refusal(vr, value, why, sizeof why)) {
+        c->n_refused += !c->refused[vr];
         c->refused[vr] = 1;
         c->rejected[vr] = value;
         fmu_error(c, "%s", why);
         return FMU_ERROR;
     }
+    c->n_refused -= c->refused[vr];
     c->refused[vr] = 0;
     if (c->values[vr] != value || isnan(c->values[vr])) {
         c->values[vr] = value;
@@ -252,14 +255,16 @@ fmu_status fmu_exit_initialization(Instance *c)
 
 fmu_status fmu_do_step(Instance *c, double t, double h)
 {
-    char at[32], step[32];
+    char at[32], step[48];
     if (c->mode != MODE_STEP) {
         fmu_error(c, "doStep at t=%s: the FMU is not initialized (call ExitInitializationMode "
                   "first)", fmu_repr(t, at));
         return FMU_ERROR;
     }
-    snprintf(step, sizeof step, "step from t=%s", fmu_repr(t, at));
-    if (fmu_refused_settings(c, step)) return FMU_ERROR;
+    if (c->n_refused || c->model_refused) {  /* formatted only then: this is every step */
+        snprintf(step, sizeof step, "step from t=%s", fmu_repr(t, at));
+        if (fmu_refused_settings(c, step)) return FMU_ERROR;
+    }
     if (!(isfinite(h) && h > 0.0)) {
         fmu_error(c, "step_size=%s at t=%s is invalid: it must be finite and > 0",
                   fmu_repr(h, step), fmu_repr(t, at));
@@ -352,6 +357,8 @@ fmu_status fmu_state_restore(Instance *c, const unsigned char *data, size_t size
     data = get(data, c->refused, sizeof c->refused);
     get(data, c->refusal, sizeof c->refusal);
     c->refusal[sizeof c->refusal - 1] = '\0';
+    c->n_refused = 0;
+    for (unsigned vr = 0; vr < N_VARIABLES; ++vr) c->n_refused += c->refused[vr] != 0;
     c->time = scalars[0];
     c->mode = (fmu_mode)(int)scalars[1];
     c->model_refused = (int)scalars[2];
@@ -366,5 +373,71 @@ fmu_status fmu_state_restore(Instance *c, const unsigned char *data, size_t size
             return fmu_refuse(c, "cannot restore the FMU state: %s", why);
         }
     }
+    return FMU_OK;
+}
+
+/* ---------------------------------------------------------------------------- state handles */
+/* what fmi2/fmi3 Get/Set/Free/Serialize/DeserializeFMUstate hand around: the saved bytes */
+typedef struct { size_t size; unsigned char data[]; } SavedState;
+
+fmu_status fmu_state_get(Instance *c, void **state)
+{
+    if (state == NULL) return FMU_ERROR;
+    size_t size = fmu_state_bytes(c);
+    SavedState *s = *state;
+    if (s == NULL || s->size != size) {         /* a state given back is overwritten in place */
+        free(s);
+        s = malloc(sizeof *s + size);
+        if (s == NULL) { *state = NULL; return FMU_ERROR; }
+        s->size = size;
+    }
+    fmu_state_save(c, s->data);
+    *state = s;
+    return FMU_OK;
+}
+
+fmu_status fmu_state_set(Instance *c, const void *state)
+{
+    const SavedState *s = state;
+    return fmu_state_restore(c, s ? s->data : NULL, s ? s->size : 0);
+}
+
+fmu_status fmu_state_free(void **state)
+{
+    if (state != NULL) {
+        free(*state);
+        *state = NULL;
+    }
+    return FMU_OK;
+}
+
+fmu_status fmu_state_size(const void *state, size_t *size)
+{
+    if (state == NULL || size == NULL) return FMU_ERROR;
+    *size = ((const SavedState *)state)->size;
+    return FMU_OK;
+}
+
+fmu_status fmu_state_serialize(Instance *c, const void *state, unsigned char *bytes, size_t size)
+{
+    const SavedState *s = state;
+    if (s == NULL || bytes == NULL || size < s->size) {
+        fmu_error(c, "serializing the FMU state: a buffer of %zu bytes is too small (%zu needed)", size,
+                  s ? s->size : 0);
+        return FMU_ERROR;
+    }
+    memcpy(bytes, s->data, s->size);
+    return FMU_OK;
+}
+
+fmu_status fmu_state_deserialize(Instance *c, const unsigned char *bytes, size_t size, void **state)
+{
+    if (state == NULL || fmu_state_check(c, bytes, size) != FMU_OK) return FMU_ERROR;
+    SavedState *s = malloc(sizeof *s + size);
+    if (s == NULL) return FMU_ERROR;
+    s->size = size;
+    memcpy(s->data, bytes, size);
+    free(*state);
+    *state = s;
     return FMU_OK;
 }

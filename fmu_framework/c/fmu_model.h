@@ -35,6 +35,7 @@ typedef struct Instance {
     double values[N_VARIABLES];            /* by value reference */
     double rejected[N_VARIABLES];          /* the refused value, where refused[vr] */
     unsigned char refused[N_VARIABLES];    /* 1: the last value set was refused */
+    int n_refused;                         /* how many are */
     int model_refused;                     /* the last initialisation refused the values */
     char refusal[512];                     /* ... and why (fmu_refuse) */
     int quiet;                             /* no log: outputs computed ahead of initialisation */
@@ -90,5 +91,12 @@ size_t fmu_state_bytes(const Instance *c);
 void fmu_state_save(const Instance *c, unsigned char *out);
 fmu_status fmu_state_check(const Instance *c, const unsigned char *data, size_t size);
 fmu_status fmu_state_restore(Instance *c, const unsigned char *data, size_t size);
+/* the handles the FMI layers give the host for those bytes */
+fmu_status fmu_state_get(Instance *c, void **state);
+fmu_status fmu_state_set(Instance *c, const void *state);
+fmu_status fmu_state_free(void **state);
+fmu_status fmu_state_size(const void *state, size_t *size);
+fmu_status fmu_state_serialize(Instance *c, const void *state, unsigned char *bytes, size_t size);
+fmu_status fmu_state_deserialize(Instance *c, const unsigned char *bytes, size_t size, void **state);
 
 #endif

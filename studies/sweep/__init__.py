@@ -17,7 +17,8 @@ Output folder::
                                 the variant, names "component.variable" (bind it at system
                                 level to re-run the variant in any SSP tool)
     variants/<id>.csv           all signals (ssp.master CSV, with <id>.meta.json: parameters,
-                                package versions, wall time, status, failure reason)
+                                package versions, wall time, status, failure reason); with
+                                result_format="npz" (--format npz) <id>.npz instead
 
 A variant's id covers the archive's content, the base set and the values: a sweep resumed after
 the archive was rebuilt runs its variants anew. Runs are isolated: a diverging or failing

@@ -36,6 +36,9 @@ def create_command_parser(parser):
                         help=f"refuse a sweep of more variants (default {MAX_VARIANTS})")
     parser.add_argument("--retry-failed", action="store_true",
                         help="on resume, run variants recorded as timeout, error or failed again")
+    parser.add_argument("--format", dest="result_format", choices=("csv", "npz"), default="csv",
+                        help="each variant's signals as CSV (default) or as NumPy .npz (binary: "
+                             "faster to write and to read, cosim.results.read_result)")
     parser.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
     parser.set_defaults(execute=_execute)
 
@@ -55,7 +58,7 @@ def _execute(args):
     rows = run_sweep(args.ssp, variants, args.out, base_set=args.base_set, workers=args.workers,
                      scheduler=args.scheduler, progress=not args.no_progress,
                      time_limit=args.time_limit, max_variants=args.max_variants,
-                     retry_failed=args.retry_failed)
+                     retry_failed=args.retry_failed, result_format=args.result_format)
     bad = sum(r["status"] != "ok" for r in rows)
     kept = sum(r["status"] in RETRIED for r in rows) if not args.retry_failed else 0
     print(f"{len(rows)} variants, {bad} failed; summary: {Path(args.out) / 'summary.csv'}"

@@ -5,7 +5,7 @@ import json
 from pathlib import Path
 
 from cosim.master import check_time_limit
-from cosim.results import write_csv
+from cosim.results import RESULT_WRITERS, write_result
 from cosim.system import as_system
 from fmu_framework.atomic import write_bytes, write_text
 
@@ -19,7 +19,7 @@ from .variant import VARIANT_TIME_LIMIT
 def run_sweep(ssp, variants, out_dir, base_set=None, workers=None, executor=None,
               client=None, scheduler=None, progress=True,
               time_limit: float | None = VARIANT_TIME_LIMIT, max_variants: int = MAX_VARIANTS,
-              retry_failed: bool = False) -> list[dict]:
+              retry_failed: bool = False, result_format: str = "csv") -> list[dict]:
     """Run every variant and write the output folder (see the module docstring).
 
     ``base_set``: the parameter set the variants change (default: the archive's default set).
@@ -29,12 +29,16 @@ def run_sweep(ssp, variants, out_dir, base_set=None, workers=None, executor=None
     sweep process. ``time_limit``: wall seconds a variant's stepping may take (status timeout
     past it; None: no limit). ``max_variants``: more variants are refused before any is
     built. ``retry_failed``: a resumed sweep runs variants recorded as timeout, error or failed
-    again (by default they are kept as recorded). SIGINT (Ctrl-C) or SIGTERM stops a local
-    sweep: the workers are terminated, finished variants are kept (and listed in the summary)
-    and SweepStopped is raised. Returns the summary rows in the order of ``variants``; the
-    summary file lists every variant in the folder, from earlier sweeps too.
+    again (by default they are kept as recorded). ``result_format``: each variant's signals as
+    "csv" (default) or "npz" (cosim.results.write_npz: binary, faster to write and read). SIGINT
+    (Ctrl-C) or SIGTERM stops a local sweep: the workers are terminated, finished variants are
+    kept (and listed in the summary) and SweepStopped is raised. Returns the summary rows in the
+    order of ``variants``; the summary file lists every variant in the folder, from earlier
+    sweeps too.
     """
     check_time_limit(time_limit)
+    if f".{result_format}" not in RESULT_WRITERS:
+        raise ValueError(f"result_format={result_format!r} is invalid: choose csv or npz")
     ssp = Path(ssp)
     system = as_system(ssp)
     ssp = system.path
@@ -50,11 +54,11 @@ def run_sweep(ssp, variants, out_dir, base_set=None, workers=None, executor=None
     qualified, ids, distinct = plan_variants(system, variants, base_set, max_variants, preparing)
     with locked_folder(out):
         return _sweep_in(ssp, system, base_set, ids, distinct, out, workers, executor, client,
-                         scheduler, progress, time_limit, retry_failed)
+                         scheduler, progress, time_limit, retry_failed, f".{result_format}")
 
 
 def _sweep_in(ssp, system, base_set, ids, distinct, out, workers, executor, client, scheduler,
-              progress, time_limit, retry_failed) -> list[dict]:
+              progress, time_limit, retry_failed, suffix) -> list[dict]:
     """The sweep in its (locked) folder: resume, run what is left, write the summary."""
     vdir = out / "variants"
     vdir.mkdir(parents=True, exist_ok=True)
@@ -84,7 +88,7 @@ def _sweep_in(ssp, system, base_set, ids, distinct, out, workers, executor, clie
             record["retried_after"] = previous[vid]
         write_bytes(vdir / f"{vid}.ssv", variant_ssv(f"variant_{vid}", base, record["values"], types))
         if result is not None and len(result):
-            write_csv(result, vdir / f"{vid}.csv")
+            write_result(result, vdir / f"{vid}{suffix}")
         write_text(vdir / f"{vid}.meta.json", lambda f: json.dump(record, f, indent=1, default=float))
         records[vid] = record
         bar.update()
@@ -94,7 +98,7 @@ def _sweep_in(ssp, system, base_set, ids, distinct, out, workers, executor, clie
             _run_dask(payload, base_set, todo, finish, client, scheduler, time_limit)
         elif todo:
             _run_local(payload, base_set, todo, finish, executor, workers, time_limit,
-                       csv_for=lambda vid: str(vdir / f"{vid}.csv"))
+                       csv_for=lambda vid: str(vdir / f"{vid}{suffix}"))
     finally:                                      # also for what finished before a stop
         write_summary(_folder_records(vdir, records, ids), out / "summary.csv")
     return [records[vid] for vid in ids]

@@ -15,7 +15,7 @@ import numpy as np
 from controller_fmu.snake_controller.heading import wrap_angle
 from cosim import metrics
 from cosim.master import SimulationError, simulate
-from cosim.results import write_csv
+from cosim.results import write_result
 from cosim.system import RUN_KEYS, cached_system
 from fmu_framework import __version__
 
@@ -117,12 +117,12 @@ def run_variant(ssp, base_set: str, values: dict,
 def _task(ssp, base_set, values, time_limit=VARIANT_TIME_LIMIT, csv_path=None):
     """Worker entry point (module level, so it pickles for processes and Dask): (record,
     result). With ``csv_path`` (the sweep's own process pool, on the same disk) the worker
-    writes the result's CSV there itself, atomically, and returns None for it: the CSVs are
+    writes the result there itself (CSV or npz, by its suffix), atomically, and returns None for it: the CSVs are
     written in parallel, not one after the other by the sweep process, and nothing large is
     sent back."""
     record, result = run_variant(ssp, base_set, values, time_limit)
     if csv_path is not None and record["status"] != "interrupted":
         if result is not None and len(result):
-            write_csv(result, csv_path)
+            write_result(result, csv_path)
         result = None
     return record, result

@@ -196,17 +196,22 @@ def test_the_cross_compiled_binaries_are_pe32plus_and_mach_o_exporting_fmi2(nati
             assert {s.name[1:] for s in dylib.exported_symbols if s.name not in linker} == FMI2_CS_FUNCTIONS
 
 
-def test_the_source_fmu_rebuilds_here_with_fmpy_and_runs_the_same(native, tmp_path):
-    """The sources under sources/ (listed in <SourceFiles>) are all an importer needs: fmpy's
-    compiler rebuilds the binary from them alone, and the rebuilt plant steps as the shipped one."""
-    stripped = tmp_path / "SnakePlant.fmu"
-    with zipfile.ZipFile(native["plant"]) as zin, zipfile.ZipFile(stripped, "w") as zout:
+def rebuilt_from_sources(fmu, dest):
+    """``fmu`` without its binaries, rebuilt by ``fmpy compile`` from its sources/ alone."""
+    with zipfile.ZipFile(fmu) as zin, zipfile.ZipFile(dest, "w") as zout:
         for item in zin.infolist():
             if not item.filename.startswith("binaries/"):
                 zout.writestr(item, zin.read(item.filename))
     fmpy = os.path.join(os.path.dirname(sys.executable), "fmpy")
-    proc = subprocess.run([fmpy, "compile", str(stripped)], capture_output=True, text=True, timeout=300)
+    proc = subprocess.run([fmpy, "compile", str(dest)], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, (proc.stdout[-500:], proc.stderr[-500:])
+    return dest
+
+
+def test_the_source_fmu_rebuilds_here_with_fmpy_and_runs_the_same(native, tmp_path):
+    """The sources under sources/ (listed in <SourceFiles>) are all an importer needs: fmpy's
+    compiler rebuilds the binary from them alone, and the rebuilt plant steps as the shipped one."""
+    stripped = rebuilt_from_sources(native["plant"], tmp_path / "SnakePlant.fmu")
     with zipfile.ZipFile(stripped) as z:
         assert "binaries/linux64/SnakePlant.so" in z.namelist()
     runs = []
@@ -457,3 +462,119 @@ def test_every_set_runs_clean_under_address_and_undefined_behaviour_sanitizers(n
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-1000:]
     assert "probe: the sanitizers report" in proc.stdout
     assert proc.stdout.count("0 sanitizer reports") == 11
+
+
+# ----------------------------------------------------------------------------- FMI 3.0
+def fmi3_functions() -> set:
+    """Every function fmi3Functions.h declares (the FMU exports them all; those it does not
+    offer answer fmi3Error)."""
+    import re
+
+    from fmu_framework.native_build import FMI3, fmi_headers
+    text = (fmi_headers(FMI3) / "fmi3Functions.h").read_text()
+    return set(re.findall(r"FMI3_Export\s+fmi3\w+TYPE\s+(fmi3\w+);", text))
+
+
+@pytest.fixture(scope="module")
+def fmi3(native):
+    if "fmi3_plant" not in native:
+        pytest.skip("built without FMI 3.0")
+    return {k[len("fmi3_"):]: v for k, v in native.items() if k.startswith("fmi3_")}
+
+
+@pytest.mark.parametrize("component", COMPONENTS)
+def test_each_fmi3_fmu_passes_fmpy_validate_and_declares_the_fmi2_interface(native, fmi3, component):
+    assert validate_fmu(str(fmi3[component])) == []
+    a, b = (read_model_description(str(p)) for p in (fmi3[component], native[component]))
+    types = {"Float64": "Real", "Int32": "Integer", "Boolean": "Boolean"}
+    key = lambda v: (v.name, v.valueReference, v.causality, v.unit, v.description)
+    assert [key(v) for v in a.modelVariables if v.name != "time"] == [key(v) for v in b.modelVariables]
+    assert [types[v.type] for v in a.modelVariables if v.name != "time"] == [v.type for v in b.modelVariables]
+    assert a.guid != b.guid
+
+
+@pytest.mark.parametrize("archive", ["ssp", "path_following_ssp"])
+def test_the_fmi3_archives_give_the_fmi2_trajectories_in_the_project_master(native, fmi3, archive):
+    """The same C code behind the fmi3 layer: every set, every column, bit for bit (the
+    issue's bound is 1e-12)."""
+    for pset in as_system(native[archive]).parameter_set_names:
+        a, b = simulate(fmi3[archive], pset), simulate(native[archive], pset)
+        for name in b.dtype.names:
+            assert np.array_equal(a[name], b[name]), (pset, name)
+
+
+@pytest.mark.parametrize("component,start,outputs", [
+    ("plant", {"w_x_dot_start": 0.8, "theta_dot_start[3]": 0.5, "u[2]": 1.5}, ["w_x", "theta[3]", "power"]),
+    ("controller", {"v": 0.3, "phi[2]": 0.1, "xi": 0.2}, ["u[1]", "u[2]", "omega", "gamma"]),
+    ("guidance", {"w_y": 1.0, "xi": 0.1, "guidance_law": 1}, ["xi_ref", "cross_track_error"]),
+])
+def test_fmpy_simulate_gives_each_fmi3_fmu_the_fmi2_trajectory(native, fmi3, component, start, outputs):
+    import fmpy
+    runs = [fmpy.simulate_fmu(str(f), stop_time=2.0, output_interval=0.01, start_values=start, output=outputs)
+            for f in (fmi3[component], native[component])]
+    for name in outputs:
+        assert np.max(np.abs(runs[0][name] - runs[1][name])) <= 1e-12 * max(1.0, np.max(np.abs(runs[1][name])))
+    assert np.ptp(runs[1][outputs[0]]) > 0                # something happened over the run
+
+
+def test_the_fmi3_binaries_are_built_for_every_platform_fmi3_names(fmi3):
+    """x86_64-linux runs here; aarch64-linux (ELF), x86_64-windows (PE32+), x86_64-darwin and
+    aarch64-darwin (Mach-O) are checked for format and exported functions."""
+    import lief
+    expected = fmi3_functions()
+    with zipfile.ZipFile(fmi3["plant"]) as z:
+        names = set(z.namelist())
+        if "binaries/aarch64-linux/SnakePlant.so" not in names:
+            pytest.skip("built without ziglang")
+        elf = lief.ELF.parse(list(z.read("binaries/aarch64-linux/SnakePlant.so")))
+        assert elf.header.machine_type == lief.ELF.ARCH.AARCH64
+        assert {s.name for s in elf.exported_functions} == expected
+        dll = lief.PE.parse(list(z.read("binaries/x86_64-windows/SnakePlant.dll")))
+        assert {e.name for e in dll.get_export().entries} == expected
+        linker = {"__mh_dylib_header", "___dso_handle"}
+        for folder, cpu in (("x86_64-darwin", "X86_64"), ("aarch64-darwin", "ARM64")):
+            dylib = lief.MachO.parse(list(z.read(f"binaries/{folder}/SnakePlant.dylib"))).at(0)
+            assert dylib.header.cpu_type == getattr(lief.MachO.Header.CPU_TYPE, cpu)
+            assert {s.name[1:] for s in dylib.exported_symbols if s.name not in linker} == expected
+        assert "sources/buildDescription.xml" in names
+
+
+def test_the_fmi3_source_fmu_rebuilds_with_fmpy_from_its_build_description(fmi3, tmp_path):
+    stripped = rebuilt_from_sources(fmi3["controller"], tmp_path / "SnakeController.fmu")
+    import fmpy as fmpy_module
+    runs = [fmpy_module.simulate_fmu(str(f), stop_time=1.0, start_values={"v": 0.3}, output=["u[1]"])
+            for f in (stripped, fmi3["controller"])]
+    assert np.max(np.abs(runs[0]["u[1]"] - runs[1]["u[1]"])) <= 1e-12 * np.max(np.abs(runs[1]["u[1]"]))
+
+
+@pytest.mark.cross_tool
+def test_ecos_runs_the_fmi3_archive_as_the_fmi2_one(native, fmi3):
+    from cosim import runners
+    from tests.cosim.test_cross_tool import tool_or_skip
+    for tool in ("ecos", "ecos-cli"):
+        a = tool_or_skip(lambda tool=tool: runners.RUNNERS[tool].run(fmi3["ssp"], "closed_loop", stop_time=2.0))
+        b = runners.RUNNERS[tool].run(native["ssp"], "closed_loop", stop_time=2.0)
+        for name in ("plant.w_x", "plant.w_y", "plant.xi"):
+            assert np.array_equal(a[name], b[name]), (tool, name)
+
+
+@pytest.mark.cross_tool
+@pytest.mark.parametrize("tool,said", [
+    ("libcosim", "Unable to create execution from path"),
+    ("fmpy-ssp", "binaries/linux64/SnakePlant.so"),
+    ("omsimulator", "Failed to add oms_addSubModel"),
+])
+def test_the_tools_without_fmi3_co_simulation_say_so(fmi3, tool, said):
+    """What docs/tools.md quotes: libcosim has no FMI 3.0, fmpy's SSP runner loads FMI 2.0
+    binaries only, OMSimulator's FMI 3.0 import (fmi4c) reads the FMI 3.0 output dependencies
+    (value references) as FMI 2.0 indices. A pass here means the tool still cannot."""
+    from cosim import runners
+    from cosim.runners import ToolUnavailable
+    try:
+        runners.RUNNERS[tool].run(fmi3["ssp"], "closed_loop", stop_time=0.1)
+    except ToolUnavailable as exc:
+        pytest.skip(str(exc))
+    except Exception as exc:            # noqa: BLE001 - each tool fails its own way
+        assert said in str(exc), str(exc)[-500:]
+    else:
+        pytest.fail(f"{tool} now runs FMI 3.0: update docs/tools.md and this test")

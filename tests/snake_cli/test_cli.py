@@ -139,3 +139,17 @@ def test_a_command_imports_only_what_it_needs(argv, absent):
     loaded = set(proc.stdout.splitlines()[-1].split())
     assert proc.returncode == 0 and "snake_cli" in loaded, proc.stderr
     assert loaded.isdisjoint(absent), sorted(loaded & set(absent))
+
+
+@pytest.mark.parametrize("raised,code,said", [("KeyboardInterrupt", 130, "SIGINT"), ("Terminated", 143, "SIGTERM")])
+def test_a_signal_outside_the_stepping_ends_the_command_with_one_line(monkeypatch, capsys, raised, code, said):
+    """SIGINT or SIGTERM while, e.g., the CSV is written (the master's stepping handles its own):
+    exit 130 / 143 and one line, no traceback."""
+    from snake_cli import main as cli_main
+    from studies import run as run_command
+
+    def interrupted(args):
+        raise KeyboardInterrupt if raised == "KeyboardInterrupt" else cli_main.Terminated
+    monkeypatch.setattr(run_command, "_execute", interrupted)
+    assert cli_main.main(["run", "build/system.ssp"]) == code
+    assert capsys.readouterr().err == f"error: interrupted ({said})\n"

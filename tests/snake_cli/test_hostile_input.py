@@ -102,8 +102,9 @@ def test_ctrl_c_and_sigterm_stop_a_run_cleanly_keeping_the_rows(ssp_path, tmp_pa
     tmp = tmp_path / "tmp"
     tmp.mkdir()
     out = tmp_path / "r.csv"
-    proc = subprocess.Popen([sys.executable, "-m", "ssp", "run", str(ssp_path), "--stop", "2000",
-                             "--out", str(out)], stderr=subprocess.PIPE, text=True,
+    # peg_field (0.5 ms plant sub-steps among 120 pegs): 2000 s take well over 2 s to step
+    proc = subprocess.Popen([sys.executable, "-m", "ssp", "run", str(ssp_path), "--set", "peg_field",
+                             "--stop", "2000", "--out", str(out)], stderr=subprocess.PIPE, text=True,
                             env={**os.environ, "TMPDIR": str(tmp)})
     deadline = time.time() + 60
     while time.time() < deadline and not any(tmp.glob("snake_master_*")):

@@ -1,0 +1,150 @@
+"""The master's stepping loop in C for systems of native FMUs (``c_host/stepper.c``).
+
+:func:`native_loop` returns a :class:`NativeLoop` where every FMU of the run reports its errors
+through its statuses (the native FMUs; pythonfmu ones log errors under fmi2OK, which only the
+Python loop catches) and the system C compiler built the loop, else None: the master then
+steps in Python (cosim.master.step_loop). Same plan, same rows, same checks: the results are
+bit for bit those of the Python loop (tests/cosim/test_stepper.py).
+"""
+from __future__ import annotations
+
+import ctypes
+import functools
+import os
+import shutil
+import subprocess
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .compiled import cached_build
+
+SOURCE = Path(__file__).with_name("c_host") / "stepper.c"
+CHUNK = 100          # steps per call: signals and the deadline are checked between chunks
+FAILED_STATUS, FAILED_NONFINITE = 1, 2
+CALLS = {0: ("fmi2DoStep", 0), 1: ("fmi2GetReal", 1), 2: ("setting inputs", 1)}   # name, row offset
+
+
+class Fmu(ctypes.Structure):
+    _fields_ = [("component", ctypes.c_void_p), ("version", ctypes.c_int),
+                ("do_step", ctypes.c_void_p), ("get_real", ctypes.c_void_p),
+                ("set_real", ctypes.c_void_p)]
+
+
+class Stage(ctypes.Structure):
+    _fields_ = [("kind", ctypes.c_int), ("fmu", ctypes.c_int), ("n", ctypes.c_int),
+                ("vrs", ctypes.c_void_p), ("columns", ctypes.POINTER(ctypes.c_int)),
+                ("sources", ctypes.POINTER(ctypes.c_int)), ("buffer", ctypes.c_void_p)]
+
+
+def _compile(dest: Path) -> Path:
+    from fmu_framework.native_build import FMI3, fmi_headers
+    compiler = shutil.which(os.environ.get("CC") or "cc")
+    if compiler is None:
+        raise OSError("no C compiler")
+    cmd = [compiler, "-std=c99", "-O2", "-shared", "-fPIC", "-I", str(fmi_headers(FMI3)), "-o",
+           str(dest), str(SOURCE), "-lm"]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise OSError(f"compiling the stepping loop failed: {proc.stderr.strip()[-300:]}")
+    return dest
+
+
+@functools.lru_cache(maxsize=1)
+def library() -> Any:
+    """The compiled loop (None where it cannot be built here)."""
+    try:
+        lib = ctypes.CDLL(str(cached_build(SOURCE, "libstepper.so", _compile)))
+    except OSError:
+        return None
+    lib.stepper_run.restype = ctypes.c_int
+    return lib
+
+
+def _function_address(fmu: Any, names: tuple[str, ...]) -> list[int | None]:
+    functions = fmu.slave._functions if hasattr(fmu, "slave") else fmu._functions
+    return [ctypes.cast(functions[n], ctypes.c_void_p).value for n in names]
+
+
+def _indices(cols, width: int) -> np.ndarray:
+    return np.arange(width, dtype=np.intc)[cols] if not isinstance(cols, np.ndarray) else cols.astype(np.intc)
+
+
+class NativeLoop:
+    """One run's plan as stepper.c's structures (built once per run)."""
+
+    def __init__(self, lib: Any, plan: Any, fmus: list, times: np.ndarray, data: np.ndarray,
+                 check_finite: Callable[[Any, np.ndarray, float], None]):
+        self.lib, self.plan, self.fmus, self.times, self.data = lib, plan, fmus, times, data
+        self._check_finite = check_finite
+        index = {id(inst): i for i, inst in enumerate(fmus)}
+        self._fmus = (Fmu * len(fmus))()
+        for i, inst in enumerate(fmus):
+            fmi3 = hasattr(inst.fmu, "slave")
+            names = ("fmi3DoStep", "fmi3GetFloat64", "fmi3SetFloat64") if fmi3 else \
+                ("fmi2DoStep", "fmi2GetReal", "fmi2SetReal")
+            self._fmus[i] = Fmu(inst.fmu.component, 3 if fmi3 else 2, *_function_address(inst.fmu, names))
+        width = data.shape[1]
+        self._keep = []
+        self._stages = (Stage * len(plan.stages))()
+        for s, (kind, entry) in enumerate(plan.stages):
+            inst, vrs, buf, _view, cols = entry[:5]
+            columns = _indices(cols, width)
+            sources = _indices(entry[5], width) if kind == "set" else columns
+            self._keep += [columns, sources]
+            self._stages[s] = Stage(0 if kind == "get" else 1, index[id(inst)], len(vrs),
+                                    ctypes.cast(vrs, ctypes.c_void_p),
+                                    columns.ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
+                                    sources.ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
+                                    ctypes.cast(buf, ctypes.c_void_p))
+        self._spent = (ctypes.c_double * (len(fmus) + 1))()
+        self._failure = (ctypes.c_int * 4)()
+        self._last = ctypes.c_int()
+        self._times = times.ctypes.data_as(ctypes.c_void_p)
+        self._data = data.ctypes.data_as(ctypes.c_void_p)
+
+    def steps(self, k0: int, k1: int) -> int | None:
+        """Steps k0 .. k1 - 1; None, or the step that failed."""
+        code = self.lib.stepper_run(self._fmus, len(self.fmus), self._stages, len(self._stages),
+                                    self._times, self._data, self.data.shape[1], k0, k1,
+                                    self._spent, self._failure, ctypes.byref(self._last))
+        return None if code == 0 else self._last.value
+
+    def raise_failure(self, k: int) -> None:
+        """SimulationError for the failure at step ``k``, as the Python loop words it."""
+        what, fmu, call, status = self._failure[:4]
+        if what == FAILED_NONFINITE:
+            self._check_finite(self.plan, self.data[k + 1], self.times[k + 1])
+        name, offset = CALLS[call]
+        self.fmus[fmu].check_status(status, name, self.times[k + offset])
+
+    def check_logged(self, t: float) -> None:
+        """Errors an FMU logged under an ok status (none of ours does), raised as the Python
+        loop raises them."""
+        for inst in self.fmus:
+            inst.check_status(0, "stepping", t)
+
+    def spent(self) -> dict:
+        """Seconds per FMU doStep and in the exchanges, as the master's ``spent``."""
+        out = {inst.name: self._spent[i] for i, inst in enumerate(self.fmus)}
+        out["exchange"] = self._spent[len(self.fmus)]
+        return out
+
+
+def native_loop(plan: Any, fmus: list, times: np.ndarray, data: np.ndarray,
+                check_finite: Callable[[Any, np.ndarray, float], None]) -> NativeLoop | None:
+    """A NativeLoop for this run, or None where the Python loop must step it; ``check_finite``
+    (plan, row, t) raises the master's error for a non-finite row."""
+    if os.environ.get("SNAKE_PYTHON_LOOP") or any(_logs_errors_under_ok(inst) for inst in fmus):
+        return None
+    lib = library()
+    if lib is None or not data.flags.c_contiguous:
+        return None
+    return NativeLoop(lib, plan, fmus, times, data, check_finite)
+
+
+def _logs_errors_under_ok(inst: Any) -> bool:
+    """pythonfmu FMUs (needsExecutionTool="true"): their setters cannot return fmi2Error."""
+    return bool(getattr(inst.md.coSimulation, "needsExecutionTool", False))

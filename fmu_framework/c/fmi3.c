@@ -1,0 +1,460 @@
+/* The FMI 3.0 co-simulation layer of the project's native FMUs, written against the
+ * standard's headers (fmi3Functions.h, taken from the installed fmpy at build time); the same
+ * instance (fmu_instance.c) and model files as fmi2.c.
+ *
+ * Types: the tables' Real, Integer and Boolean are FMI 3.0's Float64, Int32 and Boolean. FMI 3.0
+ * wants one independent variable: ``time``, value reference N_VARIABLES, after the table's.
+ * Co-simulation only, without event mode or intermediate updates: every other function
+ * answers fmi3Error with a message saying so.
+ */
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi3Functions.h"
+#include "fmu_model.h"
+
+#define VR_TIME N_VARIABLES
+
+typedef struct {
+    Instance *c;
+    fmi3InstanceEnvironment environment;
+    fmi3LogMessageCallback log;
+} Component;
+
+#define INSTANCE() \
+    if (instance == NULL) return fmi3Error; \
+    Instance *c = ((Component *)instance)->c; \
+    (void)c
+
+static void host_log(void *env, const char *name, fmu_status status, const char *category,
+                     const char *message)
+{
+    (void)name;
+    const Component *component = env;
+    if (component->log != NULL) component->log(component->environment, (fmi3Status)status, category, message);
+}
+
+const char *fmi3GetVersion(void) { return fmi3Version; }
+
+fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, size_t nCategories,
+                               const fmi3String categories[])
+{
+    INSTANCE();
+    (void)nCategories;
+    (void)categories;
+    c->logging_on = loggingOn;
+    return fmi3OK;
+}
+
+fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String instantiationToken,
+                                         fmi3String resourcePath, fmi3Boolean visible,
+                                         fmi3Boolean loggingOn, fmi3Boolean eventModeUsed,
+                                         fmi3Boolean earlyReturnAllowed,
+                                         const fmi3ValueReference requiredIntermediateVariables[],
+                                         size_t nRequiredIntermediateVariables,
+                                         fmi3InstanceEnvironment instanceEnvironment,
+                                         fmi3LogMessageCallback logMessage,
+                                         fmi3IntermediateUpdateCallback intermediateUpdate)
+{
+    (void)resourcePath; (void)visible; (void)earlyReturnAllowed;
+    (void)requiredIntermediateVariables; (void)nRequiredIntermediateVariables; (void)intermediateUpdate;
+    Component *component = calloc(1, sizeof *component);
+    if (component == NULL) return NULL;
+    component->environment = instanceEnvironment;
+    component->log = logMessage;
+    component->c = fmu_instantiate(instanceName ? instanceName : MODEL_IDENTIFIER, host_log, component,
+                                   loggingOn);
+    if (component->c == NULL) {
+        free(component);
+        return NULL;
+    }
+    const char *refusal = NULL;
+    if (instantiationToken == NULL || strcmp(instantiationToken, MODEL_GUID) != 0)
+        refusal = "was given the instantiation token of another FMU (the modelDescription.xml of this one says "
+                  MODEL_GUID ")";
+    else if (eventModeUsed)
+        refusal = "has no event mode (hasEventMode=\"false\"): instantiate it with eventModeUsed = false";
+    if (refusal != NULL) {
+        fmu_error(component->c, "%s %s", MODEL_IDENTIFIER, refusal);
+        fmu_free(component->c);
+        free(component);
+        return NULL;
+    }
+    return component;
+}
+
+static fmi3Status unsupported(fmi3Instance instance, const char *what)
+{
+    INSTANCE();
+    fmu_error(c, "%s is not supported by %s (a co-simulation FMU without event mode)", what, MODEL_IDENTIFIER);
+    return fmi3Error;
+}
+
+fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String instantiationToken,
+                                          fmi3String resourcePath, fmi3Boolean visible,
+                                          fmi3Boolean loggingOn, fmi3InstanceEnvironment instanceEnvironment,
+                                          fmi3LogMessageCallback logMessage)
+{
+    (void)instanceName; (void)instantiationToken; (void)resourcePath; (void)visible; (void)loggingOn;
+    if (logMessage != NULL)
+        logMessage(instanceEnvironment, fmi3Error, "logStatusError",
+                   MODEL_IDENTIFIER " is a co-simulation FMU: it has no model exchange interface");
+    return NULL;
+}
+
+fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3String instantiationToken,
+                                               fmi3String resourcePath, fmi3Boolean visible,
+                                               fmi3Boolean loggingOn, fmi3InstanceEnvironment instanceEnvironment,
+                                               fmi3LogMessageCallback logMessage,
+                                               fmi3ClockUpdateCallback clockUpdate,
+                                               fmi3LockPreemptionCallback lockPreemption,
+                                               fmi3UnlockPreemptionCallback unlockPreemption)
+{
+    (void)instanceName; (void)instantiationToken; (void)resourcePath; (void)visible; (void)loggingOn;
+    (void)clockUpdate; (void)lockPreemption; (void)unlockPreemption;
+    if (logMessage != NULL)
+        logMessage(instanceEnvironment, fmi3Error, "logStatusError",
+                   MODEL_IDENTIFIER " is a co-simulation FMU: it has no scheduled execution interface");
+    return NULL;
+}
+
+void fmi3FreeInstance(fmi3Instance instance)
+{
+    if (instance == NULL) return;
+    fmu_free(((Component *)instance)->c);
+    free(instance);
+}
+
+fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean toleranceDefined,
+                                       fmi3Float64 tolerance, fmi3Float64 startTime,
+                                       fmi3Boolean stopTimeDefined, fmi3Float64 stopTime)
+{
+    INSTANCE();
+    (void)toleranceDefined; (void)tolerance; (void)stopTimeDefined; (void)stopTime;
+    c->time = startTime;
+    c->mode = MODE_INITIALIZATION;
+    c->dirty = 1;
+    return fmi3OK;
+}
+
+fmi3Status fmi3ExitInitializationMode(fmi3Instance instance)
+{
+    INSTANCE();
+    return (fmi3Status)fmu_exit_initialization(c);
+}
+
+fmi3Status fmi3EnterEventMode(fmi3Instance instance) { return unsupported(instance, "fmi3EnterEventMode"); }
+
+fmi3Status fmi3Terminate(fmi3Instance instance)
+{
+    INSTANCE();
+    c->mode = MODE_TERMINATED;
+    return fmi3OK;
+}
+
+fmi3Status fmi3Reset(fmi3Instance instance)
+{
+    INSTANCE();
+    fmu_reset_values(c);
+    return fmi3OK;
+}
+
+/* ---------------------------------------------------------------------------- get / set */
+static fmi3Status check_counts(Instance *c, size_t nvr, size_t nValues, const char *call)
+{
+    if (nvr == nValues) return fmi3OK;
+    fmu_error(c, "%s: %zu value references but %zu values (the variables are scalars)", call, nvr, nValues);
+    return fmi3Error;
+}
+
+fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
+                          fmi3Float64 values[], size_t nValues)
+{
+    INSTANCE();
+    if (check_counts(c, nvr, nValues, "fmi3GetFloat64") != fmi3OK) return fmi3Error;
+    fmu_status worst = FMU_OK;
+    for (size_t i = 0; i < nvr; ++i) {
+        if (vr[i] == VR_TIME) {
+            values[i] = c->time;
+            continue;
+        }
+        fmu_status s = fmu_get_value(c, vr[i], &values[i], T_REAL);
+        if (s > worst) worst = s;
+        if (s >= FMU_ERROR) break;
+    }
+    return (fmi3Status)worst;
+}
+
+fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
+                          const fmi3Float64 values[], size_t nValues)
+{
+    INSTANCE();
+    if (check_counts(c, nvr, nValues, "fmi3SetFloat64") != fmi3OK) return fmi3Error;
+    fmu_status worst = FMU_OK;
+    for (size_t i = 0; i < nvr; ++i) {
+        fmu_status s = vr[i] == VR_TIME ? FMU_ERROR : fmu_set_value(c, vr[i], values[i], T_REAL);
+        if (vr[i] == VR_TIME) fmu_error(c, "time cannot be set: it is the independent variable");
+        if (s > worst) worst = s;
+    }
+    return (fmi3Status)worst;
+}
+
+fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
+                        fmi3Int32 values[], size_t nValues)
+{
+    INSTANCE();
+    if (check_counts(c, nvr, nValues, "fmi3GetInt32") != fmi3OK) return fmi3Error;
+    for (size_t i = 0; i < nvr; ++i) {
+        double x = 0.0;
+        fmu_status s = fmu_get_value(c, vr[i], &x, T_INTEGER);
+        if (s >= FMU_ERROR) return (fmi3Status)s;
+        values[i] = (fmi3Int32)x;
+    }
+    return fmi3OK;
+}
+
+fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
+                        const fmi3Int32 values[], size_t nValues)
+{
+    INSTANCE();
+    if (check_counts(c, nvr, nValues, "fmi3SetInt32") != fmi3OK) return fmi3Error;
+    fmu_status worst = FMU_OK;
+    for (size_t i = 0; i < nvr; ++i) {
+        fmu_status s = fmu_set_value(c, vr[i], (double)values[i], T_INTEGER);
+        if (s > worst) worst = s;
+    }
+    return (fmi3Status)worst;
+}
+
+fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
+                          fmi3Boolean values[], size_t nValues)
+{
+    INSTANCE();
+    if (check_counts(c, nvr, nValues, "fmi3GetBoolean") != fmi3OK) return fmi3Error;
+    for (size_t i = 0; i < nvr; ++i) {
+        double x = 0.0;
+        fmu_status s = fmu_get_value(c, vr[i], &x, T_BOOLEAN);
+        if (s >= FMU_ERROR) return (fmi3Status)s;
+        values[i] = x != 0.0;
+    }
+    return fmi3OK;
+}
+
+fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
+                          const fmi3Boolean values[], size_t nValues)
+{
+    INSTANCE();
+    if (check_counts(c, nvr, nValues, "fmi3SetBoolean") != fmi3OK) return fmi3Error;
+    fmu_status worst = FMU_OK;
+    for (size_t i = 0; i < nvr; ++i) {
+        fmu_status s = fmu_set_value(c, vr[i], values[i] ? 1.0 : 0.0, T_BOOLEAN);
+        if (s > worst) worst = s;
+    }
+    return (fmi3Status)worst;
+}
+
+/* the types this FMU has no variables of: any value reference is an error */
+static fmi3Status no_such_type(fmi3Instance instance, size_t nvr, const char *type)
+{
+    INSTANCE();
+    if (nvr == 0) return fmi3OK;
+    fmu_error(c, "%s has no %s variables", MODEL_IDENTIFIER, type);
+    return fmi3Error;
+}
+
+#define NO_SUCH_TYPE(kind, ctype, name) \
+    fmi3Status fmi3Get##kind(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, \
+                             ctype values[], size_t nValues) \
+    { (void)vr; (void)values; (void)nValues; return no_such_type(instance, nvr, name); } \
+    fmi3Status fmi3Set##kind(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, \
+                             const ctype values[], size_t nValues) \
+    { (void)vr; (void)values; (void)nValues; return no_such_type(instance, nvr, name); }
+
+NO_SUCH_TYPE(Float32, fmi3Float32, "Float32")
+NO_SUCH_TYPE(Int8, fmi3Int8, "Int8")
+NO_SUCH_TYPE(UInt8, fmi3UInt8, "UInt8")
+NO_SUCH_TYPE(Int16, fmi3Int16, "Int16")
+NO_SUCH_TYPE(UInt16, fmi3UInt16, "UInt16")
+NO_SUCH_TYPE(UInt32, fmi3UInt32, "UInt32")
+NO_SUCH_TYPE(Int64, fmi3Int64, "Int64")
+NO_SUCH_TYPE(UInt64, fmi3UInt64, "UInt64")
+NO_SUCH_TYPE(String, fmi3String, "String")
+
+fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
+                         size_t valueSizes[], fmi3Binary values[], size_t nValues)
+{
+    (void)vr; (void)valueSizes; (void)values; (void)nValues;
+    return no_such_type(instance, nvr, "Binary");
+}
+
+fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
+                         const size_t valueSizes[], const fmi3Binary values[], size_t nValues)
+{
+    (void)vr; (void)valueSizes; (void)values; (void)nValues;
+    return no_such_type(instance, nvr, "Binary");
+}
+
+fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, fmi3Clock values[])
+{
+    (void)vr; (void)values;
+    return no_such_type(instance, nvr, "Clock");
+}
+
+fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
+                        const fmi3Clock values[])
+{
+    (void)vr; (void)values;
+    return no_such_type(instance, nvr, "Clock");
+}
+
+/* ---------------------------------------------------------------------------- FMU state */
+fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *state)
+{
+    INSTANCE();
+    return (fmi3Status)fmu_state_get(c, state);
+}
+
+fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState state)
+{
+    INSTANCE();
+    return (fmi3Status)fmu_state_set(c, state);
+}
+
+fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *state)
+{
+    INSTANCE();
+    return (fmi3Status)fmu_state_free(state);
+}
+
+fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState state, size_t *size)
+{
+    INSTANCE();
+    return (fmi3Status)fmu_state_size(state, size);
+}
+
+fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState state, fmi3Byte serializedState[],
+                                 size_t size)
+{
+    INSTANCE();
+    return (fmi3Status)fmu_state_serialize(c, state, serializedState, size);
+}
+
+fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
+                                   fmi3FMUState *state)
+{
+    INSTANCE();
+    return (fmi3Status)fmu_state_deserialize(c, serializedState, size, state);
+}
+
+/* ---------------------------------------------------------------------------- stepping */
+fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoint,
+                      fmi3Float64 communicationStepSize, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
+                      fmi3Boolean *eventHandlingNeeded, fmi3Boolean *terminateSimulation,
+                      fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime)
+{
+    INSTANCE();
+    (void)noSetFMUStatePriorToCurrentPoint;
+    fmu_status status = fmu_do_step(c, currentCommunicationPoint, communicationStepSize);
+    if (eventHandlingNeeded) *eventHandlingNeeded = fmi3False;
+    if (terminateSimulation) *terminateSimulation = fmi3False;
+    if (earlyReturn) *earlyReturn = fmi3False;
+    if (lastSuccessfulTime) *lastSuccessfulTime = c->time;
+    return (fmi3Status)status;
+}
+
+/* ---------------------------------------------------------------------------- not offered */
+#define UNSUPPORTED(name, params, uses) \
+    fmi3Status name params { uses; return unsupported(instance, #name); }
+
+UNSUPPORTED(fmi3GetNumberOfVariableDependencies,
+            (fmi3Instance instance, fmi3ValueReference valueReference, size_t *nDependencies),
+            (void)valueReference; (void)nDependencies)
+UNSUPPORTED(fmi3GetVariableDependencies,
+            (fmi3Instance instance, fmi3ValueReference dependent, size_t elementIndicesOfDependent[],
+             fmi3ValueReference independents[], size_t elementIndicesOfIndependents[],
+             fmi3DependencyKind dependencyKinds[], size_t nDependencies),
+            (void)dependent; (void)elementIndicesOfDependent; (void)independents;
+            (void)elementIndicesOfIndependents; (void)dependencyKinds; (void)nDependencies)
+UNSUPPORTED(fmi3GetDirectionalDerivative,
+            (fmi3Instance instance, const fmi3ValueReference unknowns[], size_t nUnknowns,
+             const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[], size_t nSeed,
+             fmi3Float64 sensitivity[], size_t nSensitivity),
+            (void)unknowns; (void)nUnknowns; (void)knowns; (void)nKnowns; (void)seed; (void)nSeed;
+            (void)sensitivity; (void)nSensitivity)
+UNSUPPORTED(fmi3GetAdjointDerivative,
+            (fmi3Instance instance, const fmi3ValueReference unknowns[], size_t nUnknowns,
+             const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[], size_t nSeed,
+             fmi3Float64 sensitivity[], size_t nSensitivity),
+            (void)unknowns; (void)nUnknowns; (void)knowns; (void)nKnowns; (void)seed; (void)nSeed;
+            (void)sensitivity; (void)nSensitivity)
+UNSUPPORTED(fmi3EnterConfigurationMode, (fmi3Instance instance), (void)0)
+UNSUPPORTED(fmi3ExitConfigurationMode, (fmi3Instance instance), (void)0)
+UNSUPPORTED(fmi3GetIntervalDecimal,
+            (fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, fmi3Float64 intervals[],
+             fmi3IntervalQualifier qualifiers[]),
+            (void)vr; (void)nvr; (void)intervals; (void)qualifiers)
+UNSUPPORTED(fmi3GetIntervalFraction,
+            (fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, fmi3UInt64 counters[],
+             fmi3UInt64 resolutions[], fmi3IntervalQualifier qualifiers[]),
+            (void)vr; (void)nvr; (void)counters; (void)resolutions; (void)qualifiers)
+UNSUPPORTED(fmi3GetShiftDecimal,
+            (fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, fmi3Float64 shifts[]),
+            (void)vr; (void)nvr; (void)shifts)
+UNSUPPORTED(fmi3GetShiftFraction,
+            (fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, fmi3UInt64 counters[],
+             fmi3UInt64 resolutions[]),
+            (void)vr; (void)nvr; (void)counters; (void)resolutions)
+UNSUPPORTED(fmi3SetIntervalDecimal,
+            (fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const fmi3Float64 intervals[]),
+            (void)vr; (void)nvr; (void)intervals)
+UNSUPPORTED(fmi3SetIntervalFraction,
+            (fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const fmi3UInt64 counters[],
+             const fmi3UInt64 resolutions[]),
+            (void)vr; (void)nvr; (void)counters; (void)resolutions)
+UNSUPPORTED(fmi3SetShiftDecimal,
+            (fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const fmi3Float64 shifts[]),
+            (void)vr; (void)nvr; (void)shifts)
+UNSUPPORTED(fmi3SetShiftFraction,
+            (fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const fmi3UInt64 counters[],
+             const fmi3UInt64 resolutions[]),
+            (void)vr; (void)nvr; (void)counters; (void)resolutions)
+UNSUPPORTED(fmi3EvaluateDiscreteStates, (fmi3Instance instance), (void)0)
+UNSUPPORTED(fmi3UpdateDiscreteStates,
+            (fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate, fmi3Boolean *terminateSimulation,
+             fmi3Boolean *nominalsOfContinuousStatesChanged, fmi3Boolean *valuesOfContinuousStatesChanged,
+             fmi3Boolean *nextEventTimeDefined, fmi3Float64 *nextEventTime),
+            (void)discreteStatesNeedUpdate; (void)terminateSimulation; (void)nominalsOfContinuousStatesChanged;
+            (void)valuesOfContinuousStatesChanged; (void)nextEventTimeDefined; (void)nextEventTime)
+UNSUPPORTED(fmi3EnterContinuousTimeMode, (fmi3Instance instance), (void)0)
+UNSUPPORTED(fmi3CompletedIntegratorStep,
+            (fmi3Instance instance, fmi3Boolean noSetFMUStatePriorToCurrentPoint, fmi3Boolean *enterEventMode,
+             fmi3Boolean *terminateSimulation),
+            (void)noSetFMUStatePriorToCurrentPoint; (void)enterEventMode; (void)terminateSimulation)
+UNSUPPORTED(fmi3SetTime, (fmi3Instance instance, fmi3Float64 time), (void)time)
+UNSUPPORTED(fmi3SetContinuousStates,
+            (fmi3Instance instance, const fmi3Float64 continuousStates[], size_t nContinuousStates),
+            (void)continuousStates; (void)nContinuousStates)
+UNSUPPORTED(fmi3GetContinuousStateDerivatives,
+            (fmi3Instance instance, fmi3Float64 derivatives[], size_t nContinuousStates),
+            (void)derivatives; (void)nContinuousStates)
+UNSUPPORTED(fmi3GetEventIndicators,
+            (fmi3Instance instance, fmi3Float64 eventIndicators[], size_t nEventIndicators),
+            (void)eventIndicators; (void)nEventIndicators)
+UNSUPPORTED(fmi3GetContinuousStates,
+            (fmi3Instance instance, fmi3Float64 continuousStates[], size_t nContinuousStates),
+            (void)continuousStates; (void)nContinuousStates)
+UNSUPPORTED(fmi3GetNominalsOfContinuousStates,
+            (fmi3Instance instance, fmi3Float64 nominals[], size_t nContinuousStates),
+            (void)nominals; (void)nContinuousStates)
+UNSUPPORTED(fmi3GetNumberOfEventIndicators, (fmi3Instance instance, size_t *nEventIndicators),
+            (void)nEventIndicators)
+UNSUPPORTED(fmi3GetNumberOfContinuousStates, (fmi3Instance instance, size_t *nContinuousStates),
+            (void)nContinuousStates)
+UNSUPPORTED(fmi3EnterStepMode, (fmi3Instance instance), (void)0)
+UNSUPPORTED(fmi3GetOutputDerivatives,
+            (fmi3Instance instance, const fmi3ValueReference vr[], size_t nValueReferences,
+             const fmi3Int32 orders[], fmi3Float64 values[], size_t nValues),
+            (void)vr; (void)nValueReferences; (void)orders; (void)values; (void)nValues)
+UNSUPPORTED(fmi3ActivateModelPartition,
+            (fmi3Instance instance, fmi3ValueReference clockReference, fmi3Float64 activationTime),
+            (void)clockReference; (void)activationTime)
