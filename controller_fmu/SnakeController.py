@@ -12,6 +12,7 @@ import os
 
 from snake_controller import fmu_runtime as rt
 from snake_controller.controller import ControllerSettings, HierarchicalController
+from snake_controller.heading import PIDHeading
 from snake_controller.kernel import select_controller
 from snake_controller.variables import TABLE
 
@@ -25,7 +26,8 @@ class SnakeController(rt.TableSlave):
         super().__init__(**kwargs)
         k = self.n_joints = self.sizes["k"]
         self.settings = ControllerSettings()
-        self.controller = HierarchicalController(k, self.settings)
+        self.controller = HierarchicalController(
+            k, self.settings, heading_law=rt.extension(self.build_config, "heading_law", PIDHeading))
         lay_in = self.input_layout
         self._phi, self._phi_dot = self.inputs[lay_in["phi"]], self.inputs[lay_in["phi_dot"]]
         self._xi, self._v = lay_in["xi"].start, lay_in["v"].start

@@ -2,7 +2,7 @@
 from pathlib import Path
 
 from controller_fmu.snake_controller import kernel, variables
-from fmu_framework.build import FmuSpec, compile_library
+from fmu_framework.build import FmuSpec, compile_library, python_extension
 from fmu_framework.options import kernel_build
 
 HERE = Path(__file__).resolve().parent
@@ -39,4 +39,5 @@ SPEC = FmuSpec(identifier="SnakeController", script=HERE / "SnakeController.py",
                ignored=variables.ignored_parameters,
                native=build_kernel,
                c_sources=(kernel.SOURCE, HERE / "snake_controller" / "fmu_model.c"),
+               native_refusal=python_extension,
                c_headers=kernel_headers)

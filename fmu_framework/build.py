@@ -36,6 +36,10 @@ from .units import base_unit_attributes, number
 from .wrapper import choose_wrapper
 
 RUNTIME_SOURCE = Path(__file__).with_name("runtime.py")
+#: build options naming a Python extension ("module:Class", importable in the host): a ground
+#: law for the plant, a heading law for the controller. The pythonfmu flavour runs them (with
+#: its numpy model: they have no C version); the native build refuses them.
+EXTENSION_OPTIONS = ("ground_law", "heading_law")
 
 
 @dataclass(frozen=True)
@@ -74,6 +78,12 @@ class FmuSpec:
     c_sources: tuple[Path, ...] | None = None
     c_headers: Callable[[dict], dict] | None = None
     native_refusal: Callable[[dict], str | None] | None = None
+
+
+def python_extension(options: dict) -> str | None:
+    """Why build options cannot go native: a Python law named by an extension option."""
+    named = [f"{k}={options[k]!r}" for k in EXTENSION_OPTIONS if options.get(k)]
+    return f"{', '.join(named)} is Python, with no C version" if named else None
 
 
 def complete_model_description(xml_bytes: bytes, extras: dict) -> bytes:
@@ -186,7 +196,8 @@ def _build(spec: FmuSpec, dest: Path, n: int, sizes: dict, default_experiment: d
     shutil.copy2(RUNTIME_SOURCE, package_copy / "fmu_runtime.py")
     shutil.copy2(spec.script, staging / spec.script.name)
     config = {"sizes": sizes, "default_experiment": default_experiment, "version": __version__,
-              "wrapper": wrapper_record}
+              "wrapper": wrapper_record,
+              "extensions": {k: options[k] for k in EXTENSION_OPTIONS if options.get(k)}}
     if spec.native is not None:
         config["native"] = spec.native(package_copy, **options)
     (staging / BUILD_CONFIG).write_text(json.dumps(config))

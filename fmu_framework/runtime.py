@@ -488,6 +488,17 @@ def library_name(stem: str) -> str:
     return f"lib{stem}" + (".dll" if os.name == "nt" else ".dylib" if sys.platform == "darwin" else ".so")
 
 
+def extension(config: dict, key: str, default: Any) -> Any:
+    """The class a build option of fmu_framework.build.EXTENSION_OPTIONS names
+    ("module:Class", imported from the host's path), else ``default``."""
+    spec = config.get("extensions", {}).get(key)
+    if not spec:
+        return default
+    import importlib
+    module, _, name = spec.partition(":")
+    return getattr(importlib.import_module(module), name)
+
+
 def select_kernel(uncovered: str | None, load: Callable[[], tuple[Any, str | None]],
                   compiled: Callable[[Any], Any], numpy_step: Callable[[], Any]) -> tuple[Any, str | None]:
     """The one kernel interface of the FMUs: (the compiled step, None) where the model is

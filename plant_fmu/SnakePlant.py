@@ -38,7 +38,7 @@ class SnakePlant(rt.TableSlave):
 
     def _build_model(self):
         p = self.parameters
-        ground = self._ground_settings().law_class()
+        ground = rt.extension(self.build_config, "ground_law", None) or self._ground_settings().law_class()
         self._model = SnakeModel(SnakeParameters(**{k: p[k].copy() for k in MODEL_PARAMETERS}),
                                  ground=ground)
         self._output_map = OutputMap(self._model, self.output_layout)

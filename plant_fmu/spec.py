@@ -1,7 +1,7 @@
 """Build spec of SnakePlant.fmu (see fmu_framework.build)."""
 from pathlib import Path
 
-from fmu_framework.build import FmuSpec, compile_library
+from fmu_framework.build import FmuSpec, compile_library, python_extension
 from fmu_framework.options import kernel_build
 from plant_fmu.snake_plant import kernel, variables
 from plant_fmu.snake_plant.model import check_link_count
@@ -24,4 +24,5 @@ SPEC = FmuSpec(identifier="SnakePlant", script=HERE / "SnakePlant.py",
                variables.sizes(n_links, patches, pegs),
                check_links=check_link_count, native=build_kernel,
                c_sources=(kernel.SOURCE, HERE / "snake_plant" / "fmu_model.c"),
+               native_refusal=python_extension,
                c_headers=lambda sizes: {"kernel_layout.h": kernel.layout_header()})

@@ -271,10 +271,12 @@ def peak_rss_mb(ssp):
     return int(out.stdout.strip().splitlines()[-1]) / 1024.0
 
 
-def light_build(out_dir, n_links=6, kernel="auto", null=False) -> Path:
-    """The plant and controller FMUs (or their do-nothing twins) and system.ssp, without the
-    container; returns the SSP's path."""
+def light_build(out_dir, n_links=6, kernel="auto", null=False, native=False) -> Path:
+    """The plant and controller FMUs (pythonfmu; their do-nothing twins with ``null``; native
+    C FMUs, linux64 only, with ``native``) and system.ssp, without the container; returns the
+    SSP's path."""
     from fmu_framework.build import build_fmu
+    from fmu_framework.native_build import build_native_fmu
     from fmu_framework.null import build_null_fmu
     from ssp.package import build_system_ssp
     out = Path(out_dir)
@@ -284,6 +286,9 @@ def light_build(out_dir, n_links=6, kernel="auto", null=False) -> Path:
         dest = out / f"{spec.identifier}.fmu"
         if null:
             fmus[comp] = build_null_fmu(spec, dest, n_links, wiring.DEFAULT_EXPERIMENT)
+        elif native:
+            fmus[comp] = build_native_fmu(spec, dest, n_links, wiring.DEFAULT_EXPERIMENT,
+                                          platforms=("linux64",))
         else:
             fmus[comp] = build_fmu(spec, dest, n_links, wiring.DEFAULT_EXPERIMENT, kernel=kernel)
     return build_system_ssp(fmus, out / "system.ssp", system)
@@ -399,12 +404,12 @@ def kernel_library():
 
 
 def scaling(links=(6, 12, 24, 48), repeats=3):
-    """Real-time factor and cost per step through the master (kernel build), and the plant's
-    right-hand side in numpy and in the kernel, for each n."""
+    """Real-time factor and cost per step through the master (the native pair, as the archives
+    carry it), and the plant's right-hand side in numpy and in the kernel, for each n."""
     rows = {}
     for n in links:
         with tempfile.TemporaryDirectory() as tmp:
-            r = master_run(light_build(tmp, n_links=n), repeats=repeats, warmup=1)
+            r = master_run(light_build(tmp, n_links=n, native=True), repeats=repeats, warmup=1)
             rows[n] = {"rtf": r["rtf"], "per_step_us": r["per_step_us"]["total"],
                        "rhs_us": model_costs(n, repeats=3)["rhs_us"],
                        "kernel": kernel_model_costs(n)}
@@ -691,7 +696,7 @@ def _native_table(r) -> list[str]:
     m = nat["master"]
     limit = nat["limit"]["per_step_us"]["median"] if nat["limit"] else None
     base_us = 1e6 * r["baseline"]["wall_s"]["median"] / (wiring.STOP_TIME / wiring.STEP_SIZE)
-    fmpy_us = 1e6 / (nat["fmpy_simulate"]["rtf_without_startup"] * wiring.STEP_SIZE) \
+    fmpy_us = 1e6 * wiring.STEP_SIZE / nat["fmpy_simulate"]["rtf_without_startup"] \
         if nat["fmpy_simulate"]["rtf_without_startup"] else float("nan")
     rows = [("in-process numpy model + controller, no FMUs", base_us, None),
             ("project master, pythonfmu pair (kernel build, patched wrapper)",
@@ -740,7 +745,7 @@ def _step_table(r) -> list[str]:
         f"({b['kernel build']['steps']} steps), n = 6; median (min–max) of repeats after a warm-up; "
         "the shipped build's steps: " + ", ".join(f"{c} {k}" for c, k in r["kernels"].items()),
         "",
-        "| per communication step [µs] | do-nothing pair | numpy build | kernel build |",
+        "| per communication step [µs] | do-nothing pair (pythonfmu) | numpy build (pythonfmu) | shipped build |",
         "|---|---|---|---|",
     ]
     for key, label in (("plant", "plant doStep"), ("controller", "controller doStep"),
@@ -765,10 +770,10 @@ def _targets_table(r) -> list[str]:
         "| quantity | value | target |",
         "|---|---|---|",
         f"| in-process numpy model + controller, no FMUs: real-time factor | {st(base['rtf'])} | |",
-        f"| master step, kernel build / do-nothing pair | {d['step_over_null']:.2f} | ≤ "
+        f"| master step, shipped build / do-nothing pair | {d['step_over_null']:.2f} | ≤ "
         f"{TARGETS['step_over_null']:g}: {ok(d['step_over_null'] <= TARGETS['step_over_null'])} |",
         f"| master step, numpy build / do-nothing pair | {d['numpy_step_over_null']:.2f} | |",
-        f"| whole 20 s simulate(), speed-up over the in-process numpy model (kernel build) | "
+        f"| whole 20 s simulate(), speed-up over the in-process numpy model (shipped build) | "
         f"{d['speedup_over_numpy']:.2f} | ≥ {TARGETS['speedup_over_numpy']:g}: "
         f"{ok(d['speedup_over_numpy'] >= TARGETS['speedup_over_numpy'])} |",
         f"| the same, numpy build | {d['numpy_build_speedup_over_numpy']:.2f} | |",
@@ -802,7 +807,7 @@ def _targets_table(r) -> list[str]:
         f"| sweep: per-variant overhead outside stepping (one worker) | {100 * so['overhead']:.0f} % | ≤ "
         f"{100 * TARGETS['sweep_overhead']:.0f} %: {ok(so['overhead'] <= TARGETS['sweep_overhead'])} |",
         "",
-        "| links n | real-time factor (master, kernel build) | per step [µs] | plant rhs, numpy [µs] "
+        "| links n | real-time factor (master, native pair) | per step [µs] | plant rhs, numpy [µs] "
         "| plant rhs, kernel (a quarter of an RK4 step) [µs] | target |",
         "|---|---|---|---|---|---|",
     ]

@@ -156,3 +156,27 @@ def test_a_registered_runner_joins_the_comparison(ssp_path, monkeypatch):
     result = runners.RUNNERS["shifted"].run(ssp_path, "straight_gait", stop_time=1.0)
     assert isinstance(result, runners.RunResult) and result.tool == "shifted"
     assert result["time"][-1] == pytest.approx(1.0)
+
+
+def test_a_python_ground_law_is_a_build_option_of_the_pythonfmu_flavour_and_not_native(tmp_path):
+    """``ground_law="module:Class"`` at build time: the pythonfmu plant runs it (numpy: the
+    law has no C version; ``kernel`` reads 0), and the native build refuses it, pointing to the
+    pythonfmu flavour. IsotropicViscous (c = 2.5 in every direction) slides a straight snake
+    to v0 R(z)^100 after 1 s, R the RK4 factor of z = -2.5 h."""
+    import fmpy
+
+    from fmu_framework.build import build_fmu
+    from fmu_framework.native_build import build_native_fmu
+    from fmu_framework.runtime import NativeBuildError
+    from plant_fmu.spec import SPEC
+    from ssp import wiring
+    law = "tests.test_extension_points:IsotropicViscous"
+    fmu = build_fmu(SPEC, tmp_path / "SnakePlant.fmu", 4, wiring.DEFAULT_EXPERIMENT, ground_law=law)
+    r = fmpy.simulate_fmu(str(fmu), stop_time=1.0, output_interval=0.01, start_values={"w_x_dot_start": 0.8},
+                          output=["w_x_dot", "kernel"])
+    z = -2.5 * 0.01
+    assert r["w_x_dot"][-1] == pytest.approx(0.8 * (1 + z + z ** 2 / 2 + z ** 3 / 6 + z ** 4 / 24) ** 100, rel=1e-12)
+    assert r["kernel"][-1] == 0
+    with pytest.raises(NativeBuildError, match="ground_law='tests.test_extension_points:IsotropicViscous' is "
+                                               "Python, with no C version; build the pythonfmu flavour"):
+        build_native_fmu(SPEC, tmp_path / "native.fmu", 4, wiring.DEFAULT_EXPERIMENT, ground_law=law)

@@ -19,6 +19,7 @@ from hypothesis import strategies as st
 from cosim import runners
 from cosim.master import SimulationError, simulate
 from cosim.results import read_csv
+from tests.helpers import FLAVOURS, flavour_build
 
 pytestmark = pytest.mark.slow
 
@@ -117,8 +118,10 @@ def test_numerical_blow_up_is_reported_with_component_time_and_state(ssp_path, t
 def test_killed_run_leaves_no_half_written_csv(ssp_path, tmp_path):
     """SIGKILL in the middle of a run: the CSV is written only complete (temp file + rename)."""
     out = tmp_path / "r.csv"
-    proc = subprocess.Popen([sys.executable, "-m", "ssp", "run", str(ssp_path), "--stop", "2000",
-                             "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    # peg_field: 2000 s of it take well over the 2 s before the kill, also with native FMUs
+    proc = subprocess.Popen([sys.executable, "-m", "ssp", "run", str(ssp_path), "--set", "peg_field",
+                             "--stop", "2000", "--out", str(out)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
     time.sleep(2.0)
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=30)
@@ -162,8 +165,12 @@ def test_threaded_foreign_masters_give_identical_results(ssp_path):
        alpha=st.floats(-1.5, 1.5), beta=st.floats(0.0, 3.2), omega0=st.floats(-5.0, 10.0),
        c_t=st.floats(0.0, 2.0), c_n=st.floats(0.0, 50.0), m=st.floats(0.05, 20.0),
        step=st.sampled_from([0.002, 0.005, 0.01, 0.02, 0.05]))
-def test_fuzz_runs_end_finite_or_with_a_clear_error(ssp_path, kp, kd, kpv, alpha, beta, omega0,
+@pytest.mark.parametrize("flavour", FLAVOURS)
+def test_fuzz_runs_end_finite_or_with_a_clear_error(built, flavour, kp, kd, kpv, alpha, beta, omega0,
                                                    c_t, c_n, m, step):
+    """Both flavours: the run ends with finite signals, or with the plant's blow-up message and
+    finite rows so far."""
+    ssp_path = flavour_build(built, flavour)["ssp"]
     start = {"controller.Kp_phi": kp, "controller.Kd_phi": kd, "controller.Kp_v": kpv,
              "controller.alpha": alpha, "controller.beta": beta, "controller.omega0": omega0,
              "plant.c_t[2]": c_t, "plant.c_n[3]": c_n, "plant.m[4]": m}
