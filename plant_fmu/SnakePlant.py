@@ -64,7 +64,8 @@ class SnakePlant(rt.TableSlave):
                               patches=patches, transition=one["patch_transition"],
                               pegs=tuple(pegs), body_radius=one["body_radius"],
                               contact_k=one["contact_k"], contact_d=one["contact_d"],
-                              contact_mu=one["contact_mu"])
+                              contact_mu=one["contact_mu"], slope=one["slope"],
+                              slope_direction=one["slope_direction"])
 
     # ------------------------------------------------------------------ FMI calls
     @rt.never_raise

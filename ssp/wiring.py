@@ -88,6 +88,9 @@ PEG_V_EPS, PEG_MAX_STEP = 0.05, 0.0005
 PEG_LATTICE = {"plant.lattice_spacing": 2.0, "plant.lattice_x_min": -30.0,
                "plant.lattice_x_max": 30.0, "plant.lattice_y_min": -3.0,
                "plant.lattice_y_max": 3.0, "plant.lattice_r": 0.2}
+#: the slope_traverse set's plane: 5 degrees, downhill towards -y (across the closed loop's
+#: heading pi/4)
+SLOPE = math.radians(5.0)
 PARAMETER_SETS.update({
     "coulomb_gait": {**PARAMETER_SETS["straight_gait"], "plant.friction_law": 1,
                      "plant.max_step": COULOMB_MAX_STEP},
@@ -97,6 +100,8 @@ PARAMETER_SETS.update({
                        "plant.patch_c_t[1]": 0.4, "plant.patch_c_n[1]": 4.0},
     "peg_field": {**PARAMETER_SETS["straight_gait"], "plant.c_t": 1.0, "plant.c_n": 1.0,
                   **PEG_LATTICE, "plant.v_eps": PEG_V_EPS, "plant.max_step": PEG_MAX_STEP},
+    "slope_traverse": {**PARAMETER_SETS["closed_loop"], "plant.slope": SLOPE,
+                       "plant.slope_direction": -math.pi / 2},
 })
 
 SCENARIO_DESCRIPTIONS = {
@@ -110,6 +115,7 @@ SCENARIO_DESCRIPTIONS = {
     "peg_field": "the paper's open-loop gait on isotropic ground (c_t = c_n = 1) among a 2 m "
                  "lattice of pegs (radius 0.2 m) in rows y = -3, -1, 1, 3 m (plant max_step "
                  "0.5 ms, v_eps 0.05 m/s)",
+    "slope_traverse": "the closed loop crossing a 5 deg slope whose downhill points to -y",
 }
 
 

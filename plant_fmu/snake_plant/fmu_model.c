@@ -121,6 +121,17 @@ static int lattice_pegs(Instance *c, int *nx, int *ny)
     return *nx * *ny;
 }
 
+/* GroundContact._check: the slope below 90 degrees */
+static fmu_status check_slope(Instance *c)
+{
+    char a[32];
+    const double sigma = c->values[VR_SLOPE];
+    if (!(fabs(sigma) < 1.5707963267948966))         /* math.pi / 2 */
+        return fmu_refuse(c, "slope=%s is invalid: it must lie within (-pi/2, pi/2) rad, below 90 "
+                          "degrees", fmu_repr(sigma, a));
+    return FMU_OK;
+}
+
 /* GroundContact._check: a patch's min <= its max, per axis */
 static fmu_status check_patches(Instance *c, int patches)
 {
@@ -144,7 +155,7 @@ static fmu_status check_patches(Instance *c, int patches)
 static double *pack(const double *v, int patches, int singles, int nx, int ny)
 {
     const int pegs = singles + nx * ny;
-    const int paper = v[VR_FRICTION_LAW] == 0.0 && patches == 0 && pegs == 0;
+    const int paper = v[VR_FRICTION_LAW] == 0.0 && patches == 0 && pegs == 0 && v[VR_SLOPE] == 0.0;
     const size_t size = HEADER + 10 * (size_t)N + 8 * (size_t)patches + 3 * (size_t)pegs;
     double *p = calloc(size, sizeof(double));
     if (p == NULL) return NULL;
@@ -156,7 +167,10 @@ static double *pack(const double *v, int patches, int singles, int nx, int ny)
     p[P_FLAGS] = paper ? 1 : (viscous ? 1 : 0) | (coulomb ? 2 : 0) | 4;
     p[P_MASS] = numpy_sum(v + VR_M, N);
     p[P_V_EPS] = paper ? 1.0 : v[VR_V_EPS];
-    p[P_G] = paper ? 0.0 : v[VR_G];
+    const double g = v[VR_G], sigma = v[VR_SLOPE], delta = v[VR_SLOPE_DIRECTION];
+    p[P_G] = paper ? 0.0 : g * cos(sigma);              /* GroundContact.g_normal */
+    p[P_GRAVITY_X] = paper ? 0.0 : g * sin(sigma) * cos(delta);   /* GroundContact.gravity */
+    p[P_GRAVITY_Y] = paper ? 0.0 : g * sin(sigma) * sin(delta);
     p[P_TRANSITION] = paper ? 0.0 : v[VR_PATCH_TRANSITION];
     p[P_CONTACT_K] = paper ? 0.0 : v[VR_CONTACT_K];
     p[P_CONTACT_D] = paper ? 0.0 : v[VR_CONTACT_D];
@@ -205,7 +219,7 @@ fmu_status model_initialize(Instance *c, int reset_state)
     const int patches = (int)v[VR_PATCH_COUNT], singles = (int)v[VR_PEG_COUNT];
     int nx, ny;
     if (lattice_pegs(c, &nx, &ny) < 0 || check_links(c) != FMU_OK) return FMU_ERROR;
-    if (check_patches(c, patches) != FMU_OK) return FMU_ERROR;
+    if (check_slope(c) != FMU_OK || check_patches(c, patches) != FMU_OK) return FMU_ERROR;
     Plant *p = calloc(1, sizeof *p);
     if (p == NULL) return fmu_refuse(c, "out of memory");
     c->model = p;

@@ -90,7 +90,9 @@ class GroundSettings:
     coefficients per link; ``v_eps`` [m/s]: the smoothing speed of the sign; ``g`` [m/s^2];
     ``patches``; ``transition`` [m]: width of the blend at a patch edge; ``pegs``: (x, y, r)
     rows [m]; ``body_radius`` [m]; contact stiffness ``contact_k`` [N/m], Hunt-Crossley
-    damping ``contact_d`` [s/m], friction coefficient ``contact_mu``.
+    damping ``contact_d`` [s/m], friction coefficient ``contact_mu``; ``slope`` [rad]: the
+    plane's inclination sigma (|sigma| < pi/2), ``slope_direction`` [rad]: the downhill
+    direction in the plane's x-y frame.
     """
     law: str = "viscous"
     mu_t: tuple = ()
@@ -104,10 +106,12 @@ class GroundSettings:
     contact_k: float = 1e4
     contact_d: float = 0.5
     contact_mu: float = 0.2
+    slope: float = 0.0
+    slope_direction: float = 0.0
 
     def is_paper(self) -> bool:
-        """The paper's ground: viscous everywhere, nothing to push against."""
-        return self.law == "viscous" and not self.patches and not self.pegs
+        """The paper's ground: level, viscous everywhere, nothing to push against."""
+        return self.law == "viscous" and not self.patches and not self.pegs and self.slope == 0.0
 
     def law_class(self):
         """The class SnakeModel(params, ground=...) takes: ViscousGround for the paper's ground
@@ -187,6 +191,12 @@ class GroundContact:
     A force F at q equals F at the centre p plus the torque s (e x F) = s Im(conj(e) F) about
     p: so it enters eq. (4) through f (as Fcal^T f) and tau, and eq. (5) through f, like the
     ground forces.
+
+    Slope: the plane inclined at sigma, downhill along the in-plane direction delta (x, y are
+    the plane's own coordinates). Gravity's component in the plane, m g sin(sigma) along
+    exp(i delta), acts at every link's centre (no torque about it), and the Coulomb normal load
+    is m g cos(sigma) (Liljeback et al., Snake Robots, ch. 2, with g projected on the plane's
+    normal); the viscous law does not depend on the load.
     """
 
     uses_positions = True
@@ -207,6 +217,10 @@ class GroundContact:
         self.base = np.array([params.c_t, params.c_n, mu_t, mu_n])          # (4, n)
         self.v_eps, self.g = settings.v_eps, settings.g
         self._check(settings, n)
+        sigma, delta = settings.slope, settings.slope_direction
+        self.g_normal = settings.g * math.cos(sigma)            # per unit mass: the normal load
+        self.gravity = complex(settings.g * math.sin(sigma) * math.cos(delta),   # in the plane
+                               settings.g * math.sin(sigma) * math.sin(delta))
         self.patches = np.array([[p.x_min, p.x_max, p.y_min, p.y_max] for p in settings.patches])
         self.patch_values = np.array([[p.c_t, p.c_n, p.mu_t, p.mu_n] for p in settings.patches])
         self.transition = settings.transition
@@ -237,6 +251,12 @@ class GroundContact:
             if not math.isfinite(value) or value < 0 or (strict and value == 0):
                 raise ModelInputError(f"{name}={value!r} is invalid: it must be finite and "
                                       f"{'> 0' if strict else '>= 0'}")
+        if not (math.isfinite(settings.slope) and abs(settings.slope) < math.pi / 2):
+            raise ModelInputError(f"slope={settings.slope!r} is invalid: it must lie within "
+                                  "(-pi/2, pi/2) rad, below 90 degrees")
+        if not math.isfinite(settings.slope_direction):
+            raise ModelInputError(f"slope_direction={settings.slope_direction!r} is invalid: it "
+                                  "must be finite")
         for k, p in enumerate(settings.patches, start=1):
             for axis in ("x", "y"):
                 lo, hi = getattr(p, f"{axis}_min"), getattr(p, f"{axis}_max")
@@ -268,9 +288,11 @@ class GroundContact:
             f += e * (-(c_t * self.m) * v.real + 1j * (-(c_n * self.m) * v.imag))
             tau -= c_n * self.J * theta_dot
         if self.coulomb:
-            mg = self.m * self.g
+            mg = self.m * self.g_normal
             f += e * (-(mu_t * mg) * np.tanh(v.real / self.v_eps)
                       + 1j * (-(mu_n * mg) * np.tanh(v.imag / self.v_eps)))
+        if self.gravity:
+            f += self.m * self.gravity                 # the slope's pull, at each centre
         if len(self.pegs):
             fc, tc, _ = self.contacts(e, e * v, theta_dot, z)
             f += fc

@@ -28,8 +28,9 @@
  * within 1e-12 relative.
  *
  * Packed parameters (doubles), with n links, K patches, P pegs: the scalars of kernel.py's
- *   PACKED_SCALARS (n, K, P, flags (1 viscous, 2 coulomb, 4 positions used), mass, v_eps, g,
- *   transition, contact_k, contact_d, contact_mu; their enum P_N ... HEADER is generated), then
+ *   PACKED_SCALARS (n, K, P, flags (1 viscous, 2 coulomb, 4 positions used), mass, v_eps, g (the
+ *   Coulomb normal load per kg, g cos(slope)), transition, contact_k, contact_d, contact_mu,
+ *   gravity_x, gravity_y (the slope's pull per kg); their enum P_N ... HEADER is generated), then
  *   [HEADER ..] J (n), m (n), l (n), 1/m (n), 1/J (n), l^2/J (n),
  *           base coefficients c_t, c_n, mu_t, mu_n (4 x n),
  *           patches x0 x1 y0 y1 c_t c_n mu_t mu_n (K x 8), pegs x y reach (P x 3)
@@ -49,7 +50,7 @@
 
 typedef struct {
     int n, K, P, flags;
-    double mass, v_eps, g, transition, k, d, mu_c;
+    double mass, v_eps, g, transition, k, d, mu_c, gx, gy;   /* g: the normal load per kg */
     const double *J, *m, *l, *im, *iJ, *l2J, *base, *patches, *pegs;
     double *tp, *tl;     /* L D L^T of T: inverse pivots (n-1), multipliers (n-2); t_factor */
 } model_t;
@@ -59,6 +60,7 @@ static void unpack(const double *p, model_t *s)
     s->n = (int)p[P_N]; s->K = (int)p[P_K]; s->P = (int)p[P_P]; s->flags = (int)p[P_FLAGS];
     s->mass = p[P_MASS]; s->v_eps = p[P_V_EPS]; s->g = p[P_G]; s->transition = p[P_TRANSITION];
     s->k = p[P_CONTACT_K]; s->d = p[P_CONTACT_D]; s->mu_c = p[P_CONTACT_MU];
+    s->gx = p[P_GRAVITY_X]; s->gy = p[P_GRAVITY_Y];
     const int n = s->n;
     s->J = p + HEADER;
     s->m = s->J + n;
@@ -245,6 +247,10 @@ static void ground_forces(const model_t *s, const double *c, const double *sn, c
         }
         fx[i] = c[i] * ft - sn[i] * fn;                      /* e (f_t + i f_n) */
         fy[i] = sn[i] * ft + c[i] * fn;
+        if (s->gx != 0.0 || s->gy != 0.0) {                   /* the slope's pull */
+            fx[i] += s->m[i] * s->gx;
+            fy[i] += s->m[i] * s->gy;
+        }
         tau[i] = t;
         if (s->P > 0) {
             double px = 0.0, py = 0.0, pt = 0.0;

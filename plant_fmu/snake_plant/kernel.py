@@ -30,7 +30,7 @@ OUTPUT_ORDER = ("theta", "theta_dot", "phi", "phi_dot", "xi", "w_x", "w_y", "w_x
 #: the packed parameters' scalars, in order (kernel.c reads them through the generated
 #: kernel_layout.h: P_N, P_K, ... and HEADER, their count); the per-link arrays follow them
 PACKED_SCALARS = ("n", "K", "P", "flags", "mass", "v_eps", "g", "transition", "contact_k",
-                  "contact_d", "contact_mu")
+                  "contact_d", "contact_mu", "gravity_x", "gravity_y")
 
 
 def layout_header() -> str:
@@ -72,11 +72,11 @@ def pack(model) -> np.ndarray:
     n, g = model.n, model.ground
     if isinstance(g, ViscousGround):
         flags, base = 1, np.concatenate([model.params.c_t, model.params.c_n, np.zeros(2 * n)])
-        scalars, patches, pegs = (1.0, 0.0, 0.0, 0.0, 0.0, 0.0), np.zeros(0), np.zeros(0)
+        scalars, patches, pegs = (1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0), np.zeros(0), np.zeros(0)
     else:
         flags = (1 if g.viscous else 0) | (2 if g.coulomb else 0) | 4
         base = g.base.reshape(-1)
-        scalars = (g.v_eps, g.g, g.transition, g.k, g.d, g.mu_c)
+        scalars = (g.v_eps, g.g_normal, g.transition, g.k, g.d, g.mu_c, g.gravity.real, g.gravity.imag)
         patches = np.hstack([g.patches.reshape(-1, 4), g.patch_values.reshape(-1, 4)]).reshape(-1) \
             if len(g.patches) else np.zeros(0)
         pegs = np.column_stack([g.pegs[:, 0], g.pegs[:, 1], g.reach]).reshape(-1)

@@ -135,6 +135,10 @@ TABLE = (
            "contact_d delta_dot)", G.contact_d, min=0.0),
     _fixed("contact_mu", "1", "Coulomb friction coefficient at a link-peg contact",
            G.contact_mu, min=0.0),
+    _fixed("slope", "rad", "inclination sigma of the ground plane, |sigma| < pi/2 (gravity's pull m g "
+           "sin(sigma) downhill on every link, Coulomb normal load m g cos(sigma))", G.slope),
+    _fixed("slope_direction", "rad", "downhill direction of the sloped plane, from the x axis",
+           G.slope_direction),
 )
 
 #: the model's parameters (SnakeParameters fields), as rows of the table

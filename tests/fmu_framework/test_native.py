@@ -461,7 +461,8 @@ def test_every_set_runs_clean_under_address_and_undefined_behaviour_sanitizers(n
                           cwd=os.path.dirname(os.path.dirname(os.path.dirname(__file__))))
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-1000:]
     assert "probe: the sanitizers report" in proc.stdout
-    assert proc.stdout.count("0 sanitizer reports") == 11
+    runs = len(wiring.PARAMETER_SETS) + len(wiring.PATH_SETS) + 1     # every set, and the refusal
+    assert proc.stdout.count(", 0 sanitizer reports") == runs, proc.stdout
 
 
 # ----------------------------------------------------------------------------- FMI 3.0

@@ -1,9 +1,11 @@
 """The SnakePlant FMU alone: builds, validates, simulates with fmpy, refuses bad input."""
 from __future__ import annotations
 
+import math
 import re
 import subprocess
 import sys
+import tempfile
 
 import fmpy
 import numpy as np
@@ -142,3 +144,21 @@ def test_nan_input_is_refused_and_the_state_kept(flavoured):
         inst.fmu.setReal([vr], [1.0])          # a valid value clears the refusal
         inst.fmu.doStep(0.0, 0.01)
         assert get(inst, "phi[2]")[0] > 0
+
+
+@pytest.mark.parametrize("slope", [math.pi / 2, -1.6])
+def test_a_slope_of_90_degrees_or_more_is_refused_at_initialisation_by_both_flavours(flavoured, slope):
+    """Both flavours, the same words: fmi2ExitInitializationMode fails naming slope and value."""
+    _flavour, fmus = flavoured
+    from cosim.instance import FmuInstance
+    inst = FmuInstance("plant", fmus["plant"], tempfile.mkdtemp())
+    try:
+        inst.fmu.setupExperiment(startTime=0.0)
+        inst.fmu.enterInitializationMode()
+        inst.fmu.setReal([inst.variables["slope"].valueReference], [slope])
+        with pytest.raises(Exception, match="status 3"):
+            inst.fmu.exitInitializationMode()
+        assert any(f"slope={slope!r} is invalid: it must lie within (-pi/2, pi/2) rad" in text
+                   for _, text in inst.messages), inst.messages
+    finally:
+        inst.close()

@@ -238,3 +238,56 @@ def test_lattice_is_laid_out_over_its_extent_and_bounded():
     with pytest.raises(ModelInputError, match=r"lattice_spacing=0.01 over x \[0, 100\], "
                                               r"y \[0, 100\] gives 100020001 pegs: at most 4096"):
         lattice(0.01, 0, 100, 0, 100, 0.1)
+
+
+# ----------------------------------------------------------------------------- sloped ground
+def slide(settings, w_dot=(0.0, 0.0), seconds=3.0, h=0.01):
+    """A straight snake (theta = 0) released on ``settings``' ground, torques zero: its CoM
+    velocity after ``seconds``."""
+    model = SnakeModel(SnakeParameters.uniform(6), ground=settings.law_class())
+    q = model.initial_state(w_dot=w_dot)
+    for _ in range(round(seconds / h)):
+        q = model.step(q, np.zeros(5), h)
+    return q[-2:], q
+
+
+@pytest.mark.parametrize("direction,c", [(0.0, 0.1), (math.pi / 2, 10.0)])
+def test_on_viscous_ground_a_slope_gives_the_closed_form_slide(direction, c):
+    """Downhill along the links (resisted by c_t) or across them (c_n): m v' = m g sin(sigma)
+    - c m v, so v(t) = (g sin(sigma) / c)(1 - exp(-c t)) along the downhill direction, nothing
+    across it. RK4's error on this linear ODE is below 1e-9 at h = 0.01."""
+    sigma, t = 0.1, 3.0
+    v, _ = slide(GroundSettings(slope=sigma, slope_direction=direction), seconds=t)
+    exact = 9.81 * math.sin(sigma) / c * (1.0 - math.exp(-c * t))
+    assert np.hypot(*v) == pytest.approx(exact, rel=1e-9)
+    assert math.atan2(v[1], v[0]) == pytest.approx(direction, abs=1e-12)
+
+
+@pytest.mark.parametrize("direction,mu_t,mu_n", [(0.0, 0.2, 0.6), (math.pi / 2, 0.6, 0.2)])
+def test_sliding_on_a_coulomb_slope_accelerates_at_g_sin_minus_mu_cos(direction, mu_t, mu_n):
+    """Already sliding downhill (v = 0.5 m/s >> v_eps = 0.01, so tanh = 1 to the last bit),
+    along the links (mu_t) or across them (mu_n): a = g (sin(sigma) - mu cos(sigma)), constant,
+    which RK4 integrates exactly. The slope is steeper than the friction angle of the sliding
+    direction. (The other direction is near rest, where the smoothed sign is stiff, rate
+    mu g / v_eps = 590 1/s: h = 1 ms keeps RK4 stable there; at v_eps = 1e-3 it is not, and a
+    round-off velocity across the slide grows - issue #21's point.)"""
+    sigma = 0.4
+    mu = mu_t if direction == 0.0 else mu_n
+    start = 0.5 * np.array([math.cos(direction), math.sin(direction)])
+    v, _ = slide(GroundSettings(law="coulomb", mu_t=(mu_t,), mu_n=(mu_n,), v_eps=1e-2, slope=sigma,
+                                slope_direction=direction), w_dot=start, seconds=2.0, h=0.001)
+    a = 9.81 * (math.sin(sigma) - mu * math.cos(sigma))
+    assert np.hypot(*v) == pytest.approx(0.5 + a * 2.0, rel=1e-12)
+
+
+def test_a_slope_of_90_degrees_or_more_is_refused_naming_it():
+    for sigma in (math.pi / 2, -2.0, float("nan")):
+        with pytest.raises(ModelInputError, match=r"slope=.* is invalid: it must lie within \(-pi/2, pi/2\)"):
+            SnakeModel(SnakeParameters.uniform(3), ground=GroundSettings(slope=sigma).law_class())
+
+
+def test_the_level_ground_is_the_papers_law_bit_for_bit():
+    """slope = 0 keeps the paper's ViscousGround (the regression anchor); any slope takes the
+    general law."""
+    assert GroundSettings(slope=0.0).is_paper()
+    assert not GroundSettings(slope=1e-9).is_paper()

@@ -31,7 +31,7 @@ from ssp.wiring import DEFAULT_EXPERIMENT
 from tests.helpers import compiled_kernel
 
 TOL = 1e-12
-GROUNDS = ("paper", "viscous+coulomb", "coulomb+patches", "pegs", "everything")
+GROUNDS = ("paper", "viscous+coulomb", "coulomb+patches", "pegs", "everything", "slope")
 
 
 @pytest.fixture(scope="module")
@@ -52,7 +52,9 @@ def random_case(rng, n, ground):
                 "pegs": GroundSettings(pegs=pegs, body_radius=0.3),
                 "everything": GroundSettings(law="viscous+coulomb", mu_t=0.1, mu_n=0.5,
                                              patches=patches, transition=0.0, pegs=pegs,
-                                             body_radius=0.3)}[ground]
+                                             body_radius=0.3),
+                "slope": GroundSettings(law="viscous+coulomb", mu_t=0.1, mu_n=0.5, slope=0.2,
+                                        slope_direction=2.5)}[ground]
     model = SnakeModel(params, ground=settings.law_class())
     q = model.initial_state(rng.uniform(-1, 1, n), rng.normal(0, 1, n), rng.normal(0, 1, 2),
                             rng.normal(0, 0.5, 2))

@@ -47,7 +47,7 @@ def test_archive_layout_experiment_and_step(ssp_path):
 def test_every_parameter_set_is_bound_the_papers_first(ssp_path):
     system = read_system(ssp_path)
     assert system.parameter_set_names == ["closed_loop", "straight_gait", "turning_gait", "tuned",
-                                          "coulomb_gait", "friction_patch", "peg_field"]
+                                          "coulomb_gait", "friction_patch", "peg_field", "slope_traverse"]
     ctrl = {name: {p: v for p, _, v in values}
             for name, values in system.components["controller"].parameter_sets.items()}
     assert ctrl["straight_gait"]["outer_loop"] == "false" and float(ctrl["straight_gait"]["gamma0"]) == 0.0
