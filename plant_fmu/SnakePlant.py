@@ -16,7 +16,7 @@ import numpy as np
 from snake_plant import fmu_runtime as rt
 from snake_plant.ground import FRICTION_LAWS, GroundSettings, Patch, lattice
 from snake_plant.kernel import select_plant
-from snake_plant.model import ModelInputError, OutputMap, SnakeModel, SnakeParameters
+from snake_plant.model import INTEGRATORS, MAX_ADAPTIVE_STEPS, ModelInputError, OutputMap, SnakeModel, SnakeParameters
 from snake_plant.variables import MODEL_PARAMETERS, TABLE
 
 
@@ -32,6 +32,8 @@ class SnakePlant(rt.TableSlave):
         self._u = self.inputs[self.input_layout["u"]]
         self._power_at = self.output_layout["power"].start
         self._power_stale = False
+        self._control = np.zeros(3)    # adaptive step proposal, steps taken, steps rejected
+        self._counted = (self.output_layout["steps_taken"].start, self.output_layout["steps_rejected"].start)
         self._build_model()
         self._q = self._model.initial_state()
         self._update_outputs()
@@ -78,6 +80,7 @@ class SnakePlant(rt.TableSlave):
         self._q = self._model.initial_state(
             p["theta_start"], p["theta_dot_start"], (p["w_x_start"][0], p["w_y_start"][0]),
             (p["w_x_dot_start"][0], p["w_y_dot_start"][0]))
+        self._control[:] = 0.0
         self._update_outputs()
         self.log_kernel("plant step", self._kernel_reason)
         return True
@@ -89,8 +92,9 @@ class SnakePlant(rt.TableSlave):
         self.current_outputs()         # the power of the torques held: refuses an overflow
         if not self.check_step(current_time, step_size):
             return False
-        substeps = max(1, math.ceil(step_size / self.parameters["max_step"][0] - 1e-9))
-        q, finite = self._step.advance(self._q, self._u, step_size, substeps, self.outputs)
+        q, finite = self._advance(current_time, step_size)
+        if finite is None:
+            return False               # the adaptive integrator's step limit, reported
         if not finite:
             bad = int(np.flatnonzero(~np.isfinite(q))[0])
             rt.report_error(self, f"numerical blow-up: state {self._model.state_names()[bad]}="
@@ -102,6 +106,32 @@ class SnakePlant(rt.TableSlave):
         self._power_stale = False
         self._check_power(self.outputs[self._power_at])
         return True
+
+    def _advance(self, t, h):
+        """(the state after h, finite; None where the adaptive integrator gave up, reported) by
+        the chosen integrator; the step counters move only with a step that is kept."""
+        p = self.parameters
+        control = self._control.copy()
+        if INTEGRATORS[int(p["integrator"][0])] == "dopri5":
+            q, status = self._step.advance_adaptive(self._q, self._u, h, p["rtol"][0], p["atol"][0],
+                                                    p["max_step"][0], control, self.outputs)
+            if status == -1:
+                rt.report_error(self, f"the adaptive integrator (dopri5) needs more than "
+                                      f"{MAX_ADAPTIVE_STEPS} steps, or a step below 1e-12 of h, for the "
+                                      f"step from t={t!r} (h={h!r}) at rtol={p['rtol'][0]!r}, "
+                                      f"atol={p['atol'][0]!r}: the ground is too stiff for these "
+                                      "tolerances (v_eps, contact_k); loosen rtol/atol, or set "
+                                      "integrator = 0 (rk4) with a small max_step")
+                return q, None
+            finite = status == 1
+        else:
+            substeps = max(1, math.ceil(h / p["max_step"][0] - 1e-9))
+            q, finite = self._step.advance(self._q, self._u, h, substeps, self.outputs)
+            control[1] += substeps
+        if finite:
+            self._control[:] = control
+            self.outputs[list(self._counted)] = control[1:]
+        return q, finite
 
     # ------------------------------------------------------------------ outputs
     def inputs_changed(self):
@@ -118,6 +148,7 @@ class SnakePlant(rt.TableSlave):
     def _update_outputs(self):
         self._power_stale = False
         self._check_power(self._step.fill(self.outputs, self._q, self._u))
+        self.outputs[list(self._counted)] = self._control[1:]
 
     def _check_power(self, power):
         if not math.isfinite(power):   # torques so large that u . phi_dot overflows
@@ -130,11 +161,12 @@ class SnakePlant(rt.TableSlave):
 
     # ------------------------------------------------------------------ FMU state
     def get_model_state(self):
-        """The state vector, for the FMU state."""
-        return {"q": self._q.tolist()}
+        """The state vector and the integrator's step proposal and counters, for the FMU state."""
+        return {"q": self._q.tolist(), "control": self._control.tolist()}
 
     def set_model_state(self, state):
-        """Restore the state vector of a saved FMU state."""
+        """Restore the state vector and the integrator's memory of a saved FMU state."""
         self._build_model()
         self._q = np.array(state["q"], dtype=float)
+        self._control[:] = state.get("control", [0.0, 0.0, 0.0])
         self._update_outputs()

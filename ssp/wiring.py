@@ -104,6 +104,11 @@ PARAMETER_SETS.update({
                        "plant.slope_direction": -math.pi / 2},
 })
 
+#: the paper's three runs keep the paper's integration, fixed-step RK4 (their data in tests/data
+#: is the regression anchor); every other set runs the plant's default, the adaptive dopri5
+for _name in ("closed_loop", "straight_gait", "turning_gait"):
+    PARAMETER_SETS[_name]["plant.integrator"] = 0
+
 SCENARIO_DESCRIPTIONS = {
     "closed_loop": "paper Fig. 12-15: speed and heading loops on, v* = 1 m/s, xi* = pi/4",
     "straight_gait": "paper Fig. 8: open-loop gait, omega = 3 rad/s, gamma = 0 (straight line)",
@@ -188,8 +193,8 @@ def _waypoints(points) -> dict:
     return out
 
 
-_FOLLOW = {**PARAMETER_SETS["closed_loop"], "reference_source": 1, "guidance.lookahead": 5.0,
-           "guidance.speed": 1.0}
+_FOLLOW = {**{k: v for k, v in PARAMETER_SETS["closed_loop"].items() if k != "plant.integrator"},
+           "reference_source": 1, "guidance.lookahead": 5.0, "guidance.speed": 1.0}
 _OFFSET = 2.0 * math.sqrt(2.0)      # the line y = x + 2 sqrt(2) passes 2 m from the origin
 PATH_SETS = {
     "line": {**_FOLLOW, **_waypoints([(-10.0, -10.0 + _OFFSET), (150.0, 150.0 + _OFFSET)])},

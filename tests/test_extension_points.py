@@ -172,8 +172,8 @@ def test_a_python_ground_law_is_a_build_option_of_the_pythonfmu_flavour_and_not_
     from ssp import wiring
     law = "tests.test_extension_points:IsotropicViscous"
     fmu = build_fmu(SPEC, tmp_path / "SnakePlant.fmu", 4, wiring.DEFAULT_EXPERIMENT, ground_law=law)
-    r = fmpy.simulate_fmu(str(fmu), stop_time=1.0, output_interval=0.01, start_values={"w_x_dot_start": 0.8},
-                          output=["w_x_dot", "kernel"])
+    r = fmpy.simulate_fmu(str(fmu), stop_time=1.0, output_interval=0.01,
+                          start_values={"w_x_dot_start": 0.8, "integrator": 0}, output=["w_x_dot", "kernel"])
     z = -2.5 * 0.01
     assert r["w_x_dot"][-1] == pytest.approx(0.8 * (1 + z + z ** 2 / 2 + z ** 3 / 6 + z ** 4 / 24) ** 100, rel=1e-12)
     assert r["kernel"][-1] == 0

@@ -4,8 +4,9 @@
 --out <set>.csv`` on main before the restructuring of issue #11 (commit 907302e), with the
 numpy plant. With the numpy plant and controller forced (``kernel="numpy"``) a fresh run must
 give the same text (``%.17g``) in every one of the reference's columns, in the same order;
-columns added since (the plant's peg-contact outputs, issue #12) come after and must be zero on
-the paper's ground. With the compiled kernels (the default build, issue #14), whose plant differs
+columns added since come after: the plant's peg-contact outputs (issue #12), zero on the paper's
+ground, and its step counters (issue #21), one RK4 step per row and none rejected (the paper's
+sets pin integrator = 0). With the compiled kernels (the default build, issue #14), whose plant differs
 from numpy by round-off (an O(n) solve for numpy's dense LU, other summation orders), every
 column agrees to 1e-9 of its largest magnitude: round-off of 1e-16 per step, grown over 2000
 steps of a stable closed loop.
@@ -21,7 +22,10 @@ import pytest
 from cosim.master import simulate
 
 DATA = Path(__file__).with_name("data")
-ADDED_SINCE = {"plant.contact_force_x", "plant.contact_force_y", "plant.contact_count"}
+#: columns added since: zero on the paper's ground (issue #12), and the plant's step counters
+#: (issue #21): the paper's runs pin RK4, one step per 10 ms, none rejected
+ZERO_SINCE = {"plant.contact_force_x", "plant.contact_force_y", "plant.contact_count"}
+ADDED_SINCE = ZERO_SINCE | {"plant.steps_taken", "plant.steps_rejected"}
 
 
 def columns(text: bytes):
@@ -41,8 +45,9 @@ def run_against_reference(ssp, tmp_path, parameter_set):
     actual, actual_header = columns(out.read_bytes())
     assert [h for h in actual_header if h in expected] == expected_header
     assert set(actual_header) - set(expected_header) == ADDED_SINCE
-    for name in ADDED_SINCE:
+    for name in ZERO_SINCE | {"plant.steps_rejected"}:
         assert set(actual[name]) == {"0"}, name
+    assert actual["plant.steps_taken"] == [str(k) for k in range(len(actual["plant.steps_taken"]))]
     return actual, expected, expected_header
 
 

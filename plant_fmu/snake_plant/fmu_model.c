@@ -18,6 +18,8 @@
 
 #define N DIM_n
 #define STATE (2 * N + 4)
+#define CONTROL STATE                     /* after the state: step proposal, taken, rejected */
+#define MAX_ADAPTIVE_STEPS 100000         /* model.py */
 #define MAX_LATTICE_PEGS 4096             /* ground.py */
 #define KERNEL_C 1                        /* fmu_runtime.KERNEL_CODES["c"] */
 
@@ -30,7 +32,7 @@ typedef struct {
     int at[16];                           /* output value references, kernel.py's OUTPUT_ORDER */
 } Plant;
 
-size_t model_state_size(void) { return STATE; }
+size_t model_state_size(void) { return STATE + 3; }
 
 void model_release(Instance *c)
 {
@@ -241,7 +243,10 @@ fmu_status model_initialize(Instance *c, int reset_state)
         q[2 * N + 1] = v[VR_W_Y_START];
         q[2 * N + 2] = v[VR_W_X_DOT_START];
         q[2 * N + 3] = v[VR_W_Y_DOT_START];
+        q[CONTROL] = q[CONTROL + 1] = q[CONTROL + 2] = 0.0;
     }
+    c->values[VR_STEPS_TAKEN] = c->state[CONTROL + 1];
+    c->values[VR_STEPS_REJECTED] = c->state[CONTROL + 2];
     return FMU_OK;
 }
 
@@ -278,19 +283,42 @@ static void state_name(int k, char *out, size_t size)
     else snprintf(out, size, "%s", tail[k - 2 * N]);
 }
 
+/* SnakePlant._advance: the chosen integrator; 1 ok, 0 not finite, -1 given up (reported) */
+static int advance(Instance *c, Plant *p, double t, double h, double *control)
+{
+    const double *v = c->values, *u = v + VR_U;
+    char a[32], b[32], d[32], e[32];
+    if (v[VR_INTEGRATOR] == 1.0) {
+        const int status = snake_advance_adaptive(p->params, c->state, u, h, v[VR_RTOL], v[VR_ATOL],
+                                                  v[VR_MAX_STEP], MAX_ADAPTIVE_STEPS, control, p->next,
+                                                  p->work, p->at, c->values);
+        if (status == -1)
+            fmu_error(c, "the adaptive integrator (dopri5) needs more than %d steps, or a step below "
+                      "1e-12 of h, for the step from t=%s (h=%s) at rtol=%s, atol=%s: the ground is "
+                      "too stiff for these tolerances (v_eps, contact_k); loosen rtol/atol, or set "
+                      "integrator = 0 (rk4) with a small max_step", MAX_ADAPTIVE_STEPS, fmu_repr(t, a),
+                      fmu_repr(h, b), fmu_repr(v[VR_RTOL], d), fmu_repr(v[VR_ATOL], e));
+        return status;
+    }
+    const double ratio = ceil(h / v[VR_MAX_STEP] - 1e-9);
+    if (!(ratio <= 1e9)) {                /* SnakePlant.do_step would loop ~forever */
+        fmu_error(c, "step_size=%s with max_step=%s needs more than 1e9 sub-steps", fmu_repr(h, a),
+                  fmu_repr(v[VR_MAX_STEP], b));
+        return -1;
+    }
+    const int substeps = ratio > 1.0 ? (int)ratio : 1;
+    control[1] += substeps;
+    return snake_advance(p->params, c->state, u, h, substeps, p->next, p->work, p->at, c->values);
+}
+
 fmu_status model_do_step(Instance *c, double t, double h)
 {
     Plant *p = c->model;
     const double *u = c->values + VR_U;
-    const double ratio = ceil(h / c->values[VR_MAX_STEP] - 1e-9);
-    if (!(ratio <= 1e9)) {                /* SnakePlant.do_step would loop ~forever */
-        char a[32], b[32];
-        fmu_error(c, "step_size=%s with max_step=%s needs more than 1e9 sub-steps", fmu_repr(h, a),
-                  fmu_repr(c->values[VR_MAX_STEP], b));
-        return FMU_ERROR;
-    }
-    const int substeps = ratio > 1.0 ? (int)ratio : 1;
-    if (!snake_advance(p->params, c->state, u, h, substeps, p->next, p->work, p->at, c->values)) {
+    double control[3] = {c->state[CONTROL], c->state[CONTROL + 1], c->state[CONTROL + 2]};
+    const int status = advance(c, p, t, h, control);
+    if (status == -1) return FMU_ERROR;
+    if (status == 0) {
         int bad = 0;
         while (bad < STATE - 1 && isfinite(p->next[bad])) ++bad;
         char name[32], x[32], a[32], b[32], torques[40 * N];
@@ -302,6 +330,9 @@ fmu_status model_do_step(Instance *c, double t, double h)
         return FMU_ERROR;
     }
     memcpy(c->state, p->next, sizeof p->next);
-    c->dirty = 0;                         /* snake_advance wrote the outputs at the new state */
+    memcpy(c->state + CONTROL, control, sizeof control);
+    c->values[VR_STEPS_TAKEN] = control[1];
+    c->values[VR_STEPS_REJECTED] = control[2];
+    c->dirty = 0;                         /* the kernel wrote the outputs at the new state */
     return FMU_OK;
 }

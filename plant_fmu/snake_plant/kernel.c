@@ -73,9 +73,10 @@ static void unpack(const double *p, model_t *s)
     s->pegs = s->patches + 8 * s->K;
 }
 
-/* doubles of scratch space: T's factors (2n), 14 vectors of n, K's factors (7n), 6 states */
+/* doubles of scratch space: T's factors (2n), 14 vectors of n, K's factors (7n), 10 states
+ * (RK4 uses 5, Dormand-Prince 9) */
 #define RHS_WORK(n) (23 * (n))
-int snake_work_size(int n) { return RHS_WORK(n) + 6 * (2 * n + 4); }
+int snake_work_size(int n) { return RHS_WORK(n) + 10 * (2 * n + 4); }
 
 /* T = D M^-1 D^T = L D L^T into s->tp (inverse pivots), s->tl (multipliers) */
 static void t_factor(model_t *s)
@@ -403,6 +404,93 @@ int snake_step(const double *params, const double *q, const double *u, double h,
 }
 
 void snake_outputs(const double *params, const double *q, const double *u, const int *at, double *y);
+
+/* Dormand-Prince RK5(4)7M (Dormand and Prince, J. Comput. Appl. Math. 6, 1980; the tableau of
+ * Hairer, Norsett and Wanner, Solving Ordinary Differential Equations I, 2nd ed., Table II.5.2),
+ * local extrapolation (the 5th-order solution is kept) and FSAL; error norm and step-size
+ * control of HNW I, eq. (II.4.11)-(II.4.13):
+ *   err = sqrt(mean_i (e_i / (atol + rtol max(|y_i|, |y_new_i|)))^2),
+ *   h_new = h min(5, max(0.2, 0.9 err^(-1/5))), accepted where err <= 1.
+ * The step proposal carries over between calls in control[0] (0: start at min(max_step, h));
+ * control[1], control[2] count the steps taken and rejected. The last step of a call is cut to
+ * land on h; an accepted cut step does not shrink the proposal. model.py's
+ * SnakeModel.step_adaptive is the same algorithm in numpy. */
+static const double DP_C[7] = {0.0, 1.0 / 5, 3.0 / 10, 4.0 / 5, 8.0 / 9, 1.0, 1.0};
+static const double DP_A[7][6] = {
+    {0}, {1.0 / 5}, {3.0 / 40, 9.0 / 40}, {44.0 / 45, -56.0 / 15, 32.0 / 9},
+    {19372.0 / 6561, -25360.0 / 2187, 64448.0 / 6561, -212.0 / 729},
+    {9017.0 / 3168, -355.0 / 33, 46732.0 / 5247, 49.0 / 176, -5103.0 / 18656},
+    {35.0 / 384, 0.0, 500.0 / 1113, 125.0 / 192, -2187.0 / 6784, 11.0 / 84}};
+static const double DP_E[7] = {71.0 / 57600, 0.0, -71.0 / 16695, 71.0 / 1920, -17253.0 / 339200,
+                               22.0 / 525, -1.0 / 40};
+
+int snake_step_adaptive(const double *params, const double *q, const double *u, double h,
+                        double rtol, double atol, double max_step, int max_steps, double *control,
+                        double *q_next, double *work)
+{
+    model_t s;
+    prepare(params, work, &s);
+    const int n = s.n, size = 2 * n + 4;
+    double *k[7], *tmp, *y_new;
+    k[0] = work + RHS_WORK(n);
+    for (int j = 1; j < 7; ++j) k[j] = k[j - 1] + size;
+    tmp = k[6] + size;
+    y_new = tmp + size;
+    memmove(q_next, q, sizeof(double) * size);
+    double t = 0.0, step = control[0] > 0.0 ? fmin(control[0], max_step) : fmin(max_step, h);
+    int have_k1 = 0;
+    for (int count = 0; t < h; ++count) {
+        if (count >= max_steps || !(step > 1e-12 * h)) return -1;
+        const int last = t + step >= h;
+        const double hs = last ? h - t : step;
+        int ok = have_k1 || rhs(&s, q_next, u, k[0], work);
+        have_k1 = 1;
+        for (int j = 1; ok && j < 7; ++j) {
+            for (int i = 0; i < size; ++i) {
+                double acc = 0.0;
+                for (int m = 0; m < j; ++m) acc += DP_A[j][m] * k[m][i];
+                tmp[i] = q_next[i] + hs * acc;
+            }
+            if (j == 6) memcpy(y_new, tmp, sizeof(double) * size);
+            ok = rhs(&s, tmp, u, k[j], work);
+        }
+        double sum = 0.0;
+        for (int i = 0; ok && i < size; ++i) {
+            double e = 0.0;
+            for (int m = 0; m < 7; ++m) e += DP_E[m] * k[m][i];
+            const double sc = atol + rtol * fmax(fabs(q_next[i]), fabs(y_new[i]));
+            const double r = hs * e / sc;
+            sum += r * r;
+        }
+        const double err = ok ? sqrt(sum / size) : INFINITY;
+        if (err <= 1.0) {
+            t = last ? h : t + hs;
+            memcpy(q_next, y_new, sizeof(double) * size);
+            memcpy(k[0], k[6], sizeof(double) * size);          /* FSAL */
+            control[1] += 1.0;
+            const double grown = hs * fmin(5.0, fmax(0.2, 0.9 * pow(err, -0.2)));
+            step = fmin(max_step, last && hs < step ? fmax(step, grown) : grown);
+        } else {
+            control[2] += 1.0;
+            step = hs * (isfinite(err) ? fmax(0.2, 0.9 * pow(err, -0.2)) : 0.2);
+        }
+    }
+    control[0] = step;
+    for (int i = 0; i < size; ++i)
+        if (!isfinite(q_next[i])) return 0;
+    return 1;
+}
+
+/* snake_step_adaptive, then, if it succeeded, the outputs at the new state into y */
+int snake_advance_adaptive(const double *params, const double *q, const double *u, double h,
+                           double rtol, double atol, double max_step, int max_steps,
+                           double *control, double *q_next, double *work, const int *at, double *y)
+{
+    const int status = snake_step_adaptive(params, q, u, h, rtol, atol, max_step, max_steps, control,
+                                           q_next, work);
+    if (status == 1) snake_outputs(params, q_next, u, at, y);
+    return status;
+}
 
 /* snake_step, then, if the new state is finite, its outputs into y: the FMU's doStep */
 int snake_advance(const double *params, const double *q, const double *u, double h, int substeps,

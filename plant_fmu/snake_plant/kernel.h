@@ -11,4 +11,11 @@ void snake_outputs(const double *params, const double *q, const double *u, const
 int snake_advance(const double *params, const double *q, const double *u, double h, int substeps,
                   double *q_next, double *work, const int *at, double *y);
 
+int snake_step_adaptive(const double *params, const double *q, const double *u, double h,
+                        double rtol, double atol, double max_step, int max_steps, double *control,
+                        double *q_next, double *work);
+int snake_advance_adaptive(const double *params, const double *q, const double *u, double h,
+                           double rtol, double atol, double max_step, int max_steps,
+                           double *control, double *q_next, double *work, const int *at, double *y);
+
 #endif

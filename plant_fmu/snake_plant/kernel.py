@@ -20,6 +20,7 @@ import numpy as np
 from . import fmu_runtime as rt
 from .fmu_runtime import DOUBLE_P, INT_P, double_pointer, library_name, load_library
 from .ground import GroundContact, ViscousGround
+from .model import MAX_ADAPTIVE_STEPS
 
 SOURCE = Path(__file__).with_name("kernel.c")
 LIBRARY = library_name("snake_kernel")
@@ -51,6 +52,10 @@ def _declare(lib):
     lib.snake_advance.restype = ctypes.c_int
     lib.snake_work_size.argtypes = [ctypes.c_int]
     lib.snake_work_size.restype = ctypes.c_int
+    lib.snake_advance_adaptive.argtypes = [DOUBLE_P, DOUBLE_P, DOUBLE_P, ctypes.c_double, ctypes.c_double,
+                                           ctypes.c_double, ctypes.c_double, ctypes.c_int, DOUBLE_P,
+                                           DOUBLE_P, DOUBLE_P, INT_P, DOUBLE_P]
+    lib.snake_advance_adaptive.restype = ctypes.c_int
 
 
 def load_kernel(folder=None, why_not_built=None):
@@ -149,6 +154,18 @@ class CompiledPlant:
                                          self._pointers[1 - k], self._w, self._at, self._y_pointer(y))
         return self._buffers[1 - k], finite == 1
 
+    def advance_adaptive(self, q, u, h, rtol, atol, max_step, control, y):
+        """The FMU's doStep with the adaptive integrator (model.SnakeModel.step_adaptive, in
+        C): (state after h, status 1 ok / 0 not finite / -1 step limit); ``control`` (a float64
+        array of 3: step proposal, taken, rejected) is updated in place; if ok, every output at
+        the new state is in ``y``."""
+        k = self._state_pointer(q)
+        status = self._lib.snake_advance_adaptive(
+            self._p, self._pointers[k], self._u_pointer(u), h, rtol, atol, max_step,
+            MAX_ADAPTIVE_STEPS, double_pointer(control), self._pointers[1 - k], self._w, self._at,
+            self._y_pointer(y))
+        return self._buffers[1 - k], status
+
     def _u_pointer(self, u):
         return self._u_p if u is self._u else double_pointer(np.ascontiguousarray(u, dtype=float))
 
@@ -188,6 +205,14 @@ class NumpyPlant:
         if finite:
             self.fill(y, q, u)
         return q, finite
+
+    def advance_adaptive(self, q, u, h, rtol, atol, max_step, control, y):
+        """As CompiledPlant.advance_adaptive, by SnakeModel.step_adaptive."""
+        with np.errstate(all="ignore"):
+            q, status = self.model.step_adaptive(q, u, h, rtol, atol, max_step, control)
+        if status == 1:
+            self.fill(y, q, u)
+        return q, status
 
 
 def select_plant(model, output_map, layout, u, folder=None, why_not_built=None):

@@ -28,8 +28,21 @@ from .ground import ViscousGround
 
 MIN_LINKS = 2
 MAX_LINKS = 64
-#: default largest RK4 sub-step inside one communication step [s]
+#: default largest internal step inside one communication step [s] (RK4's sub-step; the
+#: bound of the adaptive step)
 MAX_STEP = 0.01
+#: the integrators of the plant parameter ``integrator``
+INTEGRATORS = {0: "rk4", 1: "dopri5"}
+#: default tolerances of the adaptive integrator (the norm of HNW I eq. II.4.11)
+RTOL, ATOL = 1e-9, 1e-11
+#: most adaptive steps in one communication step: past it the step fails, naming the cause
+MAX_ADAPTIVE_STEPS = 100_000
+#: Dormand-Prince RK5(4)7M: stage coefficients a_jm and the error weights b_m - b*_m
+DP_A = ((), (1 / 5,), (3 / 40, 9 / 40), (44 / 45, -56 / 15, 32 / 9),
+        (19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729),
+        (9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656),
+        (35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84))
+DP_E = (71 / 57600, 0.0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40)
 
 try:  # numpy's solve gufunc without the Python-level checks of np.linalg.solve (4x faster
     # for 6x6); F is symmetric positive definite, so the checks buy nothing here.
@@ -278,6 +291,62 @@ class SnakeModel:
             k4 = f(q + dt * k3, u)
             q = q + (dt / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
         return q
+
+    def step_adaptive(self, q, u, h, rtol, atol, max_step, control, max_steps=None):
+        """Advance q by h with the Dormand-Prince RK5(4)7M pair under error control, u held:
+        (the new state, status 1 ok / 0 not finite / -1 the step limit or a vanishing step).
+
+        Dormand and Prince, J. Comput. Appl. Math. 6 (1980); tableau of Hairer, Norsett and
+        Wanner, Solving ODEs I, Table II.5.2; error norm and step control HNW I eq.
+        (II.4.11)-(II.4.13): err = sqrt(mean((e_i / (atol + rtol max(|y_i|, |y_new_i|)))^2)),
+        h_new = h min(5, max(0.2, 0.9 err^-1/5)), accepted where err <= 1; the 5th-order
+        solution is kept (local extrapolation), FSAL. ``control`` = [step proposal (0: start at
+        min(max_step, h)), steps taken, steps rejected], updated in place; the last step is cut
+        to land on h, and an accepted cut step does not shrink the proposal. kernel.c's
+        snake_step_adaptive is the same algorithm, operation for operation."""
+        max_steps = MAX_ADAPTIVE_STEPS if max_steps is None else max_steps
+        f, size = self.rhs, self.state_size
+        y = np.array(q, dtype=float)
+        t = 0.0
+        step = min(control[0], max_step) if control[0] > 0.0 else min(max_step, h)
+        k = [None] * 7
+        count = 0
+        while t < h:
+            if count >= max_steps or not step > 1e-12 * h:
+                return y, -1
+            count += 1
+            last = t + step >= h
+            hs = h - t if last else step
+            if k[0] is None:
+                k[0] = f(y, u)
+            for j in range(1, 7):
+                acc = np.zeros(size)
+                for m in range(j):
+                    acc += DP_A[j][m] * k[m]
+                stage = y + hs * acc
+                if j == 6:
+                    y_new = stage
+                k[j] = f(stage, u)
+            e = np.zeros(size)
+            for m in range(7):
+                e += DP_E[m] * k[m]
+            r = hs * e / (atol + rtol * np.maximum(np.abs(y), np.abs(y_new)))
+            total = 0.0
+            for x in (r * r).tolist():             # in order, as kernel.c sums
+                total += x
+            err = math.sqrt(total / size) if math.isfinite(total) else math.inf
+            if err <= 1.0:
+                t = h if last else t + hs
+                y = y_new
+                k[0] = k[6]                         # FSAL
+                control[1] += 1.0
+                grown = hs * min(5.0, max(0.2, 0.9 * err ** -0.2)) if err > 0.0 else hs * 5.0
+                step = min(max_step, max(step, grown) if last and hs < step else grown)
+            else:
+                control[2] += 1.0
+                step = hs * (max(0.2, 0.9 * err ** -0.2) if math.isfinite(err) else 0.2)
+        control[0] = step
+        return y, int(bool(np.all(np.isfinite(y))))
 
     # ----------------------------------------------------------------- outputs
     def contact_state(self, q):

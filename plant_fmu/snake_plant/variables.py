@@ -6,7 +6,7 @@ pegs. Defaults come from the model (:data:`SnakeParameters.DEFAULTS`, :data:`MAX
 """
 from .fmu_runtime import KERNEL_CODES, Variable
 from .ground import FRICTION_LAWS, GroundSettings
-from .model import MAX_STEP, SnakeParameters
+from .model import ATOL, INTEGRATORS, MAX_STEP, RTOL, SnakeParameters
 
 P = SnakeParameters.DEFAULTS
 G = GroundSettings()
@@ -65,6 +65,10 @@ TABLE = (
              depends_on=(), exposed=True),
     Variable("contact_count", "output", "1", "number of active link-peg contacts (a whole number)",
              depends_on=(), exposed=True),
+    Variable("steps_taken", "output", "1", "internal integration steps taken so far (a whole "
+             "number)", depends_on=(), exposed=True),
+    Variable("steps_rejected", "output", "1", "adaptive steps rejected by the error control so far "
+             "(a whole number)", depends_on=(), exposed=True),
     Variable("kernel", "calculatedParameter", None, "plant step in use: " + ", ".join(
         f"{v} = {k}" for k, v in KERNEL_CODES.items()) + " (c: the compiled kernel; numpy: the "
         "reference model, where the kernel is not built, does not load or lacks a feature; the "
@@ -89,9 +93,17 @@ TABLE = (
              start=0.0, variability="fixed"),
     Variable("w_y_dot_start", "parameter", "m/s", "initial y velocity of the centre of mass",
              start=0.0, variability="fixed"),
-    Variable("max_step", "parameter", "s", "largest RK4 sub-step inside doStep; a step h takes "
-             "ceil(h/max_step) sub-steps", start=MAX_STEP, min=1e-6, variability="fixed",
-             exposed=True),
+    Variable("max_step", "parameter", "s", "largest internal step inside doStep (rk4: a step h "
+             "takes ceil(h/max_step) sub-steps; dopri5: the bound of its adaptive step)",
+             start=MAX_STEP, min=1e-6, variability="fixed", exposed=True),
+    _fixed("integrator", None, "the plant's integrator: " + ", ".join(
+        f"{k} = {v}" for k, v in INTEGRATORS.items()) + " (dopri5: Dormand-Prince 5(4) under "
+        "error control, rtol and atol; rk4: fixed steps of at most max_step)", 1, type="Integer",
+        min=0, max=max(INTEGRATORS)),
+    _fixed("rtol", "1", "relative tolerance of the adaptive integrator", RTOL, min=0.0,
+           min_exclusive=True),
+    _fixed("atol", "1", "absolute tolerance of the adaptive integrator (the state's units: rad, "
+           "rad/s, m, m/s)", ATOL, min=0.0, min_exclusive=True),
     # ---- ground beyond the paper (ground.py): friction law, patches, pegs
     _fixed("friction_law", None, "ground friction law: " + ", ".join(
         f"{k} = {v}" for k, v in FRICTION_LAWS.items()) + " (0: the paper's eq. 1-3)", 0,

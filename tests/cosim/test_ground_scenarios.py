@@ -28,10 +28,11 @@ def test_the_serpentine_gait_moves_forward_on_coulomb_ground(ssp_path):
 
 
 def test_coulomb_gait_converges_as_max_step_halves(ssp_path):
-    """The default v_eps = 0.01 m/s needs max_step <= 2 ms (set: 1 ms): the final position
-    over 10 s moves by 3e-5 (4 ms -> 0.5 ms), 5e-6 (2 ms), 1e-6 (1 ms), relative."""
+    """With RK4 (integrator = 0) the default v_eps = 0.01 m/s needs max_step <= 2 ms (set: 1
+    ms): the final position over 10 s moves by 3e-5 (4 ms -> 0.5 ms), 5e-6 (2 ms), 1e-6 (1 ms),
+    relative. (The default dopri5 needs no such choice: tests/plant_fmu/test_integrator.py.)"""
     pos = {ms: final_position(simulate(ssp_path, "coulomb_gait", stop_time=10.0,
-                                       start_values={"plant.max_step": ms}))
+                                       start_values={"plant.max_step": ms, "plant.integrator": 0}))
            for ms in (0.004, 0.002, 0.001, 0.0005)}
     err = {ms: np.linalg.norm(pos[ms] - pos[0.0005]) / np.linalg.norm(pos[0.0005])
            for ms in (0.004, 0.002, 0.001)}
@@ -43,7 +44,8 @@ def test_the_speed_loop_answers_the_patch(ssp_path):
     """Past x = 6 m the ground has 2.5x less normal and 4x more tangential friction: the speed
     loop raises the gait frequency to hold v* (omega 0.5 rad/s above the open ground's) and
     the speed stays within 15 % of v*."""
-    patch, plain = simulate(ssp_path, "friction_patch"), simulate(ssp_path, "closed_loop")
+    patch = simulate(ssp_path, "friction_patch")
+    plain = simulate(ssp_path, "closed_loop", start_values={"plant.integrator": 1})  # the patch's
     crossed = patch["time"][np.argmax(patch["plant.w_x"] > 6.0)]
     assert 3.0 < crossed < 15.0
     assert late_mean(patch, "controller.omega", 5.0) > late_mean(plain, "controller.omega", 5.0) + 0.3
@@ -114,8 +116,11 @@ def test_bad_ground_input_is_one_line_in_the_cli(ssp_path):
 
 
 def test_a_contact_too_stiff_for_the_step_is_a_blow_up_error_not_nan(ssp_path):
+    """With fixed-step RK4 (integrator = 0) a contact far too stiff for its sub-step blows up:
+    the plant says so and the master keeps the finite rows."""
     with pytest.raises(SimulationError, match=r"numerical blow-up: state \S+=(nan|inf|-inf)") as info:
-        simulate(ssp_path, "peg_field", start_values={"plant.contact_k": 1e12}, stop_time=3.0)
+        simulate(ssp_path, "peg_field", start_values={"plant.contact_k": 1e12, "plant.integrator": 0},
+                 stop_time=3.0)
     err = info.value
     assert err.component == "plant" and 0 < err.time < 3.0
     partial = err.partial

@@ -38,13 +38,13 @@ def test_validates_and_declares_the_interface(built):
 
 
 def test_sliding_straight_snake_decays_exponentially(built):
-    """Straight snake along x, CoM velocity (v_t, v_n), u = 0: the links do not rotate and each
+    """RK4 (integrator = 0). Straight snake along x, CoM velocity (v_t, v_n), u = 0: the links do not rotate and each
     velocity component decays with its own coefficient, v_t e^{-c_t t} and v_n e^{-c_n t}
     (an independent closed-form solution). One RK4 step multiplies y' = -c y by
     R(z) = 1 + z + z^2/2 + z^3/6 + z^4/24, z = -c h: the FMU must give R(z)^k to round-off,
     which is within k |R(z) e^{-z} - 1| (1.8e-5 for c_n = 10 at t = 2 s) of the exact decay."""
     r = fmpy.simulate_fmu(str(built["plant"]), stop_time=2.0, output_interval=0.01,
-                          start_values={"w_x_dot_start": 0.8, "w_y_dot_start": 0.3})
+                          start_values={"w_x_dot_start": 0.8, "w_y_dot_start": 0.3, "integrator": 0})
     t = r["time"]
     k = np.round(t / 0.01)
     for key, v0, c in (("w_x_dot", 0.8, 0.1), ("w_y_dot", 0.3, 10.0)):
