@@ -211,3 +211,27 @@ def test_rk4_is_fourth_order_on_every_law(law):
     ref = run(2.5e-4)
     e1, e2 = (np.linalg.norm(run(h) - ref) for h in (4e-3, 2e-3))
     assert 10.0 < e1 / e2 < 22.0
+
+
+@pytest.mark.parametrize("law,steps", [("viscous", (1e-2, 5e-3)), ("coulomb", (5e-3, 2.5e-3)),
+                                       ("slope", (5e-3, 2.5e-3))])
+def test_dopri5_is_at_least_fifth_order_at_fixed_steps(law, steps):
+    """With tolerances so loose that every step is accepted, dopri5 takes steps of max_step:
+    halving it divides the error (against a tight adaptive run) by at least 2^4.6 (fifth order;
+    measured 45 on the viscous law, ~95 on the Coulomb ones, where the smoothed sign's leading
+    error term is small in this range)."""
+    model = model_of(law)
+    u = np.random.default_rng(1).normal(0, 2, model.n - 1)
+    q0 = model.initial_state(theta=0.3 * np.sin(np.arange(model.n)), w_dot=(0.3, -0.2))
+
+    def run(max_step, rtol=1e3, atol=1e3):
+        q, control = q0, [0.0, 0.0, 0.0]
+        for _ in range(50):
+            q, status = model.step_adaptive(q, u, 0.02, rtol, atol, max_step, control)
+            assert status == 1
+        return q, control
+    ref = run(0.02, 1e-13, 1e-15)[0]
+    (q1, c1), (q2, c2) = run(steps[0]), run(steps[1])
+    assert c1[1:] == [round(1.0 / steps[0]), 0.0] and c2[1:] == [round(1.0 / steps[1]), 0.0]
+    ratio = np.linalg.norm(q1 - ref) / np.linalg.norm(q2 - ref)
+    assert 25.0 < ratio < 200.0
