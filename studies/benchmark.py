@@ -537,6 +537,44 @@ def sweep_rates(ssps: dict, n_variants=12) -> dict:
     return rates
 
 
+#: the grounds of integrator_costs: parameter set and what it exercises
+GROUND_SETS = {"closed_loop": "viscous (the paper's)", "coulomb_gait": "Coulomb",
+               "friction_patch": "viscous, a patch", "peg_field": "pegs", "slope_traverse": "5 deg slope"}
+
+
+def integrator_costs(ssp, repeats=3) -> dict:
+    """Per ground (GROUND_SETS) and integrator (rk4 at the set's max_step; dopri5 at the
+    defaults, max_step 10 ms unless the set bounds it): wall ms per simulated second through
+    the master (native FMUs), the plant's steps and rejections per second, and the final
+    centre of mass's distance to a run at rtol 1e-11 (the accuracy bought)."""
+    from cosim.master import simulate
+    rows = {}
+    for pset, label in GROUND_SETS.items():
+        ref = simulate(ssp, pset, start_values={"plant.integrator": 1, "plant.rtol": 1e-11, "plant.atol": 1e-13})
+        end = np.array([ref["plant.w_x"][-1], ref["plant.w_y"][-1]])
+        for name, code in (("rk4", 0), ("dopri5", 1)):
+            start = {"plant.integrator": code}
+            walls = _repeat(lambda start=start, pset=pset: simulate(ssp, pset, start_values=start), repeats, 1)
+            r = simulate(ssp, pset, start_values=start)
+            seconds = r["time"][-1] - r["time"][0]
+            rows[f"{label} / {name}"] = {
+                "ms_per_simulated_s": _stats([1e3 * w / seconds for w in walls]),
+                "steps_per_s": float(r["plant.steps_taken"][-1] / seconds),
+                "rejected_per_s": float(r["plant.steps_rejected"][-1] / seconds),
+                "error_m": float(np.linalg.norm(np.array([r["plant.w_x"][-1], r["plant.w_y"][-1]]) - end))}
+    return rows
+
+
+def format_integrators(rows: dict) -> list[str]:
+    """The table of :func:`integrator_costs`."""
+    lines = ["| ground / integrator (20 s, master, native FMUs) | wall ms per simulated s | plant steps per s "
+             "| rejected per s | final CoM vs rtol 1e-11 [m] |", "|---|---|---|---|---|"]
+    for key, row in rows.items():
+        lines.append(f"| {key} | {_st(row['ms_per_simulated_s'], '{:.2f}')} | {row['steps_per_s']:.0f} | "
+                     f"{row['rejected_per_s']:.1f} | {row['error_m']:.1e} |")
+    return lines
+
+
 def native_routes(native_ssp, python_ssp, rounds=3, repeats=3, quick=False) -> dict:
     """Issue #24's comparison, measured in one run: the closed loop through the project master
     with the native pair (its C stepping loop, and its Python loop), with the pythonfmu pair
@@ -629,6 +667,7 @@ def run_all(ssp, quick=False, python_ssp=None):
     result["ground"] = ground_costs(repeats=3)
     if python_ssp is not None:
         result["native"] = native_routes(ssp, python_ssp, rounds=2 if quick else 3, quick=quick)
+    result["integrators"] = integrator_costs(ssp, repeats=2 if quick else 3)
     result["derived"] = derived(result)
     return result
 
@@ -682,6 +721,8 @@ def format_report(r) -> str:
     lines += [""] + format_ground(r["ground"])
     if "native" in r:
         lines += [""] + _native_table(r)
+    if "integrators" in r:
+        lines += [""] + format_integrators(r["integrators"])
     return "\n".join(lines)
 
 
