@@ -12,16 +12,16 @@ from __future__ import annotations
 
 import functools
 import os
-import shutil
 import subprocess
 import tempfile
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 from fmpy import read_model_description
 
-from .compiled import cached_build
+from .compiled import cached_build, compile_c
 from .master import exchange_order
 from .system import SystemInfo, as_system
 
@@ -39,16 +39,7 @@ class _Described:
 def compile_host(dest: str | os.PathLike, cflags: tuple[str, ...] = ()) -> Path:
     """fmi2_host.c compiled into ``dest`` (an executable) with the system C compiler and the
     FMI headers of the installed fmpy; ``cflags`` e.g. sanitizer flags."""
-    from fmu_framework.native_build import fmi_headers
-    compiler = shutil.which(os.environ.get("CC") or "cc")
-    if compiler is None:
-        raise RuntimeError("no C compiler found for the C host (cc or $CC)")
-    cmd = [compiler, "-std=c99", "-O2", "-Wall", *cflags, "-I", str(fmi_headers()), "-o", str(dest),
-           str(SOURCE), "-ldl"]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise RuntimeError(f"compiling the C host failed: {proc.stderr.strip()[-400:]}")
-    return Path(dest)
+    return compile_c(SOURCE, dest, ["-Wall", *cflags], ["-ldl"], "the C host")
 
 
 @functools.lru_cache(maxsize=1)
@@ -107,7 +98,6 @@ def run_c_host(system: SystemInfo | str | os.PathLike, parameter_set: str | None
     """({column: values} incl. "time", the stepping time the host measured [s]) of one run in
     the C host (``host``: default :func:`default_host`), in a clean environment (no
     LD_PRELOAD, no PYTHONPATH) unless ``env`` is given."""
-    import numpy as np
     host = Path(host) if host is not None else default_host()
     with tempfile.TemporaryDirectory(prefix="snake_c_host_run_") as tmp:
         plan = Path(tmp) / "plan.txt"

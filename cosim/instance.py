@@ -15,7 +15,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
-from fmpy import extract, read_model_description
+from fmpy import extract, read_model_description, sharedLibraryExtension
 from fmpy import platform as fmpy_platform
 from fmpy import platform_tuple as fmpy_platform_tuple
 from fmpy.fmi1 import FMICallException
@@ -86,7 +86,6 @@ class SimulationError(RuntimeError):
 
 #: an FMI 3.0 type by its FMI 2.0 name (the native FMUs declare Real as Float64, Integer as Int32)
 FMI2_TYPE_NAMES = {"Float64": "Real", "Int32": "Integer"}
-SHARED_SUFFIX = {"win32": ".dll", "darwin": ".dylib"}.get(__import__("sys").platform, ".so")
 
 
 def check_binary(path: str) -> None:
@@ -132,7 +131,7 @@ class FmuInstance:
         self.unzipdir = extract(str(fmu_path), unzipdir=os.path.join(workdir, name))
         fmi3 = self.md.fmiVersion.startswith("3")
         check_binary(os.path.join(self.unzipdir, "binaries", fmpy_platform_tuple if fmi3 else fmpy_platform,
-                                  self.md.coSimulation.modelIdentifier + SHARED_SUFFIX))
+                                  self.md.coSimulation.modelIdentifier + sharedLibraryExtension))
         self.messages: list[tuple[int, str]] = []
         self._errors: list[str] = []
         if fmi3:

@@ -11,15 +11,13 @@ from __future__ import annotations
 import ctypes
 import functools
 import os
-import shutil
-import subprocess
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .compiled import cached_build
+from .compiled import cached_build, compile_c
 
 SOURCE = Path(__file__).with_name("c_host") / "stepper.c"
 CHUNK = 100          # steps per call: signals and the deadline are checked between chunks
@@ -40,16 +38,7 @@ class Stage(ctypes.Structure):
 
 
 def _compile(dest: Path) -> Path:
-    from fmu_framework.native_build import FMI3, fmi_headers
-    compiler = shutil.which(os.environ.get("CC") or "cc")
-    if compiler is None:
-        raise OSError("no C compiler")
-    cmd = [compiler, "-std=c99", "-O2", "-shared", "-fPIC", "-I", str(fmi_headers(FMI3)), "-o",
-           str(dest), str(SOURCE), "-lm"]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise OSError(f"compiling the stepping loop failed: {proc.stderr.strip()[-300:]}")
-    return dest
+    return compile_c(SOURCE, dest, ["-shared", "-fPIC"], ["-lm"], "the stepping loop")
 
 
 @functools.lru_cache(maxsize=1)
@@ -57,7 +46,7 @@ def library() -> Any:
     """The compiled loop (None where it cannot be built here)."""
     try:
         lib = ctypes.CDLL(str(cached_build(SOURCE, "libstepper.so", _compile)))
-    except OSError:
+    except (OSError, RuntimeError):           # no compiler, or the library does not load
         return None
     lib.stepper_run.restype = ctypes.c_int
     return lib

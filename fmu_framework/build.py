@@ -31,7 +31,7 @@ from pythonfmu.builder import FmuBuilder
 
 from . import __version__
 from .atomic import PathLike, atomic_output
-from .runtime import BUILD_CONFIG, NativeBuildError, model_description_extras
+from .runtime import BUILD_CONFIG, NativeBuildError, load_extension, model_description_extras
 from .units import base_unit_attributes, number
 from .wrapper import choose_wrapper
 
@@ -78,6 +78,22 @@ class FmuSpec:
     c_sources: tuple[Path, ...] | None = None
     c_headers: Callable[[dict], dict] | None = None
     native_refusal: Callable[[dict], str | None] | None = None
+
+
+def check_extensions(options: dict) -> None:
+    """ValueError naming the option unless each extension option names a class the build's
+    Python can import ("module:Class"): the FMU would otherwise fail only when a host
+    instantiates it."""
+    for key in EXTENSION_OPTIONS:
+        spec = options.get(key)
+        if not spec:
+            continue
+        try:
+            found = load_extension(str(spec))
+        except (ImportError, AttributeError) as exc:
+            raise ValueError(f"{key}={spec!r} is invalid: {exc}") from None
+        if not isinstance(found, type):
+            raise ValueError(f"{key}={spec!r} is invalid: it must name a class as 'module:Class'")
 
 
 def python_extension(options: dict) -> str | None:
@@ -164,6 +180,7 @@ def build_fmu(spec: FmuSpec, dest: PathLike, n_links: int, default_experiment: d
     ``options``: ``wrapper`` (fmu_framework.wrapper: "auto", "patched" or "pythonfmu"), and the
     build-time sizes and choices the spec takes (e.g. patches, pegs, kernel)."""
     wrapper = options.pop("wrapper", "auto")
+    check_extensions(options)
     n = spec.check_links(n_links)
     sizes = spec.sizes(n, **options)
     library, wrapper_record = choose_wrapper(wrapper)

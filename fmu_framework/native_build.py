@@ -190,8 +190,10 @@ def build_native_fmu(spec: FmuSpec, dest: PathLike, n_links: int, default_experi
         for name, data in files.items():
             (folder / name).write_bytes(data)
         chosen = [version.platforms[name] for name in platforms or default_platforms(version)]
-        compile_one = lambda p: compile_binary(folder, compiled, spec.identifier, p,  # noqa: E731
-                                               Path(tmp) / f"{p.folder}{p.suffix}", cc, cflags)
+
+        def compile_one(platform: Platform) -> Path:
+            return compile_binary(folder, compiled, spec.identifier, platform,
+                                  Path(tmp) / f"{platform.folder}{platform.suffix}", cc, cflags)
         with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:   # the compilers in parallel
             futures = {p.folder: pool.submit(compile_one, p) for p in chosen}
         for platform in chosen:

@@ -488,15 +488,19 @@ def library_name(stem: str) -> str:
     return f"lib{stem}" + (".dll" if os.name == "nt" else ".dylib" if sys.platform == "darwin" else ".so")
 
 
+def load_extension(spec: str) -> Any:
+    """The object "module:Name" names, imported from the running Python's path (ImportError,
+    AttributeError where it is not there)."""
+    import importlib
+    module, _, name = spec.partition(":")
+    return getattr(importlib.import_module(module), name) if name else None
+
+
 def extension(config: dict, key: str, default: Any) -> Any:
     """The class a build option of fmu_framework.build.EXTENSION_OPTIONS names
     ("module:Class", imported from the host's path), else ``default``."""
     spec = config.get("extensions", {}).get(key)
-    if not spec:
-        return default
-    import importlib
-    module, _, name = spec.partition(":")
-    return getattr(importlib.import_module(module), name)
+    return load_extension(spec) if spec else default
 
 
 def select_kernel(uncovered: str | None, load: Callable[[], tuple[Any, str | None]],

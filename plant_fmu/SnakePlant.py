@@ -33,7 +33,9 @@ class SnakePlant(rt.TableSlave):
         self._power_at = self.output_layout["power"].start
         self._power_stale = False
         self._control = np.zeros(3)    # adaptive step proposal, steps taken, steps rejected
-        self._counted = (self.output_layout["steps_taken"].start, self.output_layout["steps_rejected"].start)
+        self._trial = np.zeros(3)      # the same during a step, kept only if the step is
+        taken = self.output_layout["steps_taken"].start
+        self._counted = slice(taken, taken + 2)        # steps_taken, steps_rejected
         self._build_model()
         self._q = self._model.initial_state()
         self._update_outputs()
@@ -111,7 +113,8 @@ class SnakePlant(rt.TableSlave):
         """(the state after h, finite; None where the adaptive integrator gave up, reported) by
         the chosen integrator; the step counters move only with a step that is kept."""
         p = self.parameters
-        control = self._control.copy()
+        control = self._trial
+        control[:] = self._control
         if INTEGRATORS[int(p["integrator"][0])] == "dopri5":
             q, status = self._step.advance_adaptive(self._q, self._u, h, p["rtol"][0], p["atol"][0],
                                                     p["max_step"][0], control, self.outputs)
@@ -130,7 +133,7 @@ class SnakePlant(rt.TableSlave):
             control[1] += substeps
         if finite:
             self._control[:] = control
-            self.outputs[list(self._counted)] = control[1:]
+            self.outputs[self._counted] = control[1:]
         return q, finite
 
     # ------------------------------------------------------------------ outputs
@@ -148,7 +151,7 @@ class SnakePlant(rt.TableSlave):
     def _update_outputs(self):
         self._power_stale = False
         self._check_power(self._step.fill(self.outputs, self._q, self._u))
-        self.outputs[list(self._counted)] = self._control[1:]
+        self.outputs[self._counted] = self._control[1:]
 
     def _check_power(self, power):
         if not math.isfinite(power):   # torques so large that u . phi_dot overflows

@@ -61,9 +61,12 @@ _PAPER_GAIT = {"alpha": _PAPER.alpha, "beta": _PAPER.beta, "omega0": _PAPER.omeg
 
 #: Parameter sets, bound in the SSD in this order (the first is the default, as in libcosim).
 #: Values are for the controller unless the name says ``plant.``.
+#: the paper's closed loop (Fig. 12-15): what the closed-loop scenarios and the path following
+#: build on
+_CLOSED_LOOP = {"outer_loop": True, "v_ref": _PAPER.v_ref, "xi_ref": _PAPER.xi_ref, **_PAPER_GAIT,
+                "gamma0": 0.0}
 PARAMETER_SETS = {
-    "closed_loop": {"outer_loop": True, "v_ref": _PAPER.v_ref, "xi_ref": _PAPER.xi_ref,
-                    **_PAPER_GAIT, "gamma0": 0.0},
+    "closed_loop": dict(_CLOSED_LOOP),
     "straight_gait": {"outer_loop": False, **_PAPER_GAIT, "gamma0": 0.0},
     "turning_gait": {"outer_loop": False, **_PAPER_GAIT, "gamma0": math.radians(10.0)},
 }
@@ -193,8 +196,7 @@ def _waypoints(points) -> dict:
     return out
 
 
-_FOLLOW = {**{k: v for k, v in PARAMETER_SETS["closed_loop"].items() if k != "plant.integrator"},
-           "reference_source": 1, "guidance.lookahead": 5.0, "guidance.speed": 1.0}
+_FOLLOW = {**_CLOSED_LOOP, "reference_source": 1, "guidance.lookahead": 5.0, "guidance.speed": 1.0}
 _OFFSET = 2.0 * math.sqrt(2.0)      # the line y = x + 2 sqrt(2) passes 2 m from the origin
 PATH_SETS = {
     "line": {**_FOLLOW, **_waypoints([(-10.0, -10.0 + _OFFSET), (150.0, 150.0 + _OFFSET)])},

@@ -180,3 +180,14 @@ def test_a_python_ground_law_is_a_build_option_of_the_pythonfmu_flavour_and_not_
     with pytest.raises(NativeBuildError, match="ground_law='tests.test_extension_points:IsotropicViscous' is "
                                                "Python, with no C version; build the pythonfmu flavour"):
         build_native_fmu(SPEC, tmp_path / "native.fmu", 4, wiring.DEFAULT_EXPERIMENT, ground_law=law)
+
+
+@pytest.mark.parametrize("law,said", [("no_such_module:Law", "No module named 'no_such_module'"),
+                                      ("tests.test_extension_points:Nope", "has no attribute 'Nope'"),
+                                      ("tests.test_extension_points", "must name a class")])
+def test_a_ground_law_that_does_not_import_is_refused_at_build_time(tmp_path, law, said):
+    from fmu_framework.build import build_fmu
+    from plant_fmu.spec import SPEC
+    from ssp import wiring
+    with pytest.raises(ValueError, match=f"ground_law={law!r} is invalid: .*{said}"):
+        build_fmu(SPEC, tmp_path / "p.fmu", 3, wiring.DEFAULT_EXPERIMENT, ground_law=law)

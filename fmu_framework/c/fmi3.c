@@ -167,91 +167,62 @@ static fmi3Status check_counts(Instance *c, size_t nvr, size_t nValues, const ch
     return fmi3Error;
 }
 
-fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
-                          fmi3Float64 values[], size_t nValues)
+/* one value; ``time`` (VR_TIME) is the instance's and cannot be set */
+static fmu_status get_one(Instance *c, fmi3ValueReference vr, double *x, int type)
 {
-    INSTANCE();
-    if (check_counts(c, nvr, nValues, "fmi3GetFloat64") != fmi3OK) return fmi3Error;
-    fmu_status worst = FMU_OK;
-    for (size_t i = 0; i < nvr; ++i) {
-        if (vr[i] == VR_TIME) {
-            values[i] = c->time;
-            continue;
-        }
-        fmu_status s = fmu_get_value(c, vr[i], &values[i], T_REAL);
-        if (s > worst) worst = s;
-        if (s >= FMU_ERROR) break;
+    if (vr == VR_TIME && type == T_REAL) {
+        *x = c->time;
+        return FMU_OK;
     }
-    return (fmi3Status)worst;
+    return fmu_get_value(c, vr, x, type);
 }
 
-fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
-                          const fmi3Float64 values[], size_t nValues)
+static fmu_status set_one(Instance *c, fmi3ValueReference vr, double x, int type)
 {
-    INSTANCE();
-    if (check_counts(c, nvr, nValues, "fmi3SetFloat64") != fmi3OK) return fmi3Error;
-    fmu_status worst = FMU_OK;
-    for (size_t i = 0; i < nvr; ++i) {
-        fmu_status s = vr[i] == VR_TIME ? FMU_ERROR : fmu_set_value(c, vr[i], values[i], T_REAL);
-        if (vr[i] == VR_TIME) fmu_error(c, "time cannot be set: it is the independent variable");
-        if (s > worst) worst = s;
+    if (vr == VR_TIME) {
+        fmu_error(c, "time cannot be set: it is the independent variable");
+        return FMU_ERROR;
     }
-    return (fmi3Status)worst;
+    return fmu_set_value(c, vr, x, type);
 }
 
-fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
-                        fmi3Int32 values[], size_t nValues)
-{
-    INSTANCE();
-    if (check_counts(c, nvr, nValues, "fmi3GetInt32") != fmi3OK) return fmi3Error;
-    for (size_t i = 0; i < nvr; ++i) {
-        double x = 0.0;
-        fmu_status s = fmu_get_value(c, vr[i], &x, T_INTEGER);
-        if (s >= FMU_ERROR) return (fmi3Status)s;
-        values[i] = (fmi3Int32)x;
+#define GET(kind, ctype, type_code, convert) \
+    fmi3Status fmi3Get##kind(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, \
+                             ctype values[], size_t nValues) \
+    { \
+        INSTANCE(); \
+        if (check_counts(c, nvr, nValues, "fmi3Get" #kind) != fmi3OK) return fmi3Error; \
+        fmu_status worst = FMU_OK; \
+        for (size_t i = 0; i < nvr; ++i) { \
+            double x = 0.0; \
+            fmu_status s = get_one(c, vr[i], &x, type_code); \
+            if (s > worst) worst = s; \
+            if (s >= FMU_ERROR) break; \
+            values[i] = convert; \
+        } \
+        return (fmi3Status)worst; \
     }
-    return fmi3OK;
-}
 
-fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
-                        const fmi3Int32 values[], size_t nValues)
-{
-    INSTANCE();
-    if (check_counts(c, nvr, nValues, "fmi3SetInt32") != fmi3OK) return fmi3Error;
-    fmu_status worst = FMU_OK;
-    for (size_t i = 0; i < nvr; ++i) {
-        fmu_status s = fmu_set_value(c, vr[i], (double)values[i], T_INTEGER);
-        if (s > worst) worst = s;
+#define SET(kind, ctype, type_code, convert) \
+    fmi3Status fmi3Set##kind(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, \
+                             const ctype values[], size_t nValues) \
+    { \
+        INSTANCE(); \
+        if (check_counts(c, nvr, nValues, "fmi3Set" #kind) != fmi3OK) return fmi3Error; \
+        fmu_status worst = FMU_OK; \
+        for (size_t i = 0; i < nvr; ++i) { \
+            fmu_status s = set_one(c, vr[i], convert, type_code); \
+            if (s > worst) worst = s; \
+        } \
+        return (fmi3Status)worst; \
     }
-    return (fmi3Status)worst;
-}
 
-fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
-                          fmi3Boolean values[], size_t nValues)
-{
-    INSTANCE();
-    if (check_counts(c, nvr, nValues, "fmi3GetBoolean") != fmi3OK) return fmi3Error;
-    for (size_t i = 0; i < nvr; ++i) {
-        double x = 0.0;
-        fmu_status s = fmu_get_value(c, vr[i], &x, T_BOOLEAN);
-        if (s >= FMU_ERROR) return (fmi3Status)s;
-        values[i] = x != 0.0;
-    }
-    return fmi3OK;
-}
-
-fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
-                          const fmi3Boolean values[], size_t nValues)
-{
-    INSTANCE();
-    if (check_counts(c, nvr, nValues, "fmi3SetBoolean") != fmi3OK) return fmi3Error;
-    fmu_status worst = FMU_OK;
-    for (size_t i = 0; i < nvr; ++i) {
-        fmu_status s = fmu_set_value(c, vr[i], values[i] ? 1.0 : 0.0, T_BOOLEAN);
-        if (s > worst) worst = s;
-    }
-    return (fmi3Status)worst;
-}
+GET(Float64, fmi3Float64, T_REAL, x)
+GET(Int32, fmi3Int32, T_INTEGER, (fmi3Int32)x)
+GET(Boolean, fmi3Boolean, T_BOOLEAN, x != 0.0)
+SET(Float64, fmi3Float64, T_REAL, values[i])
+SET(Int32, fmi3Int32, T_INTEGER, (double)values[i])
+SET(Boolean, fmi3Boolean, T_BOOLEAN, values[i] ? 1.0 : 0.0)
 
 /* the types this FMU has no variables of: any value reference is an error */
 static fmi3Status no_such_type(fmi3Instance instance, size_t nvr, const char *type)

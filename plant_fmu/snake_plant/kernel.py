@@ -119,6 +119,7 @@ class CompiledPlant:
         self._buffers = [np.zeros(model.state_size), np.zeros(model.state_size)]
         self._pointers = [double_pointer(b) for b in self._buffers]
         self._y, self._y_p = None, None
+        self._control, self._control_p = None, None
 
     def _state_pointer(self, q):
         for k, b in enumerate(self._buffers):
@@ -160,9 +161,11 @@ class CompiledPlant:
         array of 3: step proposal, taken, rejected) is updated in place; if ok, every output at
         the new state is in ``y``."""
         k = self._state_pointer(q)
+        if control is not self._control:       # the FMU passes the same array every step
+            self._control, self._control_p = control, double_pointer(control)
         status = self._lib.snake_advance_adaptive(
             self._p, self._pointers[k], self._u_pointer(u), h, rtol, atol, max_step,
-            MAX_ADAPTIVE_STEPS, double_pointer(control), self._pointers[1 - k], self._w, self._at,
+            MAX_ADAPTIVE_STEPS, self._control_p, self._pointers[1 - k], self._w, self._at,
             self._y_pointer(y))
         return self._buffers[1 - k], status
 

@@ -65,6 +65,7 @@ TABLE = (
              depends_on=(), exposed=True),
     Variable("contact_count", "output", "1", "number of active link-peg contacts (a whole number)",
              depends_on=(), exposed=True),
+    # steps_taken and steps_rejected stay adjacent: SnakePlant writes them as one slice
     Variable("steps_taken", "output", "1", "internal integration steps taken so far (a whole "
              "number)", depends_on=(), exposed=True),
     Variable("steps_rejected", "output", "1", "adaptive steps rejected by the error control so far "

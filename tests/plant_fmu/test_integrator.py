@@ -12,6 +12,7 @@ would need more than 100000 steps in one communication step is an error naming t
 from __future__ import annotations
 
 import math
+import re
 import tempfile
 
 import numpy as np
@@ -174,10 +175,5 @@ def test_a_tolerance_too_tight_for_the_ground_is_an_error_naming_the_cause(ssp_p
 def test_bad_integrator_settings_are_refused_naming_them(ssp_path, name, value, said):
     """The master refuses what the model description's bounds exclude (atol < 0, integrator
     2), the FMU what it excludes itself (rtol = 0: the tolerances must be > 0; NaN)."""
-    with pytest.raises((SimulationError, ValueError), match=re_escape(said)):
+    with pytest.raises((SimulationError, ValueError), match=re.escape(said)):
         simulate(ssp_path, "closed_loop", start_values={f"plant.{name}": value}, stop_time=0.1)
-
-
-def re_escape(text):
-    import re
-    return re.escape(text)
