@@ -12,7 +12,7 @@ import os
 
 from snake_controller import fmu_runtime as rt
 from snake_controller.controller import ControllerSettings, HierarchicalController
-from snake_controller.heading import PIDHeading
+from snake_controller.heading import PIDHeading, unreachable_curvature
 from snake_controller.kernel import select_controller
 from snake_controller.variables import TABLE
 
@@ -32,6 +32,8 @@ class SnakeController(rt.TableSlave):
         self._phi, self._phi_dot = self.inputs[lay_in["phi"]], self.inputs[lay_in["phi_dot"]]
         self._xi, self._v = lay_in["xi"].start, lay_in["v"].start
         self._xi_ref_in, self._v_ref_in = lay_in["xi_ref_in"].start, lay_in["v_ref_in"].start
+        self._kappa = lay_in["curvature_in"].start
+        self._warned_curvature = False      # the unreachable curvature is logged once per run
         self._step, self._kernel_reason = select_controller(
             self.controller, self.output_layout, self.outputs, self._phi, self._phi_dot,
             folder=os.path.join(self.resources, "snake_controller"),   # this FMU's, not the first
@@ -48,7 +50,8 @@ class SnakeController(rt.TableSlave):
         """A gain, gait or set-point parameter changed: the controller takes the new settings."""
         if name != "reference_source":
             value = self.parameters[name][0]
-            setattr(self.settings, name, bool(value) if name == "outer_loop" else float(value))
+            boolean = name in ("outer_loop", "curvature_feedforward")
+            setattr(self.settings, name, bool(value) if boolean else float(value))
             self._step.settings_changed()
         self._dirty = True
 
@@ -63,9 +66,18 @@ class SnakeController(rt.TableSlave):
         """Outputs for the current inputs and state, computed once per change (feedthrough)."""
         if self._dirty:
             self._references_from_inputs()
-            self._step.evaluate(self.inputs[self._xi], self.inputs[self._v])
+            kappa = float(self.inputs[self._kappa])
+            self._step.evaluate(self.inputs[self._xi], self.inputs[self._v], kappa)
             self._dirty = False
+            self._check_curvature(kappa)
         return self.outputs
+
+    def _check_curvature(self, kappa):
+        """Log (once per run) a path curvature beyond the snake's reach at gamma_max."""
+        warning = None if self._warned_curvature else unreachable_curvature(kappa, self.settings)
+        if warning is not None:
+            self.log(f"[{self.instance_name}] {warning}", rt.Fmi2Status.warning)
+            self._warned_curvature = True
 
     # ------------------------------------------------------------------ FMI calls
     @rt.never_raise
@@ -75,6 +87,7 @@ class SnakeController(rt.TableSlave):
         if self.invalid_settings("initialize"):
             return False
         self._step.reset()
+        self._warned_curvature = False
         self._dirty = True
         self.log_kernel("controller step", self._kernel_reason)
         return True

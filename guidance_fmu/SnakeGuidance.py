@@ -8,7 +8,8 @@ from snake_guidance.variables import TABLE
 
 class SnakeGuidance(rt.TableSlave):
     description = ("Line-of-sight path-following guidance of a snake robot: heading reference "
-                   "xi_ref = gamma_p - arctan(e / Delta) along a polyline or a circle")
+                   "xi_ref = gamma_p - arctan(e / Delta) (or integral LOS) along a polyline, "
+                   "filleted or not, or a circle, and the path's curvature for a feed-forward")
     TABLE = TABLE
 
     def __init__(self, **kwargs):
@@ -16,7 +17,7 @@ class SnakeGuidance(rt.TableSlave):
         lay = self.input_layout
         self._x, self._y, self._xi = lay["w_x"].start, lay["w_y"].start, lay["xi"].start
         self._out = {name: self.output_layout[name].start for name in (
-            "xi_ref", "v_ref", "cross_track_error", "along_track", "segment", "done")}
+            "xi_ref", "v_ref", "cross_track_error", "along_track", "segment", "done", "curvature")}
         self._los = None            # built from the parameters at initialisation
         self._dirty = True
 
@@ -28,10 +29,11 @@ class SnakeGuidance(rt.TableSlave):
         else:
             n = int(p["wp_count"])
             path = Polyline(tuple(zip(self.parameters["wp_x"][:n].tolist(),
-                                      self.parameters["wp_y"][:n].tolist())), bool(p["closed"]))
+                                      self.parameters["wp_y"][:n].tolist())), bool(p["closed"]),
+                            float(p["corner_radius"]))
         self._los = LineOfSight(path, float(p["lookahead"]), SWITCH_RULES[int(p["switch_rule"])],
                                 float(p["acceptance_radius"]), GUIDANCE_LAWS[int(p["guidance_law"])],
-                                float(p["ilos_gain"]), float(p["ilos_bound"]))
+                                float(p["ilos_gain"]), float(p["ilos_bound"]), float(p["ilos_band"]))
 
     def inputs_changed(self):
         """A new position or heading: the outputs are recomputed when next read."""
@@ -59,6 +61,7 @@ class SnakeGuidance(rt.TableSlave):
             y[at["along_track"]] = out.along_track
             y[at["segment"]] = out.segment
             y[at["done"]] = 1.0 if out.done else 0.0
+            y[at["curvature"]] = out.curvature
             self._dirty = False
         return self.outputs
 

@@ -252,7 +252,7 @@ def build_report(ssp, out="build/report", frames=100, variants=True, beyond=True
         text += section
         path_ssp = Path(ssp).with_name("path_following.ssp")
         if path_ssp.exists():
-            progress("path following and the look-ahead sweep")
+            progress("path following: both laws on four paths, the Delta and sigma sweeps")
             more, section = path_following_section(path_ssp, out)
             files += more
             text += section

@@ -7,15 +7,21 @@ delay; ``advance`` moves the state from t_k to t_k + h with every signal held ov
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 
 import numpy as np
 
 from .gait import gait_reference
-from .heading import HEADING_SIGN, PIDHeading, wrap_angle
+from .heading import HEADING_SIGN, PIDHeading, curvature_feedforward, limit_gamma, wrap_angle
 from .pid import PID
 
 __all__ = ["HEADING_SIGN", "ControllerSettings", "HierarchicalController", "wrap_angle"]
+
+#: the turning gait of the paper (Fig. 9: open loop, omega0 = 3 rad/s, gamma = 10 deg) circles
+#: on R = 12.16 m (the report measures it; tests/controller_fmu/test_feedforward.py re-measures
+#: it and the relation's linearity in gamma and its independence of the speed)
+TURNING_RADIUS_AT_10_DEG = 12.16
 
 @dataclass
 class ControllerSettings:
@@ -38,6 +44,13 @@ class ControllerSettings:
     Kd_xi: float = 0.3998             # Kd3
     T_f: float = 0.01                 # outer-loop derivative filter [s] (Simulink PID default N = 100)
     outer_loop: bool = True           # False: open-loop gait omega = omega0, gamma = gamma0
+    #: the largest turning offset |gamma| of the closed loop [rad]: pi/3 lets the joints reach
+    #: alpha + pi/3 = 90 deg and stays above the paper's closed loop's largest |gamma| (0.90 rad)
+    gamma_max: float = math.pi / 3
+    curvature_feedforward: bool = True    # add gamma_ff(kappa) of the input curvature_in
+    #: curvature of the snake's steady turn per rad of gait offset [1/(m.rad)] (heading.py):
+    #: 1 / (R gamma) of the turning gait
+    curvature_per_gamma: float = 1.0 / (TURNING_RADIUS_AT_10_DEG * math.radians(10.0))
 
     @classmethod
     def names(cls):
@@ -74,30 +87,33 @@ class HierarchicalController:
             pid.Kp, pid.Ki, pid.Kd = kp, ki, kd
         self.speed.T_f = s.T_f
 
-    def outer(self, xi, v):
-        """(omega, gamma, e_v, heading memo) at the current sample."""
+    def outer(self, xi, v, kappa=0.0):
+        """(omega, gamma, gamma_ff, e_v, heading memo) at the current sample: with the outer loop
+        on, gamma = limit(heading law's gamma + gamma_ff(kappa), gamma_max) (heading.py)."""
         s = self.settings
         e_v = s.v_ref - v
         if not s.outer_loop:
-            return s.omega0, s.gamma0, e_v, None
+            return s.omega0, s.gamma0, 0.0, e_v, None
         omega = s.omega0 + self.speed.output(e_v)
         gamma, memo = self.heading.gamma(xi, s)
-        return omega, gamma, e_v, memo
+        gamma_ff = curvature_feedforward(kappa, s)
+        return omega, limit_gamma(gamma + gamma_ff, s.gamma_max), gamma_ff, e_v, memo
 
-    def evaluate(self, phi, phi_dot, xi, v):
-        """Outputs at the current sample: (u, phi_ref, omega, gamma) and the errors used.
+    def evaluate(self, phi, phi_dot, xi, v, kappa=0.0):
+        """Outputs at the current sample: (u, phi_ref, omega, gamma) and the errors used, with
+        the path's curvature ``kappa`` [1/m] for the feed-forward.
 
         Inner loop: e = phi* - phi, e_dot = phi_dot* - phi_dot (measured joint rates).
         """
         self._sync_gains()
         s = self.settings
-        omega, gamma, e_v, memo = self.outer(xi, v)
+        omega, gamma, gamma_ff, e_v, memo = self.outer(xi, v, kappa)
         phi_ref, phi_dot_ref = gait_reference(self.phase, s.alpha, s.beta, gamma, omega,
                                               self.n_joints, self._phi_ref, self._phi_dot_ref)
         e = phi_ref - phi
         e_dot = phi_dot_ref - phi_dot
         u = self.inner.output(e, e_dot)
-        return u, phi_ref, omega, gamma, (e, e_dot, e_v, memo)
+        return u, phi_ref, omega, gamma, (e, e_dot, e_v, memo, gamma_ff)
 
     def advance(self, phi, phi_dot, xi, v, h, evaluated=None):
         """Move the controller state over [t, t + h] with the inputs of time t held.
@@ -110,7 +126,7 @@ class HierarchicalController:
 
     def advance_from(self, evaluated, h):
         """:meth:`advance` from the result of :meth:`evaluate` at the current state."""
-        _, _, omega, _, (e, e_dot, e_v, memo) = evaluated
+        _, _, omega, _, (e, e_dot, e_v, memo, _) = evaluated
         self.inner.advance(e, h, e_dot)
         if self.settings.outer_loop:
             self.speed.advance(e_v, h)

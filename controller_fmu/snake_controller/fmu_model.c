@@ -7,6 +7,7 @@
  * current inputs (direct feedthrough), and doStep advancing the phase and the loop memories
  * from the last evaluation with the inputs held.
  */
+#include <math.h>
 #include <stdlib.h>
 
 #include "fmu_model.h"
@@ -25,6 +26,7 @@ static const unsigned SETTING_VRS[SETTINGS] = {SETTING_ROWS(SETTING_VR)};
 typedef struct {
     double settings[SETTINGS];
     double memo[2 * K + 3];               /* what advance needs of the last evaluation */
+    int warned_curvature;                 /* the unreachable curvature is logged once per run */
 } Controller;
 
 size_t model_state_size(void) { return CONTROLLER_STATE_FIXED + K; }
@@ -46,6 +48,19 @@ fmu_status model_initialize(Instance *c, int reset_state)
     return FMU_OK;
 }
 
+/* heading.py unreachable_curvature: logged once per run */
+static void check_curvature(Instance *c, Controller *m, double kappa)
+{
+    const double *s = m->settings;
+    const double reach = s[CURVATURE_PER_GAMMA] * s[GAMMA_MAX];
+    if (m->warned_curvature || s[OUTER_LOOP] == 0.0 || fabs(kappa) <= reach || c->quiet) return;
+    fmu_log(c, FMU_WARNING, "logStatusWarning", "curvature_in = %.3g 1/m (a turn of radius %.3g m) "
+            "is tighter than the snake can turn within gamma_max = %.3g rad: its smallest turning "
+            "radius is %.3g m (1 / (curvature_per_gamma gamma_max)); it will run wide", kappa,
+            1.0 / fabs(kappa), s[GAMMA_MAX], 1.0 / reach);
+    m->warned_curvature = 1;
+}
+
 fmu_status model_evaluate(Instance *c)
 {
     Controller *m = c->model;
@@ -55,9 +70,11 @@ fmu_status model_evaluate(Instance *c)
         m->settings[XI_REF] = v[VR_XI_REF_IN];
         m->settings[V_REF] = v[VR_V_REF_IN];
     }
-    static const int at[4] = {VR_U, VR_PHI_REF, VR_OMEGA, VR_GAMMA};
-    controller_evaluate(m->settings, c->state, K, v + VR_PHI, v + VR_PHI_DOT, v[VR_XI], v[VR_V], at,
-                        c->values, m->memo);
+    static const int at[5] = {VR_U, VR_PHI_REF, VR_OMEGA, VR_GAMMA, VR_GAMMA_FF};
+    const double kappa = v[VR_CURVATURE_IN];
+    controller_evaluate(m->settings, c->state, K, v + VR_PHI, v + VR_PHI_DOT, v[VR_XI], v[VR_V],
+                        kappa, at, c->values, m->memo);
+    check_curvature(c, m, kappa);
     return FMU_OK;
 }
 

@@ -32,6 +32,45 @@ def wrap_angle(a):
     return (a + np.pi) % (2.0 * np.pi) - np.pi
 
 
+def curvature_feedforward(kappa, settings):
+    """The turning offset that holds a path of curvature ``kappa`` [1/m, > 0 turning left]
+    without a heading error: gamma_ff = HEADING_SIGN kappa / c, c = curvature_per_gamma (0 with
+    ``settings.curvature_feedforward`` off).
+
+    Derivation. In the averaged model of a snake robot on anisotropic viscous ground
+    (Liljebäck, Pettersen, Stavdahl and Gravdahl, "Controllability and stability analysis of
+    planar snake robot locomotion", IEEE Trans. Automatic Control 56(6), 2011; *Snake Robots*,
+    Springer 2013, ch. 7, the averaged heading equation) the heading obeys
+    theta'' = -lambda_1 theta' + (lambda_2 / (N - 1)) v_t sum(phi_i): with every
+    joint offset by gamma, sum(phi_i) = (N - 1) gamma and the steady turning rate is
+    theta' = (lambda_2 / lambda_1) v_t gamma, a curvature theta' / v_t = (lambda_2 / lambda_1)
+    gamma that does not depend on the speed. So kappa = -HEADING_SIGN c gamma with one
+    constant c, identified from the turning gait (R = 12.16 m at gamma = 10 deg: c = 0.471 per
+    m and rad; re-measured by the tests, with its linearity in gamma and its independence of
+    omega). It is the gamma(kappa, v) the heading loop would otherwise have to hold with a
+    standing heading error."""
+    if not settings.curvature_feedforward or kappa == 0.0:
+        return 0.0                  # not -0.0: a straight path's feed-forward is plain zero
+    return HEADING_SIGN * float(kappa) / settings.curvature_per_gamma
+
+
+def unreachable_curvature(kappa, settings):
+    """The log's warning where the path's curvature ``kappa`` asks for a tighter turn than
+    gamma_max allows (|kappa| > curvature_per_gamma gamma_max), else None."""
+    reach = settings.curvature_per_gamma * settings.gamma_max
+    if not settings.outer_loop or abs(kappa) <= reach:
+        return None
+    return (f"curvature_in = {kappa:.3g} 1/m (a turn of radius {1.0 / abs(kappa):.3g} m) is "
+            f"tighter than the snake can turn within gamma_max = {settings.gamma_max:.3g} rad: "
+            f"its smallest turning radius is {1.0 / reach:.3g} m (1 / (curvature_per_gamma "
+            "gamma_max)); it will run wide")
+
+
+def limit_gamma(gamma, gamma_max):
+    """gamma held within [-gamma_max, gamma_max] (the largest turning offset)."""
+    return min(max(gamma, -gamma_max), gamma_max)
+
+
 class PIDHeading:
     """The paper's heading loop C_xi (Fig. 10): gamma = gamma0 - C_xi(wrap(xi* - xi)), a PID
     with gains Kp_xi, Ki_xi, Kd_xi and derivative filter T_f on the wrapped heading error."""

@@ -9,7 +9,8 @@
  *     phi*_i = alpha sin(Phi + (i-1) beta) + gamma,  phi_dot*_i = alpha omega cos(Phi + (i-1) beta)
  *   inner loop C_phi:  u = Kp e + Ki I + Kd e_dot,  e = phi* - phi,  e_dot = phi_dot* - phi_dot
  *   speed loop C_v:    omega = omega0 + C_v(v* - v)
- *   heading loop C_xi: gamma = gamma0 - C_xi(wrap(xi* - xi))
+ *   heading loop C_xi: gamma = limit(gamma0 - C_xi(wrap(xi* - xi)) + gamma_ff, gamma_max),
+ *   curvature feed-forward: gamma_ff = -kappa / curvature_per_gamma (heading.py)
  * with the outer PIDs' derivative a filtered backward difference (pid.py), forward Euler for
  * every integral, all signals held over the step.
  *
@@ -19,7 +20,7 @@
  *   filtered derivative, previous error, 1 if there is a previous error else 0, last step;
  *   [11 .. 11 + k) the inner loop's integrals.
  * Memo (doubles; what advance needs of the last evaluation): e (k), e_dot (k), e_v, e_xi, omega.
- * Output offsets (ints): u, phi_ref, omega, gamma.
+ * Output offsets (ints): u, phi_ref, omega, gamma, gamma_ff.
  */
 #include <math.h>
 
@@ -58,20 +59,36 @@ static void pid_advance(double *pid, double T_f, double e, double h)
     pid[INTEGRAL] = pid[INTEGRAL] + e * h;
 }
 
-/* HierarchicalController.evaluate: u, phi_ref, omega, gamma into y (offsets at); memo for
- * controller_advance */
+/* heading.py curvature_feedforward */
+static double curvature_feedforward(const double *s, double kappa)
+{
+    if (s[CURVATURE_FEEDFORWARD] == 0.0 || kappa == 0.0) return 0.0;   /* not -0.0 */
+    return HEADING_SIGN * kappa / s[CURVATURE_PER_GAMMA];
+}
+
+/* heading.py limit_gamma: min(max(gamma, -gamma_max), gamma_max) */
+static double limit_gamma(double gamma, double gamma_max)
+{
+    const double low = gamma > -gamma_max ? gamma : -gamma_max;
+    return low < gamma_max ? low : gamma_max;
+}
+
+/* HierarchicalController.evaluate: u, phi_ref, omega, gamma, gamma_ff into y (offsets at);
+ * memo for controller_advance */
 void controller_evaluate(const double *s, const double *state, int k, const double *phi,
-                         const double *phi_dot, double xi, double v, const int *at, double *y,
-                         double *memo)
+                         const double *phi_dot, double xi, double v, double kappa, const int *at,
+                         double *y, double *memo)
 {
     double *e = memo, *e_dot = memo + k;
     const double e_v = s[V_REF] - v;
-    double omega = s[OMEGA0], gamma = s[GAMMA0], e_xi = 0.0;
+    double omega = s[OMEGA0], gamma = s[GAMMA0], e_xi = 0.0, gamma_ff = 0.0;
     if (s[OUTER_LOOP] != 0.0) {
         omega = s[OMEGA0] + pid_output(state + SPEED, s[KP_V], s[KI_V], s[KD_V], s[T_F], e_v);
         e_xi = wrap_angle(s[XI_REF] - xi);
         gamma = s[GAMMA0] + HEADING_SIGN * pid_output(state + HEADING, s[KP_XI], s[KI_XI],
                                                       s[KD_XI], s[T_F], e_xi);
+        gamma_ff = curvature_feedforward(s, kappa);
+        gamma = limit_gamma(gamma + gamma_ff, s[GAMMA_MAX]);
     }
     const double rate = s[ALPHA] * omega;
     for (int i = 0; i < k; ++i) {
@@ -84,6 +101,7 @@ void controller_evaluate(const double *s, const double *state, int k, const doub
     }
     y[at[2]] = omega;
     y[at[3]] = gamma;
+    y[at[4]] = gamma_ff;
     memo[2 * k] = e_v;
     memo[2 * k + 1] = e_xi;
     memo[2 * k + 2] = omega;

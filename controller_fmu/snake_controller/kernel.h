@@ -7,8 +7,8 @@ enum { CONTROLLER_STATE_FIXED = 11 };   /* phase, speed PID (5), heading PID (5)
 
 int controller_settings_size(void);
 void controller_evaluate(const double *s, const double *state, int k, const double *phi,
-                         const double *phi_dot, double xi, double v, const int *at, double *y,
-                         double *memo);
+                         const double *phi_dot, double xi, double v, double kappa, const int *at,
+                         double *y, double *memo);
 void controller_advance(const double *s, double *state, int k, const double *memo, double h);
 
 #endif

@@ -39,12 +39,12 @@ def layout_header() -> str:
     return rt.layout_header("", SETTINGS, "SETTINGS") + f"#define SETTING_ROWS(X) {rows}\n"
 #: state array of kernel.c: phase, speed PID, heading PID (5 each), then the inner integrals
 PHASE, SPEED, HEADING, INNER = 0, slice(1, 6), slice(6, 11), 11
-OUTPUTS = ("u", "phi_ref", "omega", "gamma")
+OUTPUTS = ("u", "phi_ref", "omega", "gamma", "gamma_ff")
 
 def _declare(lib):
     lib.controller_evaluate.argtypes = [DOUBLE_P, DOUBLE_P, ctypes.c_int, DOUBLE_P, DOUBLE_P,
-                                        ctypes.c_double, ctypes.c_double, INT_P, DOUBLE_P,
-                                        DOUBLE_P]
+                                        ctypes.c_double, ctypes.c_double, ctypes.c_double, INT_P,
+                                        DOUBLE_P, DOUBLE_P]
     lib.controller_evaluate.restype = None
     lib.controller_advance.argtypes = [DOUBLE_P, DOUBLE_P, ctypes.c_int, DOUBLE_P,
                                        ctypes.c_double]
@@ -96,18 +96,18 @@ class CompiledController:
         self._s, self._q, self._m = (double_pointer(a) for a in (self._settings, self._state,
                                                                    self._memo))
         self._y, self._phi, self._phi_dot = (double_pointer(a) for a in (outputs, phi, phi_dot))
-        self._at = (ctypes.c_int * 4)(*(layout[name].start for name in OUTPUTS))
+        self._at = (ctypes.c_int * len(OUTPUTS))(*(layout[name].start for name in OUTPUTS))
         self.settings_changed()
 
     def settings_changed(self):
         """Read ControllerSettings again (after a parameter or a set-point changed)."""
         self._settings[:] = [float(getattr(self.settings, name)) for name in SETTINGS]
 
-    def evaluate(self, xi, v):
-        """Write the outputs for the heading ``xi`` and speed ``v`` into the FMU's output array
-        (kernel.c)."""
+    def evaluate(self, xi, v, kappa=0.0):
+        """Write the outputs for the heading ``xi``, speed ``v`` and path curvature ``kappa``
+        into the FMU's output array (kernel.c)."""
         self._lib.controller_evaluate(self._s, self._q, self.k, self._phi, self._phi_dot, xi, v,
-                                      self._at, self._y, self._m)
+                                      kappa, self._at, self._y, self._m)
 
     def advance(self, h):
         """Commit the sample over ``h`` seconds (kernel.c)."""
@@ -149,11 +149,12 @@ class NumpyController:
     def settings_changed(self):
         """HierarchicalController reads its settings at every evaluation."""
 
-    def evaluate(self, xi, v):
-        """Write the outputs for the heading ``xi`` and speed ``v`` into the FMU's output array
-        (numpy)."""
-        self._evaluated = self.controller.evaluate(self._phi, self._phi_dot, xi, v)
-        for where, value in zip(self._where, self._evaluated[:4]):
+    def evaluate(self, xi, v, kappa=0.0):
+        """Write the outputs for the heading ``xi``, speed ``v`` and path curvature ``kappa``
+        into the FMU's output array (numpy)."""
+        self._evaluated = evaluated = self.controller.evaluate(self._phi, self._phi_dot, xi, v, kappa)
+        values = (*evaluated[:4], evaluated[4][4])          # u, phi_ref, omega, gamma, gamma_ff
+        for where, value in zip(self._where, values):
             self._outputs[where] = value
 
     def advance(self, h):

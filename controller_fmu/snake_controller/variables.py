@@ -7,7 +7,8 @@ from .controller import ControllerSettings
 from .fmu_runtime import KERNEL_CODES, Variable
 
 S = ControllerSettings()
-ALL_INPUTS = ("phi", "phi_dot", "xi", "v", "xi_ref_in", "v_ref_in")
+ALL_INPUTS = ("phi", "phi_dot", "xi", "v", "xi_ref_in", "v_ref_in", "curvature_in")
+GAMMA_INPUTS = ("xi", "xi_ref_in", "curvature_in")
 REFERENCE_SOURCES = {0: "parameters xi_ref, v_ref", 1: "inputs xi_ref_in, v_ref_in"}
 
 
@@ -31,14 +32,20 @@ TABLE = (
              "when reference_source = 1", start=float(S.xi_ref)),
     Variable("v_ref_in", "input", "m/s", "speed set-point from a connection, used when "
              "reference_source = 1", start=float(S.v_ref)),
+    Variable("curvature_in", "input", "1/m", "signed curvature kappa of the path ahead (> 0 "
+             "turning left; a guidance's curvature output) for the feed-forward gamma_ff; 0: none",
+             start=0.0),
     Variable("u", "output", "N.m", "joint torque command u_{k} = C_phi(phi*_{k} - phi_{k})",
              size="k", depends_on=ALL_INPUTS, exposed=True),
     Variable("phi_ref", "output", "rad", "gait reference phi*_{k} of eq. (15)", size="k",
-             depends_on=("xi", "v", "xi_ref_in", "v_ref_in"), exposed=True),
+             depends_on=("v", "v_ref_in") + GAMMA_INPUTS, exposed=True),
     Variable("omega", "output", "rad/s", "gait frequency omega (output of C_v around omega0)",
              depends_on=("v", "v_ref_in"), exposed=True),
-    Variable("gamma", "output", "rad", "gait offset gamma (output of C_xi around gamma0)",
-             depends_on=("xi", "xi_ref_in"), exposed=True),
+    Variable("gamma", "output", "rad", "gait offset gamma = gamma0 - C_xi(xi* - xi) + gamma_ff, "
+             "within +-gamma_max", depends_on=GAMMA_INPUTS, exposed=True),
+    Variable("gamma_ff", "output", "rad", "curvature feed-forward gamma_ff = -curvature_in / "
+             "curvature_per_gamma (0 with curvature_feedforward off or the outer loop open)",
+             depends_on=("curvature_in",), exposed=True),
     _setting("alpha", "rad", "gait amplitude alpha of eq. (14)"),
     _setting("beta", "rad", "phase lag beta between neighbouring joints, eq. (14)"),
     _setting("omega0", "rad/s", "nominal gait frequency; with the outer loop omega = omega0 + "
@@ -61,6 +68,14 @@ TABLE = (
              "difference)", min=0.0),
     Variable("outer_loop", "parameter", None, "true: closed loop (C_v, C_xi active); false: "
              "open-loop gait omega0, gamma0", start=S.outer_loop, type="Boolean", exposed=True),
+    _setting("gamma_max", "rad", "largest turning offset |gamma| of the closed loop", min=0.0,
+             min_exclusive=True),
+    Variable("curvature_feedforward", "parameter", None, "true: add the turning offset gamma_ff "
+             "that holds the input curvature_in without a heading error",
+             start=S.curvature_feedforward, type="Boolean", exposed=True),
+    _setting("curvature_per_gamma", "1/(m.rad)", "curvature of the snake's steady turn per rad "
+             "of gait offset (identified from the turning gait: 1 / (12.16 m x 10 deg))", min=0.0,
+             min_exclusive=True),
     Variable("reference_source", "parameter", None, "set-points from: " + ", ".join(
         f"{k} = {v}" for k, v in REFERENCE_SOURCES.items()), start=0, type="Integer", min=0,
         max=1, variability="fixed", exposed=True),
@@ -74,8 +89,11 @@ TABLE = (
 def ignored_parameters(values: dict) -> dict:
     """{parameter: reason} of the parameters ``values`` (table names) make ineffective: the
     set-point parameters while the set-points come from the inputs (reference_source = 1)."""
+    out = {}
     if int(float(values.get("reference_source", 0))) == 1:
         why = ("reference_source = 1 takes the set-points from the inputs xi_ref_in, v_ref_in "
                "(in path_following.ssp the guidance's outputs: set guidance.speed for the speed)")
-        return {"v_ref": why, "xi_ref": why}
-    return {}
+        out.update({"v_ref": why, "xi_ref": why})
+    if str(values.get("curvature_feedforward", True)).lower() in ("0", "0.0", "false"):
+        out["curvature_per_gamma"] = "curvature_feedforward = false does not use it"
+    return out

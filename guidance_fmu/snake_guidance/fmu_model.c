@@ -12,7 +12,10 @@
 
 const char *const MODEL_DESCRIPTION = "line-of-sight guidance (native FMU)";
 
-typedef struct { los_path path; } Guidance;
+typedef struct {
+    los_path path;
+    los_piece pieces[2 * DIM_K];          /* a line and an arc per segment at most */
+} Guidance;
 
 size_t model_state_size(void) { return LOS_STATE_SIZE; }
 
@@ -30,6 +33,8 @@ static los_path path_of(const double *v)
     p.closed = v[VR_CLOSED] != 0.0;
     p.x = v + VR_WP_X;
     p.y = v + VR_WP_Y;
+    p.pieces = NULL;                      /* los_fillet, once the path is checked */
+    p.n_pieces = 0;
     p.cx = v[VR_CIRCLE_X];
     p.cy = v[VR_CIRCLE_Y];
     p.radius = v[VR_CIRCLE_RADIUS];
@@ -40,7 +45,27 @@ static los_path path_of(const double *v)
     p.law = (int)v[VR_GUIDANCE_LAW];
     p.sigma = v[VR_ILOS_GAIN];
     p.bound = v[VR_ILOS_BOUND];
+    p.band = v[VR_ILOS_BAND];
     return p;
+}
+
+/* los.py fillet_pieces' refusals */
+static fmu_status fillet(Instance *c, Guidance *g, double radius)
+{
+    char r[32];
+    los_fillet_error why;
+    los_path *p = &g->path;
+    const int status = los_fillet(p->x, p->y, p->count, p->closed, radius, g->pieces, &p->n_pieces, &why);
+    if (status == LOS_FILLET_TURNS_BACK)
+        return fmu_refuse(c, "corner_radius=%s is impossible at waypoint %d: the path turns back on "
+                          "itself there (180 deg), no arc joins its segments", fmu_repr(radius, r), why.at + 1);
+    if (status == LOS_FILLET_TOO_LARGE)
+        return fmu_refuse(c, "corner_radius=%s is too large: the segment from waypoint %d to %d is "
+                          "%.6g m long, its fillets need %.6g m at waypoint %d and %.6g m at waypoint "
+                          "%d (R tan(turn / 2))", fmu_repr(radius, r), why.from + 1, why.to + 1,
+                          why.length, why.t_in, why.from + 1, why.t_out, why.to + 1);
+    p->pieces = g->pieces;
+    return FMU_OK;
 }
 
 /* los.py Polyline.__post_init__ and Circle.__post_init__ (the table's bounds did the rest) */
@@ -53,6 +78,9 @@ static fmu_status check_path(Instance *c, const los_path *p)
                               "or -1 (clockwise)", p->direction);
         return FMU_OK;
     }
+    if (p->closed && p->count < 3)
+        return fmu_refuse(c, "wp_count=%d is invalid: a closed path needs at least 3 waypoints",
+                          p->count);
     const int ends = p->closed ? p->count : p->count - 1;
     for (int k = 0; k < ends; ++k) {
         const int j = (k + 1) % p->count;
@@ -76,6 +104,10 @@ fmu_status model_initialize(Instance *c, int reset_state)
     Guidance *g = malloc(sizeof *g);
     if (g == NULL) return fmu_refuse(c, "out of memory");
     g->path = path;
+    if (path.type == LOS_POLYLINE && fillet(c, g, c->values[VR_CORNER_RADIUS]) != FMU_OK) {
+        free(g);
+        return FMU_ERROR;
+    }
     c->model = g;
     if (reset_state)                      /* LineOfSight.reset */
         for (size_t k = 0; k < LOS_STATE_SIZE; ++k) c->state[k] = 0.0;
@@ -96,6 +128,7 @@ fmu_status model_evaluate(Instance *c)
     v[VR_ALONG_TRACK] = out.along_track;
     v[VR_SEGMENT] = out.segment;
     v[VR_DONE] = out.done ? 1.0 : 0.0;
+    v[VR_CURVATURE] = out.curvature;
     return FMU_OK;
 }
 

@@ -36,6 +36,12 @@ class PathError(ValueError):
     """A path or guidance setting is degenerate; the message names the variable."""
 
 
+def hypot(x, y) -> float:
+    """C's hypot (numpy calls libm's), as los.c: Python's math.hypot is its own algorithm and
+    differs from it in the last bits."""
+    return float(np.hypot(x, y))
+
+
 def wrap_angle(a):
     """Map an angle to [-pi, pi)."""
     return (a + math.pi) % (2.0 * math.pi) - math.pi
@@ -46,21 +52,129 @@ class GuidanceOutput:
     xi_ref: float
     cross_track_error: float
     along_track: float
-    segment: int            # 1-based active segment (1 on a circle)
+    segment: int            # 1-based active piece (1 on a circle)
     done: bool              # past the end of an open path
+    curvature: float = 0.0  # signed curvature of the path at the projection [1/m], > 0 left
+
+
+@dataclass(frozen=True)
+class Piece:
+    """A straight piece (curvature 0) or a circular arc of a path: start point, path direction
+    there, length and signed curvature (> 0: turning left); for an arc also its centre, radius
+    and the polar angle of the start around the centre. ``end``: the end point; ``sharp``: the
+    path direction jumps where the piece starts (a corner without a fillet)."""
+
+    start: tuple
+    heading: float
+    length: float
+    curvature: float = 0.0
+    sharp: bool = False
+
+    @property
+    def tangent(self):
+        """The unit direction at the start, (cos, sin) of the heading."""
+        return math.cos(self.heading), math.sin(self.heading)
+
+    @property
+    def centre(self):
+        """An arc's centre: 1/curvature to the left of its start (right where negative)."""
+        (ax, ay), (tx, ty) = self.start, self.tangent
+        return ax - ty / self.curvature, ay + tx / self.curvature
+
+    @property
+    def start_angle(self):
+        """An arc's start as the polar angle around its centre."""
+        (ax, ay), (cx, cy) = self.start, self.centre
+        return math.atan2(ay - cy, ax - cx)
+
+    @property
+    def end(self):
+        """The end point: length along the tangent, or around the arc."""
+        (ax, ay), (tx, ty) = self.start, self.tangent
+        if self.curvature == 0.0:
+            return ax + self.length * tx, ay + self.length * ty
+        (cx, cy), radius = self.centre, 1.0 / abs(self.curvature)
+        a = self.start_angle + math.copysign(self.length / radius, self.curvature)
+        return cx + radius * math.cos(a), cy + radius * math.sin(a)
+
+    def project(self, x, y):
+        """(s, e, direction): the arc length from the start to the projection of (x, y)
+        (unclamped), the signed cross-track error (> 0 left of the direction) and the path's
+        direction at the projection. An arc projects radially onto its own circle:
+        e = d (R - rho), direction = heading + d u with u the angle turned (d = +-1, its sense)."""
+        if self.curvature == 0.0:
+            (ax, ay), (tx, ty) = self.start, self.tangent
+            rx, ry = x - ax, y - ay
+            return rx * tx + ry * ty, tx * ry - ty * rx, self.heading
+        (cx, cy), radius = self.centre, 1.0 / abs(self.curvature)
+        d = 1.0 if self.curvature > 0 else -1.0
+        rx, ry = x - cx, y - cy
+        rho = hypot(rx, ry)
+        u = wrap_angle(d * (math.atan2(ry, rx) - self.start_angle)) if rho > 0 else 0.0
+        return radius * u, d * (radius - rho), self.heading + d * u
+
+
+def _segment_of(points, k):
+    """(start, heading, length) of the straight segment from waypoint k to k + 1 (cyclic)."""
+    (ax, ay), (bx, by) = points[k % len(points)], points[(k + 1) % len(points)]
+    return (ax, ay), math.atan2(by - ay, bx - ax), hypot(bx - ax, by - ay)
+
+
+def fillet_pieces(points, closed, radius) -> tuple:
+    """The pieces of a polyline whose corners are replaced by arcs of ``radius`` (0: sharp
+    corners, one straight piece per segment). The arc at a corner turning by dchi is tangent to
+    both segments, starting and ending R tan(|dchi| / 2) from the waypoint (the tangent length);
+    a segment shares its length between the fillets at its two ends. Lines and arcs alternate:
+    continuous tangent, piecewise constant curvature."""
+    n = len(points)
+    segments = n if closed else n - 1
+    segs = [_segment_of(points, k) for k in range(segments)]
+    turns, tangents = {}, {}
+    for j in (range(n) if closed else range(1, n - 1)):          # the corners: waypoint j
+        dchi = wrap_angle(segs[j % segments][1] - segs[j - 1][1])
+        if radius > 0 and abs(dchi) > math.pi - 1e-9:
+            raise PathError(f"corner_radius={radius!r} is impossible at waypoint {j + 1}: the path "
+                            "turns back on itself there (180 deg), no arc joins its segments")
+        turns[j], tangents[j] = dchi, radius * math.tan(abs(dchi) / 2.0)
+    pieces = []
+    for k, ((ax, ay), chi, length) in enumerate(segs):
+        i, j = k, (k + 1) % n
+        t_in, t_out = tangents.get(i, 0.0), tangents.get(j, 0.0)
+        straight = length - t_in - t_out
+        if straight < -1e-9 * length:
+            raise PathError(f"corner_radius={radius!r} is too large: the segment from waypoint "
+                            f"{i + 1} to {j + 1} is {length:.6g} m long, its fillets need "
+                            f"{t_in:.6g} m at waypoint {i + 1} and {t_out:.6g} m at waypoint "
+                            f"{j + 1} (R tan(turn / 2))")
+        tx, ty = math.cos(chi), math.sin(chi)
+        sharp = i in turns and radius == 0.0 and turns[i] != 0.0
+        if straight > 1e-9 * length:
+            pieces.append(Piece((ax + t_in * tx, ay + t_in * ty), chi, straight, 0.0, sharp))
+        if radius > 0 and turns.get(j, 0.0) != 0.0:
+            bx, by = points[j]
+            pieces.append(Piece((bx - t_out * tx, by - t_out * ty), chi,
+                                radius * abs(turns[j]), math.copysign(1.0 / radius, turns[j])))
+    return tuple(pieces)
 
 
 @dataclass(frozen=True)
 class Polyline:
-    points: tuple           # ((x, y), ...), at least two
+    points: tuple           # ((x, y), ...), at least two (three when closed)
     closed: bool = False
+    corner_radius: float = 0.0      # 0: sharp corners; > 0: every corner an arc of this radius
 
     def __post_init__(self):
         pts = np.asarray(self.points, dtype=float).reshape(-1, 2)
         if len(pts) < 2:
             raise PathError(f"wp_count={len(pts)} is invalid: a path needs at least 2 waypoints")
+        if self.closed and len(pts) < 3:
+            raise PathError(f"wp_count={len(pts)} is invalid: a closed path needs at least 3 "
+                            "waypoints")
         if not np.isfinite(pts).all():
             raise PathError("waypoints must be finite")
+        if not (math.isfinite(self.corner_radius) and self.corner_radius >= 0):
+            raise PathError(f"corner_radius={self.corner_radius!r} is invalid: it must be finite "
+                            "and >= 0")
         ends = list(range(len(pts))) if self.closed else list(range(len(pts) - 1))
         for k in ends:
             (ax, ay), (bx, by) = pts[k].tolist(), pts[(k + 1) % len(pts)].tolist()
@@ -72,21 +186,14 @@ class Polyline:
             if not math.isfinite(length):
                 raise PathError(f"waypoints {k + 1} ({ax!r}, {ay!r}) and {j + 1} ({bx!r}, {by!r}) "
                                 f"are invalid: the segment between them is {length!r} m long")
+        points = tuple(tuple(p) for p in pts.tolist())
+        object.__setattr__(self, "pieces", fillet_pieces(points, self.closed,
+                                                         float(self.corner_radius)))
 
     @property
     def segments(self) -> int:
-        """The number of segments (one more for a closed path)."""
-        n = len(self.points)
-        return n if self.closed else n - 1
-
-    def segment(self, k):
-        """(start a, unit direction t, length L) of segment k (0-based, modulo for closed)."""
-        pts = self.points
-        a = np.asarray(pts[k % len(pts)], float)
-        b = np.asarray(pts[(k + 1) % len(pts)], float)
-        d = b - a
-        L = float(np.hypot(*d))
-        return a, d / L, L
+        """The number of pieces (segments, and arcs where corners are filleted)."""
+        return len(self.pieces)
 
 
 @dataclass(frozen=True)
@@ -110,14 +217,17 @@ class LineOfSight:
 
     def __init__(self, path, lookahead: float, switch_rule: str = "projection",
                  acceptance_radius: float = 1.0, law: str = "los", sigma: float = 0.0,
-                 integral_bound: float = math.inf):
+                 integral_bound: float = math.inf, integral_band: float = math.inf):
         if law not in GUIDANCE_LAWS.values():
             raise PathError(f"guidance_law={law!r} is unknown; one of {', '.join(GUIDANCE_LAWS.values())}")
         if not (math.isfinite(sigma) and sigma >= 0):
             raise PathError(f"ilos_gain={sigma!r} is invalid: it must be finite and >= 0")
         if not integral_bound > 0:
             raise PathError(f"ilos_bound={integral_bound!r} is invalid: it must be > 0")
+        if not integral_band > 0:
+            raise PathError(f"ilos_band={integral_band!r} is invalid: it must be > 0")
         self.law, self.sigma, self.integral_bound = law, float(sigma), float(integral_bound)
+        self.integral_band = float(integral_band)
         if not (math.isfinite(lookahead) and lookahead > 0):
             raise PathError(f"lookahead={lookahead!r} is invalid: it must be > 0")
         if switch_rule not in SWITCH_RULES.values():
@@ -133,15 +243,25 @@ class LineOfSight:
         self.completed = 0          # segment traversals completed (polyline)
         self.covered = 0.0          # their length
         self.angle = None           # last polar angle around a circle's centre
-        self.y_int = 0.0            # the ILOS integral state
+        self._restart_integral()
         self.travelled = 0.0        # arc length travelled around a circle
 
+    def _restart_integral(self):
+        """The ILOS integral at 0, its path not yet captured (the sign of e not yet seen)."""
+        self.y_int = 0.0            # the ILOS integral state
+        self.approach = 0.0         # the sign of e on the approach (0: not yet seen)
+        self.captured = False       # e has reached zero since the start or the last corner
+
     # ------------------------------------------------------------------ polyline
+    def _piece(self, k) -> Piece:
+        return self.path.pieces[k % self.path.segments]
+
     def _passed(self, k, p):
-        a, t, L = self.path.segment(k)
+        piece = self._piece(k)
         if self.switch_rule == "projection":
-            return float(np.dot(p - a, t)) >= L
-        return float(np.hypot(*(a + L * t - p))) <= self.acceptance_radius
+            return piece.project(p[0], p[1])[0] >= piece.length
+        ex, ey = piece.end
+        return hypot(ex - p[0], ey - p[1]) <= self.acceptance_radius
 
     def _active(self, p):
         """(segments completed, length covered) after switching at p (not committed)."""
@@ -151,7 +271,7 @@ class LineOfSight:
             k = completed if last is None else min(completed, last)
             if (last is not None and k == last) or not self._passed(k, p):
                 break
-            covered += self.path.segment(k)[2]
+            covered += self._piece(k).length
             completed += 1
         return completed, covered
 
@@ -159,15 +279,14 @@ class LineOfSight:
         completed, covered = self._active(p)
         last = self.path.segments - 1
         k = completed if self.path.closed else min(completed, last)
-        a, t, L = self.path.segment(k)
-        r = p - a
-        s = float(np.dot(r, t))
-        e = float(t[0] * r[1] - t[1] * r[0])
+        piece = self._piece(k)
+        s, e, direction = piece.project(float(p[0]), float(p[1]))
+        L = piece.length
         done = (not self.path.closed) and k == last and s >= L
         along = covered + min(max(s, 0.0), L)
-        chi = math.atan2(t[1], t[0]) - self._steer(e)
+        chi = direction - self._steer(e)
         return GuidanceOutput(xi + wrap_angle(chi - xi), e, along,
-                              (k % self.path.segments) + 1, done)
+                              (k % self.path.segments) + 1, done, piece.curvature)
 
     # ------------------------------------------------------------------ circle
     def _circle(self, p, xi) -> GuidanceOutput:
@@ -179,7 +298,8 @@ class LineOfSight:
         step = 0.0 if self.angle is None else wrap_angle(phi - self.angle)
         along = self.travelled + c.direction * c.radius * step
         chi = phi + c.direction * math.pi / 2 - self._steer(e)
-        return GuidanceOutput(xi + wrap_angle(chi - xi), e, along, 1, False)
+        return GuidanceOutput(xi + wrap_angle(chi - xi), e, along, 1, False,
+                              c.direction / c.radius)
 
     # ------------------------------------------------------------------ the law
     def _steer(self, e) -> float:
@@ -192,7 +312,14 @@ class LineOfSight:
 
     def _integrate(self, e, h):
         """ILOS: y_int' = Delta e / ((e + sigma y_int)^2 + Delta^2), forward Euler over h, with
-        |sigma y_int| held within the bound (anti-wind-up)."""
+        two anti-wind-up measures: |sigma y_int| held within the bound, and the capture reset:
+        y_int restarts from 0 where e first reaches zero (changes sign) on a piece. What was
+        integrated on the approach to a distant path would be paid back as an overshoot past
+        it; integrating from the capture on, the integral opposes that overshoot instead. A
+        disturbance that holds the snake off the path before the capture (a slope) is still
+        integrated until the snake crosses: then the integral restarts on the path."""
+        if abs(e) >= self.integral_band:
+            return
         d = self.lookahead
         self.y_int += h * d * e / ((e + self.sigma * self.y_int) ** 2 + d * d)
         if self.sigma > 0:
@@ -220,13 +347,14 @@ class LineOfSight:
         else:
             completed = self.completed
             self.completed, self.covered = self._active(p)
-            if self.completed != completed:
-                self.y_int = 0.0
+            if any(self._piece(k).sharp for k in range(completed + 1, self.completed + 1)):
+                self._restart_integral()
 
     def get_state(self) -> dict:
         """The active segment and the path covered, for the FMU state."""
         return {"completed": self.completed, "covered": self.covered, "angle": self.angle,
-                "travelled": self.travelled, "y_int": self.y_int}
+                "travelled": self.travelled, "y_int": self.y_int, "approach": self.approach,
+                "captured": self.captured}
 
     def set_state(self, state: dict):
         """Restore a state made by ``get_state``."""
@@ -234,3 +362,5 @@ class LineOfSight:
         self.angle = None if state["angle"] is None else float(state["angle"])
         self.travelled = float(state["travelled"])
         self.y_int = float(state.get("y_int", 0.0))
+        self.approach = float(state.get("approach", 0.0))
+        self.captured = bool(state.get("captured", False))

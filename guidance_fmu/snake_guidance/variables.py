@@ -34,9 +34,13 @@ TABLE = (
              "path, positive to the left of its direction", depends_on=("w_x", "w_y"), exposed=True),
     Variable("along_track", "output", "m", "length of path covered (projection of the centre of mass)",
              depends_on=("w_x", "w_y"), exposed=True),
-    Variable("segment", "output", "1", "active path segment, 1-based (a whole number; 1 on a circle)",
+    Variable("segment", "output", "1", "active path piece, 1-based (a whole number; 1 on a circle): "
+             "the segments, and with corner_radius > 0 the arcs between them, in path order",
              depends_on=("w_x", "w_y"), exposed=True),
     Variable("done", "output", "1", "1 once past the end of an open path, else 0",
+             depends_on=("w_x", "w_y"), exposed=True),
+    Variable("curvature", "output", "1/m", "signed curvature kappa of the path at the projection "
+             "of the centre of mass, > 0 turning left (0 on straight pieces)",
              depends_on=("w_x", "w_y"), exposed=True),
     _fixed("path_type", None, "path: " + ", ".join(f"{k} = {v}" for k, v in PATH_TYPES.items()), 0,
            type="Integer", min=0, max=max(PATH_TYPES)),
@@ -47,8 +51,10 @@ TABLE = (
              variability="fixed", exposed=True),
     Variable("wp_y", "parameter", "m", "y of waypoint {k}", start=0.0, size="K",
              variability="fixed", exposed=True),
-    _fixed("closed", None, "true: the polyline closes from its last waypoint back to its first",
-           False, type="Boolean"),
+    _fixed("closed", None, "true: the polyline closes from its last waypoint back to its first "
+           "(at least 3 waypoints)", False, type="Boolean"),
+    _fixed("corner_radius", "m", "radius of the arcs that replace the polyline's corners (0: sharp "
+           "corners); each arc starts R tan(turn / 2) before its waypoint", 0.0, min=0.0),
     _fixed("circle_x", "m", "x of the circle's centre", 0.0),
     _fixed("circle_y", "m", "y of the circle's centre", 10.0),
     _fixed("circle_radius", "m", "radius of the circle", 10.0, min=0.0, min_exclusive=True),
@@ -65,18 +71,23 @@ TABLE = (
     Variable("speed", "parameter", "m/s", "speed reference given out as v_ref", start=1.0,
              exposed=True),
     _fixed("guidance_law", None, "guidance law: " + ", ".join(f"{k} = {v}" for k, v in GUIDANCE_LAWS.items())
-           + " (integral LOS: xi_ref = gamma_p - arctan((e + sigma y_int) / Delta))", 0, type="Integer",
+           + " (integral LOS: xi_ref = gamma_p - arctan((e + sigma y_int) / Delta))", 1, type="Integer",
            min=0, max=max(GUIDANCE_LAWS)),
-    _fixed("ilos_gain", "m/s", "integral gain sigma of the ILOS law (y_int is in seconds)", 0.5,
+    _fixed("ilos_gain", "m/s", "integral gain sigma of the ILOS law (y_int is in seconds)", 0.3,
            min=0.0),
     _fixed("ilos_bound", "m", "anti-wind-up bound of the ILOS integral term sigma y_int", 5.0, min=0.0,
+           min_exclusive=True),
+    _fixed("ilos_band", "m", "the ILOS integral runs only while |e| < ilos_band (conditional "
+           "integration: no wind-up on the approach to a distant path; it must exceed the offset "
+           "plain LOS would keep against a disturbance)", 0.75, min=0.0,
            min_exclusive=True),
 )
 
 
 CIRCLE_PARAMETERS = ("circle_x", "circle_y", "circle_radius", "circle_direction")
-POLYLINE_PARAMETERS = ("wp_count", "wp_x", "wp_y", "closed", "switch_rule", "acceptance_radius")
-ILOS_PARAMETERS = ("ilos_gain", "ilos_bound")
+POLYLINE_PARAMETERS = ("wp_count", "wp_x", "wp_y", "closed", "corner_radius", "switch_rule",
+                       "acceptance_radius")
+ILOS_PARAMETERS = ("ilos_gain", "ilos_bound", "ilos_band")
 
 
 def ignored_parameters(values: dict) -> dict:
@@ -86,6 +97,6 @@ def ignored_parameters(values: dict) -> dict:
     unused = POLYLINE_PARAMETERS if circle else CIRCLE_PARAMETERS
     why = f"path_type = {'1 (circle)' if circle else '0 (polyline)'} does not use it"
     out = {name: why for name in unused}
-    if GUIDANCE_LAWS.get(int(float(values.get("guidance_law", 0)))) != "ilos":
+    if GUIDANCE_LAWS.get(int(float(values.get("guidance_law", 1)))) != "ilos":
         out.update({name: "guidance_law = 0 (los) does not use it" for name in ILOS_PARAMETERS})
     return out

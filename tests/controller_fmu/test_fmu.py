@@ -17,9 +17,10 @@ def test_validates_and_declares_the_interface(built):
     by_name = {v.name: v for v in md.modelVariables}
     inputs = [v.name for v in md.modelVariables if v.causality == "input"]
     assert inputs == ([f"phi[{i}]" for i in range(1, 6)] + [f"phi_dot[{i}]" for i in range(1, 6)]
-                      + ["xi", "v", "xi_ref_in", "v_ref_in"])
+                      + ["xi", "v", "xi_ref_in", "v_ref_in", "curvature_in"])
     outputs = [v.name for v in md.modelVariables if v.causality == "output"]
-    assert outputs == [f"u[{i}]" for i in range(1, 6)] + [f"phi_ref[{i}]" for i in range(1, 6)] + ["omega", "gamma"]
+    assert outputs == ([f"u[{i}]" for i in range(1, 6)] + [f"phi_ref[{i}]" for i in range(1, 6)]
+                       + ["omega", "gamma", "gamma_ff"])
     defaults = {"alpha": np.pi / 6, "beta": np.pi / 3, "omega0": 3.0, "gamma0": 0.0, "v_ref": 1.0,
                 "xi_ref": np.pi / 4, "Kp_phi": 39.5789, "Ki_phi": 0.0, "Kd_phi": 9.1405,
                 "Kp_v": 25.9837, "Ki_v": 0.0, "Kd_v": 10.1197, "Kp_xi": 0.79193, "Ki_xi": 0.0,
@@ -31,7 +32,8 @@ def test_validates_and_declares_the_interface(built):
     assert by_name["outer_loop"].type == "Boolean" and by_name["outer_loop"].start in ("true", True)
     # direct feedthrough is declared: u depends on every input
     deps = {u.variable.name: {d.name for d in u.dependencies} for u in md.outputs}
-    assert deps["u[1]"] == set(inputs) and deps["omega"] == {"v", "v_ref_in"} and deps["gamma"] == {"xi", "xi_ref_in"}
+    assert deps["u[1]"] == set(inputs) and deps["omega"] == {"v", "v_ref_in"}
+    assert deps["gamma"] == {"xi", "xi_ref_in", "curvature_in"} and deps["gamma_ff"] == {"curvature_in"}
 
 
 def test_open_loop_torques_are_the_pd_of_the_serpenoid(built):

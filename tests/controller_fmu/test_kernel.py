@@ -151,4 +151,5 @@ def test_the_settings_layout_comes_from_the_variable_table():
     assert list(kernel.SETTINGS) == [n for n in table_order if n in kernel.SETTINGS]
     assert '#include "kernel_layout.h"' in kernel.SOURCE.read_text()
     assert "enum { ALPHA, BETA" in kernel.layout_header()
-    assert "OUTER_LOOP, SETTINGS };\n#define SETTING_ROWS(X) X(ALPHA) X(BETA)" in kernel.layout_header()
+    assert ("OUTER_LOOP, GAMMA_MAX, CURVATURE_FEEDFORWARD, CURVATURE_PER_GAMMA, SETTINGS };\n"
+            "#define SETTING_ROWS(X) X(ALPHA) X(BETA)") in kernel.layout_header()

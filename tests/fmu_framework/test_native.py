@@ -507,7 +507,7 @@ def test_the_fmi3_archives_give_the_fmi2_trajectories_in_the_project_master(nati
 @pytest.mark.parametrize("component,start,outputs", [
     ("plant", {"w_x_dot_start": 0.8, "theta_dot_start[3]": 0.5, "u[2]": 1.5}, ["w_x", "theta[3]", "power"]),
     ("controller", {"v": 0.3, "phi[2]": 0.1, "xi": 0.2}, ["u[1]", "u[2]", "omega", "gamma"]),
-    ("guidance", {"w_y": 1.0, "xi": 0.1, "guidance_law": 1}, ["xi_ref", "cross_track_error"]),
+    ("guidance", {"w_y": 0.5, "xi": 0.1, "guidance_law": 1}, ["xi_ref", "cross_track_error"]),
 ])
 def test_fmpy_simulate_gives_each_fmi3_fmu_the_fmi2_trajectory(native, fmi3, component, start, outputs):
     import fmpy

@@ -9,8 +9,8 @@ import pytest
 from guidance_fmu.snake_guidance.los import Circle, LineOfSight, PathError, Polyline
 
 
-def los(points, closed=False, delta=4.0, **kw):
-    return LineOfSight(Polyline(tuple(points), closed), delta, **kw)
+def los(points, closed=False, delta=4.0, corner_radius=0.0, **kw):
+    return LineOfSight(Polyline(tuple(points), closed, corner_radius), delta, **kw)
 
 
 def test_projection_and_the_sign_of_the_cross_track_error():
@@ -147,3 +147,106 @@ def test_integral_los_starts_afresh_on_a_new_segment():
 def test_integral_los_settings_are_checked(kw, message):
     with pytest.raises(PathError, match=message):
         los([(0, 0), (1, 0)], **kw)
+
+
+# ---------------------------------------------------------------------- fillets (issue #22)
+ZIGZAG = ((0, 0), (20, 10), (40, -10), (60, 10), (80, -10))
+
+
+def test_fillets_join_the_segments_with_tangent_arcs_of_the_corner_radius():
+    """Corners replaced by arcs of R = 10 m: lines and arcs alternate, each piece ends where the
+    next starts with the same direction (continuous tangent), each arc turns by its corner's
+    angle dchi and starts R tan(|dchi| / 2) before its waypoint; the path is shorter than the
+    polyline by sum(2 R tan(|dchi| / 2) - R |dchi|)."""
+    R = 10.0
+    path = Polyline(ZIGZAG, corner_radius=R)
+    kinds = [p.curvature != 0.0 for p in path.pieces]
+    assert kinds == [False, True] * 3 + [False]
+    for a, b in zip(path.pieces[:-1], path.pieces[1:]):
+        assert np.allclose(a.end, b.start, rtol=0, atol=1e-12)
+        assert a.heading + a.curvature * a.length == pytest.approx(b.heading, abs=1e-12)
+    headings = [math.atan2(by - ay, bx - ax) for (ax, ay), (bx, by) in zip(ZIGZAG[:-1], ZIGZAG[1:])]
+    turns = [b - a for a, b in zip(headings[:-1], headings[1:])]
+    arcs = path.pieces[1::2]
+    for arc, turn, (wx, wy) in zip(arcs, turns, ZIGZAG[1:-1]):
+        assert arc.curvature == math.copysign(1.0 / R, turn)
+        assert arc.length == pytest.approx(R * abs(turn), rel=1e-15)
+        assert math.dist(arc.start, (wx, wy)) == pytest.approx(R * math.tan(abs(turn) / 2), rel=1e-12)
+    polyline = sum(math.dist(a, b) for a, b in zip(ZIGZAG[:-1], ZIGZAG[1:]))
+    shorter = sum(2 * R * math.tan(abs(t) / 2) - R * abs(t) for t in turns)
+    assert sum(p.length for p in path.pieces) == pytest.approx(polyline - shorter, rel=1e-14)
+    assert Polyline(ZIGZAG).pieces == tuple(Polyline(ZIGZAG, corner_radius=0.0).pieces)
+    assert len(Polyline(ZIGZAG).pieces) == 4 and all(p.curvature == 0.0 for p in Polyline(ZIGZAG).pieces)
+
+
+def test_projection_onto_an_arc_is_radial():
+    """A left turn of 90 deg at (10, 0) with R = 4: the arc's centre is (6, 4); a point at
+    distance rho from it, 30 deg into the arc, has e = R - rho (left of the direction, inside
+    the turn), along = line + R pi/6, path direction pi/6 and curvature 1/R."""
+    g = los([(0, 0), (10, 0), (10, 10)], delta=4.0, corner_radius=4.0)
+    first_line = 10.0 - 4.0
+    a = math.radians(30.0)
+    for rho in (3.0, 4.0, 5.5):
+        x, y = 6.0 + rho * math.sin(a), 4.0 - rho * math.cos(a)
+        out = g.evaluate(x, y, 0.0)
+        assert out.segment == 2 and out.curvature == 0.25
+        assert out.cross_track_error == pytest.approx(4.0 - rho, abs=1e-14)
+        assert out.along_track == pytest.approx(first_line + 4.0 * a, rel=1e-14)
+        assert out.xi_ref == pytest.approx(a - math.atan((4.0 - rho) / 4.0), abs=1e-14)
+    assert g.evaluate(3.0, 0.5, 0.0).curvature == 0.0
+    right = los([(0, 0), (10, 0), (10, -10)], corner_radius=4.0).evaluate(6.0 + 2.0, -4.0 + 2.0 * math.sqrt(3), 0.0)
+    assert right.curvature == -0.25 and right.cross_track_error == pytest.approx(0.0, abs=1e-14)
+
+
+def test_a_closed_filleted_path_laps_its_own_length():
+    square = los([(0, 0), (10, 0), (10, 10), (0, 10)], closed=True, corner_radius=2.0)
+    perimeter = 4 * (10.0 - 4.0) + 4 * (2.0 * math.pi / 2)
+    assert sum(p.length for p in square.path.pieces) == pytest.approx(perimeter, rel=1e-14)
+    for x, y in ((9.0, -0.5), (10.5, 1.0), (10.5, 9.0), (9.0, 10.5), (1.0, 10.5), (-0.5, 9.0),
+                 (-0.5, 1.0), (1.0, -0.5), (5.0, -0.1)):
+        square.advance(x, y, 0.0)
+    again = square.evaluate(5.0, 0.0, 0.0)
+    assert again.segment == 1 and again.along_track == pytest.approx(perimeter + 3.0, rel=1e-12)
+
+
+def test_the_ilos_integral_carries_over_fillets_and_restarts_at_sharp_corners():
+    """Where the path's direction is continuous (a fillet's ends) the integral keeps what it
+    holds; at a sharp corner it restarts."""
+    smooth = los([(0, 0), (10, 0), (10, 10)], law="ilos", sigma=0.5, corner_radius=4.0)
+    smooth.advance(3.0, 0.5, 0.0, 1.0)
+    held = smooth.y_int
+    smooth.advance(6.5, 0.5, 0.0, 0.0)            # onto the arc, h = 0: nothing integrated
+    assert smooth.completed == 1 and smooth.y_int == held != 0.0
+    sharp = los([(0, 0), (10, 0), (10, 10)], law="ilos", sigma=0.5)
+    sharp.advance(3.0, 0.5, 0.0, 1.0)
+    sharp.advance(10.5, 0.5, 0.0, 0.0)
+    assert sharp.completed == 1 and sharp.y_int == 0.0
+
+
+def test_the_ilos_integral_runs_only_within_its_band():
+    g = los([(0, 0), (100, 0)], law="ilos", sigma=0.5, integral_band=0.75)
+    g.advance(5.0, 0.8, 0.0, 1.0)
+    assert g.y_int == 0.0                       # |e| = 0.8 >= 0.75: held
+    g.advance(5.0, 0.7, 0.0, 1.0)
+    assert g.y_int == 4.0 * 0.7 / (0.7 ** 2 + 4.0 ** 2)
+
+
+def test_a_circle_gives_its_signed_curvature():
+    assert LineOfSight(Circle((0, 0), 5.0, 1), 2.0).evaluate(5.0, 0.0, 0.0).curvature == 0.2
+    assert LineOfSight(Circle((0, 0), 5.0, -1), 2.0).evaluate(5.0, 0.0, 0.0).curvature == -0.2
+
+
+@pytest.mark.parametrize("make,message", [
+    (lambda: Polyline(((0, 0), (1, 0)), closed=True), r"wp_count=2 is invalid: a closed path needs at least 3"),
+    (lambda: Polyline(ZIGZAG, corner_radius=-1.0), r"corner_radius=-1.0 is invalid: it must be finite and >= 0"),
+    (lambda: Polyline(ZIGZAG, corner_radius=float("nan")), r"corner_radius=nan is invalid"),
+    (lambda: Polyline(ZIGZAG, corner_radius=15.0),
+     r"corner_radius=15.0 is too large: the segment from waypoint 3 to 4 is 28.2843 m long, its "
+     r"fillets need 15 m at waypoint 3 and 15 m at waypoint 4"),
+    (lambda: Polyline(((0, 0), (10, 0), (5, 0)), corner_radius=1.0),
+     r"corner_radius=1.0 is impossible at waypoint 2: the path turns back on itself"),
+    (lambda: LineOfSight(Polyline(((0, 0), (1, 0))), 1.0, law="ilos", integral_band=0.0), r"ilos_band=0.0 is invalid"),
+])
+def test_bad_fillets_are_refused_naming_the_variable(make, message):
+    with pytest.raises(PathError, match=message):
+        make()
