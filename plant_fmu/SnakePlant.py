@@ -69,7 +69,8 @@ class SnakePlant(rt.TableSlave):
                               pegs=tuple(pegs), body_radius=one["body_radius"],
                               contact_k=one["contact_k"], contact_d=one["contact_d"],
                               contact_mu=one["contact_mu"], slope=one["slope"],
-                              slope_direction=one["slope_direction"])
+                              slope_direction=one["slope_direction"],
+                              coulomb_points=int(one["coulomb_points"]))
 
     # ------------------------------------------------------------------ FMI calls
     @rt.never_raise

@@ -538,8 +538,11 @@ def sweep_rates(ssps: dict, n_variants=12) -> dict:
 
 
 #: the grounds of integrator_costs: parameter set and what it exercises
-GROUND_SETS = {"closed_loop": "viscous (the paper's)", "coulomb_gait": "Coulomb",
-               "friction_patch": "viscous, a patch", "peg_field": "pegs", "slope_traverse": "5 deg slope"}
+#: label -> (parameter set, start values): the grounds whose integration costs are compared
+GROUND_SETS = {"viscous (the paper's)": ("closed_loop", {}), "Coulomb": ("coulomb_gait", {}),
+               "Coulomb, 8 points along each link": ("coulomb_gait", {"plant.coulomb_points": 8}),
+               "viscous, a patch": ("friction_patch", {}), "pegs": ("peg_field", {}),
+               "5 deg slope": ("slope_traverse", {})}
 
 
 def integrator_costs(ssp, repeats=3) -> dict:
@@ -549,11 +552,12 @@ def integrator_costs(ssp, repeats=3) -> dict:
     centre of mass's distance to a run at rtol 1e-11 (the accuracy bought)."""
     from cosim.master import simulate
     rows = {}
-    for pset, label in GROUND_SETS.items():
-        ref = simulate(ssp, pset, start_values={"plant.integrator": 1, "plant.rtol": 1e-11, "plant.atol": 1e-13})
+    for label, (pset, ground) in GROUND_SETS.items():
+        ref = simulate(ssp, pset, start_values={**ground, "plant.integrator": 1, "plant.rtol": 1e-11,
+                                                "plant.atol": 1e-13})
         end = np.array([ref["plant.w_x"][-1], ref["plant.w_y"][-1]])
         for name, code in (("rk4", 0), ("dopri5", 1)):
-            start = {"plant.integrator": code}
+            start = {**ground, "plant.integrator": code}
             walls = _repeat(lambda start=start, pset=pset: simulate(ssp, pset, start_values=start), repeats, 1)
             r = simulate(ssp, pset, start_values=start)
             seconds = r["time"][-1] - r["time"][0]

@@ -1,5 +1,6 @@
 """The report's "Beyond the paper" section: the ground scenarios of system.ssp (Coulomb
-friction, a friction patch, a peg field) and a sweep of the mean speed against the peg spacing.
+friction at the link centres and distributed along the links, a friction patch, a peg field, a
+slope) and a sweep of the mean speed against the peg spacing.
 
 Every number comes from runs of system.ssp through the FMUs; the runs are kept in
 ``data/<set>.csv`` and the sweep in ``data/peg_spacing.csv``.
@@ -15,6 +16,7 @@ from cosim import metrics
 from cosim.master import simulate
 from cosim.plots import body
 from cosim.results import read_csv
+from cosim.system import as_system
 from plant_fmu.snake_plant.ground import lattice
 from ssp import wiring
 
@@ -22,6 +24,61 @@ from .plots import animation, pyplot, save_figure, write_table
 from .sweep import run_sweep
 
 SPACINGS = (1.5, 2.0, 2.5, 3.0, 4.0)     # m, rows at y = +-s/2, +-3s/2 (the peg_field layout)
+#: Gauss-Legendre points of the Coulomb law compared on coulomb_gait (1: at the link centres)
+COULOMB_POINTS = (1, 8, 16)
+
+
+def dry_friction_figures(r, mass) -> dict:
+    """Speed over the last 10 s, heading drift (the mean heading over the last 10 s; the gait
+    starts along x) and cost of transport over the last 10 s of an open-loop gait run."""
+    t = r["time"]
+    cot, _, _ = metrics.cost_of_transport(t, r["plant.power"], r["plant.w_x"], r["plant.w_y"],
+                                          mass=mass, t_from=t[-1] - 10.0)
+    return {"v": late_mean(r, "plant.v", 10.0), "drift": late_mean(r, "plant.xi", 10.0), "cot": cot}
+
+
+def figure_dry_friction(runs, out):
+    """coulomb_gait with the Coulomb law at the link centres and distributed along the links:
+    the centre of mass's path (its sideways drift is centimetres over metres: y is drawn
+    exaggerated) and the heading."""
+    plt = pyplot()
+    fig, (path, heading) = plt.subplots(1, 2, figsize=(12, 4.2), layout="constrained",
+                                        gridspec_kw={"width_ratios": [1.6, 1.0]})
+    columns = {"time": next(iter(runs.values()))["time"]}
+    for q, r in runs.items():
+        label = "at the link centres" if q == 1 else f"distributed, {q} Gauss points"
+        path.plot(r["plant.w_x"], r["plant.w_y"], lw=1.2, label=label)
+        heading.plot(r["time"], r["plant.xi"], lw=1.2, label=label)
+        columns[f"w_x_q{q}"], columns[f"w_y_q{q}"], columns[f"xi_q{q}"] = r["plant.w_x"], r["plant.w_y"], r["plant.xi"]
+    path.set(xlabel="x [m]", ylabel="y [m]", title="coulomb_gait: centre of mass (y exaggerated)")
+    heading.set(xlabel="t [s]", ylabel="heading xi [rad]", title="heading")
+    for ax in (path, heading):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    write_table(out / "data" / "dry_friction.csv", columns)
+    return save_figure(fig, out / "beyond_dry_friction.png")
+
+
+def figure_slope(slope, level, out):
+    """slope_traverse against the closed loop on level ground: the path (one scale) and the
+    speed with the gait frequency the speed loop asks for."""
+    plt = pyplot()
+    fig, (path, speed) = plt.subplots(1, 2, figsize=(12, 4.2), layout="constrained")
+    for r, label in ((level, "level ground (closed_loop)"), (slope, "5 deg slope, downhill -y")):
+        path.plot(r["plant.w_x"], r["plant.w_y"], lw=1.2, label=label)
+        line, = speed.plot(r["time"], r["plant.v"], lw=1.0, label=f"v, {label}")
+        speed.plot(r["time"], r["controller.omega"] / 5.0, ls=":", color=line.get_color(),
+                   label=f"omega / 5, {label}")
+    path.set(xlabel="x [m]", ylabel="y [m]", aspect="equal", title="centre of mass")
+    speed.set(xlabel="t [s]", ylabel="v [m/s], omega / 5 [rad/s]", title="speed and gait frequency",
+              ylim=(0.0, 2.5))
+    for ax in (path, speed):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    write_table(out / "data" / "slope.csv", {"time": slope["time"], "w_x": slope["plant.w_x"],
+                                              "w_y": slope["plant.w_y"], "v": slope["plant.v"],
+                                              "omega": slope["controller.omega"]})
+    return save_figure(fig, out / "beyond_slope.png")
 
 
 def scenario_pegs(values: dict) -> list:
@@ -127,27 +184,33 @@ def beyond_the_paper(ssp, out, frames=100, spacings=SPACINGS):
     """Run the ground scenarios, write the figures and return (files, markdown section)."""
     sets = wiring.PARAMETER_SETS
     runs = {}
-    for name in ("coulomb_gait", "friction_patch", "peg_field", "straight_gait", "closed_loop"):
+    for name in ("coulomb_gait", "friction_patch", "peg_field", "straight_gait", "closed_loop",
+                 "slope_traverse"):
         runs[name] = simulate(ssp, name, output=out / "data" / f"{name}.csv")
+    dry = {q: runs["coulomb_gait"] if q == 1 else
+           simulate(ssp, "coulomb_gait", start_values={"plant.coulomb_points": q}) for q in COULOMB_POINTS}
+    mass = float(metrics.snake_parameters(as_system(ssp), "coulomb_gait").m.sum())
+    dry_rows = {q: dry_friction_figures(r, mass) for q, r in dry.items()}
     free = simulate(ssp, "peg_field", start_values={"plant.lattice_spacing": 0.0})
     pegs = scenario_pegs(sets["peg_field"])
     png_patch, crossed = figure_patch(runs["friction_patch"], runs["closed_loop"], out,
                                       sets["friction_patch"])
-    files = [png_patch, figure_pegs(runs["peg_field"], out, pegs, free)]
+    files = [png_patch, figure_pegs(runs["peg_field"], out, pegs, free), figure_dry_friction(dry, out),
+             figure_slope(runs["slope_traverse"], runs["closed_loop"], out)]
     files.append(animation(runs["peg_field"], out, frames=frames, name="pegs.gif",
                                   label="peg field", pegs=pegs))
     sweep = peg_spacing_sweep(ssp, spacings)
     free_v = late_mean(free, "plant.v", 5.0)
     files.append(figure_spacing(sweep, free_v, out))
-    return files, render(runs, free, sweep, crossed)
+    return files, render(runs, free, sweep, crossed, dry_rows)
 
 
-def render(runs, free, sweep, crossed) -> str:
+def render(runs, free, sweep, crossed, dry_rows) -> str:
     """The Markdown of the report's section beyond the paper."""
     c, s = runs["coulomb_gait"], runs["straight_gait"]
     p, cl, pf = runs["friction_patch"], runs["closed_loop"], runs["peg_field"]
     lines = [
-        "", "## Beyond the paper: dry friction, other ground, pegs", "",
+        "", "## Beyond the paper: dry friction, other ground, pegs, a slope", "",
         "The plant's ground law (plant_fmu/snake_plant/ground.py) adds anisotropic Coulomb friction "
         "(smooth sign tanh(v / v_eps)), rectangular patches of other ground and circular pegs with a "
         "penalty contact. The paper's ground is the default; its runs are unchanged bit for bit.", "",
@@ -172,6 +235,24 @@ def render(runs, free, sweep, crossed) -> str:
         *[f"| {sp:g} | {v:+.4f} | {c} |" + ("" if status == "ok" else f" ({status})")
           for sp, v, status, c in sweep],
         "", _reading(sweep), "",
+        "### Coulomb friction along the link", "",
+        "At the link centres (`coulomb_points` = 1, Liljebäck's model) a link turning about its centre "
+        "feels no dry-friction torque; distributed along the link (Gauss-Legendre points over "
+        "s in [-l, l], plant_fmu/snake_plant/ground.py) it does. The paper's open-loop gait on the "
+        "`coulomb_gait` ground, last 10 s of 20:", "",
+        "![dry friction](beyond_dry_friction.png)", "",
+        "| Coulomb law | mean v [m/s] | heading drift, mean xi [rad] | cost of transport |", "|---|---|---|---|",
+        *[f"| {'at the link centres' if q == 1 else f'distributed, {q} points'} | {m['v']:.4f} | "
+          f"{m['drift']:+.4f} | {m['cot']:.3f} |" for q, m in dry_rows.items()], "",
+        "### A sloped plane", "",
+        "`slope_traverse`: the closed loop across a 5 deg slope whose downhill points to -y (gravity's "
+        f"pull m g sin(sigma) on every link). Mean speed over the last 5 s "
+        f"{late_mean(runs['slope_traverse'], 'plant.v', 5):.3f} m/s (level ground "
+        f"{late_mean(cl, 'plant.v', 5):.3f}) with a gait frequency of "
+        f"{late_mean(runs['slope_traverse'], 'controller.omega', 5):.2f} rad/s "
+        f"({late_mean(cl, 'controller.omega', 5):.2f}); the heading loop holds xi, but the course "
+        "runs downhill of it (docs/beyond.md).", "",
+        "![slope](beyond_slope.png)", "",
     ]
     return "\n".join(lines)
 

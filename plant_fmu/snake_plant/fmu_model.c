@@ -177,6 +177,7 @@ static double *pack(const double *v, int patches, int singles, int nx, int ny)
     p[P_CONTACT_K] = paper ? 0.0 : v[VR_CONTACT_K];
     p[P_CONTACT_D] = paper ? 0.0 : v[VR_CONTACT_D];
     p[P_CONTACT_MU] = paper ? 0.0 : v[VR_CONTACT_MU];
+    p[P_COULOMB_POINTS] = paper ? 1.0 : v[VR_COULOMB_POINTS];
     double *J = p + HEADER, *m = J + N, *l = m + N, *im = l + N, *iJ = im + N, *l2J = iJ + N;
     double *base = l2J + N, *patch = base + 4 * N, *peg = patch + 8 * patches;
     for (int i = 0; i < N; ++i) {

@@ -66,6 +66,17 @@ class ViscousGround:
 FRICTION_LAWS = {0: "viscous", 1: "coulomb", 2: "viscous+coulomb"}
 #: most pegs a lattice may generate (a guard against a tiny spacing over a large extent)
 MAX_LATTICE_PEGS = 4096
+#: most Gauss-Legendre points of the Coulomb law along a link (``coulomb_points``)
+MAX_COULOMB_POINTS = 16
+
+
+@functools.cache
+def gauss_legendre(points: int) -> tuple:
+    """(nodes, weights / 2) of the ``points``-point Gauss-Legendre rule on [-1, 1] (numpy's
+    leggauss; exact for polynomials of degree 2 points - 1). The C kernel reads the same
+    numbers from the generated kernel_layout.h (kernel.py layout_header)."""
+    nodes, weights = np.polynomial.legendre.leggauss(points)
+    return tuple(float(x) for x in nodes), tuple(float(w) / 2.0 for w in weights)
 
 
 @dataclass(frozen=True)
@@ -87,7 +98,8 @@ class GroundSettings:
     """Everything about the ground beyond the per-link m, l, c_t, c_n of SnakeParameters.
 
     ``law``: "viscous" (the paper), "coulomb" or "viscous+coulomb"; ``mu_t``, ``mu_n``: Coulomb
-    coefficients per link; ``v_eps`` [m/s]: the smoothing speed of the sign; ``g`` [m/s^2];
+    coefficients per link; ``v_eps`` [m/s]: the smoothing speed of the sign; ``coulomb_points``:
+    the Gauss-Legendre points of the Coulomb law along each link (1: at its centre); ``g`` [m/s^2];
     ``patches``; ``transition`` [m]: width of the blend at a patch edge; ``pegs``: (x, y, r)
     rows [m]; ``body_radius`` [m]; contact stiffness ``contact_k`` [N/m], Hunt-Crossley
     damping ``contact_d`` [s/m], friction coefficient ``contact_mu``; ``slope`` [rad]: the
@@ -108,6 +120,7 @@ class GroundSettings:
     contact_mu: float = 0.2
     slope: float = 0.0
     slope_direction: float = 0.0
+    coulomb_points: int = 1
 
     def is_paper(self) -> bool:
         """The paper's ground: level, viscous everywhere, nothing to push against."""
@@ -165,11 +178,18 @@ class GroundContact:
     * viscous, paper eq. (1)-(3): f_t = -c_t m v_t, f_n = -c_n m v_n, tau = -c_n J theta_dot;
     * Coulomb, anisotropic, after Liljebäck, Pettersen, Stavdahl and Gravdahl, *Snake Robots:
       Modelling, Mechatronics, and Control* (Springer 2013), ch. 2: f_t = -mu_t m g sgn(v_t),
-      f_n = -mu_n m g sgn(v_n), with the smooth sign tanh(v / v_eps). It acts at the link's
-      centre, as in Liljebäck's model, so it adds no torque about it: the velocity along a
-      link varies by l theta_dot, and a sign law integrated along the link has no closed form
-      in the anisotropic case (the viscous law, linear in the velocity, integrates exactly to
-      eq. 2);
+      f_n = -mu_n m g sgn(v_n), with the smooth sign tanh(v / v_eps). With ``coulomb_points`` = 1
+      (the default) it acts at the link's centre, as in Liljebäck's model, and adds no torque
+      about it. Distributed along the link (``coulomb_points`` = Q > 1): the load m g / (2 l)
+      per unit length, the point at s in [-l, l] moving with v_t along the link and v_n + s
+      theta_dot across it, so
+      f_n = -mu_n m g (1 / 2l) int tanh((v_n + s theta_dot) / v_eps) ds and the torque
+      tau = -mu_n m g (1 / 2l) int s tanh((v_n + s theta_dot) / v_eps) ds, by the Q-point
+      Gauss-Legendre rule (s = l x_k, weights w_k / 2; Abramowitz and Stegun, *Handbook of
+      Mathematical Functions*, 1964, eq. 25.4.29); f_t is uniform along the link. A link
+      turning about its centre now feels the dry-friction torque; the power the rule gives,
+      f . v + tau theta_dot = sum_k (w_k / 2) f_n(s_k) (v_n + s_k theta_dot) + f_t v_t, is a
+      sum of dissipative terms, as the integral's;
     * viscous+coulomb: the sum.
 
     Patches: the coefficients (c_t, c_n, mu_t, mu_n) at each link's centre are the default
@@ -217,6 +237,8 @@ class GroundContact:
         self.base = np.array([params.c_t, params.c_n, mu_t, mu_n])          # (4, n)
         self.v_eps, self.g = settings.v_eps, settings.g
         self._check(settings, n)
+        self.points = int(settings.coulomb_points)
+        self.nodes, self.half_weights = gauss_legendre(self.points)
         sigma, delta = settings.slope, settings.slope_direction
         self.g_normal = settings.g * math.cos(sigma)            # per unit mass: the normal load
         self.gravity = complex(settings.g * math.sin(sigma) * math.cos(delta),   # in the plane
@@ -254,6 +276,10 @@ class GroundContact:
         if not (math.isfinite(settings.slope) and abs(settings.slope) < math.pi / 2):
             raise ModelInputError(f"slope={settings.slope!r} is invalid: it must lie within "
                                   "(-pi/2, pi/2) rad, below 90 degrees")
+        q = settings.coulomb_points
+        if isinstance(q, bool) or not (isinstance(q, int) and 1 <= q <= MAX_COULOMB_POINTS):
+            raise ModelInputError(f"coulomb_points={q!r} is invalid: it must be an integer in "
+                                  f"[1, {MAX_COULOMB_POINTS}]")
         if not math.isfinite(settings.slope_direction):
             raise ModelInputError(f"slope_direction={settings.slope_direction!r} is invalid: it "
                                   "must be finite")
@@ -289,8 +315,13 @@ class GroundContact:
             tau -= c_n * self.J * theta_dot
         if self.coulomb:
             mg = self.m * self.g_normal
-            f += e * (-(mu_t * mg) * np.tanh(v.real / self.v_eps)
-                      + 1j * (-(mu_n * mg) * np.tanh(v.imag / self.v_eps)))
+            if self.points == 1:                       # at the centre
+                f += e * (-(mu_t * mg) * np.tanh(v.real / self.v_eps)
+                          + 1j * (-(mu_n * mg) * np.tanh(v.imag / self.v_eps)))
+            else:
+                across, moment = self.distributed_sign(v.imag, theta_dot)
+                f += e * (-(mu_t * mg) * np.tanh(v.real / self.v_eps) + 1j * (-(mu_n * mg) * across))
+                tau -= (mu_n * mg) * (self.l * moment)
         if self.gravity:
             f += self.m * self.gravity                 # the slope's pull, at each centre
         if len(self.pegs):
@@ -298,6 +329,18 @@ class GroundContact:
             f += fc
             tau += tc
         return f, tau
+
+    def distributed_sign(self, v_n, theta_dot):
+        """(mean of tanh((v_n + s theta_dot) / v_eps) over s in [-l, l], the mean of s / l times
+        it): the Gauss-Legendre sums of the distributed Coulomb law, point by point in the
+        order kernel.c sums them."""
+        across = np.zeros(len(v_n))
+        moment = np.zeros(len(v_n))
+        for x, half_w in zip(self.nodes, self.half_weights):
+            a = np.tanh((v_n + (self.l * x) * theta_dot) / self.v_eps)
+            across = across + half_w * a
+            moment = moment + (half_w * x) * a
+        return across, moment
 
     def _closest(self, e, z):
         """(s, gap, dist) of every link-peg pair (n, P): the link point q = z + s e closest to

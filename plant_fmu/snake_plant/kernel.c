@@ -30,7 +30,9 @@
  * Packed parameters (doubles), with n links, K patches, P pegs: the scalars of kernel.py's
  *   PACKED_SCALARS (n, K, P, flags (1 viscous, 2 coulomb, 4 positions used), mass, v_eps, g (the
  *   Coulomb normal load per kg, g cos(slope)), transition, contact_k, contact_d, contact_mu,
- *   gravity_x, gravity_y (the slope's pull per kg); their enum P_N ... HEADER is generated), then
+ *   gravity_x, gravity_y (the slope's pull per kg), coulomb_points (Gauss-Legendre points of
+ *   the Coulomb law along a link, 1: at the centre); their enum P_N ... HEADER and the
+ *   Gauss-Legendre tables GAUSS_NODES, GAUSS_HALF_WEIGHTS are generated), then
  *   [HEADER ..] J (n), m (n), l (n), 1/m (n), 1/J (n), l^2/J (n),
  *           base coefficients c_t, c_n, mu_t, mu_n (4 x n),
  *           patches x0 x1 y0 y1 c_t c_n mu_t mu_n (K x 8), pegs x y reach (P x 3)
@@ -48,8 +50,11 @@
 #define FLAG_COULOMB 2
 #define FLAG_POSITIONS 4
 
+static const double gauss_nodes[MAX_COULOMB_POINTS][MAX_COULOMB_POINTS] = GAUSS_NODES;
+static const double gauss_half_weights[MAX_COULOMB_POINTS][MAX_COULOMB_POINTS] = GAUSS_HALF_WEIGHTS;
+
 typedef struct {
-    int n, K, P, flags;
+    int n, K, P, flags, points;
     double mass, v_eps, g, transition, k, d, mu_c, gx, gy;   /* g: the normal load per kg */
     const double *J, *m, *l, *im, *iJ, *l2J, *base, *patches, *pegs;
     double *tp, *tl;     /* L D L^T of T: inverse pivots (n-1), multipliers (n-2); t_factor */
@@ -61,6 +66,7 @@ static void unpack(const double *p, model_t *s)
     s->mass = p[P_MASS]; s->v_eps = p[P_V_EPS]; s->g = p[P_G]; s->transition = p[P_TRANSITION];
     s->k = p[P_CONTACT_K]; s->d = p[P_CONTACT_D]; s->mu_c = p[P_CONTACT_MU];
     s->gx = p[P_GRAVITY_X]; s->gy = p[P_GRAVITY_Y];
+    s->points = (int)p[P_COULOMB_POINTS];
     const int n = s->n;
     s->J = p + HEADER;
     s->m = s->J + n;
@@ -244,7 +250,19 @@ static void ground_forces(const model_t *s, const double *c, const double *sn, c
         if (s->flags & FLAG_COULOMB) {
             const double mg = s->m[i] * s->g;
             ft += -(mt * mg) * tanh(vt[i] / s->v_eps);
-            fn += -(mn * mg) * tanh(vn[i] / s->v_eps);
+            if (s->points == 1) {                            /* at the centre */
+                fn += -(mn * mg) * tanh(vn[i] / s->v_eps);
+            } else {                                         /* GroundContact.distributed_sign */
+                const double *x = gauss_nodes[s->points - 1], *hw = gauss_half_weights[s->points - 1];
+                double across = 0.0, moment = 0.0;
+                for (int k = 0; k < s->points; ++k) {
+                    const double a = tanh((vn[i] + (s->l[i] * x[k]) * td[i]) / s->v_eps);
+                    across = across + hw[k] * a;
+                    moment = moment + (hw[k] * x[k]) * a;
+                }
+                fn += -(mn * mg) * across;
+                t -= (mn * mg) * (s->l[i] * moment);
+            }
         }
         fx[i] = c[i] * ft - sn[i] * fn;                      /* e (f_t + i f_n) */
         fy[i] = sn[i] * ft + c[i] * fn;

@@ -19,7 +19,7 @@ import numpy as np
 
 from . import fmu_runtime as rt
 from .fmu_runtime import DOUBLE_P, INT_P, double_pointer, library_name, load_library
-from .ground import GroundContact, ViscousGround
+from .ground import MAX_COULOMB_POINTS, GroundContact, ViscousGround, gauss_legendre
 from .model import MAX_ADAPTIVE_STEPS
 
 SOURCE = Path(__file__).with_name("kernel.c")
@@ -31,12 +31,27 @@ OUTPUT_ORDER = ("theta", "theta_dot", "phi", "phi_dot", "xi", "w_x", "w_y", "w_x
 #: the packed parameters' scalars, in order (kernel.c reads them through the generated
 #: kernel_layout.h: P_N, P_K, ... and HEADER, their count); the per-link arrays follow them
 PACKED_SCALARS = ("n", "K", "P", "flags", "mass", "v_eps", "g", "transition", "contact_k",
-                  "contact_d", "contact_mu", "gravity_x", "gravity_y")
+                  "contact_d", "contact_mu", "gravity_x", "gravity_y", "coulomb_points")
+
+
+def gauss_tables() -> str:
+    """The Gauss-Legendre rules of ground.py for 1 .. MAX_COULOMB_POINTS points as C
+    initialisers (row q - 1: the nodes, then the half weights, zero-padded): kernel.c sums with
+    the very numbers the numpy law does."""
+    def rows(which):
+        out = []
+        for q in range(1, MAX_COULOMB_POINTS + 1):
+            values = list(gauss_legendre(q)[which]) + [0.0] * (MAX_COULOMB_POINTS - q)
+            out.append("{" + ", ".join(repr(v) for v in values) + "}")
+        return "{" + ",\\\n    ".join(out) + "}"
+    return (f"#define MAX_COULOMB_POINTS {MAX_COULOMB_POINTS}\n"
+            f"#define GAUSS_NODES {rows(0)}\n#define GAUSS_HALF_WEIGHTS {rows(1)}\n")
 
 
 def layout_header() -> str:
-    """kernel_layout.h: the enum of the packed parameters' scalars."""
-    return rt.layout_header("P_", PACKED_SCALARS, "HEADER")
+    """kernel_layout.h: the enum of the packed parameters' scalars, and the Gauss-Legendre
+    tables of the distributed Coulomb law."""
+    return rt.layout_header("P_", PACKED_SCALARS, "HEADER") + gauss_tables()
 
 
 def _declare(lib):
@@ -77,11 +92,12 @@ def pack(model) -> np.ndarray:
     n, g = model.n, model.ground
     if isinstance(g, ViscousGround):
         flags, base = 1, np.concatenate([model.params.c_t, model.params.c_n, np.zeros(2 * n)])
-        scalars, patches, pegs = (1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0), np.zeros(0), np.zeros(0)
+        scalars, patches, pegs = (1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0), np.zeros(0), np.zeros(0)
     else:
         flags = (1 if g.viscous else 0) | (2 if g.coulomb else 0) | 4
         base = g.base.reshape(-1)
-        scalars = (g.v_eps, g.g_normal, g.transition, g.k, g.d, g.mu_c, g.gravity.real, g.gravity.imag)
+        scalars = (g.v_eps, g.g_normal, g.transition, g.k, g.d, g.mu_c, g.gravity.real, g.gravity.imag,
+                   g.points)
         patches = np.hstack([g.patches.reshape(-1, 4), g.patch_values.reshape(-1, 4)]).reshape(-1) \
             if len(g.patches) else np.zeros(0)
         pegs = np.column_stack([g.pegs[:, 0], g.pegs[:, 1], g.reach]).reshape(-1)

@@ -5,7 +5,7 @@ pegs. Defaults come from the model (:data:`SnakeParameters.DEFAULTS`, :data:`MAX
 :class:`GroundSettings`).
 """
 from .fmu_runtime import KERNEL_CODES, Variable
-from .ground import FRICTION_LAWS, GroundSettings
+from .ground import FRICTION_LAWS, MAX_COULOMB_POINTS, GroundSettings
 from .model import ATOL, INTEGRATORS, MAX_STEP, RTOL, SnakeParameters
 
 P = SnakeParameters.DEFAULTS
@@ -115,6 +115,9 @@ TABLE = (
              start=MU_N, min=0.0, size="n", variability="fixed", exposed=True),
     _fixed("v_eps", "m/s", "smoothing speed of the Coulomb sign, tanh(v/v_eps)", G.v_eps,
            min=0.0, min_exclusive=True),
+    _fixed("coulomb_points", None, "Gauss-Legendre points of the Coulomb law along each link (1: "
+           "at its centre, no dry-friction torque; up to 16: distributed, with the torque of a "
+           "turning link)", G.coulomb_points, type="Integer", min=1, max=MAX_COULOMB_POINTS),
     _fixed("g", "m/s2", "gravitational acceleration (Coulomb normal load m g)", G.g, min=0.0),
     _fixed("patch_count", None, "number of active ground patches (the first ones)", 0,
            type="Integer", min=0, max="K"),

@@ -34,6 +34,7 @@ LAWS = {
                            contact_d=0.5, contact_mu=0.2, v_eps=0.05),
     "slope": GroundSettings(law="viscous+coulomb", mu_t=(0.1,), mu_n=(0.5,), v_eps=0.05,
                             slope=math.radians(8.0), slope_direction=2.0),
+    "distributed": GroundSettings(law="coulomb", mu_t=(0.1,), mu_n=(0.5,), v_eps=0.1, coulomb_points=6),
 }
 
 
@@ -121,7 +122,7 @@ def test_the_ground_dissipates_at_every_state(law):
 def run_balance(model, h, seconds=2.0):
     """(motor work + gravity work - dissipated energy, delta T + delta V, work moved): the powers
     integrated by Simpson's rule on the RK4 trajectory (u held)."""
-    u = RNG.normal(0, 4, model.n - 1) if not hasattr(model, "_u") else model._u
+    u = np.random.default_rng(7).normal(0, 4, model.n - 1) if not hasattr(model, "_u") else model._u
     model._u = u
     q = model.initial_state(theta=0.3 * np.sin(np.arange(model.n)), w_dot=(0.3, -0.2))
     steps = round(seconds / h)

@@ -31,7 +31,7 @@ from ssp.wiring import DEFAULT_EXPERIMENT
 from tests.helpers import compiled_kernel
 
 TOL = 1e-12
-GROUNDS = ("paper", "viscous+coulomb", "coulomb+patches", "pegs", "everything", "slope")
+GROUNDS = ("paper", "viscous+coulomb", "coulomb+patches", "pegs", "everything", "slope", "distributed")
 
 
 @pytest.fixture(scope="module")
@@ -54,7 +54,9 @@ def random_case(rng, n, ground):
                                              patches=patches, transition=0.0, pegs=pegs,
                                              body_radius=0.3),
                 "slope": GroundSettings(law="viscous+coulomb", mu_t=0.1, mu_n=0.5, slope=0.2,
-                                        slope_direction=2.5)}[ground]
+                                        slope_direction=2.5),
+                "distributed": GroundSettings(law="viscous+coulomb", mu_t=0.1, mu_n=0.5, patches=patches,
+                                              slope=0.1, coulomb_points=7)}[ground]
     model = SnakeModel(params, ground=settings.law_class())
     q = model.initial_state(rng.uniform(-1, 1, n), rng.normal(0, 1, n), rng.normal(0, 1, 2),
                             rng.normal(0, 0.5, 2))
@@ -179,8 +181,12 @@ def test_the_packed_layout_is_declared_once():
     assert '#include "kernel_layout.h"' in source and "#define HEADER" not in source
     assert not re.search(r"[^a-z_]p(arams)?\[[0-9]", source)            # no numeric offset
     header = kernel.layout_header()
-    assert header.endswith("enum { " + ", ".join(f"P_{n.upper()}" for n in kernel.PACKED_SCALARS)
-                           + ", HEADER };\n")
+    assert ("enum { " + ", ".join(f"P_{n.upper()}" for n in kernel.PACKED_SCALARS) + ", HEADER };\n") in header
+    # the Gauss-Legendre tables kernel.c sums with are numpy's numbers, row q - 1 for q points
+    from plant_fmu.snake_plant.ground import gauss_legendre
+    nodes = re.search(r"#define GAUSS_NODES \{(.*?)\}\n", header, re.S).group(1)
+    rows = re.findall(r"\{([^{}]*)\}", nodes)
+    assert [float(x) for x in rows[4].split(",")][:5] == list(gauss_legendre(5)[0])
     model, _, _ = random_case(np.random.default_rng(3), 5, "pegs")
     packed = kernel.pack(model)
     at = {name: i for i, name in enumerate(kernel.PACKED_SCALARS)}
