@@ -16,6 +16,9 @@ from snake_controller.heading import PIDHeading, unreachable_curvature
 from snake_controller.kernel import select_controller
 from snake_controller.variables import TABLE
 
+#: the settings that are Boolean parameters (the table's type says so, not a list here)
+BOOLEAN_SETTINGS = frozenset(row.name for row in TABLE if row.type == "Boolean")
+
 
 class SnakeController(rt.TableSlave):
     description = ("Hierarchical PID controller of a serpenoid snake gait: inner joint loop "
@@ -50,8 +53,7 @@ class SnakeController(rt.TableSlave):
         """A gain, gait or set-point parameter changed: the controller takes the new settings."""
         if name != "reference_source":
             value = self.parameters[name][0]
-            boolean = name in ("outer_loop", "curvature_feedforward")
-            setattr(self.settings, name, bool(value) if boolean else float(value))
+            setattr(self.settings, name, bool(value) if name in BOOLEAN_SETTINGS else float(value))
             self._step.settings_changed()
         self._dirty = True
 

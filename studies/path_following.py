@@ -220,7 +220,8 @@ def figure_paths(runs, out):
         axes = np.atleast_1d(subfig.subplots(1, len(row), gridspec_kw={"width_ratios": ratios}))
         for ax, (label, best, plain), (x0, x1, y0, y1) in zip(axes, row, row_boxes):
             ax.plot(*_path_xy(wiring.PATH_SETS[best]), "--", color="tab:red", lw=1.2, label="path")
-            if wiring.PATH_SETS[plain].get("guidance.corner_radius", 0.0) == 0.0 and best == "zigzag":
+            radius = lambda name: wiring.PATH_SETS[name].get("guidance.corner_radius", 0.0)
+            if radius(plain) != radius(best):        # plain LOS's path has its sharp corners
                 ax.plot(*_path_xy(wiring.PATH_SETS[plain]), ":", color="tab:red", lw=0.8,
                         label="sharp corners (plain LOS)")
             ax.plot(runs[best]["plant.w_x"], runs[best]["plant.w_y"], "k-", lw=1.2,

@@ -204,8 +204,8 @@ void los_evaluate(const los_path *p, const los_state *s, double x, double y, dou
     else polyline(p, s, x, y, xi, out);
 }
 
-/* LineOfSight._integrate: forward Euler over h, |sigma y_int| held within the bound, restarted
- * from 0 where e first reaches zero on a piece (the capture reset) */
+/* LineOfSight._integrate: forward Euler over h, |sigma y_int| held within the bound, y_int held
+ * while |e| >= the band (conditional integration) */
 static void integrate(const los_path *p, los_state *s, double e, double h)
 {
     if (fabs(e) >= p->band) return;       /* conditional integration */
@@ -237,7 +237,7 @@ void los_advance(const los_path *p, los_state *s, double x, double y, double xi,
         double covered;
         active(p, s, x, y, &completed, &covered);
         for (int k = (int)s->completed + 1; k <= completed; ++k)
-            if (piece(p, k)->sharp) s->y_int = s->approach = s->captured = 0.0;
+            if (piece(p, k)->sharp) s->y_int = 0.0;
         s->completed = completed;
         s->covered = covered;
     }

@@ -41,10 +41,9 @@ typedef struct {
 } los_path;
 
 /* LineOfSight's state: pieces completed, their length, the last polar angle around a circle's
- * centre (has_angle 0: none yet), the arc travelled, the ILOS integral, the sign of e on the
- * approach (0: not yet seen) and whether e has reached zero since (the capture) */
-typedef struct { double completed, covered, angle, has_angle, travelled, y_int, approach, captured; } los_state;
-#define LOS_STATE_SIZE 8
+ * centre (has_angle 0: none yet), the arc travelled, the ILOS integral */
+typedef struct { double completed, covered, angle, has_angle, travelled, y_int; } los_state;
+#define LOS_STATE_SIZE 6
 
 typedef struct { double xi_ref, cross_track_error, along_track, curvature; int segment, done; } los_output;
 

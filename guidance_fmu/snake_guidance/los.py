@@ -21,6 +21,7 @@ radius of its end (``"acceptance"``); or a circle with centre, radius and direct
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -62,7 +63,8 @@ class Piece:
     """A straight piece (curvature 0) or a circular arc of a path: start point, path direction
     there, length and signed curvature (> 0: turning left); for an arc also its centre, radius
     and the polar angle of the start around the centre. ``end``: the end point; ``sharp``: the
-    path direction jumps where the piece starts (a corner without a fillet)."""
+    path direction jumps where the piece starts (a corner without a fillet). The derived
+    geometry is computed once per piece (as los.c's make_piece), not at every projection."""
 
     start: tuple
     heading: float
@@ -70,24 +72,24 @@ class Piece:
     curvature: float = 0.0
     sharp: bool = False
 
-    @property
+    @functools.cached_property
     def tangent(self):
         """The unit direction at the start, (cos, sin) of the heading."""
         return math.cos(self.heading), math.sin(self.heading)
 
-    @property
+    @functools.cached_property
     def centre(self):
         """An arc's centre: 1/curvature to the left of its start (right where negative)."""
         (ax, ay), (tx, ty) = self.start, self.tangent
         return ax - ty / self.curvature, ay + tx / self.curvature
 
-    @property
+    @functools.cached_property
     def start_angle(self):
         """An arc's start as the polar angle around its centre."""
         (ax, ay), (cx, cy) = self.start, self.centre
         return math.atan2(ay - cy, ax - cx)
 
-    @property
+    @functools.cached_property
     def end(self):
         """The end point: length along the tangent, or around the arc."""
         (ax, ay), (tx, ty) = self.start, self.tangent
@@ -243,14 +245,8 @@ class LineOfSight:
         self.completed = 0          # segment traversals completed (polyline)
         self.covered = 0.0          # their length
         self.angle = None           # last polar angle around a circle's centre
-        self._restart_integral()
-        self.travelled = 0.0        # arc length travelled around a circle
-
-    def _restart_integral(self):
-        """The ILOS integral at 0, its path not yet captured (the sign of e not yet seen)."""
         self.y_int = 0.0            # the ILOS integral state
-        self.approach = 0.0         # the sign of e on the approach (0: not yet seen)
-        self.captured = False       # e has reached zero since the start or the last corner
+        self.travelled = 0.0        # arc length travelled around a circle
 
     # ------------------------------------------------------------------ polyline
     def _piece(self, k) -> Piece:
@@ -312,12 +308,11 @@ class LineOfSight:
 
     def _integrate(self, e, h):
         """ILOS: y_int' = Delta e / ((e + sigma y_int)^2 + Delta^2), forward Euler over h, with
-        two anti-wind-up measures: |sigma y_int| held within the bound, and the capture reset:
-        y_int restarts from 0 where e first reaches zero (changes sign) on a piece. What was
-        integrated on the approach to a distant path would be paid back as an overshoot past
-        it; integrating from the capture on, the integral opposes that overshoot instead. A
-        disturbance that holds the snake off the path before the capture (a slope) is still
-        integrated until the snake crosses: then the integral restarts on the path."""
+        two anti-wind-up measures: |sigma y_int| held within the bound, and conditional
+        integration (Astrom and Hagglund, *Advanced PID Control*, ISA 2006, sec. 3.5): y_int is
+        held while |e| >= the band. What the integral would collect on the approach to a distant
+        path it would pay back as an overshoot past it; the band must exceed the offset plain
+        LOS keeps against the disturbance to be removed (a slope)."""
         if abs(e) >= self.integral_band:
             return
         d = self.lookahead
@@ -348,13 +343,12 @@ class LineOfSight:
             completed = self.completed
             self.completed, self.covered = self._active(p)
             if any(self._piece(k).sharp for k in range(completed + 1, self.completed + 1)):
-                self._restart_integral()
+                self.y_int = 0.0
 
     def get_state(self) -> dict:
         """The active segment and the path covered, for the FMU state."""
         return {"completed": self.completed, "covered": self.covered, "angle": self.angle,
-                "travelled": self.travelled, "y_int": self.y_int, "approach": self.approach,
-                "captured": self.captured}
+                "travelled": self.travelled, "y_int": self.y_int}
 
     def set_state(self, state: dict):
         """Restore a state made by ``get_state``."""
@@ -362,5 +356,3 @@ class LineOfSight:
         self.angle = None if state["angle"] is None else float(state["angle"])
         self.travelled = float(state["travelled"])
         self.y_int = float(state.get("y_int", 0.0))
-        self.approach = float(state.get("approach", 0.0))
-        self.captured = bool(state.get("captured", False))
