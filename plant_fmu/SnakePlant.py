@@ -3,8 +3,9 @@
 The interface is the variable table ``snake_plant.variables.TABLE``; the equations, defaults and
 outputs are the model's. This shell only moves values between the two: the parameters into a
 SnakeModel at initialisation, the torques u into the model's step, the state into the outputs.
-Integration: classical RK4 inside ``do_step`` with ceil(h / max_step) equal sub-steps, the
-torques u held over the communication step (zero-order hold). The step and the outputs are
+Integration inside ``do_step``, the torques u held over the communication step (zero-order
+hold): Dormand-Prince 5(4) under error control (``integrator`` = 1, the default) or classical
+RK4 with ceil(h / max_step) equal sub-steps (``integrator`` = 0). The step and the outputs are
 computed by the compiled kernel (``snake_plant/kernel.c``) where it was built, loads and covers
 the model, else by the numpy model; the read-only variable ``kernel`` and the log say which.
 """
@@ -14,7 +15,7 @@ import os
 import numpy as np
 
 from snake_plant import fmu_runtime as rt
-from snake_plant.ground import FRICTION_LAWS, GroundSettings, Patch, lattice
+from snake_plant.ground import FRICTION_LAWS, PATCH_COEFFICIENTS, GroundSettings, Patch, lattice
 from snake_plant.kernel import select_plant
 from snake_plant.model import INTEGRATORS, MAX_ADAPTIVE_STEPS, ModelInputError, OutputMap, SnakeModel, SnakeParameters
 from snake_plant.variables import MODEL_PARAMETERS, TABLE
@@ -22,8 +23,8 @@ from snake_plant.variables import MODEL_PARAMETERS, TABLE
 
 class SnakePlant(rt.TableSlave):
     description = ("Planar n-link snake robot with anisotropic viscous ground friction "
-                   "(Saito, Fukaya, Iwasaki 2002), eq. (1)-(8); optionally Coulomb friction, "
-                   "ground patches and pegs to push against")
+                   "(Saito, Fukaya, Iwasaki 2002), eq. (1)-(8); optionally Coulomb friction "
+                   "with or without stiction, ground patches, pegs to push against, a slope")
     TABLE = TABLE
 
     def __init__(self, **kwargs):
@@ -57,14 +58,16 @@ class SnakePlant(rt.TableSlave):
         p = {k: v for k, v in self.parameters.items()}
         one = {k: float(v[0]) for k, v in p.items() if v.size == 1}
         patches = tuple(Patch(*(float(p[f"patch_{key}"][k]) for key in (
-            "x_min", "x_max", "y_min", "y_max", "c_t", "c_n", "mu_t", "mu_n")))
+            "x_min", "x_max", "y_min", "y_max", *PATCH_COEFFICIENTS)))
             for k in range(int(one["patch_count"])))
         pegs = [(float(p["peg_x"][k]), float(p["peg_y"][k]), float(p["peg_r"][k]))
                 for k in range(int(one["peg_count"]))]
         pegs += lattice(one["lattice_spacing"], one["lattice_x_min"], one["lattice_x_max"],
                         one["lattice_y_min"], one["lattice_y_max"], one["lattice_r"])
         return GroundSettings(law=FRICTION_LAWS[int(one["friction_law"])], mu_t=tuple(p["mu_t"]),
-                              mu_n=tuple(p["mu_n"]), v_eps=one["v_eps"], g=one["g"],
+                              mu_n=tuple(p["mu_n"]), mu_s_t=tuple(p["mu_s_t"]),
+                              mu_s_n=tuple(p["mu_s_n"]), v_stick=one["v_stick"],
+                              stick_time=one["stick_time"], v_eps=one["v_eps"], g=one["g"],
                               patches=patches, transition=one["patch_transition"],
                               pegs=tuple(pegs), body_radius=one["body_radius"],
                               contact_k=one["contact_k"], contact_d=one["contact_d"],

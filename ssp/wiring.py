@@ -94,6 +94,10 @@ PEG_LATTICE = {"plant.lattice_spacing": 2.0, "plant.lattice_x_min": -30.0,
 #: the slope_traverse set's plane: 5 degrees, downhill towards -y (across the closed loop's
 #: heading pi/4)
 SLOPE = math.radians(5.0)
+#: the slope_rest set's plane: 5 degrees downhill along the snake (+x), inside the default
+#: friction angles atan(mu_t = 0.1) = 5.7 deg and atan(mu_s_t = 0.15) = 8.5 deg, where the
+#: regularised Coulomb law creeps (tests/plant_fmu/test_stiction.py)
+REST_SLOPE = math.radians(5.0)
 PARAMETER_SETS.update({
     "coulomb_gait": {**PARAMETER_SETS["straight_gait"], "plant.friction_law": 1,
                      "plant.max_step": COULOMB_MAX_STEP},
@@ -106,11 +110,18 @@ PARAMETER_SETS.update({
     "slope_traverse": {**PARAMETER_SETS["closed_loop"], "plant.slope": SLOPE,
                        "plant.slope_direction": -math.pi / 2},
 })
+PARAMETER_SETS.update({
+    "stick_slip_gait": {**PARAMETER_SETS["coulomb_gait"], "plant.friction_law": 3},
+    "slope_rest": {**PARAMETER_SETS["coulomb_gait"], "plant.friction_law": 3, "controller.alpha": 0.0,
+                   "plant.slope": REST_SLOPE, "plant.slope_direction": 0.0},
+})
 
 #: the paper's three runs keep the paper's integration, fixed-step RK4 (their data in tests/data
-#: is the regression anchor); every other set runs the plant's default, the adaptive dopri5
-for _name in ("closed_loop", "straight_gait", "turning_gait"):
-    PARAMETER_SETS[_name]["plant.integrator"] = 0
+#: is the regression anchor); every other set runs the plant's default, the adaptive dopri5,
+#: and says so: a tool that starts from the default set's values and applies a set over them
+#: (fmpy's container FMU) would else run it with the default set's RK4
+for _name, _values in PARAMETER_SETS.items():
+    _values["plant.integrator"] = 0 if _name in ("closed_loop", "straight_gait", "turning_gait") else 1
 
 SCENARIO_DESCRIPTIONS = {
     "closed_loop": "paper Fig. 12-15: speed and heading loops on, v* = 1 m/s, xi* = pi/4",
@@ -124,6 +135,11 @@ SCENARIO_DESCRIPTIONS = {
                  "lattice of pegs (radius 0.2 m) in rows y = -3, -1, 1, 3 m (plant max_step "
                  "0.5 ms, v_eps 0.05 m/s)",
     "slope_traverse": "the closed loop crossing a 5 deg slope whose downhill points to -y",
+    "stick_slip_gait": "coulomb_gait's gait and ground with stiction: Karnopp's stick-slip law, "
+                       "static mu_s_t = 0.15, mu_s_n = 0.6 below v_stick = 1 mm/s",
+    "slope_rest": "the snake at rest (gait amplitude 0) on stick_slip_gait's ground tilted 5 deg "
+                  "along its axis: it stays put (friction_law = 1, the regularised Coulomb law, "
+                  "creeps downhill at 13 mm/s)",
 }
 
 

@@ -542,7 +542,7 @@ def sweep_rates(ssps: dict, n_variants=12) -> dict:
 GROUND_SETS = {"viscous (the paper's)": ("closed_loop", {}), "Coulomb": ("coulomb_gait", {}),
                "Coulomb, 8 points along each link": ("coulomb_gait", {"plant.coulomb_points": 8}),
                "viscous, a patch": ("friction_patch", {}), "pegs": ("peg_field", {}),
-               "5 deg slope": ("slope_traverse", {})}
+               "5 deg slope": ("slope_traverse", {}), "stick-slip": ("stick_slip_gait", {})}
 
 
 def integrator_costs(ssp, repeats=3) -> dict:

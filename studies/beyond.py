@@ -1,6 +1,6 @@
 """The report's "Beyond the paper" section: the ground scenarios of system.ssp (Coulomb
-friction at the link centres and distributed along the links, a friction patch, a peg field, a
-slope) and a sweep of the mean speed against the peg spacing.
+friction at the link centres and distributed along the links, stiction, a friction patch, a
+peg field, a slope) and a sweep of the mean speed against the peg spacing.
 
 Every number comes from runs of system.ssp through the FMUs; the runs are kept in
 ``data/<set>.csv`` and the sweep in ``data/peg_spacing.csv``.
@@ -57,6 +57,32 @@ def figure_dry_friction(runs, out):
         ax.legend(fontsize=8)
     write_table(out / "data" / "dry_friction.csv", columns)
     return save_figure(fig, out / "beyond_dry_friction.png")
+
+
+def downhill(r):
+    """The centre of mass's displacement from its start along the slope's fall line [m]."""
+    return r["plant.w_x"] - r["plant.w_x"][0]
+
+
+def figure_stiction(rest, creep, gaits, out):
+    """slope_rest with the stick-slip law and with the regularised Coulomb law (friction_law
+    = 1): the displacement downhill; and the gait on coulomb_gait's ground with and without
+    stiction: the centre of mass's path."""
+    plt = pyplot()
+    fig, (hold, path) = plt.subplots(1, 2, figsize=(12, 4.2), layout="constrained")
+    for r, label in ((creep, "Coulomb, regularised (creeps)"), (rest, "stick-slip (held)")):
+        hold.plot(r["time"], 1e3 * downhill(r), lw=1.2, label=label)
+    hold.set(xlabel="t [s]", ylabel="downhill displacement [mm]",
+             title="slope_rest: at rest on a 5 deg slope")
+    for name, r in gaits.items():
+        path.plot(r["plant.w_x"], r["plant.w_y"], lw=1.2, label=name)
+    path.set(xlabel="x [m]", ylabel="y [m]", title="the paper's gait on dry ground (y exaggerated)")
+    for ax in (hold, path):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    write_table(out / "data" / "stiction.csv", {"time": rest["time"], "held_m": downhill(rest),
+                                                 "creep_m": downhill(creep)})
+    return save_figure(fig, out / "beyond_stiction.png")
 
 
 def figure_slope(slope, level, out):
@@ -185,24 +211,58 @@ def beyond_the_paper(ssp, out, frames=100, spacings=SPACINGS):
     sets = wiring.PARAMETER_SETS
     runs = {}
     for name in ("coulomb_gait", "friction_patch", "peg_field", "straight_gait", "closed_loop",
-                 "slope_traverse"):
+                 "slope_traverse", "stick_slip_gait", "slope_rest"):
         runs[name] = simulate(ssp, name, output=out / "data" / f"{name}.csv")
+    runs["slope_rest_coulomb"] = simulate(ssp, "slope_rest", start_values={"plant.friction_law": 1})
     dry = {q: runs["coulomb_gait"] if q == 1 else
            simulate(ssp, "coulomb_gait", start_values={"plant.coulomb_points": q}) for q in COULOMB_POINTS}
     mass = float(metrics.snake_parameters(as_system(ssp), "coulomb_gait").m.sum())
     dry_rows = {q: dry_friction_figures(r, mass) for q, r in dry.items()}
+    stick_rows = {name: {**dry_friction_figures(runs[name], mass), **steps_per_second(runs[name])}
+                  for name in ("coulomb_gait", "stick_slip_gait")}
     free = simulate(ssp, "peg_field", start_values={"plant.lattice_spacing": 0.0})
     pegs = scenario_pegs(sets["peg_field"])
     png_patch, crossed = figure_patch(runs["friction_patch"], runs["closed_loop"], out,
                                       sets["friction_patch"])
     files = [png_patch, figure_pegs(runs["peg_field"], out, pegs, free), figure_dry_friction(dry, out),
-             figure_slope(runs["slope_traverse"], runs["closed_loop"], out)]
+             figure_slope(runs["slope_traverse"], runs["closed_loop"], out),
+             figure_stiction(runs["slope_rest"], runs["slope_rest_coulomb"],
+                             {name: runs[name] for name in stick_rows}, out)]
     files.append(animation(runs["peg_field"], out, frames=frames, name="pegs.gif",
                                   label="peg field", pegs=pegs))
     sweep = peg_spacing_sweep(ssp, spacings)
     free_v = late_mean(free, "plant.v", 5.0)
     files.append(figure_spacing(sweep, free_v, out))
-    return files, render(runs, free, sweep, crossed, dry_rows)
+    return files, render(runs, free, sweep, crossed, dry_rows) + render_stiction(runs, stick_rows)
+
+
+def steps_per_second(r) -> dict:
+    """The plant's adaptive steps taken and rejected per simulated second."""
+    seconds = r["time"][-1] - r["time"][0]
+    return {"taken": float(r["plant.steps_taken"][-1] / seconds),
+            "rejected": float(r["plant.steps_rejected"][-1] / seconds)}
+
+
+def render_stiction(runs, rows) -> str:
+    """The Markdown of the stiction subsection."""
+    rest, creep = runs["slope_rest"], runs["slope_rest_coulomb"]
+    seconds = rest["time"][-1] - rest["time"][0]
+    lines = [
+        "", "### Stiction", "",
+        "The stick-slip laws (`friction_law` = 3, 4; Karnopp's model, plant_fmu/snake_plant/"
+        "stiction.py) hold a link's slip below `v_stick` with whatever force keeps it, up to the "
+        "breakaway force mu_s m g, found for all links at once from eq. (4)-(5); beyond the band "
+        "the kinetic law with the exact sign. `slope_rest`: the snake at rest on a 5 deg slope "
+        f"along its axis (mu_t = 0.1, mu_s_t = 0.15): it moves {np.abs(downhill(rest)).max():.1e} m "
+        f"in {seconds:.0f} s; the regularised Coulomb law on the same ground creeps "
+        f"{downhill(creep)[-1]:.3f} m downhill ({1e3 * downhill(creep)[-1] / seconds:.1f} mm/s).", "",
+        "![stiction](beyond_stiction.png)", "",
+        "| ground (the paper's open-loop gait, last 10 s of 20) | mean v [m/s] | heading drift, mean xi "
+        "[rad] | cost of transport | plant steps / rejected per s |", "|---|---|---|---|---|",
+        *[f"| `{name}` | {m['v']:.4f} | {m['drift']:+.4f} | {m['cot']:.3f} | {m['taken']:.0f} / "
+          f"{m['rejected']:.0f} |" for name, m in rows.items()], "",
+    ]
+    return "\n".join(lines)
 
 
 def render(runs, free, sweep, crossed, dry_rows) -> str:

@@ -152,21 +152,55 @@ static fmu_status check_patches(Instance *c, int patches)
     return FMU_OK;
 }
 
+/* GroundContact._check_stiction: the stick-slip laws (friction_law 3, 4) take static
+ * coefficients >= the kinetic ones, per link and per patch, and act at the link centres */
+static fmu_status check_stiction(Instance *c, int patches)
+{
+    const double *v = c->values;
+    static const char *const law[2] = {"stick-slip", "viscous+stick-slip"};
+    static const char axes[2] = {'t', 'n'};
+    const int kinetic[2] = {VR_MU_T, VR_MU_N}, stat[2] = {VR_MU_S_T, VR_MU_S_N};
+    const int patch_kinetic[2] = {VR_PATCH_MU_T, VR_PATCH_MU_N};
+    const int patch_static[2] = {VR_PATCH_MU_S_T, VR_PATCH_MU_S_N};
+    const int code = (int)v[VR_FRICTION_LAW];
+    char a[32], b[32];
+    if (code != 3 && code != 4) return FMU_OK;
+    if (v[VR_COULOMB_POINTS] != 1.0)
+        return fmu_refuse(c, "coulomb_points=%d is invalid with friction law '%s': the stick-slip "
+                          "law acts at the link centres (coulomb_points = 1)",
+                          (int)v[VR_COULOMB_POINTS], law[code - 3]);
+    for (int j = 0; j < 2; ++j) {
+        for (int i = 0; i < N; ++i)
+            if (v[stat[j] + i] < v[kinetic[j] + i])
+                return fmu_refuse(c, "mu_s_%c[%d]=%s is invalid: the static coefficient must be >= "
+                                  "the kinetic mu_%c[%d]=%s (friction law '%s')", axes[j], i + 1,
+                                  fmu_repr(v[stat[j] + i], a), axes[j], i + 1,
+                                  fmu_repr(v[kinetic[j] + i], b), law[code - 3]);
+        for (int k = 0; k < patches; ++k)
+            if (v[patch_static[j] + k] < v[patch_kinetic[j] + k])
+                return fmu_refuse(c, "patch_mu_s_%c[%d]=%s is invalid: the static coefficient must "
+                                  "be >= the kinetic patch_mu_%c[%d]=%s (friction law '%s')", axes[j],
+                                  k + 1, fmu_repr(v[patch_static[j] + k], a), axes[j], k + 1,
+                                  fmu_repr(v[patch_kinetic[j] + k], b), law[code - 3]);
+    }
+    return FMU_OK;
+}
+
 /* ---------------------------------------------------------------------------- packing */
 /* kernel.py pack: header, J, m, l, 1/m, 1/J, l^2/J, base coefficients, patches, pegs */
 static double *pack(const double *v, int patches, int singles, int nx, int ny)
 {
     const int pegs = singles + nx * ny;
     const int paper = v[VR_FRICTION_LAW] == 0.0 && patches == 0 && pegs == 0 && v[VR_SLOPE] == 0.0;
-    const size_t size = HEADER + 10 * (size_t)N + 8 * (size_t)patches + 3 * (size_t)pegs;
+    const size_t size = HEADER + 12 * (size_t)N + 10 * (size_t)patches + 3 * (size_t)pegs;
     double *p = calloc(size, sizeof(double));
     if (p == NULL) return NULL;
     const int law = (int)v[VR_FRICTION_LAW];
-    const int viscous = law == 0 || law == 2, coulomb = law == 1 || law == 2;
+    const int viscous = law == 0 || law == 2 || law == 4, coulomb = law >= 1, stiction = law >= 3;
     p[P_N] = N;
     p[P_K] = paper ? 0 : patches;
     p[P_P] = paper ? 0 : pegs;
-    p[P_FLAGS] = paper ? 1 : (viscous ? 1 : 0) | (coulomb ? 2 : 0) | 4;
+    p[P_FLAGS] = paper ? 1 : (viscous ? 1 : 0) | (coulomb ? 2 : 0) | 4 | (stiction ? 8 : 0);
     p[P_MASS] = numpy_sum(v + VR_M, N);
     p[P_V_EPS] = paper ? 1.0 : v[VR_V_EPS];
     const double g = v[VR_G], sigma = v[VR_SLOPE], delta = v[VR_SLOPE_DIRECTION];
@@ -178,8 +212,10 @@ static double *pack(const double *v, int patches, int singles, int nx, int ny)
     p[P_CONTACT_D] = paper ? 0.0 : v[VR_CONTACT_D];
     p[P_CONTACT_MU] = paper ? 0.0 : v[VR_CONTACT_MU];
     p[P_COULOMB_POINTS] = paper ? 1.0 : v[VR_COULOMB_POINTS];
+    p[P_V_STICK] = paper ? 0.0 : v[VR_V_STICK];
+    p[P_STICK_TIME] = paper ? 0.0 : v[VR_STICK_TIME];
     double *J = p + HEADER, *m = J + N, *l = m + N, *im = l + N, *iJ = im + N, *l2J = iJ + N;
-    double *base = l2J + N, *patch = base + 4 * N, *peg = patch + 8 * patches;
+    double *base = l2J + N, *patch = base + 6 * N, *peg = patch + 10 * patches;
     for (int i = 0; i < N; ++i) {
         const double mi = v[VR_M + i], li = v[VR_L + i];
         J[i] = mi * (li * li) / 3.0;           /* numpy: m * l ** 2 / 3.0 */
@@ -192,12 +228,15 @@ static double *pack(const double *v, int patches, int singles, int nx, int ny)
         base[N + i] = v[VR_C_N + i];
         base[2 * N + i] = paper ? 0.0 : v[VR_MU_T + i];
         base[3 * N + i] = paper ? 0.0 : v[VR_MU_N + i];
+        base[4 * N + i] = paper ? 0.0 : v[VR_MU_S_T + i];
+        base[5 * N + i] = paper ? 0.0 : v[VR_MU_S_N + i];
     }
     if (paper) return p;
     for (int k = 0; k < patches; ++k) {
-        const int row[8] = {VR_PATCH_X_MIN, VR_PATCH_X_MAX, VR_PATCH_Y_MIN, VR_PATCH_Y_MAX,
-                            VR_PATCH_C_T, VR_PATCH_C_N, VR_PATCH_MU_T, VR_PATCH_MU_N};
-        for (int j = 0; j < 8; ++j) patch[8 * k + j] = v[row[j] + k];
+        const int row[10] = {VR_PATCH_X_MIN, VR_PATCH_X_MAX, VR_PATCH_Y_MIN, VR_PATCH_Y_MAX,
+                             VR_PATCH_C_T, VR_PATCH_C_N, VR_PATCH_MU_T, VR_PATCH_MU_N,
+                             VR_PATCH_MU_S_T, VR_PATCH_MU_S_N};
+        for (int j = 0; j < 10; ++j) patch[10 * k + j] = v[row[j] + k];
     }
     const double reach = v[VR_BODY_RADIUS];
     for (int k = 0; k < singles; ++k) {
@@ -223,6 +262,7 @@ fmu_status model_initialize(Instance *c, int reset_state)
     int nx, ny;
     if (lattice_pegs(c, &nx, &ny) < 0 || check_links(c) != FMU_OK) return FMU_ERROR;
     if (check_slope(c) != FMU_OK || check_patches(c, patches) != FMU_OK) return FMU_ERROR;
+    if (check_stiction(c, patches) != FMU_OK) return FMU_ERROR;
     Plant *p = calloc(1, sizeof *p);
     if (p == NULL) return fmu_refuse(c, "out of memory");
     c->model = p;

@@ -9,7 +9,10 @@ Extension point. A law is a class with
   the link centres ``z = x + i y``, the force on each link's centre as complex numbers
   ``f_x + i f_y`` (world frame) and the torque about each centre. They enter eq. (4) as ``Fcal^T f + tau`` and eq. (5)
   as ``m w_ddot = sum f`` (SnakeModel.rhs);
-* ``name`` — the law's name as the plant reports it.
+* ``name`` — the law's name as the plant reports it;
+* optionally ``stiction = True`` and ``stick_limits(v, z) -> (2n,)``: the breakaway forces of
+  the friction components (tangential of links 1..n, then normal) that are in the stick band,
+  0 for the others; SnakeModel then adds the forces that hold them (stiction.py, Karnopp).
 
 :class:`SnakeModel` takes the law as ``SnakeModel(params, ground=ViscousGround)``; the
 paper's anisotropic viscous law is the default. :class:`GroundContact` adds Coulomb friction,
@@ -63,7 +66,11 @@ class ViscousGround:
 
 # ----------------------------------------------------------------------------- beyond the paper
 #: values of the plant parameter ``friction_law``
-FRICTION_LAWS = {0: "viscous", 1: "coulomb", 2: "viscous+coulomb"}
+FRICTION_LAWS = {0: "viscous", 1: "coulomb", 2: "viscous+coulomb", 3: "stick-slip",
+                 4: "viscous+stick-slip"}
+#: the laws with a Coulomb part, and those of them with stiction (Karnopp's stick band)
+COULOMB_LAWS = ("coulomb", "viscous+coulomb", "stick-slip", "viscous+stick-slip")
+STICTION_LAWS = ("stick-slip", "viscous+stick-slip")
 #: most pegs a lattice may generate (a guard against a tiny spacing over a large extent)
 MAX_LATTICE_PEGS = 4096
 #: most Gauss-Legendre points of the Coulomb law along a link (``coulomb_points``)
@@ -91,14 +98,24 @@ class Patch:
     c_n: float
     mu_t: float
     mu_n: float
+    mu_s_t: float = 0.0
+    mu_s_n: float = 0.0
+
+
+#: the coefficients a patch replaces, in the order of GroundContact.coefficients' rows
+PATCH_COEFFICIENTS = ("c_t", "c_n", "mu_t", "mu_n", "mu_s_t", "mu_s_n")
 
 
 @dataclass(frozen=True)
 class GroundSettings:
     """Everything about the ground beyond the per-link m, l, c_t, c_n of SnakeParameters.
 
-    ``law``: "viscous" (the paper), "coulomb" or "viscous+coulomb"; ``mu_t``, ``mu_n``: Coulomb
-    coefficients per link; ``v_eps`` [m/s]: the smoothing speed of the sign; ``coulomb_points``:
+    ``law``: "viscous" (the paper), "coulomb", "viscous+coulomb", "stick-slip" or
+    "viscous+stick-slip"; ``mu_t``, ``mu_n``: Coulomb (kinetic) coefficients per link;
+    ``mu_s_t``, ``mu_s_n``: the static ones of the stick-slip laws (>= the kinetic ones);
+    ``v_stick`` [m/s]: the half width of their stick band; ``stick_time`` [s]: the time constant
+    with which a stuck link's residual slip is brought to zero; ``v_eps`` [m/s]: the smoothing
+    speed of the sign (Coulomb laws; the pegs' friction); ``coulomb_points``:
     the Gauss-Legendre points of the Coulomb law along each link (1: at its centre); ``g`` [m/s^2];
     ``patches``; ``transition`` [m]: width of the blend at a patch edge; ``pegs``: (x, y, r)
     rows [m]; ``body_radius`` [m]; contact stiffness ``contact_k`` [N/m], Hunt-Crossley
@@ -109,6 +126,10 @@ class GroundSettings:
     law: str = "viscous"
     mu_t: tuple = ()
     mu_n: tuple = ()
+    mu_s_t: tuple = ()
+    mu_s_n: tuple = ()
+    v_stick: float = 1e-3
+    stick_time: float = 0.01
     v_eps: float = 0.01
     g: float = 9.81
     patches: tuple = ()
@@ -190,9 +211,17 @@ class GroundContact:
       turning about its centre now feels the dry-friction torque; the power the rule gives,
       f . v + tau theta_dot = sum_k (w_k / 2) f_n(s_k) (v_n + s_k theta_dot) + f_t v_t, is a
       sum of dissipative terms, as the integral's;
-    * viscous+coulomb: the sum.
+    * viscous+coulomb: the sum;
+    * stick-slip (and viscous+stick-slip): Karnopp's model (D. Karnopp, "Computer simulation
+      of stick-slip friction in mechanical dynamic systems", ASME J. Dyn. Syst. Meas. Control
+      107, 1985, 100-103), per component at the link centre: outside the stick band,
+      |v| >= v_stick, the kinetic force -mu m g sgn(v) with the exact sign (no smoothing, no
+      creep); inside it, whatever force holds the component, up to the breakaway force
+      mu_s m g (``stick_limits``). The holding forces depend on the accelerations of the whole
+      chain (joint constraint forces included): SnakeModel finds them with eq. (4)-(5)
+      (stiction.py).
 
-    Patches: the coefficients (c_t, c_n, mu_t, mu_n) at each link's centre are the default
+    Patches: the coefficients (c_t, c_n, mu_t, mu_n, mu_s_t, mu_s_n) at each link's centre are the default
     ground's, replaced patch by patch (later patches win where they overlap) with the weight
     w = s_x s_y, s a C1 smoothstep over ``transition`` across each edge: the right-hand side
     stays continuous. Link i's viscous torque uses the c_n at its centre.
@@ -228,15 +257,17 @@ class GroundContact:
         if settings.law not in FRICTION_LAWS.values():
             raise ModelInputError(f"friction law {settings.law!r} is unknown; known: "
                                   f"{', '.join(FRICTION_LAWS.values())}")
-        self.viscous = settings.law in ("viscous", "viscous+coulomb")
-        self.coulomb = settings.law in ("coulomb", "viscous+coulomb")
+        self.viscous = settings.law.startswith("viscous")
+        self.coulomb = settings.law in COULOMB_LAWS
+        self.stiction = settings.law in STICTION_LAWS
         self.m, self.J = params.m, params.m * params.l ** 2 / 3.0
         self.l = params.l
-        mu_t = np.broadcast_to(np.asarray(settings.mu_t or 0.0, float), (n,))
-        mu_n = np.broadcast_to(np.asarray(settings.mu_n or 0.0, float), (n,))
-        self.base = np.array([params.c_t, params.c_n, mu_t, mu_n])          # (4, n)
-        self.v_eps, self.g = settings.v_eps, settings.g
         self._check(settings, n)
+        per_link = [np.broadcast_to(np.asarray(getattr(settings, key) or 0.0, float), (n,))
+                    for key in ("mu_t", "mu_n", "mu_s_t", "mu_s_n")]
+        self.base = np.array([params.c_t, params.c_n, *per_link])          # (6, n)
+        self.v_eps, self.g = settings.v_eps, settings.g
+        self.v_stick, self.stick_time = settings.v_stick, settings.stick_time
         self.points = int(settings.coulomb_points)
         self.nodes, self.half_weights = gauss_legendre(self.points)
         sigma, delta = settings.slope, settings.slope_direction
@@ -244,7 +275,8 @@ class GroundContact:
         self.gravity = complex(settings.g * math.sin(sigma) * math.cos(delta),   # in the plane
                                settings.g * math.sin(sigma) * math.sin(delta))
         self.patches = np.array([[p.x_min, p.x_max, p.y_min, p.y_max] for p in settings.patches])
-        self.patch_values = np.array([[p.c_t, p.c_n, p.mu_t, p.mu_n] for p in settings.patches])
+        self.patch_values = np.array([[getattr(p, key) for key in PATCH_COEFFICIENTS]
+                                      for p in settings.patches])
         self.transition = settings.transition
         self.pegs = np.array(settings.pegs, dtype=float).reshape(-1, 3)
         self._centres = self.pegs[:, 0] + 1j * self.pegs[:, 1]            # built once
@@ -254,20 +286,14 @@ class GroundContact:
     @staticmethod
     def _check(settings, n):
         """ModelInputError naming the first setting outside its domain."""
-        for name, value in (("mu_t", settings.mu_t), ("mu_n", settings.mu_n)):
-            values = np.asarray(value or 0.0, float).reshape(-1)
-            if values.size not in (1, n):
-                raise ModelInputError(f"{name} has {values.size} entries, expected n_links={n}")
-            bad = np.flatnonzero(~np.isfinite(values) | (values < 0))
-            if bad.size:
-                raise ModelInputError(f"{name}[{bad[0] + 1}]={float(values[bad[0]])!r} is invalid: "
-                                      "it must be finite and >= 0")
-        scalars = [("v_eps", settings.v_eps, True), ("g", settings.g, False),
+        GroundContact._check_per_link(settings, n)
+        scalars = [("v_eps", settings.v_eps, True), ("v_stick", settings.v_stick, True),
+                   ("stick_time", settings.stick_time, True), ("g", settings.g, False),
                    ("patch_transition", settings.transition, False),
                    ("body_radius", settings.body_radius, False), ("contact_k", settings.contact_k, False),
                    ("contact_d", settings.contact_d, False), ("contact_mu", settings.contact_mu, False)]
         scalars += [(f"patch_{key}[{k}]", getattr(p, key), False)
-                    for k, p in enumerate(settings.patches, start=1) for key in ("c_t", "c_n", "mu_t", "mu_n")]
+                    for k, p in enumerate(settings.patches, start=1) for key in PATCH_COEFFICIENTS]
         scalars += [(f"peg_r[{k}]", r, False) for k, (_, _, r) in enumerate(settings.pegs, start=1)]
         for name, value, strict in scalars:
             if not math.isfinite(value) or value < 0 or (strict and value == 0):
@@ -283,6 +309,8 @@ class GroundContact:
         if not math.isfinite(settings.slope_direction):
             raise ModelInputError(f"slope_direction={settings.slope_direction!r} is invalid: it "
                                   "must be finite")
+        if settings.law in STICTION_LAWS:
+            GroundContact._check_stiction(settings, n)
         for k, p in enumerate(settings.patches, start=1):
             for axis in ("x", "y"):
                 lo, hi = getattr(p, f"{axis}_min"), getattr(p, f"{axis}_max")
@@ -290,9 +318,47 @@ class GroundContact:
                     raise ModelInputError(f"patch_{axis}_min[{k}]={lo!r} > patch_{axis}_max[{k}]"
                                           f"={hi!r}: a patch's min must be <= its max")
 
+    @staticmethod
+    def _check_per_link(settings, n):
+        """The per-link coefficients: 1 or n entries, finite and >= 0."""
+        for name in ("mu_t", "mu_n", "mu_s_t", "mu_s_n"):
+            values = np.asarray(getattr(settings, name) or 0.0, float).reshape(-1)
+            if values.size not in (1, n):
+                raise ModelInputError(f"{name} has {values.size} entries, expected n_links={n}")
+            bad = np.flatnonzero(~np.isfinite(values) | (values < 0))
+            if bad.size:
+                raise ModelInputError(f"{name}[{bad[0] + 1}]={float(values[bad[0]])!r} is invalid: "
+                                      "it must be finite and >= 0")
+
+    @staticmethod
+    def _check_stiction(settings, n):
+        """The stick-slip laws: static coefficients >= the kinetic ones (per link and per
+        patch), and the centre law (coulomb_points = 1)."""
+        if settings.coulomb_points != 1:
+            raise ModelInputError(f"coulomb_points={settings.coulomb_points!r} is invalid with "
+                                  f"friction law {settings.law!r}: the stick-slip law acts at the "
+                                  "link centres (coulomb_points = 1)")
+        for axis in ("t", "n"):
+            kinetic = np.broadcast_to(np.asarray(getattr(settings, f"mu_{axis}") or 0.0, float), (n,))
+            static = np.broadcast_to(np.asarray(getattr(settings, f"mu_s_{axis}") or 0.0, float), (n,))
+            bad = np.flatnonzero(static < kinetic)
+            if bad.size:
+                i = bad[0]
+                raise ModelInputError(
+                    f"mu_s_{axis}[{i + 1}]={float(static[i])!r} is invalid: the static coefficient "
+                    f"must be >= the kinetic mu_{axis}[{i + 1}]={float(kinetic[i])!r} "
+                    f"(friction law {settings.law!r})")
+            for k, p in enumerate(settings.patches, start=1):
+                if getattr(p, f"mu_s_{axis}") < getattr(p, f"mu_{axis}"):
+                    raise ModelInputError(
+                        f"patch_mu_s_{axis}[{k}]={getattr(p, f'mu_s_{axis}')!r} is invalid: the "
+                        f"static coefficient must be >= the kinetic patch_mu_{axis}[{k}]="
+                        f"{getattr(p, f'mu_{axis}')!r} (friction law {settings.law!r})")
+
     # ------------------------------------------------------------------ coefficients
     def coefficients(self, z):
-        """(c_t, c_n, mu_t, mu_n) at each link centre z (complex), each an (n,) array."""
+        """(c_t, c_n, mu_t, mu_n, mu_s_t, mu_s_n) at each link centre z (complex), each an (n,)
+        array."""
         c = self.base
         if len(self.patches):
             c = c.copy()
@@ -307,7 +373,7 @@ class GroundContact:
     # ------------------------------------------------------------------ forces
     def forces(self, e, v, theta_dot, z):
         """(f, tau) on every link: friction at the centres plus the peg contacts."""
-        c_t, c_n, mu_t, mu_n = self.coefficients(z)
+        c_t, c_n, mu_t, mu_n = self.coefficients(z)[:4]
         f = np.zeros(len(e), dtype=complex)
         tau = np.zeros(len(e))
         if self.viscous:
@@ -315,7 +381,10 @@ class GroundContact:
             tau -= c_n * self.J * theta_dot
         if self.coulomb:
             mg = self.m * self.g_normal
-            if self.points == 1:                       # at the centre
+            if self.stiction:                          # kinetic outside the stick band
+                f += e * (-(mu_t * mg) * self.slipping_sign(v.real)
+                          + 1j * (-(mu_n * mg) * self.slipping_sign(v.imag)))
+            elif self.points == 1:                     # at the centre
                 f += e * (-(mu_t * mg) * np.tanh(v.real / self.v_eps)
                           + 1j * (-(mu_n * mg) * np.tanh(v.imag / self.v_eps)))
             else:
@@ -329,6 +398,18 @@ class GroundContact:
             f += fc
             tau += tc
         return f, tau
+
+    def slipping_sign(self, v):
+        """sgn(v) where |v| >= v_stick, 0 inside the stick band (its force is the holding one)."""
+        return np.where(v >= self.v_stick, 1.0, np.where(v <= -self.v_stick, -1.0, 0.0))
+
+    def stick_limits(self, v, z):
+        """The breakaway forces mu_s m g of the components in the stick band (|v| < v_stick),
+        0 for the slipping ones: tangential of links 1..n, then normal ((2n,) array)."""
+        mu_s_t, mu_s_n = self.coefficients(z)[4:]
+        mg = self.m * self.g_normal
+        return np.concatenate([np.where(np.abs(v.real) < self.v_stick, mu_s_t * mg, 0.0),
+                               np.where(np.abs(v.imag) < self.v_stick, mu_s_n * mg, 0.0)])
 
     def distributed_sign(self, v_n, theta_dot):
         """(mean of tanh((v_n + s theta_dot) / v_eps) over s in [-l, l], the mean of s / l times

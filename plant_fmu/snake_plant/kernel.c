@@ -12,10 +12,13 @@
  *   m w_ddot = sum f                                             (eq. 5)
  * with F_ij = J_i delta_ij + H_ij cos(theta_i - theta_j), C_ij = H_ij sin(theta_i - theta_j);
  * written in the complex plane as in model.py. Ground: viscous eq. (1)-(3); Coulomb after
- * Liljeback et al., Snake Robots (Springer 2013), ch. 2; pegs as a Hunt-Crossley penalty
- * contact (see ground.py). RK4 with the torques held over the step.
+ * Liljeback et al., Snake Robots (Springer 2013), ch. 2; stick-slip after Karnopp (ASME J.
+ * Dyn. Syst. Meas. Control 107, 1985), its holding forces through the Delassus matrix
+ * (stiction.py, hold below); pegs as a Hunt-Crossley penalty contact (see ground.py). RK4
+ * with the torques held over the step, or Dormand-Prince 5(4) under error control.
  *
- * O(n) in the number of links. model.py forms the dense N = M^-1 D^T W A L, H = L A^T W A L
+ * O(n) in the number of links (the holding forces of stiction: O(m^2 n + m^3) for the m
+ * components in the stick band). model.py forms the dense N = M^-1 D^T W A L, H = L A^T W A L
  * with W = T^-1, T = D M^-1 D^T, and solves the dense F; here nothing n x n is formed:
  *  - T is tridiagonal ((n-1) x (n-1): T_ii = 1/m_i + 1/m_i+1, T_i,i+1 = -1/m_i+1), factorised
  *    once per call as L D L^T, so N x, N^T f - H x and N e are a few O(n) sweeps;
@@ -31,11 +34,12 @@
  *   PACKED_SCALARS (n, K, P, flags (1 viscous, 2 coulomb, 4 positions used), mass, v_eps, g (the
  *   Coulomb normal load per kg, g cos(slope)), transition, contact_k, contact_d, contact_mu,
  *   gravity_x, gravity_y (the slope's pull per kg), coulomb_points (Gauss-Legendre points of
- *   the Coulomb law along a link, 1: at the centre); their enum P_N ... HEADER and the
- *   Gauss-Legendre tables GAUSS_NODES, GAUSS_HALF_WEIGHTS are generated), then
+ *   the Coulomb law along a link, 1: at the centre), v_stick, stick_time (the stick-slip law;
+ *   flag 8); their enum P_N ... HEADER and the Gauss-Legendre tables GAUSS_NODES,
+ *   GAUSS_HALF_WEIGHTS are generated), then
  *   [HEADER ..] J (n), m (n), l (n), 1/m (n), 1/J (n), l^2/J (n),
- *           base coefficients c_t, c_n, mu_t, mu_n (4 x n),
- *           patches x0 x1 y0 y1 c_t c_n mu_t mu_n (K x 8), pegs x y reach (P x 3)
+ *           base coefficients c_t, c_n, mu_t, mu_n, mu_s_t, mu_s_n (6 x n),
+ *           patches x0 x1 y0 y1 c_t c_n mu_t mu_n mu_s_t mu_s_n (K x 10), pegs x y reach (P x 3)
  * Output offsets (ints): theta, theta_dot, phi, phi_dot, xi, w_x, w_y, w_x_dot, w_y_dot, v,
  *   x, y, power, contact_force_x, contact_force_y, contact_count (-1: not an output).
  */
@@ -49,6 +53,8 @@
 #define FLAG_VISCOUS 1
 #define FLAG_COULOMB 2
 #define FLAG_POSITIONS 4
+#define FLAG_STICTION 8
+#define PATCH_ROW 10                 /* x0 x1 y0 y1 and the 6 coefficients of a patch */
 
 static const double gauss_nodes[MAX_COULOMB_POINTS][MAX_COULOMB_POINTS] = GAUSS_NODES;
 static const double gauss_half_weights[MAX_COULOMB_POINTS][MAX_COULOMB_POINTS] = GAUSS_HALF_WEIGHTS;
@@ -56,6 +62,7 @@ static const double gauss_half_weights[MAX_COULOMB_POINTS][MAX_COULOMB_POINTS] =
 typedef struct {
     int n, K, P, flags, points;
     double mass, v_eps, g, transition, k, d, mu_c, gx, gy;   /* g: the normal load per kg */
+    double v_stick, stick_time;
     const double *J, *m, *l, *im, *iJ, *l2J, *base, *patches, *pegs;
     double *tp, *tl;     /* L D L^T of T: inverse pivots (n-1), multipliers (n-2); t_factor */
 } model_t;
@@ -67,6 +74,7 @@ static void unpack(const double *p, model_t *s)
     s->k = p[P_CONTACT_K]; s->d = p[P_CONTACT_D]; s->mu_c = p[P_CONTACT_MU];
     s->gx = p[P_GRAVITY_X]; s->gy = p[P_GRAVITY_Y];
     s->points = (int)p[P_COULOMB_POINTS];
+    s->v_stick = p[P_V_STICK]; s->stick_time = p[P_STICK_TIME];
     const int n = s->n;
     s->J = p + HEADER;
     s->m = s->J + n;
@@ -75,14 +83,17 @@ static void unpack(const double *p, model_t *s)
     s->iJ = s->im + n;
     s->l2J = s->iJ + n;
     s->base = s->l2J + n;
-    s->patches = s->base + 4 * n;
-    s->pegs = s->patches + 8 * s->K;
+    s->patches = s->base + 6 * n;
+    s->pegs = s->patches + PATCH_ROW * s->K;
 }
 
-/* doubles of scratch space: T's factors (2n), 14 vectors of n, K's factors (7n), 10 states
- * (RK4 uses 5, Dormand-Prince 9) */
-#define RHS_WORK(n) (23 * (n))
-int snake_work_size(int n) { return RHS_WORK(n) + 10 * (2 * n + 4); }
+/* doubles of scratch space: T's factors (2n), 16 vectors of n (the last two: the breakaway
+ * forces of stiction), K's factors (7n), 10 states (RK4 uses 5, Dormand-Prince 9), then the
+ * holding forces' problem (hold: m <= 2n components) */
+#define RHS_WORK(n) (25 * (n))
+#define STATES_WORK(n) (10 * (2 * (n) + 4))
+#define HOLD_WORK(n) (10 * (n) * (n) + 30 * (n))
+int snake_work_size(int n) { return RHS_WORK(n) + STATES_WORK(n) + HOLD_WORK(n); }
 
 /* T = D M^-1 D^T = L D L^T into s->tp (inverse pivots), s->tl (multipliers) */
 static void t_factor(model_t *s)
@@ -228,18 +239,20 @@ static int peg_contacts(const model_t *s, int i, double c, double sn, double px,
 /* Ground forces f (world frame) and torques tau on every link: ViscousGround / GroundContact */
 static void ground_forces(const model_t *s, const double *c, const double *sn, const double *vt,
                           const double *vn, const double *td, const double *zx, const double *zy,
-                          double *fx, double *fy, double *tau)
+                          double *fx, double *fy, double *tau, double *limit)
 {
     const int n = s->n;
     for (int i = 0; i < n; ++i) {
         double ct = s->base[i], cn = s->base[n + i], mt = s->base[2 * n + i], mn = s->base[3 * n + i];
+        double mst = s->base[4 * n + i], msn = s->base[5 * n + i];
         for (int k = 0; k < s->K; ++k) {                     /* GroundContact.coefficients */
-            const double *pt = s->patches + 8 * k;
+            const double *pt = s->patches + PATCH_ROW * k;
             const double ux = fmin(zx[i] - pt[0], pt[1] - zx[i]);
             const double uy = fmin(zy[i] - pt[2], pt[3] - zy[i]);
             const double w = smooth_inside(ux, s->transition) * smooth_inside(uy, s->transition);
             ct += w * (pt[4] - ct); cn += w * (pt[5] - cn);
             mt += w * (pt[6] - mt); mn += w * (pt[7] - mn);
+            mst += w * (pt[8] - mst); msn += w * (pt[9] - msn);
         }
         double ft = 0.0, fn = 0.0, t = 0.0;
         if (s->flags & FLAG_VISCOUS) {                       /* eq. (1)-(3) */
@@ -247,7 +260,13 @@ static void ground_forces(const model_t *s, const double *c, const double *sn, c
             fn = -(cn * s->m[i]) * vn[i];
             t = -(cn * s->J[i]) * td[i];
         }
-        if (s->flags & FLAG_COULOMB) {
+        if (s->flags & FLAG_STICTION) {                      /* kinetic outside the stick band */
+            const double mg = s->m[i] * s->g, b = s->v_stick;
+            ft += -(mt * mg) * (vt[i] >= b ? 1.0 : (vt[i] <= -b ? -1.0 : 0.0));
+            fn += -(mn * mg) * (vn[i] >= b ? 1.0 : (vn[i] <= -b ? -1.0 : 0.0));
+            limit[i] = fabs(vt[i]) < b ? mst * mg : 0.0;     /* GroundContact.stick_limits */
+            limit[n + i] = fabs(vn[i]) < b ? msn * mg : 0.0;
+        } else if (s->flags & FLAG_COULOMB) {
             const double mg = s->m[i] * s->g;
             ft += -(mt * mg) * tanh(vt[i] / s->v_eps);
             if (s->points == 1) {                            /* at the centre */
@@ -281,6 +300,200 @@ static void ground_forces(const model_t *s, const double *c, const double *sn, c
     }
 }
 
+/* ---------------------------------------------------------------------------- stiction
+ * stiction.py (Karnopp's model through the Delassus matrix) and model.py SnakeModel._hold:
+ * the forces that hold the friction components in the stick band. */
+#define HOLD_EPSILON 1e-9        /* stiction.EPSILON */
+#define HOLD_TOLERANCE 1e-12     /* stiction.TOLERANCE */
+
+/* a <- its Cholesky factor (lower, row-major, m x m); 0 unless positive definite */
+static int cholesky(double *a, int m)
+{
+    for (int j = 0; j < m; ++j) {
+        double d = a[j * m + j];
+        for (int k = 0; k < j; ++k) d -= a[j * m + k] * a[j * m + k];
+        if (!(d > 0.0)) return 0;
+        d = sqrt(d);
+        a[j * m + j] = d;
+        for (int i = j + 1; i < m; ++i) {
+            double v = a[i * m + j];
+            for (int k = 0; k < j; ++k) v -= a[i * m + k] * a[j * m + k];
+            a[i * m + j] = v / d;
+        }
+    }
+    return 1;
+}
+
+/* x <- (L L^T)^-1 x with L from cholesky */
+static void cholesky_solve(const double *L, int m, double *x)
+{
+    for (int i = 0; i < m; ++i) {
+        for (int k = 0; k < i; ++k) x[i] -= L[i * m + k] * x[k];
+        x[i] /= L[i * m + i];
+    }
+    for (int i = m - 1; i >= 0; --i) {
+        for (int k = i + 1; k < m; ++k) x[i] -= L[k * m + i] * x[k];
+        x[i] /= L[i * m + i];
+    }
+}
+
+/* stiction.solve_box_qp: the minimiser of 1/2 x^T A x + b^T x over |x| <= limit (A: m x m,
+ * symmetric positive definite) by the primal active-set method (Nocedal and Wright, Numerical
+ * Optimization, 2nd ed., 2006, Algorithm 16.3), from x = 0. work: m^2 + 5 m doubles.
+ * 0 if a free block was not positive definite. */
+static int solve_box_qp(const double *A, const double *b, const double *limit, int m, double *x,
+                        double *work)
+{
+    double *side = work, *target = side + m, *rhs = target + m, *free_ = rhs + m,
+           *held = free_ + m, *chol = held + m;
+    double scale = 0.0;
+    for (int k = 0; k < m; ++k) {
+        x[k] = 0.0;
+        side[k] = 0.0;
+        scale = fmax(scale, fmax(fabs(b[k]), A[k * m + k] * limit[k]));
+    }
+    const double tolerance = HOLD_TOLERANCE * scale;
+    for (int iteration = 0; iteration < 4 * m + 20; ++iteration) {   /* stiction.max_iterations */
+        int nf = 0, nh = 0;
+        for (int k = 0; k < m; ++k) {
+            if (side[k] == 0.0) free_[nf++] = k; else held[nh++] = k;
+            target[k] = x[k];
+        }
+        if (nf > 0) {                                     /* A_FF x_F = -(b_F + A_FB x_B) */
+            for (int a = 0; a < nf; ++a) {
+                const int i = (int)free_[a];
+                double r = b[i];
+                for (int c = 0; c < nh; ++c) r += A[i * m + (int)held[c]] * x[(int)held[c]];
+                rhs[a] = -r;
+                for (int c = 0; c < nf; ++c) chol[a * nf + c] = A[i * m + (int)free_[c]];
+            }
+            if (!cholesky(chol, nf)) return 0;
+            cholesky_solve(chol, nf, rhs);
+            for (int a = 0; a < nf; ++a) target[(int)free_[a]] = rhs[a];
+        }
+        double alpha = 1.0, block_side = 0.0;
+        int block = -1;
+        for (int a = 0; a < nf; ++a) {
+            const int k = (int)free_[a];
+            for (int j = 0; j < 2; ++j) {
+                const double bound = j == 0 ? 1.0 : -1.0;
+                if (bound * target[k] > limit[k]) {      /* the step leaves the box through k */
+                    const double t = (bound * limit[k] - x[k]) / (target[k] - x[k]);
+                    if (t < alpha) { alpha = t; block = k; block_side = bound; }
+                }
+            }
+        }
+        for (int a = 0; a < nf; ++a) {
+            const int k = (int)free_[a];
+            x[k] += alpha * (target[k] - x[k]);
+        }
+        if (block >= 0) {
+            x[block] = block_side * limit[block];
+            side[block] = block_side;
+            continue;
+        }
+        if (nh == 0) return 1;
+        int worst = -1;
+        double least = 0.0;
+        for (int c = 0; c < nh; ++c) {                    /* multipliers -side_k (A x + b)_k */
+            const int k = (int)held[c];
+            double r = b[k];
+            for (int j = 0; j < m; ++j) r += A[k * m + j] * x[j];
+            const double multiplier = -side[k] * r;
+            if (worst < 0 || multiplier < least) { worst = k; least = multiplier; }
+        }
+        if (!(least < -tolerance)) return 1;
+        side[worst] = 0.0;
+    }
+    return 1;                                             /* the last iterate: feasible */
+}
+
+/* the generalised force -Im(conj(e) N^T f) of eq. (4) of the force (dx, dy) on link j into g
+ * (as rhs computes it; bx, by: n doubles) */
+static void generalised_force(const model_t *s, const double *c, const double *sn, int j,
+                              double dx, double dy, double *g, double *bx, double *by)
+{
+    const int n = s->n, k = n - 1;
+    const double *l = s->l, *im = s->im;
+    for (int i = 0; i < k; ++i) {                            /* D M^-1 f */
+        bx[i] = (i == j ? dx * im[i] : 0.0) - (i + 1 == j ? dx * im[i + 1] : 0.0);
+        by[i] = (i == j ? dy * im[i] : 0.0) - (i + 1 == j ? dy * im[i + 1] : 0.0);
+    }
+    t_solve(s, bx, by);
+    for (int i = 0; i < n; ++i) {                            /* X = L A^T b */
+        const double Xx = l[i] * ((i < k ? bx[i] : 0.0) + (i > 0 ? bx[i - 1] : 0.0));
+        const double Xy = l[i] * ((i < k ? by[i] : 0.0) + (i > 0 ? by[i - 1] : 0.0));
+        g[i] = -(c[i] * Xy - sn[i] * Xx);
+    }
+}
+
+/* SnakeModel._hold: adds the holding forces of the components in the stick band (limit > 0;
+ * tangential of links 0..n-1, then normal) to theta_ddot (tdd) and to the total force
+ * (sfx, sfy); 0 if a matrix was not positive definite. work: HOLD_WORK(n) doubles. */
+static int hold(const model_t *s, const double *c, const double *sn, const double *td,
+                const double *vt, const double *vn, const double *limit, double *tdd,
+                double *sfx, double *sfy, double *kf, double *work)
+{
+    const int n = s->n;
+    double *idx = work, *dx = idx + 2 * n, *dy = dx + 2 * n, *b = dy + 2 * n, *lim = b + 2 * n,
+           *x = lim + 2 * n, *px = x + 2 * n, *py = px + n, *ox = py + n, *oy = ox + n,
+           *bx = oy + n, *by = bx + n, *W = by + n, *response = W + 4 * n * n,
+           *qp = response + 2 * n * n;
+    int m = 0;
+    for (int k = 0; k < 2 * n; ++k) {
+        if (!(limit[k] > 0.0)) continue;
+        const int j = k % n;
+        idx[m] = k;
+        dx[m] = k < n ? c[j] : -sn[j];                       /* e_j or i e_j */
+        dy[m] = k < n ? sn[j] : c[j];
+        lim[m] = limit[k];
+        ++m;
+    }
+    if (m == 0) return 1;
+    for (int a = 0; a < m; ++a) {                            /* F^-1 Q^T, then W's column a */
+        double *col = response + a * n;
+        generalised_force(s, c, sn, (int)idx[a] % n, dx[a], dy[a], col, bx, by);
+        if (!f_solve(s, c, sn, col, kf, bx, by)) return 0;
+        for (int i = 0; i < n; ++i) { px[i] = c[i] * col[i]; py[i] = sn[i] * col[i]; }
+        apply_N(s, px, py, ox, oy, bx, by);                  /* N (e theta_ddot) */
+        for (int r = 0; r < m; ++r) {
+            const int j = (int)idx[r] % n;
+            const double zx = dx[a] / s->mass + oy[j], zy = dy[a] / s->mass - ox[j];
+            W[r * m + a] = dx[r] * zx + dy[r] * zy;          /* along component r */
+        }
+    }
+    double top = 0.0;
+    for (int r = 0; r < m; ++r) {
+        for (int a = 0; a < r; ++a) {
+            const double mean = 0.5 * (W[r * m + a] + W[a * m + r]);
+            W[r * m + a] = W[a * m + r] = mean;
+        }
+        top = fmax(top, W[r * m + r]);
+    }
+    for (int r = 0; r < m; ++r) W[r * m + r] += HOLD_EPSILON * top;
+    for (int i = 0; i < n; ++i) {                            /* N (e td^2), N (e theta_ddot) */
+        px[i] = c[i] * td[i] * td[i]; py[i] = sn[i] * td[i] * td[i];
+    }
+    apply_N(s, px, py, px, py, bx, by);
+    for (int i = 0; i < n; ++i) { ox[i] = c[i] * tdd[i]; oy[i] = sn[i] * tdd[i]; }
+    apply_N(s, ox, oy, ox, oy, bx, by);
+    for (int r = 0; r < m; ++r) {                            /* b = v_dot + v / stick_time */
+        const int k = (int)idx[r], j = k % n;
+        const double zx = *sfx / s->mass + px[j] + oy[j], zy = *sfy / s->mass + py[j] - ox[j];
+        const double at = c[j] * zx + sn[j] * zy, an = c[j] * zy - sn[j] * zx;
+        b[r] = k < n ? at + td[j] * vn[j] + vt[j] / s->stick_time
+                     : an - td[j] * vt[j] + vn[j] / s->stick_time;
+    }
+    if (!solve_box_qp(W, b, lim, m, x, qp)) return 0;
+    for (int a = 0; a < m; ++a) {
+        const double *col = response + a * n;
+        for (int i = 0; i < n; ++i) tdd[i] += col[i] * x[a];
+        *sfx += dx[a] * x[a];
+        *sfy += dy[a] * x[a];
+    }
+    return 1;
+}
+
 /* SnakeModel.rhs: dq/dt at torques u; 0 if the mass matrix could not be factorised.
  * s->tp, s->tl hold T's factors (t_factor). */
 static int rhs(const model_t *s, const double *q, const double *u, double *out, double *work)
@@ -288,7 +501,7 @@ static int rhs(const model_t *s, const double *q, const double *u, double *out, 
     const int n = s->n, k = n - 1;
     double *c = work + 2 * n, *sn = c + n, *ax = sn + n, *ay = ax + n, *vt = ay + n,
            *vn = vt + n, *zx = vn + n, *zy = zx + n, *fx = zy + n, *fy = fx + n, *tau = fy + n,
-           *g = tau + n, *bx = g + n, *by = bx + n, *kf = by + n;
+           *g = tau + n, *bx = g + n, *by = bx + n, *kf = by + n, *limit = kf + 7 * n;
     const double *theta = q, *td = q + n, *w = q + 2 * n, *wd = q + 2 * n + 2;
     const double *l = s->l, *im = s->im;
     for (int i = 0; i < n; ++i) {
@@ -305,7 +518,7 @@ static int rhs(const model_t *s, const double *q, const double *u, double *out, 
         vt[i] = c[i] * zdx + sn[i] * zdy;                    /* conj(e) z_dot */
         vn[i] = c[i] * zdy - sn[i] * zdx;
     }
-    ground_forces(s, c, sn, vt, vn, td, zx, zy, fx, fy, tau);
+    ground_forces(s, c, sn, vt, vn, td, zx, zy, fx, fy, tau, limit);
     double sfx = 0.0, sfy = 0.0;
     for (int i = 0; i < k; ++i) {                            /* D M^-1 f - A L (e td^2) */
         const double t0 = l[i] * td[i] * td[i], t1 = l[i + 1] * td[i + 1] * td[i + 1];
@@ -322,6 +535,9 @@ static int rhs(const model_t *s, const double *q, const double *u, double *out, 
         sfx += fx[i]; sfy += fy[i];
     }
     if (!f_solve(s, c, sn, g, kf, bx, by)) return 0;
+    if ((s->flags & FLAG_STICTION) &&
+        !hold(s, c, sn, td, vt, vn, limit, g, &sfx, &sfy, kf, work + RHS_WORK(n) + STATES_WORK(n)))
+        return 0;
     for (int i = 0; i < n; ++i) { out[i] = td[i]; out[n + i] = g[i]; }
     out[2 * n] = wd[0]; out[2 * n + 1] = wd[1];
     out[2 * n + 2] = sfx / s->mass; out[2 * n + 3] = sfy / s->mass;   /* eq. (5) */

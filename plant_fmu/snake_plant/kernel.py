@@ -19,7 +19,7 @@ import numpy as np
 
 from . import fmu_runtime as rt
 from .fmu_runtime import DOUBLE_P, INT_P, double_pointer, library_name, load_library
-from .ground import MAX_COULOMB_POINTS, GroundContact, ViscousGround, gauss_legendre
+from .ground import MAX_COULOMB_POINTS, PATCH_COEFFICIENTS, GroundContact, ViscousGround, gauss_legendre
 from .model import MAX_ADAPTIVE_STEPS
 
 SOURCE = Path(__file__).with_name("kernel.c")
@@ -31,7 +31,8 @@ OUTPUT_ORDER = ("theta", "theta_dot", "phi", "phi_dot", "xi", "w_x", "w_y", "w_x
 #: the packed parameters' scalars, in order (kernel.c reads them through the generated
 #: kernel_layout.h: P_N, P_K, ... and HEADER, their count); the per-link arrays follow them
 PACKED_SCALARS = ("n", "K", "P", "flags", "mass", "v_eps", "g", "transition", "contact_k",
-                  "contact_d", "contact_mu", "gravity_x", "gravity_y", "coulomb_points")
+                  "contact_d", "contact_mu", "gravity_x", "gravity_y", "coulomb_points", "v_stick",
+                  "stick_time")
 
 
 def gauss_tables() -> str:
@@ -91,17 +92,19 @@ def pack(model) -> np.ndarray:
     """The packed parameter array of kernel.c (its header comment gives the layout)."""
     n, g = model.n, model.ground
     if isinstance(g, ViscousGround):
-        flags, base = 1, np.concatenate([model.params.c_t, model.params.c_n, np.zeros(2 * n)])
-        scalars, patches, pegs = (1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0), np.zeros(0), np.zeros(0)
+        flags, base = 1, np.concatenate([model.params.c_t, model.params.c_n, np.zeros(4 * n)])
+        scalars = (1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0)
+        patches, pegs = np.zeros(0), np.zeros(0)
     else:
-        flags = (1 if g.viscous else 0) | (2 if g.coulomb else 0) | 4
+        flags = (1 if g.viscous else 0) | (2 if g.coulomb else 0) | 4 | (8 if g.stiction else 0)
         base = g.base.reshape(-1)
         scalars = (g.v_eps, g.g_normal, g.transition, g.k, g.d, g.mu_c, g.gravity.real, g.gravity.imag,
-                   g.points)
-        patches = np.hstack([g.patches.reshape(-1, 4), g.patch_values.reshape(-1, 4)]).reshape(-1) \
+                   g.points, g.v_stick, g.stick_time)
+        width = len(PATCH_COEFFICIENTS)
+        patches = np.hstack([g.patches.reshape(-1, 4), g.patch_values.reshape(-1, width)]).reshape(-1) \
             if len(g.patches) else np.zeros(0)
         pegs = np.column_stack([g.pegs[:, 0], g.pegs[:, 1], g.reach]).reshape(-1)
-    K, P = len(patches) // 8, len(pegs) // 3
+    K, P = len(patches) // (4 + len(PATCH_COEFFICIENTS)), len(pegs) // 3
     header = np.array([n, K, P, flags, model.mass, *scalars], dtype=float)
     assert header.size == len(PACKED_SCALARS)
     return np.ascontiguousarray(np.concatenate(

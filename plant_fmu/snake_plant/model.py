@@ -25,6 +25,7 @@ import numpy as np
 
 from .errors import ModelInputError
 from .ground import ViscousGround
+from .stiction import EPSILON, solve_box_qp
 
 MIN_LINKS = 2
 MAX_LINKS = 64
@@ -150,6 +151,7 @@ class SnakeModel:
     def __init__(self, params: SnakeParameters, ground=ViscousGround):
         self.params = params
         self.ground = ground(params)                # ground contact law (ground.py)
+        self._holds = bool(getattr(self.ground, "stiction", False))    # stiction.py
         n = self.n = params.n
         self.D = difference_matrix(n)
         self.A = addition_matrix(n)
@@ -253,7 +255,56 @@ class SnakeModel:
         g[1:] -= u
         F = self.H * (e[:, None] * ec).real             # F = J + S H S + C H C
         F += self._J_diag
-        return _solve(F, g), f
+        theta_ddot = _solve(F, g)
+        if self._holds:
+            return self._hold(e, theta_dot, v, z, F, theta_ddot, f)
+        return theta_ddot, f
+
+    def _hold(self, e, theta_dot, v, z, F, theta_ddot, f):
+        """(theta_ddot, f) with the forces that hold the friction components in the stick band
+        (stiction.py: Karnopp's model through the Delassus matrix W = Q F^-1 Q^T + R R^T / m).
+
+        Component k (tangential of link j = k mod n for k < n, else normal) acts along d_k =
+        e_j or i e_j. A unit force there gives the generalised force -Im(conj(e) N^T f) of eq.
+        (4) (column k of Q^T), the angular accelerations F^-1 Q^T, the centre-of-mass
+        acceleration d_k / m (eq. 5), so the link accelerations z_ddot = w_ddot - i N (e
+        theta_ddot); W's row j is that acceleration along component j. The slip accelerations
+        without the holding forces are v_dot = conj(e) z_ddot - i theta_dot v with z_ddot =
+        w_ddot + N (e theta_dot^2) - i N (e theta_ddot)."""
+        limit = self.ground.stick_limits(v, z)
+        held = np.flatnonzero(limit > 0.0)
+        if not held.size:
+            return theta_ddot, f
+        ec = e.conj()
+        n = self.n
+        link = held % n
+        d = np.where(held < n, e[link], 1j * e[link])
+        B = -(ec[:, None] * (self.N[link, :].T * d[None, :])).imag          # Q^T, (n, m)
+        response = np.linalg.solve(F, B)                                     # F^-1 Q^T
+        Z = d[None, :] / self.mass - 1j * (self.N @ (e[:, None] * response))
+        along = np.where(held < n, ec[link], -1j * ec[link])                 # Re(along z) = v_k
+        W = (along[:, None] * Z[link, :]).real
+        W = 0.5 * (W + W.T)
+        z_ddot = (f.sum() / self.mass + self.N @ (e * (theta_dot * theta_dot))
+                  - 1j * (self.N @ (e * theta_ddot)))
+        slip = ec * z_ddot - 1j * theta_dot * v
+        b = (np.concatenate([slip.real, slip.imag])[held]
+             + np.concatenate([v.real, v.imag])[held] / self.ground.stick_time)
+        W[np.diag_indices_from(W)] += EPSILON * float(np.max(np.diag(W)))
+        force = solve_box_qp(W, b, limit[held])
+        f = f.copy()
+        np.add.at(f, link, d * force)
+        return theta_ddot + response @ force, f
+
+    def ground_forces(self, q, u):
+        """(f, tau) of the ground on every link at (q, u), the holding forces of stiction
+        included (they depend on u): the loads of eq. (4)-(5)."""
+        theta, theta_dot, w, w_dot = self.split(q)
+        e = np.exp(1j * theta)
+        z_dot = complex(w_dot[0], w_dot[1]) - 1j * (self.N @ (e * theta_dot))
+        z = (complex(w[0], w[1]) - self.N @ e) if self.ground.uses_positions else None
+        _, tau = self.ground.forces(e, e.conj() * z_dot, theta_dot, z)
+        return self._accelerations(theta, theta_dot, w_dot, u, w)[1], tau
 
     def accelerations(self, theta, theta_dot, w_dot, u, w=(0.0, 0.0)):
         """(theta_ddot, w_ddot) of eq. (6) (``w``: the centre of mass, for position-dependent

@@ -12,6 +12,7 @@ P = SnakeParameters.DEFAULTS
 G = GroundSettings()
 PATCHES, PEGS = 4, 32          # default build-time slots
 MU_T, MU_N = 0.1, 0.5          # default Coulomb coefficients (normal > tangential: propulsion)
+MU_S_T, MU_S_N = 0.15, 0.6     # default static coefficients of the stick-slip laws
 
 
 def sizes(n_links: int, patches: int = PATCHES, pegs: int = PEGS) -> dict:
@@ -107,12 +108,23 @@ TABLE = (
            "rad/s, m, m/s)", ATOL, min=0.0, min_exclusive=True),
     # ---- ground beyond the paper (ground.py): friction law, patches, pegs
     _fixed("friction_law", None, "ground friction law: " + ", ".join(
-        f"{k} = {v}" for k, v in FRICTION_LAWS.items()) + " (0: the paper's eq. 1-3)", 0,
+        f"{k} = {v}" for k, v in FRICTION_LAWS.items()) + " (0: the paper's eq. 1-3; stick-slip: "
+        "Karnopp's, static mu_s below v_stick, kinetic mu beyond)", 0,
         type="Integer", min=0, max=max(FRICTION_LAWS)),
     Variable("mu_t", "parameter", "1", "tangential Coulomb friction coefficient, link {k}",
              start=MU_T, min=0.0, size="n", variability="fixed", exposed=True),
     Variable("mu_n", "parameter", "1", "normal Coulomb friction coefficient, link {k}",
              start=MU_N, min=0.0, size="n", variability="fixed", exposed=True),
+    Variable("mu_s_t", "parameter", "1", "tangential static friction coefficient, link {k} "
+             "(stick-slip laws; >= mu_t)", start=MU_S_T, min=0.0, size="n", variability="fixed",
+             exposed=True),
+    Variable("mu_s_n", "parameter", "1", "normal static friction coefficient, link {k} "
+             "(stick-slip laws; >= mu_n)", start=MU_S_N, min=0.0, size="n", variability="fixed",
+             exposed=True),
+    _fixed("v_stick", "m/s", "half width of the stick band of the stick-slip laws: a slip below "
+           "it is held, up to the breakaway force mu_s m g", G.v_stick, min=0.0, min_exclusive=True),
+    _fixed("stick_time", "s", "time constant with which a held link's residual slip is brought "
+           "to zero (stick-slip laws)", G.stick_time, min=0.0, min_exclusive=True),
     _fixed("v_eps", "m/s", "smoothing speed of the Coulomb sign, tanh(v/v_eps)", G.v_eps,
            min=0.0, min_exclusive=True),
     _fixed("coulomb_points", None, "Gauss-Legendre points of the Coulomb law along each link (1: "
@@ -127,6 +139,8 @@ TABLE = (
     _patch("c_n", "1/s", "normal viscous friction per unit mass", min=0.0),
     _patch("mu_t", "1", "tangential Coulomb coefficient", min=0.0),
     _patch("mu_n", "1", "normal Coulomb coefficient", min=0.0),
+    _patch("mu_s_t", "1", "tangential static coefficient (stick-slip laws)", min=0.0),
+    _patch("mu_s_n", "1", "normal static coefficient (stick-slip laws)", min=0.0),
     _fixed("patch_transition", "m", "width of the smooth blend across a patch edge (0: a step)",
            G.transition, min=0.0),
     _fixed("peg_count", None, "number of active single pegs (the first ones)", 0,

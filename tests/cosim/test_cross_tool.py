@@ -99,7 +99,6 @@ def test_foreign_masters_agree(ssp_path, runs, pset, tool):
 
 
 MATRIX_STOP = 2.0       # s: every set of both archives in every tool, kept short for the suite
-RK4_SETS = {name for name, values in wiring.PARAMETER_SETS.items() if values.get("plant.integrator") == 0}
 MATRIX_TOOLS = sorted(set(runners.RUNNERS) - {"master", "master-jacobi", "omsimulator-cli"})
 SYSTEM_SETS = list(wiring.PARAMETER_SETS)
 PATH_SETS = list(wiring.PATH_SETS)
@@ -116,11 +115,10 @@ def same_order_tolerance(tool, pset):
     controller starts on its inputs' start values: 0.2-0.3 m after 2 s, 1.1 % after 20 s)."""
     if tool == "fmpy-ssp":
         return 0.25 if pset == "peg_field" or pset in PATH_SETS else 0.02
-    exact = {"fmpy-container": 1e-9, "omsimulator": 1e-9, "c-host": 1e-12}.get(tool, 1e-5)
-    # where the plant integrates adaptively (every set but the paper's three, which pin RK4),
-    # a master's own rounding of the step (t_k+1 - t_k) moves the error-controlled steps: the
-    # tools then agree to the integrator's tolerance (rtol 1e-9 over 200 steps), not bit for bit
-    return exact if pset in RK4_SETS else max(exact, 1e-5)
+    # adaptive sets too: every set names its integrator (ssp/wiring.py), so a tool that applies
+    # a set over the default set's values (fmpy's container) runs the set's integrator; before
+    # that, the container ran the adaptive sets with the default set's RK4, 1e-7..3e-4 away
+    return {"fmpy-container": 1e-9, "omsimulator": 1e-9, "c-host": 1e-12}.get(tool, 1e-5)
 
 
 @pytest.fixture(scope="module")

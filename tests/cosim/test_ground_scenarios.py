@@ -97,7 +97,7 @@ def test_pegs_out_of_reach_leave_the_paper_run_bit_identical(ssp_path):
     ({"plant.contact_k": -5.0}, "contact_k=-5.0 is invalid: it must be >= 0.0"),
     ({"plant.patch_count": 5}, "patch_count=5.0 is invalid: it must be <= 4"),
     ({"plant.peg_count": 33}, "peg_count=33.0 is invalid: it must be <= 32"),
-    ({"plant.friction_law": 3}, "friction_law=3.0 is invalid: it must be <= 2"),
+    ({"plant.friction_law": 5}, "friction_law=5.0 is invalid: it must be <= 4"),
     ({"plant.patch_count": 1, "plant.patch_x_min[1]": 2.0, "plant.patch_x_max[1]": 1.0},
      "patch_x_min[1]=2.0 > patch_x_max[1]=1.0"),
 ])

@@ -35,7 +35,14 @@ LAWS = {
     "slope": GroundSettings(law="viscous+coulomb", mu_t=(0.1,), mu_n=(0.5,), v_eps=0.05,
                             slope=math.radians(8.0), slope_direction=2.0),
     "distributed": GroundSettings(law="coulomb", mu_t=(0.1,), mu_n=(0.5,), v_eps=0.1, coulomb_points=6),
+    # a stick band as wide as the states' slips: the holding forces of stiction join the balance
+    "stick-slip": GroundSettings(law="viscous+stick-slip", mu_t=(0.1,), mu_n=(0.5,), mu_s_t=(0.8,),
+                                 mu_s_n=(1.5,), v_stick=0.8, stick_time=0.5, slope=0.1),
 }
+#: the laws whose power is a function of the state alone and smooth in time (the holding forces
+#: of stiction depend on the torques, and switch where a slip enters or leaves the stick band:
+#: tests/plant_fmu/test_stiction.py bounds their power)
+SMOOTH_LAWS = [law for law in LAWS if law != "stick-slip"]
 
 
 def model_of(law: str, n: int = 6) -> SnakeModel:
@@ -56,10 +63,11 @@ def kinematics(model, q):
     return theta, theta_dot, w, w_dot, e, z, xd + 1j * yd
 
 
-def ground_power(model, q) -> float:
-    """sum Re(conj(f_i) z_dot_i) + tau_i theta_dot_i of the ground law at q."""
-    _, theta_dot, _, _, e, z, zd = kinematics(model, q)
-    f, tau = model.ground.forces(e, e.conj() * zd, theta_dot, z)
+def ground_power(model, q, u=None) -> float:
+    """sum Re(conj(f_i) z_dot_i) + tau_i theta_dot_i of the ground at q (and the torques u:
+    the holding forces of stiction depend on them)."""
+    theta_dot, zd = kinematics(model, q)[1], kinematics(model, q)[-1]
+    f, tau = model.ground_forces(q, np.zeros(model.n - 1) if u is None else u)
     return float(np.sum((f.conj() * zd).real) + tau @ theta_dot)
 
 
@@ -101,10 +109,10 @@ def test_the_power_balance_is_exact_at_every_state(law):
         q = state(model)
         u = RNG.normal(0, 3, model.n - 1)
         motor = float(u @ (model.D @ model.split(q)[1]))
-        assert dT_dt(model, q, u) == pytest.approx(motor + ground_power(model, q), rel=1e-10, abs=1e-10)
+        assert dT_dt(model, q, u) == pytest.approx(motor + ground_power(model, q, u), rel=1e-10, abs=1e-10)
 
 
-@pytest.mark.parametrize("law", LAWS)
+@pytest.mark.parametrize("law", SMOOTH_LAWS)
 def test_the_ground_dissipates_at_every_state(law):
     """Friction's power <= 0; the pegs' normal force beyond its spring part k delta dissipates
     too (Hunt-Crossley), so ground power - gravity's + dV/dt <= 0."""
@@ -142,7 +150,7 @@ def run_balance(model, h, seconds=2.0):
     return work[0] + work[1] - work[2], energies[-1] - energies[0], abs(work).sum()
 
 
-@pytest.mark.parametrize("law", [k for k in LAWS if k != "pegs"])
+@pytest.mark.parametrize("law", [k for k in SMOOTH_LAWS if k != "pegs"])
 def test_motor_work_is_the_kinetic_energy_gained_plus_the_dissipated(law):
     """Over 2 s with constant torques: W_motor + W_gravity - E_dissipated = delta T, to 1e-7 of
     the work moved at h = 1 ms, and ~16x closer at h = 0.5 ms (fourth order)."""

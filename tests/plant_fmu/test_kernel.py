@@ -31,7 +31,8 @@ from ssp.wiring import DEFAULT_EXPERIMENT
 from tests.helpers import compiled_kernel
 
 TOL = 1e-12
-GROUNDS = ("paper", "viscous+coulomb", "coulomb+patches", "pegs", "everything", "slope", "distributed")
+GROUNDS = ("paper", "viscous+coulomb", "coulomb+patches", "pegs", "everything", "slope", "distributed",
+           "stick-slip")
 
 
 @pytest.fixture(scope="module")
@@ -56,7 +57,13 @@ def random_case(rng, n, ground):
                 "slope": GroundSettings(law="viscous+coulomb", mu_t=0.1, mu_n=0.5, slope=0.2,
                                         slope_direction=2.5),
                 "distributed": GroundSettings(law="viscous+coulomb", mu_t=0.1, mu_n=0.5, patches=patches,
-                                              slope=0.1, coulomb_points=7)}[ground]
+                                              slope=0.1, coulomb_points=7),
+                # a stick band as wide as the random velocities: most components are held
+                "stick-slip": GroundSettings(law="viscous+stick-slip", mu_t=0.1, mu_n=0.5,
+                                             mu_s_t=tuple(rng.uniform(0.5, 4.0, n)), mu_s_n=4.0,
+                                             v_stick=1.0, stick_time=0.5, slope=0.3, slope_direction=1.0,
+                                             patches=(Patch(-1, 2, -3, 3, 1, 5, 0.3, 0.9, 0.5, 3.0),))
+                }[ground]
     model = SnakeModel(params, ground=settings.law_class())
     q = model.initial_state(rng.uniform(-1, 1, n), rng.normal(0, 1, n), rng.normal(0, 1, 2),
                             rng.normal(0, 0.5, 2))

@@ -47,7 +47,8 @@ def test_archive_layout_experiment_and_step(ssp_path):
 def test_every_parameter_set_is_bound_the_papers_first(ssp_path):
     system = read_system(ssp_path)
     assert system.parameter_set_names == ["closed_loop", "straight_gait", "turning_gait", "tuned",
-                                          "coulomb_gait", "friction_patch", "peg_field", "slope_traverse"]
+                                          "coulomb_gait", "friction_patch", "peg_field", "slope_traverse",
+                                          "stick_slip_gait", "slope_rest"]
     ctrl = {name: {p: v for p, _, v in values}
             for name, values in system.components["controller"].parameter_sets.items()}
     assert ctrl["straight_gait"]["outer_loop"] == "false" and float(ctrl["straight_gait"]["gamma0"]) == 0.0
@@ -63,6 +64,13 @@ def test_every_parameter_set_is_bound_the_papers_first(ssp_path):
     assert float(pegs["lattice_spacing"]) == 2.0
     coulomb = {p: v for p, t, v in system.components["plant"].parameter_sets["coulomb_gait"]}
     assert coulomb["friction_law"] == "1"
+    stick = {p: v for p, t, v in system.components["plant"].parameter_sets["stick_slip_gait"]}
+    assert stick["friction_law"] == "3"
+    # every set names the plant's integrator: the paper's three RK4, the others dopri5
+    integrators = {name: {p: v for p, _, v in values}["integrator"]
+                   for name, values in system.components["plant"].parameter_sets.items()}
+    assert integrators == {name: "0" if name in ("closed_loop", "straight_gait", "turning_gait") else "1"
+                           for name in system.parameter_set_names}
 
 
 def test_the_default_ssd_binds_one_set_and_each_other_set_is_a_variant(ssp_path, path_ssp):
