@@ -427,6 +427,58 @@ static void generalised_force(const model_t *s, const double *c, const double *s
     }
 }
 
+/* SnakeModel._delassus: for the m components along (dx, dy) at the links idx mod n, their
+ * angular accelerations per unit force F^-1 Q^T (response, m columns of n) and W (m x m,
+ * symmetrised); 0 if the mass matrix lost positive definiteness. kf: K's factors; px .. by:
+ * n doubles each. */
+static int delassus(const model_t *s, const double *c, const double *sn, int m, const double *idx,
+                    const double *dx, const double *dy, double *response, double *W, double *kf,
+                    double *px, double *py, double *ox, double *oy, double *bx, double *by)
+{
+    const int n = s->n;
+    for (int a = 0; a < m; ++a) {
+        double *col = response + a * n;
+        generalised_force(s, c, sn, (int)idx[a] % n, dx[a], dy[a], col, bx, by);
+        if (!f_solve(s, c, sn, col, kf, bx, by)) return 0;
+        for (int i = 0; i < n; ++i) { px[i] = c[i] * col[i]; py[i] = sn[i] * col[i]; }
+        apply_N(s, px, py, ox, oy, bx, by);                  /* N (e theta_ddot) */
+        for (int r = 0; r < m; ++r) {
+            const int j = (int)idx[r] % n;
+            const double zx = dx[a] / s->mass + oy[j], zy = dy[a] / s->mass - ox[j];
+            W[r * m + a] = dx[r] * zx + dy[r] * zy;          /* along component r */
+        }
+    }
+    for (int r = 0; r < m; ++r)
+        for (int a = 0; a < r; ++a) {
+            const double mean = 0.5 * (W[r * m + a] + W[a * m + r]);
+            W[r * m + a] = W[a * m + r] = mean;
+        }
+    return 1;
+}
+
+/* SnakeModel._free_slip_rates for the m components idx: v_dot = conj(e) z_ddot - i td v at
+ * theta_ddot tdd and the total force (sfx, sfy) without the holding forces, into out. px .. by:
+ * n doubles each. */
+static void free_slip_rates(const model_t *s, const double *c, const double *sn, const double *td,
+                            const double *vt, const double *vn, const double *tdd, double sfx,
+                            double sfy, int m, const double *idx, double *out, double *px,
+                            double *py, double *ox, double *oy, double *bx, double *by)
+{
+    const int n = s->n;
+    for (int i = 0; i < n; ++i) {                            /* N (e td^2), N (e theta_ddot) */
+        px[i] = c[i] * td[i] * td[i]; py[i] = sn[i] * td[i] * td[i];
+        ox[i] = c[i] * tdd[i]; oy[i] = sn[i] * tdd[i];
+    }
+    apply_N(s, px, py, px, py, bx, by);
+    apply_N(s, ox, oy, ox, oy, bx, by);
+    for (int r = 0; r < m; ++r) {
+        const int k = (int)idx[r], j = k % n;
+        const double zx = sfx / s->mass + px[j] + oy[j], zy = sfy / s->mass + py[j] - ox[j];
+        out[r] = k < n ? c[j] * zx + sn[j] * zy + td[j] * vn[j]
+                       : c[j] * zy - sn[j] * zx - td[j] * vt[j];
+    }
+}
+
 /* SnakeModel._hold: adds the holding forces of the components in the stick band (limit > 0;
  * tangential of links 0..n-1, then normal) to theta_ddot (tdd) and to the total force
  * (sfx, sfy); 0 if a matrix was not positive definite. work: HOLD_WORK(n) doubles. */
@@ -450,39 +502,14 @@ static int hold(const model_t *s, const double *c, const double *sn, const doubl
         ++m;
     }
     if (m == 0) return 1;
-    for (int a = 0; a < m; ++a) {                            /* F^-1 Q^T, then W's column a */
-        double *col = response + a * n;
-        generalised_force(s, c, sn, (int)idx[a] % n, dx[a], dy[a], col, bx, by);
-        if (!f_solve(s, c, sn, col, kf, bx, by)) return 0;
-        for (int i = 0; i < n; ++i) { px[i] = c[i] * col[i]; py[i] = sn[i] * col[i]; }
-        apply_N(s, px, py, ox, oy, bx, by);                  /* N (e theta_ddot) */
-        for (int r = 0; r < m; ++r) {
-            const int j = (int)idx[r] % n;
-            const double zx = dx[a] / s->mass + oy[j], zy = dy[a] / s->mass - ox[j];
-            W[r * m + a] = dx[r] * zx + dy[r] * zy;          /* along component r */
-        }
-    }
+    if (!delassus(s, c, sn, m, idx, dx, dy, response, W, kf, px, py, ox, oy, bx, by)) return 0;
     double top = 0.0;
-    for (int r = 0; r < m; ++r) {
-        for (int a = 0; a < r; ++a) {
-            const double mean = 0.5 * (W[r * m + a] + W[a * m + r]);
-            W[r * m + a] = W[a * m + r] = mean;
-        }
-        top = fmax(top, W[r * m + r]);
-    }
+    for (int r = 0; r < m; ++r) top = fmax(top, W[r * m + r]);
     for (int r = 0; r < m; ++r) W[r * m + r] += HOLD_EPSILON * top;
-    for (int i = 0; i < n; ++i) {                            /* N (e td^2), N (e theta_ddot) */
-        px[i] = c[i] * td[i] * td[i]; py[i] = sn[i] * td[i] * td[i];
-    }
-    apply_N(s, px, py, px, py, bx, by);
-    for (int i = 0; i < n; ++i) { ox[i] = c[i] * tdd[i]; oy[i] = sn[i] * tdd[i]; }
-    apply_N(s, ox, oy, ox, oy, bx, by);
+    free_slip_rates(s, c, sn, td, vt, vn, tdd, *sfx, *sfy, m, idx, b, px, py, ox, oy, bx, by);
     for (int r = 0; r < m; ++r) {                            /* b = v_dot + v / stick_time */
         const int k = (int)idx[r], j = k % n;
-        const double zx = *sfx / s->mass + px[j] + oy[j], zy = *sfy / s->mass + py[j] - ox[j];
-        const double at = c[j] * zx + sn[j] * zy, an = c[j] * zy - sn[j] * zx;
-        b[r] = k < n ? at + td[j] * vn[j] + vt[j] / s->stick_time
-                     : an - td[j] * vt[j] + vn[j] / s->stick_time;
+        b[r] += (k < n ? vt[j] : vn[j]) / s->stick_time;
     }
     if (!solve_box_qp(W, b, lim, m, x, qp)) return 0;
     for (int a = 0; a < m; ++a) {

@@ -262,39 +262,44 @@ class SnakeModel:
 
     def _hold(self, e, theta_dot, v, z, F, theta_ddot, f):
         """(theta_ddot, f) with the forces that hold the friction components in the stick band
-        (stiction.py: Karnopp's model through the Delassus matrix W = Q F^-1 Q^T + R R^T / m).
-
-        Component k (tangential of link j = k mod n for k < n, else normal) acts along d_k =
-        e_j or i e_j. A unit force there gives the generalised force -Im(conj(e) N^T f) of eq.
-        (4) (column k of Q^T), the angular accelerations F^-1 Q^T, the centre-of-mass
-        acceleration d_k / m (eq. 5), so the link accelerations z_ddot = w_ddot - i N (e
-        theta_ddot); W's row j is that acceleration along component j. The slip accelerations
-        without the holding forces are v_dot = conj(e) z_ddot - i theta_dot v with z_ddot =
-        w_ddot + N (e theta_dot^2) - i N (e theta_ddot)."""
+        (stiction.py: Karnopp's model through the Delassus matrix W = Q F^-1 Q^T + R R^T / m):
+        the minimiser of 1/2 lambda^T W lambda + b^T lambda over |lambda| <= the breakaway
+        forces, b the slip accelerations without them plus v / stick_time."""
         limit = self.ground.stick_limits(v, z)
         held = np.flatnonzero(limit > 0.0)
         if not held.size:
             return theta_ddot, f
-        ec = e.conj()
-        n = self.n
-        link = held % n
-        d = np.where(held < n, e[link], 1j * e[link])
-        B = -(ec[:, None] * (self.N[link, :].T * d[None, :])).imag          # Q^T, (n, m)
-        response = np.linalg.solve(F, B)                                     # F^-1 Q^T
-        Z = d[None, :] / self.mass - 1j * (self.N @ (e[:, None] * response))
-        along = np.where(held < n, ec[link], -1j * ec[link])                 # Re(along z) = v_k
-        W = (along[:, None] * Z[link, :]).real
-        W = 0.5 * (W + W.T)
-        z_ddot = (f.sum() / self.mass + self.N @ (e * (theta_dot * theta_dot))
-                  - 1j * (self.N @ (e * theta_ddot)))
-        slip = ec * z_ddot - 1j * theta_dot * v
-        b = (np.concatenate([slip.real, slip.imag])[held]
+        link = held % self.n
+        d = np.where(held < self.n, e[link], 1j * e[link])      # the components' directions
+        response, W = self._delassus(e, link, d, F)
+        b = (self._free_slip_rates(e, theta_dot, v, theta_ddot, f)[held]
              + np.concatenate([v.real, v.imag])[held] / self.ground.stick_time)
         W[np.diag_indices_from(W)] += EPSILON * float(np.max(np.diag(W)))
         force = solve_box_qp(W, b, limit[held])
         f = f.copy()
         np.add.at(f, link, d * force)
         return theta_ddot + response @ force, f
+
+    def _delassus(self, e, link, d, F):
+        """(F^-1 Q^T, W) of the components acting along d (complex directions) at the links
+        ``link``. A unit force there gives the generalised force -Im(conj(e) N^T f) of eq. (4)
+        (a column of Q^T), the angular accelerations F^-1 Q^T, the centre of mass's d / m (eq.
+        5), so the link accelerations z_ddot = w_ddot - i N (e theta_ddot); W's row j is that
+        acceleration along component j, Re(conj(d_j) z_ddot_j), symmetrised (round-off)."""
+        B = -(e.conj()[:, None] * (self.N[link, :].T * d[None, :])).imag      # Q^T, (n, m)
+        response = np.linalg.solve(F, B)
+        Z = d[None, :] / self.mass - 1j * (self.N @ (e[:, None] * response))
+        W = (d.conj()[:, None] * Z[link, :]).real
+        return response, 0.5 * (W + W.T)
+
+    def _free_slip_rates(self, e, theta_dot, v, theta_ddot, f):
+        """The slip accelerations v_dot = conj(e) z_ddot - i theta_dot v of every component
+        (tangential of links 1..n, then normal) at the accelerations without the holding
+        forces, z_ddot = w_ddot + N (e theta_dot^2) - i N (e theta_ddot), w_ddot = sum f / m."""
+        z_ddot = (f.sum() / self.mass + self.N @ (e * (theta_dot * theta_dot))
+                  - 1j * (self.N @ (e * theta_ddot)))
+        slip = e.conj() * z_ddot - 1j * theta_dot * v
+        return np.concatenate([slip.real, slip.imag])
 
     def ground_forces(self, q, u):
         """(f, tau) of the ground on every link at (q, u), the holding forces of stiction
