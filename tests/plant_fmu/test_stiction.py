@@ -332,3 +332,22 @@ def test_the_slope_rest_set_stays_put_where_the_regularised_law_creeps(ssp_path)
     creep = simulate(ssp_path, "slope_rest", start_values={"plant.friction_law": 1}, stop_time=20.0)
     expected = 0.01 * math.atanh(math.tan(math.radians(5.0)) / 0.1)
     assert creep["plant.w_x_dot"][-1] == pytest.approx(expected, rel=1e-3)
+
+
+def test_a_snake_sliding_sideways_stops_where_the_closed_form_says_and_stays(flavoured):
+    """Issue #21's case: a straight snake launched sideways at v0 = 0.5 m/s on dry ground
+    (mu_n = 0.6). The kinetic force decelerates it at mu g until its slip enters the band
+    (|v| < v_stick), (v0^2 - v_stick^2) / (2 mu g) later; held there, its residual slip decays
+    as exp(-t / stick_time), v_stick stick_time further: 21.2 mm in all, to 1e-9 m. Then it
+    stays put (the regularised law, the issue found, drifted there at 3 mm/s under RK4)."""
+    _, fmus = flavoured
+    values = {"w_y_dot_start": 0.5, "friction_law": 3}
+    for i in range(1, N + 1):
+        values.update({f"mu_n[{i}]": 0.6, f"mu_s_n[{i}]": 0.8})
+    r = simulate_fmu(fmus["plant"], stop_time=10.0, output_interval=0.01, start_values=values,
+                     output=["w_x", "w_y", "w_y_dot"])
+    v0, mu, v_stick, tau = 0.5, 0.6, 1e-3, 0.01
+    expected = (v0 ** 2 - v_stick ** 2) / (2 * mu * G) + v_stick * tau
+    assert r["w_y"][-1] == pytest.approx(expected, abs=1e-9)
+    settled = r["time"] >= 1.0
+    assert np.ptp(r["w_y"][settled]) < 1e-9 and abs(r["w_x"][-1]) < 1e-12
