@@ -15,7 +15,15 @@ import os
 import numpy as np
 
 from snake_plant import fmu_runtime as rt
-from snake_plant.ground import FRICTION_LAWS, PATCH_COEFFICIENTS, GroundSettings, Patch, lattice
+from snake_plant.ground import (
+    FRICTION_LAWS,
+    PATCH_COEFFICIENTS,
+    STICTION_LAWS,
+    GroundSettings,
+    Patch,
+    lattice,
+    stiction_with_rk4,
+)
 from snake_plant.kernel import select_plant
 from snake_plant.model import INTEGRATORS, MAX_ADAPTIVE_STEPS, ModelInputError, OutputMap, SnakeModel, SnakeParameters
 from snake_plant.variables import MODEL_PARAMETERS, TABLE
@@ -89,6 +97,9 @@ class SnakePlant(rt.TableSlave):
         self._control[:] = 0.0
         self._update_outputs()
         self.log_kernel("plant step", self._kernel_reason)
+        law = int(p["friction_law"][0])
+        if FRICTION_LAWS[law] in STICTION_LAWS and INTEGRATORS[int(p["integrator"][0])] == "rk4":
+            self.log(f"[{self.instance_name}] {stiction_with_rk4(law)}", rt.Fmi2Status.warning)
         return True
 
     @rt.never_raise

@@ -288,6 +288,13 @@ fmu_status model_initialize(Instance *c, int reset_state)
     }
     c->values[VR_STEPS_TAKEN] = c->state[CONTROL + 1];
     c->values[VR_STEPS_REJECTED] = c->state[CONTROL + 2];
+    const int law = (int)v[VR_FRICTION_LAW];
+    if ((law == 3 || law == 4) && v[VR_INTEGRATOR] == 0.0)     /* ground.py stiction_with_rk4 */
+        fmu_log(c, FMU_WARNING, "logStatusWarning", "friction_law=%d (%s) with integrator=0 (rk4): the "
+                "jump in force at the stick band's edge is resolved only to first order in max_step "
+                "(stick_slip_gait: 0.04 m off after 20 s at max_step 0.01, 5 mm at 0.001); "
+                "integrator=1 (dopri5, the default) pins it down", law,
+                law == 3 ? "stick-slip" : "viscous+stick-slip");
     return FMU_OK;
 }
 

@@ -77,6 +77,17 @@ MAX_LATTICE_PEGS = 4096
 MAX_COULOMB_POINTS = 16
 
 
+def stiction_with_rk4(law_code: int) -> str:
+    """The warning a stick-slip law (``friction_law`` 3, 4) with fixed-step RK4 (``integrator``
+    = 0) gets: the switch at the band's edge is a jump in force, which fixed steps resolve to
+    first order only (measured on stick_slip_gait, docs/performance.md). fmu_model.c says the
+    same words."""
+    return (f"friction_law={law_code} ({FRICTION_LAWS[law_code]}) with integrator=0 (rk4): the jump "
+            "in force at the stick band's edge is resolved only to first order in max_step "
+            "(stick_slip_gait: 0.04 m off after 20 s at max_step 0.01, 5 mm at 0.001); "
+            "integrator=1 (dopri5, the default) pins it down")
+
+
 @functools.cache
 def gauss_legendre(points: int) -> tuple:
     """(nodes, weights / 2) of the ``points``-point Gauss-Legendre rule on [-1, 1] (numpy's

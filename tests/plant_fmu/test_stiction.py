@@ -351,3 +351,21 @@ def test_a_snake_sliding_sideways_stops_where_the_closed_form_says_and_stays(fla
     assert r["w_y"][-1] == pytest.approx(expected, abs=1e-9)
     settled = r["time"] >= 1.0
     assert np.ptp(r["w_y"][settled]) < 1e-9 and abs(r["w_x"][-1]) < 1e-12
+
+
+@pytest.mark.parametrize("integrator", [0, 1])
+def test_stiction_with_fixed_steps_is_warned_of(flavoured, integrator):
+    """With RK4 (integrator = 0) the band's jump in force is resolved to first order in
+    max_step only (stick_slip_gait, 20 s, against rtol 1e-11: 0.038 m at 10 ms, 5.2 mm at 1 ms,
+    0.85 mm at 0.1 ms): both flavours say so once, at initialisation, as a warning; with the
+    default dopri5 nothing is said."""
+    _, fmus = flavoured
+    logs = []
+    simulate_fmu(fmus["plant"], stop_time=0.05, start_values={"friction_law": 3, "integrator": integrator},
+                 debug_logging=True, logger=lambda *a: logs.append((a[2], a[-1].decode())))
+    warned = [text for status, text in logs if "with integrator=0 (rk4)" in text]
+    if integrator == 0:
+        assert len(warned) == 1 and "friction_law=3 (stick-slip)" in warned[0]
+        assert [status for status, text in logs if text == warned[0]] == [1]      # fmi2Warning
+    else:
+        assert not warned
