@@ -101,6 +101,13 @@ def cost_of_transport(t: ArrayLike, power: ArrayLike, w_x: ArrayLike, w_y: Array
     return work / (mass * G * distance), work, distance
 
 
+def plant_steps_per_second(t: ArrayLike, steps_taken: ArrayLike, steps_rejected: ArrayLike) -> tuple[float, float]:
+    """The plant's internal steps taken and rejected per simulated second over a run (its
+    cumulative counters steps_taken, steps_rejected against the time column)."""
+    seconds = float(t[-1] - t[0])
+    return float(steps_taken[-1]) / seconds, float(steps_rejected[-1]) / seconds
+
+
 def tracking_error(phi_ref: ArrayLike, phi: ArrayLike) -> float:
     """RMS of phi* - phi over all joints and samples given (rad)."""
     e = np.asarray(phi_ref, float) - np.asarray(phi, float)

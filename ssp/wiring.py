@@ -120,8 +120,9 @@ PARAMETER_SETS.update({
 #: is the regression anchor); every other set runs the plant's default, the adaptive dopri5,
 #: and says so: a tool that starts from the default set's values and applies a set over them
 #: (fmpy's container FMU) would else run it with the default set's RK4
+PAPER_SETS = ("closed_loop", "straight_gait", "turning_gait")
 for _name, _values in PARAMETER_SETS.items():
-    _values["plant.integrator"] = 0 if _name in ("closed_loop", "straight_gait", "turning_gait") else 1
+    _values["plant.integrator"] = 0 if _name in PAPER_SETS else 1
 
 SCENARIO_DESCRIPTIONS = {
     "closed_loop": "paper Fig. 12-15: speed and heading loops on, v* = 1 m/s, xi* = pi/4",

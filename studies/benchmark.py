@@ -550,6 +550,7 @@ def integrator_costs(ssp, repeats=3) -> dict:
     defaults, max_step 10 ms unless the set bounds it): wall ms per simulated second through
     the master (native FMUs), the plant's steps and rejections per second, and the final
     centre of mass's distance to a run at rtol 1e-11 (the accuracy bought)."""
+    from cosim import metrics
     from cosim.master import simulate
     rows = {}
     for label, (pset, ground) in GROUND_SETS.items():
@@ -561,10 +562,11 @@ def integrator_costs(ssp, repeats=3) -> dict:
             walls = _repeat(lambda start=start, pset=pset: simulate(ssp, pset, start_values=start), repeats, 1)
             r = simulate(ssp, pset, start_values=start)
             seconds = r["time"][-1] - r["time"][0]
+            taken, rejected = metrics.plant_steps_per_second(r["time"], r["plant.steps_taken"],
+                                                             r["plant.steps_rejected"])
             rows[f"{label} / {name}"] = {
                 "ms_per_simulated_s": _stats([1e3 * w / seconds for w in walls]),
-                "steps_per_s": float(r["plant.steps_taken"][-1] / seconds),
-                "rejected_per_s": float(r["plant.steps_rejected"][-1] / seconds),
+                "steps_per_s": taken, "rejected_per_s": rejected,
                 "error_m": float(np.linalg.norm(np.array([r["plant.w_x"][-1], r["plant.w_y"][-1]]) - end))}
     return rows
 

@@ -60,7 +60,7 @@ def figure_dry_friction(runs, out):
 
 
 def downhill(r):
-    """The centre of mass's displacement from its start along the slope's fall line [m]."""
+    """The centre of mass's displacement from its start along slope_rest's fall line, +x [m]."""
     return r["plant.w_x"] - r["plant.w_x"][0]
 
 
@@ -218,8 +218,7 @@ def beyond_the_paper(ssp, out, frames=100, spacings=SPACINGS):
            simulate(ssp, "coulomb_gait", start_values={"plant.coulomb_points": q}) for q in COULOMB_POINTS}
     mass = float(metrics.snake_parameters(as_system(ssp), "coulomb_gait").m.sum())
     dry_rows = {q: dry_friction_figures(r, mass) for q, r in dry.items()}
-    stick_rows = {name: {**dry_friction_figures(runs[name], mass), **steps_per_second(runs[name])}
-                  for name in ("coulomb_gait", "stick_slip_gait")}
+    stick_rows = {name: gait_row(runs[name], mass) for name in ("coulomb_gait", "stick_slip_gait")}
     free = simulate(ssp, "peg_field", start_values={"plant.lattice_spacing": 0.0})
     pegs = scenario_pegs(sets["peg_field"])
     png_patch, crossed = figure_patch(runs["friction_patch"], runs["closed_loop"], out,
@@ -236,11 +235,11 @@ def beyond_the_paper(ssp, out, frames=100, spacings=SPACINGS):
     return files, render(runs, free, sweep, crossed, dry_rows) + render_stiction(runs, stick_rows)
 
 
-def steps_per_second(r) -> dict:
-    """The plant's adaptive steps taken and rejected per simulated second."""
-    seconds = r["time"][-1] - r["time"][0]
-    return {"taken": float(r["plant.steps_taken"][-1] / seconds),
-            "rejected": float(r["plant.steps_rejected"][-1] / seconds)}
+def gait_row(r, mass) -> dict:
+    """dry_friction_figures of a gait run and the plant's steps taken and rejected per second."""
+    taken, rejected = metrics.plant_steps_per_second(r["time"], r["plant.steps_taken"],
+                                                     r["plant.steps_rejected"])
+    return {**dry_friction_figures(r, mass), "taken": taken, "rejected": rejected}
 
 
 def render_stiction(runs, rows) -> str:

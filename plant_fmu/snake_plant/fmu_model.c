@@ -152,36 +152,43 @@ static fmu_status check_patches(Instance *c, int patches)
     return FMU_OK;
 }
 
-/* GroundContact._check_stiction: the stick-slip laws (friction_law 3, 4) take static
- * coefficients >= the kinetic ones, per link and per patch, and act at the link centres */
+/* ground.py FRICTION_LAWS 3 and 4, the stick-slip laws (their code - 3) */
+static const char *const STICTION_LAWS[2] = {"stick-slip", "viscous+stick-slip"};
+
+static int stiction_law(const Instance *c)
+{
+    const int code = (int)c->values[VR_FRICTION_LAW];
+    return code == 3 || code == 4;
+}
+
+/* GroundContact._check_stiction: the stick-slip laws take static coefficients >= the kinetic
+ * ones, per link and per patch, and act at the link centres */
 static fmu_status check_stiction(Instance *c, int patches)
 {
     const double *v = c->values;
-    static const char *const law[2] = {"stick-slip", "viscous+stick-slip"};
+    const char *const law = STICTION_LAWS[(int)v[VR_FRICTION_LAW] - 3];
     static const char axes[2] = {'t', 'n'};
     const int kinetic[2] = {VR_MU_T, VR_MU_N}, stat[2] = {VR_MU_S_T, VR_MU_S_N};
     const int patch_kinetic[2] = {VR_PATCH_MU_T, VR_PATCH_MU_N};
     const int patch_static[2] = {VR_PATCH_MU_S_T, VR_PATCH_MU_S_N};
-    const int code = (int)v[VR_FRICTION_LAW];
     char a[32], b[32];
-    if (code != 3 && code != 4) return FMU_OK;
     if (v[VR_COULOMB_POINTS] != 1.0)
         return fmu_refuse(c, "coulomb_points=%d is invalid with friction law '%s': the stick-slip "
                           "law acts at the link centres (coulomb_points = 1)",
-                          (int)v[VR_COULOMB_POINTS], law[code - 3]);
+                          (int)v[VR_COULOMB_POINTS], law);
     for (int j = 0; j < 2; ++j) {
         for (int i = 0; i < N; ++i)
             if (v[stat[j] + i] < v[kinetic[j] + i])
                 return fmu_refuse(c, "mu_s_%c[%d]=%s is invalid: the static coefficient must be >= "
                                   "the kinetic mu_%c[%d]=%s (friction law '%s')", axes[j], i + 1,
                                   fmu_repr(v[stat[j] + i], a), axes[j], i + 1,
-                                  fmu_repr(v[kinetic[j] + i], b), law[code - 3]);
+                                  fmu_repr(v[kinetic[j] + i], b), law);
         for (int k = 0; k < patches; ++k)
             if (v[patch_static[j] + k] < v[patch_kinetic[j] + k])
                 return fmu_refuse(c, "patch_mu_s_%c[%d]=%s is invalid: the static coefficient must "
                                   "be >= the kinetic patch_mu_%c[%d]=%s (friction law '%s')", axes[j],
                                   k + 1, fmu_repr(v[patch_static[j] + k], a), axes[j], k + 1,
-                                  fmu_repr(v[patch_kinetic[j] + k], b), law[code - 3]);
+                                  fmu_repr(v[patch_kinetic[j] + k], b), law);
     }
     return FMU_OK;
 }
@@ -262,7 +269,7 @@ fmu_status model_initialize(Instance *c, int reset_state)
     int nx, ny;
     if (lattice_pegs(c, &nx, &ny) < 0 || check_links(c) != FMU_OK) return FMU_ERROR;
     if (check_slope(c) != FMU_OK || check_patches(c, patches) != FMU_OK) return FMU_ERROR;
-    if (check_stiction(c, patches) != FMU_OK) return FMU_ERROR;
+    if (stiction_law(c) && check_stiction(c, patches) != FMU_OK) return FMU_ERROR;
     Plant *p = calloc(1, sizeof *p);
     if (p == NULL) return fmu_refuse(c, "out of memory");
     c->model = p;
@@ -288,13 +295,12 @@ fmu_status model_initialize(Instance *c, int reset_state)
     }
     c->values[VR_STEPS_TAKEN] = c->state[CONTROL + 1];
     c->values[VR_STEPS_REJECTED] = c->state[CONTROL + 2];
-    const int law = (int)v[VR_FRICTION_LAW];
-    if ((law == 3 || law == 4) && v[VR_INTEGRATOR] == 0.0)     /* ground.py stiction_with_rk4 */
+    if (stiction_law(c) && v[VR_INTEGRATOR] == 0.0)          /* ground.py stiction_with_rk4 */
         fmu_log(c, FMU_WARNING, "logStatusWarning", "friction_law=%d (%s) with integrator=0 (rk4): the "
                 "jump in force at the stick band's edge is resolved only to first order in max_step "
                 "(stick_slip_gait: 0.04 m off after 20 s at max_step 0.01, 5 mm at 0.001); "
-                "integrator=1 (dopri5, the default) pins it down", law,
-                law == 3 ? "stick-slip" : "viscous+stick-slip");
+                "integrator=1 (dopri5, the default) pins it down", (int)v[VR_FRICTION_LAW],
+                STICTION_LAWS[(int)v[VR_FRICTION_LAW] - 3]);
     return FMU_OK;
 }
 

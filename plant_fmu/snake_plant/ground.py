@@ -412,7 +412,7 @@ class GroundContact:
 
     def slipping_sign(self, v):
         """sgn(v) where |v| >= v_stick, 0 inside the stick band (its force is the holding one)."""
-        return np.where(v >= self.v_stick, 1.0, np.where(v <= -self.v_stick, -1.0, 0.0))
+        return np.where(np.abs(v) >= self.v_stick, np.sign(v), 0.0)
 
     def stick_limits(self, v, z):
         """The breakaway forces mu_s m g of the components in the stick band (|v| < v_stick),

@@ -35,8 +35,8 @@
  *   Coulomb normal load per kg, g cos(slope)), transition, contact_k, contact_d, contact_mu,
  *   gravity_x, gravity_y (the slope's pull per kg), coulomb_points (Gauss-Legendre points of
  *   the Coulomb law along a link, 1: at the centre), v_stick, stick_time (the stick-slip law;
- *   flag 8); their enum P_N ... HEADER and the Gauss-Legendre tables GAUSS_NODES,
- *   GAUSS_HALF_WEIGHTS are generated), then
+ *   flag 8); their enum P_N ... HEADER, the Gauss-Legendre tables GAUSS_NODES,
+ *   GAUSS_HALF_WEIGHTS and stiction.py's constants HOLD_* are generated), then
  *   [HEADER ..] J (n), m (n), l (n), 1/m (n), 1/J (n), l^2/J (n),
  *           base coefficients c_t, c_n, mu_t, mu_n, mu_s_t, mu_s_n (6 x n),
  *           patches x0 x1 y0 y1 c_t c_n mu_t mu_n mu_s_t mu_s_n (K x 10), pegs x y reach (P x 3)
@@ -196,6 +196,21 @@ static int f_solve(const model_t *s, const double *c, const double *sn, double *
     return 1;
 }
 
+/* g = -Im(conj(e) X) with X = L A^T T^-1 b, b = (bx, by) (overwritten): the generalised force of
+ * eq. (4) from D M^-1 f [- A L (e td^2)], as rhs and generalised_force fill b */
+static void generalised_from(const model_t *s, const double *c, const double *sn, double *bx,
+                             double *by, double *g)
+{
+    const int n = s->n, k = n - 1;
+    const double *l = s->l;
+    t_solve(s, bx, by);
+    for (int i = 0; i < n; ++i) {                            /* X = N^T f - H (e td^2) = L A^T b */
+        const double Xx = l[i] * ((i < k ? bx[i] : 0.0) + (i > 0 ? bx[i - 1] : 0.0));
+        const double Xy = l[i] * ((i < k ? by[i] : 0.0) + (i > 0 ? by[i - 1] : 0.0));
+        g[i] = -(c[i] * Xy - sn[i] * Xx);                    /* -Im(conj(e) X) */
+    }
+}
+
 /* ground.py _smooth_inside: 1 inside, 0 outside, C1 smoothstep over width across the edge */
 static double smooth_inside(double u, double width)
 {
@@ -303,8 +318,6 @@ static void ground_forces(const model_t *s, const double *c, const double *sn, c
 /* ---------------------------------------------------------------------------- stiction
  * stiction.py (Karnopp's model through the Delassus matrix) and model.py SnakeModel._hold:
  * the forces that hold the friction components in the stick band. */
-#define HOLD_EPSILON 1e-9        /* stiction.EPSILON */
-#define HOLD_TOLERANCE 1e-12     /* stiction.TOLERANCE */
 
 /* a <- its Cholesky factor (lower, row-major, m x m); 0 unless positive definite */
 static int cholesky(double *a, int m)
@@ -353,7 +366,8 @@ static int solve_box_qp(const double *A, const double *b, const double *limit, i
         scale = fmax(scale, fmax(fabs(b[k]), A[k * m + k] * limit[k]));
     }
     const double tolerance = HOLD_TOLERANCE * scale;
-    for (int iteration = 0; iteration < 4 * m + 20; ++iteration) {   /* stiction.max_iterations */
+    const int iterations = HOLD_ITERATIONS_PER_COMPONENT * m + HOLD_EXTRA_ITERATIONS;
+    for (int iteration = 0; iteration < iterations; ++iteration) {    /* stiction.max_iterations */
         int nf = 0, nh = 0;
         for (int k = 0; k < m; ++k) {
             if (side[k] == 0.0) free_[nf++] = k; else held[nh++] = k;
@@ -409,22 +423,16 @@ static int solve_box_qp(const double *A, const double *b, const double *limit, i
 }
 
 /* the generalised force -Im(conj(e) N^T f) of eq. (4) of the force (dx, dy) on link j into g
- * (as rhs computes it; bx, by: n doubles) */
+ * (bx, by: n doubles) */
 static void generalised_force(const model_t *s, const double *c, const double *sn, int j,
                               double dx, double dy, double *g, double *bx, double *by)
 {
-    const int n = s->n, k = n - 1;
-    const double *l = s->l, *im = s->im;
-    for (int i = 0; i < k; ++i) {                            /* D M^-1 f */
+    const double *im = s->im;
+    for (int i = 0; i < s->n - 1; ++i) {                     /* D M^-1 f */
         bx[i] = (i == j ? dx * im[i] : 0.0) - (i + 1 == j ? dx * im[i + 1] : 0.0);
         by[i] = (i == j ? dy * im[i] : 0.0) - (i + 1 == j ? dy * im[i + 1] : 0.0);
     }
-    t_solve(s, bx, by);
-    for (int i = 0; i < n; ++i) {                            /* X = L A^T b */
-        const double Xx = l[i] * ((i < k ? bx[i] : 0.0) + (i > 0 ? bx[i - 1] : 0.0));
-        const double Xy = l[i] * ((i < k ? by[i] : 0.0) + (i > 0 ? by[i - 1] : 0.0));
-        g[i] = -(c[i] * Xy - sn[i] * Xx);
-    }
+    generalised_from(s, c, sn, bx, by, g);
 }
 
 /* SnakeModel._delassus: for the m components along (dx, dy) at the links idx mod n, their
@@ -552,11 +560,9 @@ static int rhs(const model_t *s, const double *q, const double *u, double *out, 
         bx[i] = fx[i] * im[i] - fx[i + 1] * im[i + 1] - (t0 * c[i] + t1 * c[i + 1]);
         by[i] = fy[i] * im[i] - fy[i + 1] * im[i + 1] - (t0 * sn[i] + t1 * sn[i + 1]);
     }
-    t_solve(s, bx, by);
-    for (int i = 0; i < n; ++i) {                            /* X = N^T f - H (e td^2) = L A^T b */
-        const double Xx = l[i] * ((i < k ? bx[i] : 0.0) + (i > 0 ? bx[i - 1] : 0.0));
-        const double Xy = l[i] * ((i < k ? by[i] : 0.0) + (i > 0 ? by[i - 1] : 0.0));
-        g[i] = -(c[i] * Xy - sn[i] * Xx) + tau[i];           /* -Im(conj(e) X) + tau */
+    generalised_from(s, c, sn, bx, by, g);
+    for (int i = 0; i < n; ++i) {
+        g[i] += tau[i];
         if (i < k) g[i] += u[i];                             /* D^T u */
         if (i > 0) g[i] -= u[i - 1];
         sfx += fx[i]; sfy += fy[i];

@@ -21,6 +21,7 @@ from . import fmu_runtime as rt
 from .fmu_runtime import DOUBLE_P, INT_P, double_pointer, library_name, load_library
 from .ground import MAX_COULOMB_POINTS, PATCH_COEFFICIENTS, GroundContact, ViscousGround, gauss_legendre
 from .model import MAX_ADAPTIVE_STEPS
+from .stiction import c_constants as stiction_constants
 
 SOURCE = Path(__file__).with_name("kernel.c")
 LIBRARY = library_name("snake_kernel")
@@ -50,9 +51,9 @@ def gauss_tables() -> str:
 
 
 def layout_header() -> str:
-    """kernel_layout.h: the enum of the packed parameters' scalars, and the Gauss-Legendre
-    tables of the distributed Coulomb law."""
-    return rt.layout_header("P_", PACKED_SCALARS, "HEADER") + gauss_tables()
+    """kernel_layout.h: the enum of the packed parameters' scalars, the Gauss-Legendre tables
+    of the distributed Coulomb law and the constants of stiction's solver."""
+    return rt.layout_header("P_", PACKED_SCALARS, "HEADER") + gauss_tables() + stiction_constants()
 
 
 def _declare(lib):

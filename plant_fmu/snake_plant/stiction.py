@@ -43,12 +43,22 @@ import numpy as np
 EPSILON = 1e-9
 #: the multipliers' tolerance, relative to the problem's scale (max |b|, max W_kk L_k)
 TOLERANCE = 1e-12
+#: the active-set iterations allowed for m components: ITERATIONS_PER_COMPONENT m + EXTRA_ITERATIONS
+ITERATIONS_PER_COMPONENT, EXTRA_ITERATIONS = 4, 20
 
 
 def max_iterations(m: int) -> int:
     """The active-set iterations allowed for m components (each adds or drops one bound; past
     it the last iterate, feasible, is kept)."""
-    return 4 * m + 20
+    return ITERATIONS_PER_COMPONENT * m + EXTRA_ITERATIONS
+
+
+def c_constants() -> str:
+    """These constants as C #defines (HOLD_*), for kernel.c's generated kernel_layout.h: the C
+    solver uses the very numbers."""
+    values = {"EPSILON": EPSILON, "TOLERANCE": TOLERANCE,
+              "ITERATIONS_PER_COMPONENT": ITERATIONS_PER_COMPONENT, "EXTRA_ITERATIONS": EXTRA_ITERATIONS}
+    return "".join(f"#define HOLD_{name} {value!r}\n" for name, value in values.items())
 
 
 def solve_box_qp(A, b, limit) -> np.ndarray:

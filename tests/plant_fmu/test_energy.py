@@ -66,7 +66,7 @@ def kinematics(model, q):
 def ground_power(model, q, u=None) -> float:
     """sum Re(conj(f_i) z_dot_i) + tau_i theta_dot_i of the ground at q (and the torques u:
     the holding forces of stiction depend on them)."""
-    theta_dot, zd = kinematics(model, q)[1], kinematics(model, q)[-1]
+    _, theta_dot, *_, zd = kinematics(model, q)
     f, tau = model.ground_forces(q, np.zeros(model.n - 1) if u is None else u)
     return float(np.sum((f.conj() * zd).real) + tau @ theta_dot)
 

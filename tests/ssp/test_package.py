@@ -69,8 +69,7 @@ def test_every_parameter_set_is_bound_the_papers_first(ssp_path):
     # every set names the plant's integrator: the paper's three RK4, the others dopri5
     integrators = {name: {p: v for p, _, v in values}["integrator"]
                    for name, values in system.components["plant"].parameter_sets.items()}
-    assert integrators == {name: "0" if name in ("closed_loop", "straight_gait", "turning_gait") else "1"
-                           for name in system.parameter_set_names}
+    assert integrators == {name: "0" if name in wiring.PAPER_SETS else "1" for name in system.parameter_set_names}
 
 
 def test_the_default_ssd_binds_one_set_and_each_other_set_is_a_variant(ssp_path, path_ssp):
