@@ -138,7 +138,7 @@ class SnakePlant(rt.TableSlave):
                                       f"{MAX_ADAPTIVE_STEPS} steps, or a step below 1e-12 of h, for the "
                                       f"step from t={t!r} (h={h!r}) at rtol={p['rtol'][0]!r}, "
                                       f"atol={p['atol'][0]!r}: the ground is too stiff for these "
-                                      "tolerances (v_eps, contact_k); loosen rtol/atol, or set "
+                                      "tolerances (v_eps, contact_k, stick_time); loosen rtol/atol, or set "
                                       "integrator = 0 (rk4) with a small max_step")
                 return q, None
             finite = status == 1

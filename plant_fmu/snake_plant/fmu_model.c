@@ -349,7 +349,7 @@ static int advance(Instance *c, Plant *p, double t, double h, double *control)
         if (status == -1)
             fmu_error(c, "the adaptive integrator (dopri5) needs more than %d steps, or a step below "
                       "1e-12 of h, for the step from t=%s (h=%s) at rtol=%s, atol=%s: the ground is "
-                      "too stiff for these tolerances (v_eps, contact_k); loosen rtol/atol, or set "
+                      "too stiff for these tolerances (v_eps, contact_k, stick_time); loosen rtol/atol, or set "
                       "integrator = 0 (rk4) with a small max_step", MAX_ADAPTIVE_STEPS, fmu_repr(t, a),
                       fmu_repr(h, b), fmu_repr(v[VR_RTOL], d), fmu_repr(v[VR_ATOL], e));
         return status;

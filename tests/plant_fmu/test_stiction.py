@@ -369,3 +369,11 @@ def test_stiction_with_fixed_steps_is_warned_of(flavoured, integrator):
         assert [status for status, text in logs if text == warned[0]] == [1]      # fmi2Warning
     else:
         assert not warned
+
+
+def test_a_stick_time_too_short_for_the_tolerances_is_an_error_naming_it(flavoured):
+    """stick_time = 1e-300 s makes the held slips' decay infinitely stiff: the adaptive
+    integrator gives up within its step limit and says which settings make the ground stiff."""
+    _, fmus = flavoured
+    with pytest.raises(SimulationError, match=r"too stiff for these tolerances \(v_eps, contact_k, stick_time\)"):
+        simulate(fmus["ssp"], "stick_slip_gait", start_values={"plant.stick_time": 1e-300}, stop_time=0.1)
