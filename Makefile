@@ -1,56 +1,67 @@
-# Two entry points (see README):  make run   -> build FMUs + SSP, simulate the paper's closed loop
-#                                 make test  -> the test suite
+# Two entry points (see README):  make run   -> build the FMUs + SSPs for this machine, simulate the paper's closed loop
+#                                 make test  -> ruff, mypy and the test suite (what CI runs: .ci/run)
+# Each target sets up what it needs and nothing more (stamps in .venv/): run = the runtime
+# packages; build/bench/report/design add the cross-compiler; test adds the test, docs and
+# foreign-tool packages, Debian's libtbb12 (ecos) and OMSimulator.
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
-STAMP := $(VENV)/.installed
+PIP := $(PY) -m pip install --quiet --disable-pip-version-check
+CLI := $(PY) -m snake_cli
 
-.PHONY: setup run build test test-fast cross-tool bench report design docs clean
+.PHONY: setup run build dist test test-fast cross-tool bench report design docs clean
 
-$(STAMP): pyproject.toml
+$(VENV)/.run: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PIP) -e .
+	touch $@
+
+$(VENV)/.dist: $(VENV)/.run
+	$(PIP) -e '.[dist]'
+	touch $@
+
+$(VENV)/.test: $(VENV)/.run
 	bash scripts/install_system_deps.sh
 	bash scripts/install_omsimulator.sh
-	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test]'
-	touch $(STAMP)
+	$(PIP) -e '.[test]'
+	touch $@ $(VENV)/.dist
 
-setup: $(STAMP)
+setup: $(VENV)/.run
 
-run: $(STAMP)
-	$(PY) -m ssp paper --out-dir build
+run: $(VENV)/.run
+	$(CLI) paper --out-dir build
 
-build: $(STAMP)
-	$(PY) -m ssp build --out-dir build
+build dist: $(VENV)/.dist
+	$(CLI) build --out-dir build
 
-test: $(STAMP)
+test: $(VENV)/.test
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/mypy
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q --durations=20
 
 # the unit tier: no test marked slow or cross_tool (under a minute)
-test-fast: $(STAMP)
+test-fast: $(VENV)/.test
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/mypy
 	$(PY) -m pytest -q -m "not slow and not cross_tool"
 
-cross-tool: $(STAMP)
-	$(PY) -m ssp build --out-dir build
-	$(PY) -m ssp cross-tool build/system.ssp
+cross-tool: $(VENV)/.test
+	$(CLI) build --out-dir build
+	$(CLI) cross-tool build/system.ssp
 
-bench: $(STAMP)
-	$(PY) -m ssp build --out-dir build
-	$(PY) -m ssp bench --ssp build/system.ssp --json build/bench.json
+bench: $(VENV)/.dist
+	$(CLI) build --out-dir build
+	$(CLI) bench --ssp build/system.ssp --json build/bench.json
 
-report: $(STAMP)
-	$(PY) -m ssp build --out-dir build
-	$(PY) -m ssp report --ssp build/system.ssp --out build/report
+report: $(VENV)/.dist
+	$(CLI) build --out-dir build
+	$(CLI) report --ssp build/system.ssp --out build/report
 
-design: $(STAMP)
-	$(PY) -m ssp build --out-dir build
-	$(PY) -m ssp design --ssp build/system.ssp --out build/design
+design: $(VENV)/.dist
+	$(CLI) build --out-dir build
+	$(CLI) design --ssp build/system.ssp --out build/design
 
-docs: $(STAMP)
+docs: $(VENV)/.test
 	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --site-dir build/site
 
 clean:

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 from fmpy import read_model_description
 
-from .compiled import cached_build, compile_c
+from .compiled import compile_helper
 from .master import exchange_order
 from .system import SystemInfo, as_system
 
@@ -36,16 +36,16 @@ class _Described:
     variables: dict
 
 
-def compile_host(dest: str | os.PathLike, cflags: tuple[str, ...] = ()) -> Path:
-    """fmi2_host.c compiled into ``dest`` (an executable) with the system C compiler and the
-    FMI headers of the installed fmpy; ``cflags`` e.g. sanitizer flags."""
-    return compile_c(SOURCE, dest, ["-Wall", *cflags], ["-ldl"], "the C host")
+def compile_host(cflags: tuple[str, ...] = ()) -> Path:
+    """fmi2_host.c compiled (an executable, in the compile cache) with the system C compiler
+    and the FMI headers of the installed fmpy; ``cflags`` e.g. sanitizer flags."""
+    return compile_helper(SOURCE, "fmi2_host", "program", cflags, ["-ldl"])
 
 
 @functools.lru_cache(maxsize=1)
 def default_host() -> Path:
-    """The host, compiled once per source (:func:`cached_build`)."""
-    return cached_build(SOURCE, "fmi2_host", compile_host)
+    """The host, compiled once per content (fmu_framework.compiler)."""
+    return compile_host()
 
 
 def _binary(fmu_folder: Path, md) -> Path:

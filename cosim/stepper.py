@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from .compiled import cached_build, compile_c
+from .compiled import compile_helper
 
 SOURCE = Path(__file__).with_name("c_host") / "stepper.c"
 CHUNK = 100          # steps per call: signals and the deadline are checked between chunks
@@ -37,15 +37,11 @@ class Stage(ctypes.Structure):
                 ("sources", ctypes.POINTER(ctypes.c_int)), ("buffer", ctypes.c_void_p)]
 
 
-def _compile(dest: Path) -> Path:
-    return compile_c(SOURCE, dest, ["-shared", "-fPIC"], ["-lm"], "the stepping loop")
-
-
 @functools.lru_cache(maxsize=1)
 def library() -> Any:
     """The compiled loop (None where it cannot be built here)."""
     try:
-        lib = ctypes.CDLL(str(cached_build(SOURCE, "libstepper.so", _compile)))
+        lib = ctypes.CDLL(str(compile_helper(SOURCE, "libstepper.so", "library")))
     except (OSError, RuntimeError):           # no compiler, or the library does not load
         return None
     lib.stepper_run.restype = ctypes.c_int

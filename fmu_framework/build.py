@@ -16,7 +16,6 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import subprocess
 import sys
 import tempfile
 import xml.etree.ElementTree as ET
@@ -31,7 +30,8 @@ from pythonfmu.builder import FmuBuilder
 
 from . import __version__
 from .atomic import PathLike, atomic_output
-from .runtime import BUILD_CONFIG, NativeBuildError, load_extension, model_description_extras
+from .compiler import compile_c, source_files
+from .runtime import BUILD_CONFIG, load_extension, model_description_extras
 from .units import base_unit_attributes, number
 from .wrapper import choose_wrapper
 
@@ -238,24 +238,12 @@ def _build(spec: FmuSpec, dest: Path, n: int, sizes: dict, default_experiment: d
 
 def compile_library(source: str | os.PathLike, dest: str | os.PathLike, cc: str | None = None,
                     headers: dict[str, str] | None = None) -> Any:
-    """Compile the C file ``source`` into the shared library ``dest`` with the system C compiler
-    (``cc``, else $CC, else ``cc``); ``headers`` {file name: text}: generated headers the source
-    includes (written to a temporary include folder). IEEE arithmetic is kept (-O3 without
-    -ffast-math: no reassociation, no FMA contraction on the default x86-64 target; no
-    -march=native, whose code would not run on another CPU), so results match numpy's to
-    round-off."""
-    compiler = shutil.which(cc or os.environ.get("CC") or "cc")
-    if compiler is None:
-        raise NativeBuildError(f"no C compiler found (tried {cc or os.environ.get('CC') or 'cc'!r})")
-    with tempfile.TemporaryDirectory(prefix="snake_include_") as include:
-        for name, text in (headers or {}).items():
-            Path(include, name).write_text(text)
-        cmd = [compiler, "-O3", "-shared", "-fPIC", "-std=c99", "-I", include, "-o", str(dest),
-               str(source), "-lm"]
-        try:
-            proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
-        except (OSError, subprocess.TimeoutExpired) as exc:
-            raise NativeBuildError(f"{' '.join(cmd)} failed: {exc}") from None
-    if proc.returncode != 0:
-        raise NativeBuildError(f"{' '.join(cmd)} failed ({proc.returncode}): {proc.stderr.strip()[-400:]}")
+    """The C kernel ``source`` (with the ``.h`` of its stem and the generated ``headers``
+    {file name: text} it includes) as the shared library ``dest``: compiled for the purpose
+    "kernel" by the one compile path (fmu_framework.compiler, cached by content) with the
+    system C compiler (``cc``, else $CC, else ``cc``), then copied to ``dest``."""
+    source = Path(source)
+    library = compile_c(source_files(source, **(headers or {})), [source.name], Path(dest).name, "kernel",
+                        cc=cc, what=source.name)
+    shutil.copyfile(library, dest)
     return dest

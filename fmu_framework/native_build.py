@@ -17,10 +17,6 @@ from __future__ import annotations
 
 import hashlib
 import os
-import shutil
-import subprocess
-import sys
-import tempfile
 import uuid
 import warnings
 import zipfile
@@ -30,8 +26,8 @@ from pathlib import Path
 
 from .atomic import PathLike, atomic_output
 from .build import FmuSpec
+from .compiler import NativeBuildError, cached, compile_c
 from .native_description import build_description, model_description, variables_header, variables_source
-from .runtime import NativeBuildError
 
 FRAMEWORK = Path(__file__).with_name("c")
 FRAMEWORK_HEADERS = ("fmu_model.h", "fmu_table.h", "wrap_angle.h")
@@ -110,32 +106,18 @@ def fmu_sources(spec: FmuSpec, sizes: dict, version: FmiVersion = FMI2) -> tuple
     return files, framework + ("fmu_variables.c",) + tuple(p.name for p in model_sources)
 
 
-def compile_binary(folder: Path, compiled: tuple[str, ...], identifier: str, platform: Platform,
-                   dest: Path, cc: str | None = None, extra_flags: tuple[str, ...] = ()) -> Path:
-    """Compile the sources in ``folder`` into the shared library ``dest`` for ``platform``: the
+def compile_binary(files: dict[str, bytes], compiled: tuple[str, ...], identifier: str, platform: Platform,
+                   cc: str | None = None, extra_flags: tuple[str, ...] = (), only_cached: bool = False) -> Path | None:
+    """The FMU binary of ``files`` (every source and header; ``compiled``: the C files, in
+    order) for ``platform``, by the one compile path (fmu_framework.compiler, purpose "fmu":
+    C99, -O2, IEEE arithmetic kept, only the FMI functions exported; cached by content): the
     system C compiler for this machine's (``cc``, else $CC, else ``cc``), ``python -m ziglang
-    cc`` with the platform's target otherwise. C99, -O2, IEEE arithmetic kept (no fast-math, no
-    FMA contraction: the numpy model's results to round-off), only the FMI functions exported."""
-    if platform.target is None:
-        compiler = shutil.which(cc or os.environ.get("CC") or "cc")
-        if compiler is None:
-            raise NativeBuildError(f"no C compiler found (tried {cc or os.environ.get('CC') or 'cc'!r})")
-        command = [compiler, "-fPIC"]
-    else:
-        command = [sys.executable, "-m", "ziglang", "cc", "-target", platform.target]
-    command += ["-std=c99", "-O2", "-ffp-contract=off", "-fvisibility=hidden", "-shared",
-                "-Wall", "-Wno-unused-function", *extra_flags, "-I", str(folder), "-o", str(dest),
-                *(str(folder / name) for name in compiled)]
-    if platform.target is None or "linux" in platform.target:
-        command.append("-lm")
-    try:
-        proc = subprocess.run(command, capture_output=True, text=True, timeout=600, cwd=folder)
-    except (OSError, subprocess.TimeoutExpired) as exc:
-        raise NativeBuildError(f"{platform.folder}: {' '.join(command)} failed: {exc}") from None
-    if proc.returncode != 0 or not dest.exists():
-        raise NativeBuildError(f"{platform.folder} ({platform.target or 'system cc'}): compiling "
-                               f"{identifier} failed ({proc.returncode}): {proc.stderr.strip()[-600:]}")
-    return dest
+    cc`` with the platform's target otherwise. Returns the binary's path in the cache (with
+    ``only_cached``: where the cache holds it already, else None, compiling nothing)."""
+    if only_cached:
+        return cached(files, compiled, f"{identifier}{platform.suffix}", "fmu", platform.target, extra_flags, cc=cc)
+    return compile_c(files, compiled, f"{identifier}{platform.suffix}", "fmu", platform.target, extra_flags,
+                     cc=cc, what=f"{identifier} for {platform.folder}")
 
 
 def cross_compiler_available() -> bool:
@@ -157,12 +139,42 @@ def default_platforms(version: FmiVersion = FMI2) -> tuple[str, ...]:
     return platforms[:1]
 
 
+#: ``platforms`` of :func:`build_native_fmu`: this machine's binary, and the others only where
+#: the compile cache holds them already (what ``make run`` builds: nothing cross-compiled)
+HOST_AND_CACHED = "host+cached"
+
+
+def _binaries(files: dict[str, bytes], compiled: tuple[str, ...], identifier: str, version: FmiVersion,
+              platforms: tuple[str, ...] | str | None, cc: str | None, cflags: tuple[str, ...]) -> dict[str, Path]:
+    """{platform folder: binary} of the FMU, the compilers run in parallel; a cross-compile
+    that fails is warned of, naming the target (this machine's raises)."""
+    only_cached = platforms == HOST_AND_CACHED
+    names = tuple(version.platforms) if only_cached else platforms or default_platforms(version)
+    chosen = [version.platforms[name] for name in names]
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        futures = {p.folder: pool.submit(compile_binary, files, compiled, identifier, p, cc, cflags,
+                                         only_cached and p.target is not None) for p in chosen}
+    binaries = {}
+    for platform in chosen:
+        try:
+            binary = futures[platform.folder].result()
+        except NativeBuildError as exc:
+            if platform.target is None:
+                raise
+            warnings.warn(f"{exc}; {identifier}.fmu goes on without {platform.folder}", stacklevel=3)
+            continue
+        if binary is not None:
+            binaries[platform.folder] = binary
+    return binaries
+
+
 def build_native_fmu(spec: FmuSpec, dest: PathLike, n_links: int, default_experiment: dict,
-                     platforms: tuple[str, ...] | None = None, cc: str | None = None,
+                     platforms: tuple[str, ...] | str | None = None, cc: str | None = None,
                      cflags: tuple[str, ...] = (), fmi_version: int = 2, **options) -> Path:
     """Build ``dest``, the native FMI 2.0 (``fmi_version`` 2) or FMI 3.0 (3) co-simulation FMU of
     ``spec`` for a snake of ``n_links`` links (``options``: the spec's build-time sizes, e.g.
-    patches, pegs). Binaries: ``platforms`` (default :func:`default_platforms`); a cross-compile
+    patches, pegs). Binaries: ``platforms`` (default :func:`default_platforms`; or
+    :data:`HOST_AND_CACHED`); a cross-compile
     that fails is warned about, naming the target, and the build goes on; NativeBuildError where
     this machine's does not compile. ``cflags``: more compiler flags (e.g. the sanitizers of
     scripts/sanitize_native.py)."""
@@ -182,31 +194,11 @@ def build_native_fmu(spec: FmuSpec, dest: PathLike, n_links: int, default_experi
     if version is FMI3:
         files["buildDescription.xml"] = build_description(spec.identifier, compiled)
     description = model_description(spec, sizes, guid, default_experiment, compiled, version.number)
-    binaries = {}
-    Path(dest).parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix="snake_native_") as tmp:
-        folder = Path(tmp) / "sources"
-        folder.mkdir()
-        for name, data in files.items():
-            (folder / name).write_bytes(data)
-        chosen = [version.platforms[name] for name in platforms or default_platforms(version)]
-
-        def compile_one(platform: Platform) -> Path:
-            return compile_binary(folder, compiled, spec.identifier, platform,
-                                  Path(tmp) / f"{platform.folder}{platform.suffix}", cc, cflags)
-        with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:   # the compilers in parallel
-            futures = {p.folder: pool.submit(compile_one, p) for p in chosen}
-        for platform in chosen:
-            try:
-                binaries[platform.folder] = futures[platform.folder].result()
-            except NativeBuildError as exc:
-                if platform.target is None:
-                    raise
-                warnings.warn(f"{exc}; {spec.identifier}.fmu goes on without {platform.folder}", stacklevel=2)
-        with atomic_output(dest) as partial, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
-            z.writestr("modelDescription.xml", description)
-            for name, path in binaries.items():
-                z.write(path, f"binaries/{name}/{spec.identifier}{version.platforms[name].suffix}")
-            for name in sorted(files):
-                z.writestr(f"sources/{name}", files[name])
+    binaries = _binaries(files, compiled, spec.identifier, version, platforms, cc, cflags)
+    with atomic_output(dest) as partial, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("modelDescription.xml", description)
+        for name, path in binaries.items():
+            z.write(path, f"binaries/{name}/{spec.identifier}{version.platforms[name].suffix}")
+        for name in sorted(files):
+            z.writestr(f"sources/{name}", files[name])
     return Path(dest)

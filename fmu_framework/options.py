@@ -6,7 +6,8 @@ import warnings
 from collections.abc import Callable
 from typing import Any
 
-from .runtime import KERNEL_CHOICES, NativeBuildError
+from .compiler import NativeBuildError
+from .runtime import KERNEL_CHOICES
 
 
 def optional_build(option: str, value: str, choices: tuple, build: Callable,

@@ -479,10 +479,6 @@ def double_pointer(a: np.ndarray) -> Any:
     return a.ctypes.data_as(DOUBLE_P)
 
 
-class NativeBuildError(RuntimeError):
-    """A C kernel could not be compiled; the message says why."""
-
-
 def library_name(stem: str) -> str:
     """The file name of shared library ``stem`` on this platform (libstem.so, .dylib, .dll)."""
     return f"lib{stem}" + (".dll" if os.name == "nt" else ".dylib" if sys.platform == "darwin" else ".so")

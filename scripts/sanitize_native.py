@@ -25,6 +25,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from cosim.c_host import compile_host, plan_lines  # noqa: E402
 from cosim.system import as_system  # noqa: E402
+from fmu_framework.compiler import compile_c  # noqa: E402
 from fmu_framework.native_build import build_native_fmu  # noqa: E402
 from ssp import wiring  # noqa: E402
 from ssp.package import build_system_ssp  # noqa: E402
@@ -74,13 +75,11 @@ PROBES = (   # known bugs: the flags must report each (ASan or UBSan, whichever 
     "int main(void) { volatile int big = 2147483647; int twice = big * 2; return twice == 0; }\n")
 
 
-def sanitizers_report(folder: Path) -> bool:
+def sanitizers_report() -> bool:
     """Whether the sanitizer build reports known bugs here (a heap read out of bounds, a signed
     overflow): a clean run below then means something."""
     for k, code in enumerate(PROBES):
-        source, exe = folder / f"probe{k}.c", folder / f"probe{k}"
-        source.write_text(code)
-        subprocess.run(["cc", *FLAGS, "-o", str(exe), str(source)], check=True, capture_output=True)
+        exe = compile_c({f"probe{k}.c": code.encode()}, [f"probe{k}.c"], f"probe{k}", "program", flags=FLAGS)
         proc = subprocess.run([str(exe)], capture_output=True, text=True)
         if proc.returncode == 0 or not any(r in proc.stderr for r in REPORTS):
             return False
@@ -94,12 +93,12 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     clean = True
     with tempfile.TemporaryDirectory(prefix="snake_sanitized_") as tmp:
-        if not sanitizers_report(Path(tmp)):
+        if not sanitizers_report():
             print("the sanitizers do not report the known bugs of the probes here: no verdict")
             return 1
         print("probe: the sanitizers report a heap read out of bounds and a signed overflow")
         archives = build(Path(tmp))
-        host = compile_host(Path(tmp) / "fmi2_host", FLAGS)
+        host = compile_host(FLAGS)
         for stem, archive in archives.items():
             system = as_system(archive)
             stop = args.stop or system.experiment.stop

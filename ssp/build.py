@@ -8,8 +8,9 @@ import warnings
 from pathlib import Path
 
 from fmu_framework.build import build_fmu
-from fmu_framework.native_build import build_native_fmu
-from fmu_framework.runtime import KERNEL_CHOICES, NativeBuildError
+from fmu_framework.compiler import NativeBuildError
+from fmu_framework.native_build import HOST_AND_CACHED, build_native_fmu
+from fmu_framework.runtime import KERNEL_CHOICES
 from fmu_framework.wrapper import WRAPPER_CHOICES
 from guidance_fmu.snake_guidance.variables import WAYPOINTS
 from plant_fmu.snake_plant.variables import PATCHES, PEGS
@@ -28,7 +29,8 @@ FMI3_FOLDER = "fmi3"               # out_dir/<this>/: the native FMUs as FMI 3.0
 
 def build_all(out_dir: str | os.PathLike = "build", n_links: int = DEFAULT_LINKS, patches: int = PATCHES,
               pegs: int = PEGS, waypoints: int = WAYPOINTS, kernel: str = "auto",
-              wrapper: str = "auto", flavour: str = "auto", fmi3: bool = True) -> dict[str, Path]:
+              wrapper: str = "auto", flavour: str = "auto", fmi3: bool = True,
+              dist: bool = True, cross: bool = True) -> dict[str, Path]:
     """Build both flavours of the three FMUs, and for each system (ssp.wiring.SYSTEMS) its
     container FMU and its SSP package (SSP + container at its root).
 
@@ -40,6 +42,11 @@ def build_all(out_dir: str | os.PathLike = "build", n_links: int = DEFAULT_LINKS
       archives;
     * ``out_dir``/fmi3: with ``fmi3`` and a native build, the native FMUs as FMI 3.0 FMUs and
       the two archives of them (no container: fmpy's cannot nest FMI 3.0).
+
+    Without ``cross``, the native FMUs get this machine's binaries and those of the other
+    platforms that the compile cache holds already: nothing is cross-compiled. Without ``dist``
+    only ``out_dir`` itself is built: no pythonfmu folder (but where no C compiler works) and no
+    fmi3 folder. ``make run`` builds neither (what the run needs), ``make build`` both.
 
     ``patches``, ``pegs``, ``waypoints``: build-time slots of the plant and the guidance;
     ``kernel``: the pythonfmu flavour's plant and controller steps, "auto" (compiled C where a
@@ -57,29 +64,37 @@ def build_all(out_dir: str | os.PathLike = "build", n_links: int = DEFAULT_LINKS
     out = Path(out_dir)
     specs = {comp: spec for system in wiring.SYSTEMS.values() for comp, spec in system.components.items()}
     sizes = {"patches": patches, "pegs": pegs, "waypoints": waypoints}
-    python = {comp: build_fmu(spec, out / PYTHONFMU_FOLDER / f"{spec.identifier}.fmu", n_links,
-                              wiring.DEFAULT_EXPERIMENT, kernel=kernel, wrapper=wrapper, **sizes)
-              for comp, spec in specs.items()}
-    built: dict = {f"{PYTHONFMU_FOLDER}_{k}": v for k, v in _systems(python, out / PYTHONFMU_FOLDER).items()}
-    carried = python
+    native = None
     if flavour == "native" or (flavour == "auto" and kernel != "numpy"):
-        carried = _native_fmus(specs, out, n_links, sizes, required=flavour == "native") or python
-    built.update(_systems(carried, out, copy=carried is python))
-    built["flavour"] = "pythonfmu" if carried is python else "native"
-    if fmi3 and carried is not python:
-        fmi3_fmus = _native_fmus(specs, out / FMI3_FOLDER, n_links, sizes, required=True, fmi_version=3)
+        native = _native_fmus(specs, out, n_links, sizes, required=flavour == "native",
+                              platforms=None if cross else HOST_AND_CACHED)
+    built: dict = {}
+    python = None
+    if dist or native is None:
+        python = {comp: build_fmu(spec, out / PYTHONFMU_FOLDER / f"{spec.identifier}.fmu", n_links,
+                                  wiring.DEFAULT_EXPERIMENT, kernel=kernel, wrapper=wrapper, **sizes)
+                  for comp, spec in specs.items()}
+        built.update({f"{PYTHONFMU_FOLDER}_{k}": v for k, v in _systems(python, out / PYTHONFMU_FOLDER).items()})
+    carried = native if native is not None else python
+    assert carried is not None
+    built.update(_systems(carried, out, copy=native is None))
+    built["flavour"] = "pythonfmu" if native is None else "native"
+    if fmi3 and dist and native is not None:
+        fmi3_fmus = _native_fmus(specs, out / FMI3_FOLDER, n_links, sizes, required=True, fmi_version=3,
+                                 platforms=None if cross else HOST_AND_CACHED)
         built.update({f"{FMI3_FOLDER}_{k}": v for k, v in
                       _systems(fmi3_fmus or {}, out / FMI3_FOLDER, container=False).items()})
     return built
 
 
 def _native_fmus(specs: dict, out: Path, n_links: int, sizes: dict, required: bool,
-                 fmi_version: int = 2) -> dict | None:
+                 fmi_version: int = 2, platforms: str | None = None) -> dict | None:
     """{component: native FMU} built into ``out``, or None (warned) where no C compiler works
     and ``required`` is false."""
     try:
         return {comp: build_native_fmu(spec, out / f"{spec.identifier}.fmu", n_links,
-                                       wiring.DEFAULT_EXPERIMENT, fmi_version=fmi_version, **sizes)
+                                       wiring.DEFAULT_EXPERIMENT, platforms=platforms,
+                                       fmi_version=fmi_version, **sizes)
                 for comp, spec in specs.items()}
     except NativeBuildError as exc:
         if required:
@@ -144,7 +159,10 @@ def create_command_parser(parser: argparse.ArgumentParser) -> None:
                              "either way)")
     parser.add_argument("--no-fmi3", dest="fmi3", action="store_false",
                         help="skip the FMI 3.0 FMUs and archives (OUT_DIR/fmi3)")
+    parser.add_argument("--no-cross", dest="cross", action="store_false",
+                        help="compile the native FMUs for this machine only (other platforms' binaries "
+                             "only where the compile cache holds them already)")
     parser.add_argument("--out-dir", default="build", help="output folder (default build)")
     parser.set_defaults(execute=lambda args: [print(p) for p in build_all(
         args.out_dir, args.n_links, args.patches, args.pegs, args.waypoints, args.kernel,
-        args.wrapper, args.flavour, args.fmi3).values() if isinstance(p, Path)])
+        args.wrapper, args.flavour, args.fmi3, cross=args.cross).values() if isinstance(p, Path)])

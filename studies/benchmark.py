@@ -391,7 +391,7 @@ def kernel_model_costs(n_links, repeats=3, substeps=10):
 def kernel_library():
     """The plant's kernel compiled once for this process (None without a C compiler), for the
     in-process kernel costs; its folder goes at exit."""
-    from fmu_framework.runtime import NativeBuildError
+    from fmu_framework.compiler import NativeBuildError
     from plant_fmu import spec
     from plant_fmu.snake_plant import kernel
     folder = tempfile.mkdtemp(prefix="snake_bench_kernel_")
@@ -455,27 +455,21 @@ def sweep_overhead(ssp, n_variants=8):
 
 
 # ------------------------------------------------------------------------ the native routes
-def _compile_limit(folder: Path) -> Path:
-    """cosim/c_host/limit.c with both kernels, each with its generated layout header."""
+def _compile_limit() -> Path:
+    """cosim/c_host/limit.c with both kernels, each with its generated layout header, by the
+    one compile path (fmu_framework.compiler: the kernels as objects, then the program)."""
     from controller_fmu.snake_controller import kernel as ckernel
     from controller_fmu.spec import kernel_headers
+    from fmu_framework.compiler import compile_c, source_files
     from plant_fmu.snake_plant import kernel as pkernel
     root = Path(__file__).resolve().parents[1]
-    objects = []
-    for name, source, headers in (("plant", pkernel.SOURCE, {"kernel_layout.h": pkernel.layout_header()}),
-                                  ("controller", ckernel.SOURCE, kernel_headers())):
-        include = folder / name
-        include.mkdir()
-        for header, text in headers.items():
-            (include / header).write_text(text)
-        objects.append(folder / f"{name}.o")
-        subprocess.run(["cc", "-std=c99", "-O2", "-ffp-contract=off", "-c", "-I", str(include), "-o",
-                        str(objects[-1]), str(source)], check=True, capture_output=True)
-    exe = folder / "limit"
-    subprocess.run(["cc", "-std=c99", "-O2", "-I", str(root / "plant_fmu"), "-I", str(root / "controller_fmu"),
-                    "-o", str(exe), str(root / "cosim" / "c_host" / "limit.c"), *map(str, objects), "-lm"],
-                   check=True, capture_output=True)
-    return exe
+    kernels = (("plant", pkernel.SOURCE, {"kernel_layout.h": pkernel.layout_header()}),
+               ("controller", ckernel.SOURCE, kernel_headers()))
+    objects = {f"{name}.o": compile_c(source_files(source, **headers), [source.name], f"{name}.o",
+                                      "object").read_bytes() for name, source, headers in kernels}
+    limit = root / "cosim" / "c_host" / "limit.c"
+    return compile_c({**source_files(limit), **objects}, [limit.name, *objects], "limit", "program",
+                     include_dirs=[root / "plant_fmu", root / "controller_fmu"])
 
 
 def kernel_limit(n_links=6, repeats=5) -> dict | None:
@@ -486,9 +480,12 @@ def kernel_limit(n_links=6, repeats=5) -> dict | None:
 
     from controller_fmu.snake_controller import kernel as ckernel
     from controller_fmu.snake_controller.controller import ControllerSettings
+    from fmu_framework.compiler import NativeBuildError
     from fmu_framework.runtime import layout
     from plant_fmu.snake_plant import SnakeModel, SnakeParameters, kernel, variables
-    if shutil.which("cc") is None:
+    try:
+        exe = _compile_limit()
+    except NativeBuildError:
         return None
     model = SnakeModel(SnakeParameters.uniform(n_links))
     params = kernel.pack(model)
@@ -498,7 +495,6 @@ def kernel_limit(n_links=6, repeats=5) -> dict | None:
     at = [out[k].start if k in out else -1 for k in kernel.OUTPUT_ORDER]
     steps = int(round(wiring.STOP_TIME / wiring.STEP_SIZE))
     with tempfile.TemporaryDirectory(prefix="snake_limit_") as tmp:
-        exe = _compile_limit(Path(tmp))
         data = (struct.pack("5i", n_links, len(params), len(values), steps, max(o.stop for o in out.values()))
                 + struct.pack("d", wiring.STEP_SIZE) + np.asarray(params, float).tobytes()
                 + np.asarray(values, float).tobytes() + model.initial_state().tobytes()

@@ -11,9 +11,11 @@ from ssp.build import build_all
 
 
 def run_paper(out_dir="build"):
-    """Build, run the closed loop, write CSV and PNG, print the figures of merit."""
+    """Build what the run needs (the native FMUs for this machine and the two archives; make
+    build adds the other platforms, FMI 3.0 and the pythonfmu flavour), run the closed loop,
+    write CSV and PNG, print the figures of merit."""
     out = Path(out_dir)
-    built = build_all(out)
+    built = build_all(out, dist=False, cross=False)
     csv = out / "closed_loop.csv"
     result = simulate(built["ssp"], "closed_loop", output=csv)
     values = wiring.PARAMETER_SETS["closed_loop"]

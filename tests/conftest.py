@@ -1,4 +1,7 @@
-"""Shared fixtures: the FMUs and system.ssp are built once per test session into a temp dir."""
+"""Shared fixtures: the FMUs and system.ssp are built once per test session into a temp dir
+(this machine's binaries: the cross-compiles are checked in one test of their own,
+tests/fmu_framework/test_native.py; every C artefact comes from the compile cache where it
+holds it)."""
 from __future__ import annotations
 
 import os
@@ -12,8 +15,9 @@ from tests.helpers import FLAVOURS, flavour_build
 
 @pytest.fixture(scope="session")
 def built(tmp_path_factory):
-    """{'plant', 'controller', 'ssp'} -> paths of a fresh 6-link build."""
-    return build_all(tmp_path_factory.mktemp("build"), n_links=6)
+    """{'plant', 'controller', 'ssp'} -> paths of a fresh 6-link build (both flavours, FMI 2.0
+    and 3.0, this machine's binaries)."""
+    return build_all(tmp_path_factory.mktemp("build"), n_links=6, cross=False)
 
 
 @pytest.fixture(params=FLAVOURS)

@@ -166,8 +166,8 @@ def test_a_python_ground_law_is_a_build_option_of_the_pythonfmu_flavour_and_not_
     import fmpy
 
     from fmu_framework.build import build_fmu
+    from fmu_framework.compiler import NativeBuildError
     from fmu_framework.native_build import build_native_fmu
-    from fmu_framework.runtime import NativeBuildError
     from plant_fmu.spec import SPEC
     from ssp import wiring
     law = "tests.test_extension_points:IsotropicViscous"

@@ -130,8 +130,13 @@ def probe_scheduler(address, timeout=SCHEDULER_TIMEOUT):
 
 
 def connect_scheduler(address, timeout=SCHEDULER_TIMEOUT):
-    """A dask.distributed Client of ``address``, or ValueError naming it within ``timeout``."""
-    from dask.distributed import Client
+    """A dask.distributed Client of ``address``, or ValueError naming it within ``timeout``
+    (or saying that Dask is not installed: it is the extra ``snake-cosim[dask]``)."""
+    try:
+        from dask.distributed import Client
+    except ImportError:
+        raise ValueError(f"scheduler {address!r}: Dask is not installed here "
+                         "(pip install 'snake-cosim[dask]'; make test installs it)") from None
     probe_scheduler(address, timeout)
     try:
         return Client(address, timeout=timeout)

@@ -139,7 +139,7 @@ def test_every_output_of_every_set_is_the_pythonfmu_flavours_at_n6(native, archi
 @pytest.mark.parametrize("n_links", [2, 48])
 def test_the_flavours_agree_at_other_link_counts(tmp_path_factory, n_links):
     """n = 2 and 48 on a few sets (the guide's sampling: every set at n = 6, above)."""
-    built = build_all(tmp_path_factory.mktemp(f"n{n_links}"), n_links=n_links)
+    built = build_all(tmp_path_factory.mktemp(f"n{n_links}"), n_links=n_links, fmi3=False, cross=False)
     if built["flavour"] != "native":
         pytest.skip("no native build here")
     assert_same_trajectories(built["ssp"], built["pythonfmu_ssp"], ["closed_loop", "peg_field"], 5.0)
@@ -173,27 +173,65 @@ def test_the_linux64_binary_has_no_python_in_it(native):
         assert exported == FMI2_CS_FUNCTIONS, exported ^ FMI2_CS_FUNCTIONS
 
 
-def test_the_cross_compiled_binaries_are_pe32plus_and_mach_o_exporting_fmi2(native):
-    """Binaries that cannot run here are checked for their format and their exported symbols."""
+def _fmi2_binaries_are_pe32plus_and_mach_o_exporting_fmi2(fmus: dict) -> None:
     import lief
-    with zipfile.ZipFile(native["plant"]) as z:
-        names = set(z.namelist())
-        if "binaries/win64/SnakePlant.dll" not in names:
-            pytest.skip("built without ziglang: linux64 only")
-        for component in COMPONENTS:
-            md = read_model_description(str(native[component]))
-            ident = md.coSimulation.modelIdentifier
-            with zipfile.ZipFile(native[component]) as zc:
-                dll = lief.PE.parse(list(zc.read(f"binaries/win64/{ident}.dll")))
-                dylib = lief.MachO.parse(list(zc.read(f"binaries/darwin64/{ident}.dylib"))).at(0)
-            assert dll.header.machine == lief.PE.Header.MACHINE_TYPES.AMD64
-            assert dll.optional_header.magic == lief.PE.PE_TYPE.PE32_PLUS
-            assert {e.name for e in dll.get_export().entries} == FMI2_CS_FUNCTIONS
-            assert not any("python" in imp.name.lower() for imp in dll.imports)
-            assert dylib.header.cpu_type == lief.MachO.Header.CPU_TYPE.X86_64
-            assert dylib.header.file_type == lief.MachO.Header.FILE_TYPE.DYLIB
-            linker = {"__mh_dylib_header", "___dso_handle"}      # what ld itself adds
-            assert {s.name[1:] for s in dylib.exported_symbols if s.name not in linker} == FMI2_CS_FUNCTIONS
+    for component, fmu in fmus.items():
+        ident = read_model_description(str(fmu)).coSimulation.modelIdentifier
+        with zipfile.ZipFile(fmu) as zc:
+            dll = lief.PE.parse(list(zc.read(f"binaries/win64/{ident}.dll")))
+            dylib = lief.MachO.parse(list(zc.read(f"binaries/darwin64/{ident}.dylib"))).at(0)
+        assert dll.header.machine == lief.PE.Header.MACHINE_TYPES.AMD64
+        assert dll.optional_header.magic == lief.PE.PE_TYPE.PE32_PLUS
+        assert {e.name for e in dll.get_export().entries} == FMI2_CS_FUNCTIONS, component
+        assert not any("python" in imp.name.lower() for imp in dll.imports)
+        assert dylib.header.cpu_type == lief.MachO.Header.CPU_TYPE.X86_64
+        assert dylib.header.file_type == lief.MachO.Header.FILE_TYPE.DYLIB
+        linker = {"__mh_dylib_header", "___dso_handle"}      # what ld itself adds
+        assert {s.name[1:] for s in dylib.exported_symbols if s.name not in linker} == FMI2_CS_FUNCTIONS
+
+
+def _fmi3_binaries_are_built_for_every_platform_fmi3_names(fmus: dict) -> None:
+    """aarch64-linux (ELF), x86_64-windows (PE32+), x86_64-darwin and aarch64-darwin (Mach-O):
+    format and exported functions."""
+    import lief
+    expected = fmi3_functions()
+    for component, fmu in fmus.items():
+        ident = read_model_description(str(fmu)).coSimulation.modelIdentifier
+        with zipfile.ZipFile(fmu) as z:
+            elf = lief.ELF.parse(list(z.read(f"binaries/aarch64-linux/{ident}.so")))
+            assert elf.header.machine_type == lief.ELF.ARCH.AARCH64
+            assert {s.name for s in elf.exported_functions} == expected, component
+            dll = lief.PE.parse(list(z.read(f"binaries/x86_64-windows/{ident}.dll")))
+            assert {e.name for e in dll.get_export().entries} == expected
+            linker = {"__mh_dylib_header", "___dso_handle"}
+            for folder, cpu in (("x86_64-darwin", "X86_64"), ("aarch64-darwin", "ARM64")):
+                dylib = lief.MachO.parse(list(z.read(f"binaries/{folder}/{ident}.dylib"))).at(0)
+                assert dylib.header.cpu_type == getattr(lief.MachO.Header.CPU_TYPE, cpu)
+                assert {s.name[1:] for s in dylib.exported_symbols if s.name not in linker} == expected
+            assert "sources/buildDescription.xml" in z.namelist()
+
+
+@pytest.mark.slow
+def test_the_cross_compiled_binaries_of_every_platform_have_its_format_and_export_the_fmi_functions(tmp_path):
+    """The cross-compiles, checked in this one test (issue #30, point 8; the session's build is
+    this machine's binaries only): every FMU for every platform FMI 2.0 and 3.0 name, with
+    ziglang, as ``make build`` builds them. Binaries that cannot run here are checked for their
+    format and their exported symbols; this machine's are the same as the session's."""
+    from fmu_framework.native_build import VERSIONS, cross_compiler_available
+    if not cross_compiler_available():
+        pytest.skip("ziglang is not installed: nothing is cross-compiled here")
+    specs = {comp: wiring.SPECS[ident] for comp, ident in
+             (("plant", "SnakePlant"), ("controller", "SnakeController"), ("guidance", "SnakeGuidance"))}
+    fmus = {version: {comp: build_native_fmu(spec, tmp_path / f"fmi{version}" / f"{spec.identifier}.fmu", 6,
+                                             wiring.DEFAULT_EXPERIMENT, fmi_version=version)
+                      for comp, spec in specs.items()} for version in VERSIONS}
+    for version, built in fmus.items():
+        for fmu in built.values():
+            with zipfile.ZipFile(fmu) as z:
+                folders = {n.split("/")[1] for n in z.namelist() if n.startswith("binaries/")}
+            assert folders == set(VERSIONS[version].platforms), fmu
+    _fmi2_binaries_are_pe32plus_and_mach_o_exporting_fmi2(fmus[2])
+    _fmi3_binaries_are_built_for_every_platform_fmi3_names(fmus[3])
 
 
 def rebuilt_from_sources(fmu, dest):
@@ -516,28 +554,6 @@ def test_fmpy_simulate_gives_each_fmi3_fmu_the_fmi2_trajectory(native, fmi3, com
     for name in outputs:
         assert np.max(np.abs(runs[0][name] - runs[1][name])) <= 1e-12 * max(1.0, np.max(np.abs(runs[1][name])))
     assert np.ptp(runs[1][outputs[0]]) > 0                # something happened over the run
-
-
-def test_the_fmi3_binaries_are_built_for_every_platform_fmi3_names(fmi3):
-    """x86_64-linux runs here; aarch64-linux (ELF), x86_64-windows (PE32+), x86_64-darwin and
-    aarch64-darwin (Mach-O) are checked for format and exported functions."""
-    import lief
-    expected = fmi3_functions()
-    with zipfile.ZipFile(fmi3["plant"]) as z:
-        names = set(z.namelist())
-        if "binaries/aarch64-linux/SnakePlant.so" not in names:
-            pytest.skip("built without ziglang")
-        elf = lief.ELF.parse(list(z.read("binaries/aarch64-linux/SnakePlant.so")))
-        assert elf.header.machine_type == lief.ELF.ARCH.AARCH64
-        assert {s.name for s in elf.exported_functions} == expected
-        dll = lief.PE.parse(list(z.read("binaries/x86_64-windows/SnakePlant.dll")))
-        assert {e.name for e in dll.get_export().entries} == expected
-        linker = {"__mh_dylib_header", "___dso_handle"}
-        for folder, cpu in (("x86_64-darwin", "X86_64"), ("aarch64-darwin", "ARM64")):
-            dylib = lief.MachO.parse(list(z.read(f"binaries/{folder}/SnakePlant.dylib"))).at(0)
-            assert dylib.header.cpu_type == getattr(lief.MachO.Header.CPU_TYPE, cpu)
-            assert {s.name[1:] for s in dylib.exported_symbols if s.name not in linker} == expected
-        assert "sources/buildDescription.xml" in names
 
 
 def test_the_fmi3_source_fmu_rebuilds_with_fmpy_from_its_build_description(fmi3, tmp_path):

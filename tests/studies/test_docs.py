@@ -62,22 +62,28 @@ def shell_blocks():
 NOT_FROM_A_TEST = ("make test",)
 
 
+#: make in the test's folder takes the set-up as done (its stamps are the repository's .venv's:
+#: a set-up run from the test's folder would install the project from it)
+SET_UP = "make() { command make -o .venv/.run -o .venv/.dist -o .venv/.test \"$@\"; }\n"
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("page,block", list(shell_blocks()),
                          ids=[f"{p}:{k}" for k, (p, _) in enumerate(shell_blocks())])
-def test_every_command_in_the_docs_runs(page, block, tmp_path):
-    """Each block runs as one bash script (set -e) from a folder that sees the repository's
-    .venv, build/ (built first), .tools and Makefile, so that files the commands write stay out
-    of the work tree."""
+def test_every_command_in_the_docs_runs(page, block, tmp_path, built):
+    """Each block runs as one bash script (set -e) from a folder of its own that sees the
+    repository's .venv, .tools, Makefile, pyproject.toml and scripts, and a copy of the
+    session's build as build/ (what the commands write stays out of the work tree and out of
+    the repository's build/)."""
     script = "\n".join(ln for ln in block.splitlines()
                        if not ln.strip().startswith(NOT_FROM_A_TEST))
     if ".tools/omsimulator" in script and not (ROOT / ".tools" / "omsimulator").is_dir():
-        pytest.skip("OMSimulator is not unpacked here (make setup does where the machine has it)")
-    if not (ROOT / "build" / "system.ssp").exists():
-        subprocess.run([sys.executable, "-m", "ssp", "build", "--out-dir", str(ROOT / "build")], check=True)
-    for name in (".venv", "build", ".tools", "Makefile", "pyproject.toml", "scripts"):
+        pytest.skip("OMSimulator is not unpacked here (make test does where the machine has it)")
+    shutil.copytree(Path(built["ssp"]).parent, tmp_path / "build")
+    for name in (".venv", ".tools", "Makefile", "pyproject.toml", "scripts"):
         if (ROOT / name).exists():
             (tmp_path / name).symlink_to(ROOT / name)
+    script = SET_UP + script
     proc = subprocess.run(["bash", "-e", "-c", script], cwd=tmp_path, capture_output=True, text=True,
                           timeout=900, env={**os.environ, "NO_MKDOCS_2_WARNING": "1"})
     assert proc.returncode == 0, f"{page}:\n{script}\n{proc.stderr[-1500:]}"
