@@ -1,18 +1,70 @@
-"""Build spec of SnakePlant.fmu (see fmu_framework.build)."""
+"""Build spec of SnakePlant.fmu (see fmu_framework.build), and the one generator of the plant's
+C header ``kernel_layout.h``: every fact kernel.c and fmu_model.c share with the Python model
+(layouts, codes, flags, tables, limits) is declared once in the model package and written
+into C here."""
 from pathlib import Path
 
+from fmu_framework import cgen
 from fmu_framework.build import FmuSpec, compile_library, python_extension
 from fmu_framework.options import kernel_build
-from plant_fmu.snake_plant import kernel, variables
+from fmu_framework.runtime import KERNEL_CODES
+from plant_fmu.snake_plant import ground, kernel, model, stiction, variables
 from plant_fmu.snake_plant.model import check_link_count
 
 HERE = Path(__file__).resolve().parent
 
 
+def gauss_tables() -> str:
+    """The Gauss-Legendre rules of ground.py for 1 .. MAX_COULOMB_POINTS points (row q - 1: the
+    nodes, then the half weights, zero-padded): kernel.c sums with the very numbers the numpy
+    law does."""
+    q_max = ground.MAX_COULOMB_POINTS
+    rows = [[list(ground.gauss_legendre(q)[which]) + [0.0] * (q_max - q) for q in range(1, q_max + 1)]
+            for which in (0, 1)]
+    return cgen.table("GAUSS_NODES", rows[0]) + cgen.table("GAUSS_HALF_WEIGHTS", rows[1])
+
+
+def friction_laws() -> str:
+    """ground.FRICTION_LAW_TABLE as FRICTION_LAWS_TABLE {name, viscous, coulomb, stiction} by
+    code, and its size: C reads a law's parts from the table, never from its code."""
+    rows = [(law.name, law.viscous, law.coulomb, law.stiction) for law in ground.FRICTION_LAW_TABLE]
+    return (cgen.defines({"FRICTION_LAW_COUNT": len(rows)})
+            + "typedef struct { const char *name; int viscous, coulomb, stiction; } friction_law;\n"
+            + cgen.table("FRICTION_LAWS_TABLE", rows))
+
+
+def layouts() -> str:
+    """The packed scalars (P_*), the output order (OUT_*, and OUTPUT_VRS: their value
+    references, for fmu_model.c), a patch's row (PATCH_ROW, PATCH_ROW_VRS) and the flags."""
+    patch = ("x_min", "x_max", "y_min", "y_max", *ground.PATCH_COEFFICIENTS)
+    vr = lambda name: cgen.Expression(f"VR_{name.upper()}")
+    return (cgen.enum(kernel.PACKED_SCALARS, "P_", "HEADER")
+            + cgen.enum(kernel.OUTPUT_ORDER, "OUT_", "OUTPUT_COUNT")
+            + cgen.table("OUTPUT_VRS", [vr(name) for name in kernel.OUTPUT_ORDER])
+            + cgen.defines({"PATCH_ROW": len(patch)})
+            + cgen.table("PATCH_ROW_VRS", [vr(f"patch_{name}") for name in patch])
+            + cgen.defines({flag.name: int(flag) for flag in kernel.GroundFlags}, "FLAG_"))
+
+
+def limits() -> str:
+    """The limits and codes: the adaptive step budget, the lattice bound, the most Coulomb
+    points, the kernel code the FMU reports, and the Dormand-Prince tableau."""
+    return (cgen.defines({"MAX_ADAPTIVE_STEPS": model.MAX_ADAPTIVE_STEPS, "MAX_LATTICE_PEGS": ground.MAX_LATTICE_PEGS,
+                          "MAX_COULOMB_POINTS": ground.MAX_COULOMB_POINTS, "KERNEL_C": KERNEL_CODES["c"]})
+            + cgen.table("DP_A_TABLE", [list(row) + [0.0] * (6 - len(row)) for row in model.DP_A])
+            + cgen.table("DP_E_TABLE", list(model.DP_E)))
+
+
+def kernel_headers(sizes: dict | None = None) -> dict[str, str]:
+    """{"kernel_layout.h": text}: the header kernel.c and fmu_model.c include."""
+    text = cgen.header("plant_fmu/snake_plant (kernel.py, ground.py, model.py, stiction.py)", layouts(),
+                       limits(), friction_laws(), gauss_tables(), stiction.c_constants())
+    return {"kernel_layout.h": text}
+
+
 def compile_kernel(dest_folder, cc: str | None = None) -> Path:
     """kernel.c compiled into ``dest_folder``/LIBRARY (fmu_framework.build.compile_library)."""
-    return Path(compile_library(kernel.SOURCE, Path(dest_folder) / kernel.LIBRARY, cc,
-                                headers={"kernel_layout.h": kernel.layout_header()}))
+    return Path(compile_library(kernel.SOURCE, Path(dest_folder) / kernel.LIBRARY, cc, headers=kernel_headers()))
 
 
 #: the plant's compiled step (kernel.c), with the build option ``kernel``
@@ -25,4 +77,4 @@ SPEC = FmuSpec(identifier="SnakePlant", script=HERE / "SnakePlant.py",
                check_links=check_link_count, native=build_kernel,
                c_sources=(kernel.SOURCE, HERE / "snake_plant" / "fmu_model.c"),
                native_refusal=python_extension,
-               c_headers=lambda sizes: {"kernel_layout.h": kernel.layout_header()})
+               c_headers=kernel_headers)

@@ -462,8 +462,9 @@ def _compile_limit() -> Path:
     from controller_fmu.spec import kernel_headers
     from fmu_framework.compiler import compile_c, source_files
     from plant_fmu.snake_plant import kernel as pkernel
+    from plant_fmu.spec import kernel_headers as plant_headers
     root = Path(__file__).resolve().parents[1]
-    kernels = (("plant", pkernel.SOURCE, {"kernel_layout.h": pkernel.layout_header()}),
+    kernels = (("plant", pkernel.SOURCE, plant_headers()),
                ("controller", ckernel.SOURCE, kernel_headers()))
     objects = {f"{name}.o": compile_c(source_files(source, **headers), [source.name], f"{name}.o",
                                       "object").read_bytes() for name, source, headers in kernels}

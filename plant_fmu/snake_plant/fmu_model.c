@@ -19,9 +19,8 @@
 #define N DIM_n
 #define STATE (2 * N + 4)
 #define CONTROL STATE                     /* after the state: step proposal, taken, rejected */
-#define MAX_ADAPTIVE_STEPS 100000         /* model.py */
-#define MAX_LATTICE_PEGS 4096             /* ground.py */
-#define KERNEL_C 1                        /* fmu_runtime.KERNEL_CODES["c"] */
+/* kernel_layout.h (generated from the Python declarations): MAX_ADAPTIVE_STEPS, MAX_LATTICE_PEGS,
+ * KERNEL_C, FRICTION_LAWS_TABLE, OUTPUT_VRS, PATCH_ROW(_VRS), FLAG_* */
 
 const char *const MODEL_DESCRIPTION = "plant step: compiled C kernel (native FMU)";
 
@@ -29,7 +28,7 @@ typedef struct {
     double *params;                       /* kernel.c's packed parameters */
     double *work;
     double next[STATE];                   /* the state after a step, until it is accepted */
-    int at[16];                           /* output value references, kernel.py's OUTPUT_ORDER */
+    int at[OUTPUT_COUNT];                 /* output value references, kernel.py's OUTPUT_ORDER */
 } Plant;
 
 size_t model_state_size(void) { return STATE + 3; }
@@ -152,21 +151,22 @@ static fmu_status check_patches(Instance *c, int patches)
     return FMU_OK;
 }
 
-/* ground.py FRICTION_LAWS 3 and 4, the stick-slip laws (their code - 3) */
-static const char *const STICTION_LAWS[2] = {"stick-slip", "viscous+stick-slip"};
+/* ground.py FRICTION_LAW_TABLE, by code (the variable table bounds friction_law to its codes) */
+static const friction_law FRICTION_LAWS[FRICTION_LAW_COUNT] = FRICTION_LAWS_TABLE;
 
-static int stiction_law(const Instance *c)
+static const friction_law *law_of(const Instance *c)
 {
-    const int code = (int)c->values[VR_FRICTION_LAW];
-    return code == 3 || code == 4;
+    return &FRICTION_LAWS[(int)c->values[VR_FRICTION_LAW]];
 }
+
+static int stiction_law(const Instance *c) { return law_of(c)->stiction; }
 
 /* GroundContact._check_stiction: the stick-slip laws take static coefficients >= the kinetic
  * ones, per link and per patch, and act at the link centres */
 static fmu_status check_stiction(Instance *c, int patches)
 {
     const double *v = c->values;
-    const char *const law = STICTION_LAWS[(int)v[VR_FRICTION_LAW] - 3];
+    const char *const law = law_of(c)->name;
     static const char axes[2] = {'t', 'n'};
     const int kinetic[2] = {VR_MU_T, VR_MU_N}, stat[2] = {VR_MU_S_T, VR_MU_S_N};
     const int patch_kinetic[2] = {VR_PATCH_MU_T, VR_PATCH_MU_N};
@@ -195,19 +195,20 @@ static fmu_status check_stiction(Instance *c, int patches)
 
 /* ---------------------------------------------------------------------------- packing */
 /* kernel.py pack: header, J, m, l, 1/m, 1/J, l^2/J, base coefficients, patches, pegs */
-static double *pack(const double *v, int patches, int singles, int nx, int ny)
+static double *pack(const Instance *c, int patches, int singles, int nx, int ny)
 {
+    const double *v = c->values;
     const int pegs = singles + nx * ny;
     const int paper = v[VR_FRICTION_LAW] == 0.0 && patches == 0 && pegs == 0 && v[VR_SLOPE] == 0.0;
-    const size_t size = HEADER + 12 * (size_t)N + 10 * (size_t)patches + 3 * (size_t)pegs;
+    const size_t size = HEADER + 12 * (size_t)N + PATCH_ROW * (size_t)patches + 3 * (size_t)pegs;
     double *p = calloc(size, sizeof(double));
     if (p == NULL) return NULL;
-    const int law = (int)v[VR_FRICTION_LAW];
-    const int viscous = law == 0 || law == 2 || law == 4, coulomb = law >= 1, stiction = law >= 3;
+    const friction_law *law = law_of(c);                   /* kernel.py law_flags */
     p[P_N] = N;
     p[P_K] = paper ? 0 : patches;
     p[P_P] = paper ? 0 : pegs;
-    p[P_FLAGS] = paper ? 1 : (viscous ? 1 : 0) | (coulomb ? 2 : 0) | 4 | (stiction ? 8 : 0);
+    p[P_FLAGS] = paper ? FLAG_VISCOUS : FLAG_POSITIONS | (law->viscous ? FLAG_VISCOUS : 0)
+                 | (law->coulomb ? FLAG_COULOMB : 0) | (law->stiction ? FLAG_STICTION : 0);
     p[P_MASS] = numpy_sum(v + VR_M, N);
     p[P_V_EPS] = paper ? 1.0 : v[VR_V_EPS];
     const double g = v[VR_G], sigma = v[VR_SLOPE], delta = v[VR_SLOPE_DIRECTION];
@@ -222,7 +223,7 @@ static double *pack(const double *v, int patches, int singles, int nx, int ny)
     p[P_V_STICK] = paper ? 0.0 : v[VR_V_STICK];
     p[P_STICK_TIME] = paper ? 0.0 : v[VR_STICK_TIME];
     double *J = p + HEADER, *m = J + N, *l = m + N, *im = l + N, *iJ = im + N, *l2J = iJ + N;
-    double *base = l2J + N, *patch = base + 6 * N, *peg = patch + 10 * patches;
+    double *base = l2J + N, *patch = base + 6 * N, *peg = patch + PATCH_ROW * patches;
     for (int i = 0; i < N; ++i) {
         const double mi = v[VR_M + i], li = v[VR_L + i];
         J[i] = mi * (li * li) / 3.0;           /* numpy: m * l ** 2 / 3.0 */
@@ -240,10 +241,8 @@ static double *pack(const double *v, int patches, int singles, int nx, int ny)
     }
     if (paper) return p;
     for (int k = 0; k < patches; ++k) {
-        const int row[10] = {VR_PATCH_X_MIN, VR_PATCH_X_MAX, VR_PATCH_Y_MIN, VR_PATCH_Y_MAX,
-                             VR_PATCH_C_T, VR_PATCH_C_N, VR_PATCH_MU_T, VR_PATCH_MU_N,
-                             VR_PATCH_MU_S_T, VR_PATCH_MU_S_N};
-        for (int j = 0; j < 10; ++j) patch[10 * k + j] = v[row[j] + k];
+        const int row[PATCH_ROW] = PATCH_ROW_VRS;
+        for (int j = 0; j < PATCH_ROW; ++j) patch[PATCH_ROW * k + j] = v[row[j] + k];
     }
     const double reach = v[VR_BODY_RADIUS];
     for (int k = 0; k < singles; ++k) {
@@ -273,12 +272,10 @@ fmu_status model_initialize(Instance *c, int reset_state)
     Plant *p = calloc(1, sizeof *p);
     if (p == NULL) return fmu_refuse(c, "out of memory");
     c->model = p;
-    p->params = pack(v, patches, singles, nx, ny);
+    p->params = pack(c, patches, singles, nx, ny);
     p->work = calloc((size_t)snake_work_size(N), sizeof(double));
     if (p->params == NULL || p->work == NULL) return fmu_refuse(c, "out of memory");
-    const int at[16] = {VR_THETA, VR_THETA_DOT, VR_PHI, VR_PHI_DOT, VR_XI, VR_W_X, VR_W_Y,
-                        VR_W_X_DOT, VR_W_Y_DOT, VR_V, VR_X, VR_Y, VR_POWER, VR_CONTACT_FORCE_X,
-                        VR_CONTACT_FORCE_Y, VR_CONTACT_COUNT};
+    const int at[OUTPUT_COUNT] = OUTPUT_VRS;
     memcpy(p->at, at, sizeof at);
     c->values[VR_KERNEL] = KERNEL_C;
     if (reset_state) {                    /* SnakeModel.initial_state from the start values */
@@ -300,7 +297,7 @@ fmu_status model_initialize(Instance *c, int reset_state)
                 "jump in force at the stick band's edge is resolved only to first order in max_step "
                 "(stick_slip_gait: 0.04 m off after 20 s at max_step 0.01, 5 mm at 0.001); "
                 "integrator=1 (dopri5, the default) pins it down", (int)v[VR_FRICTION_LAW],
-                STICTION_LAWS[(int)v[VR_FRICTION_LAW] - 3]);
+                law_of(c)->name);
     return FMU_OK;
 }
 

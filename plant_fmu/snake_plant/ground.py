@@ -65,12 +65,32 @@ class ViscousGround:
 
 
 # ----------------------------------------------------------------------------- beyond the paper
-#: values of the plant parameter ``friction_law``
-FRICTION_LAWS = {0: "viscous", 1: "coulomb", 2: "viscous+coulomb", 3: "stick-slip",
-                 4: "viscous+stick-slip"}
+@dataclass(frozen=True)
+class FrictionLaw:
+    """One value of the plant parameter ``friction_law``: its code, its name, and the parts it
+    has: the viscous law of eq. (1)-(3), a Coulomb part (the regularised sign, or with
+    ``stiction`` Karnopp's stick band)."""
+    code: int
+    name: str
+    viscous: bool
+    coulomb: bool
+    stiction: bool
+
+
+#: the friction laws, by code: the one table both flavours read (the C kernel through the
+#: generated kernel_layout.h, FRICTION_LAW_TABLE)
+FRICTION_LAW_TABLE = (FrictionLaw(0, "viscous", viscous=True, coulomb=False, stiction=False),
+                      FrictionLaw(1, "coulomb", viscous=False, coulomb=True, stiction=False),
+                      FrictionLaw(2, "viscous+coulomb", viscous=True, coulomb=True, stiction=False),
+                      FrictionLaw(3, "stick-slip", viscous=False, coulomb=True, stiction=True),
+                      FrictionLaw(4, "viscous+stick-slip", viscous=True, coulomb=True, stiction=True))
+assert [law.code for law in FRICTION_LAW_TABLE] == list(range(len(FRICTION_LAW_TABLE)))
+#: the laws by name, and {code: name} (the values of ``friction_law``)
+LAWS_BY_NAME = {law.name: law for law in FRICTION_LAW_TABLE}
+FRICTION_LAWS = {law.code: law.name for law in FRICTION_LAW_TABLE}
 #: the laws with a Coulomb part, and those of them with stiction (Karnopp's stick band)
-COULOMB_LAWS = ("coulomb", "viscous+coulomb", "stick-slip", "viscous+stick-slip")
-STICTION_LAWS = ("stick-slip", "viscous+stick-slip")
+COULOMB_LAWS = tuple(law.name for law in FRICTION_LAW_TABLE if law.coulomb)
+STICTION_LAWS = tuple(law.name for law in FRICTION_LAW_TABLE if law.stiction)
 #: most pegs a lattice may generate (a guard against a tiny spacing over a large extent)
 MAX_LATTICE_PEGS = 4096
 #: most Gauss-Legendre points of the Coulomb law along a link (``coulomb_points``)
@@ -92,7 +112,7 @@ def stiction_with_rk4(law_code: int) -> str:
 def gauss_legendre(points: int) -> tuple:
     """(nodes, weights / 2) of the ``points``-point Gauss-Legendre rule on [-1, 1] (numpy's
     leggauss; exact for polynomials of degree 2 points - 1). The C kernel reads the same
-    numbers from the generated kernel_layout.h (kernel.py layout_header)."""
+    numbers from the generated kernel_layout.h (plant_fmu/spec.py kernel_headers)."""
     nodes, weights = np.polynomial.legendre.leggauss(points)
     return tuple(float(x) for x in nodes), tuple(float(w) / 2.0 for w in weights)
 
@@ -268,9 +288,8 @@ class GroundContact:
         if settings.law not in FRICTION_LAWS.values():
             raise ModelInputError(f"friction law {settings.law!r} is unknown; known: "
                                   f"{', '.join(FRICTION_LAWS.values())}")
-        self.viscous = settings.law.startswith("viscous")
-        self.coulomb = settings.law in COULOMB_LAWS
-        self.stiction = settings.law in STICTION_LAWS
+        law = LAWS_BY_NAME[settings.law]
+        self.viscous, self.coulomb, self.stiction = law.viscous, law.coulomb, law.stiction
         self.m, self.J = params.m, params.m * params.l ** 2 / 3.0
         self.l = params.l
         self._check(settings, n)

@@ -13,15 +13,15 @@ ctypes, with the numpy model as the reference and the fallback.
 from __future__ import annotations
 
 import ctypes
+import enum
 from pathlib import Path
 
 import numpy as np
 
 from . import fmu_runtime as rt
 from .fmu_runtime import DOUBLE_P, INT_P, double_pointer, library_name, load_library
-from .ground import MAX_COULOMB_POINTS, PATCH_COEFFICIENTS, GroundContact, ViscousGround, gauss_legendre
+from .ground import PATCH_COEFFICIENTS, GroundContact, ViscousGround
 from .model import MAX_ADAPTIVE_STEPS
-from .stiction import c_constants as stiction_constants
 
 SOURCE = Path(__file__).with_name("kernel.c")
 LIBRARY = library_name("snake_kernel")
@@ -36,24 +36,21 @@ PACKED_SCALARS = ("n", "K", "P", "flags", "mass", "v_eps", "g", "transition", "c
                   "stick_time")
 
 
-def gauss_tables() -> str:
-    """The Gauss-Legendre rules of ground.py for 1 .. MAX_COULOMB_POINTS points as C
-    initialisers (row q - 1: the nodes, then the half weights, zero-padded): kernel.c sums with
-    the very numbers the numpy law does."""
-    def rows(which):
-        out = []
-        for q in range(1, MAX_COULOMB_POINTS + 1):
-            values = list(gauss_legendre(q)[which]) + [0.0] * (MAX_COULOMB_POINTS - q)
-            out.append("{" + ", ".join(repr(v) for v in values) + "}")
-        return "{" + ",\\\n    ".join(out) + "}"
-    return (f"#define MAX_COULOMB_POINTS {MAX_COULOMB_POINTS}\n"
-            f"#define GAUSS_NODES {rows(0)}\n#define GAUSS_HALF_WEIGHTS {rows(1)}\n")
+class GroundFlags(enum.IntFlag):
+    """The packed ``flags``: the parts of the ground kernel.c computes (FLAG_* in the generated
+    kernel_layout.h): the viscous law, a Coulomb part, the link positions (patches, pegs, the
+    general law), stiction."""
+    VISCOUS = 1
+    COULOMB = 2
+    POSITIONS = 4
+    STICTION = 8
 
 
-def layout_header() -> str:
-    """kernel_layout.h: the enum of the packed parameters' scalars, the Gauss-Legendre tables
-    of the distributed Coulomb law and the constants of stiction's solver."""
-    return rt.layout_header("P_", PACKED_SCALARS, "HEADER") + gauss_tables() + stiction_constants()
+def law_flags(law) -> GroundFlags:
+    """The flags of a friction law (ground.FrictionLaw, or the GroundContact built from one)
+    under the general ground (which always uses the link positions)."""
+    return (GroundFlags.POSITIONS | (GroundFlags.VISCOUS if law.viscous else 0)
+            | (GroundFlags.COULOMB if law.coulomb else 0) | (GroundFlags.STICTION if law.stiction else 0))
 
 
 def _declare(lib):
@@ -93,11 +90,11 @@ def pack(model) -> np.ndarray:
     """The packed parameter array of kernel.c (its header comment gives the layout)."""
     n, g = model.n, model.ground
     if isinstance(g, ViscousGround):
-        flags, base = 1, np.concatenate([model.params.c_t, model.params.c_n, np.zeros(4 * n)])
+        flags, base = GroundFlags.VISCOUS, np.concatenate([model.params.c_t, model.params.c_n, np.zeros(4 * n)])
         scalars = (1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0)
         patches, pegs = np.zeros(0), np.zeros(0)
     else:
-        flags = (1 if g.viscous else 0) | (2 if g.coulomb else 0) | 4 | (8 if g.stiction else 0)
+        flags = law_flags(g)
         base = g.base.reshape(-1)
         scalars = (g.v_eps, g.g_normal, g.transition, g.k, g.d, g.mu_c, g.gravity.real, g.gravity.imag,
                    g.points, g.v_stick, g.stick_time)
@@ -106,7 +103,7 @@ def pack(model) -> np.ndarray:
             if len(g.patches) else np.zeros(0)
         pegs = np.column_stack([g.pegs[:, 0], g.pegs[:, 1], g.reach]).reshape(-1)
     K, P = len(patches) // (4 + len(PATCH_COEFFICIENTS)), len(pegs) // 3
-    header = np.array([n, K, P, flags, model.mass, *scalars], dtype=float)
+    header = np.array([n, K, P, int(flags), model.mass, *scalars], dtype=float)
     assert header.size == len(PACKED_SCALARS)
     return np.ascontiguousarray(np.concatenate(
         [header, model.J, model.params.m, model.params.l, 1.0 / model.params.m, 1.0 / model.J,

@@ -58,7 +58,7 @@ def c_constants() -> str:
     solver uses the very numbers."""
     values = {"EPSILON": EPSILON, "TOLERANCE": TOLERANCE,
               "ITERATIONS_PER_COMPONENT": ITERATIONS_PER_COMPONENT, "EXTRA_ITERATIONS": EXTRA_ITERATIONS}
-    return "".join(f"#define HOLD_{name} {value!r}\n" for name, value in values.items())
+    return "".join(f"#define HOLD_{name} {value!r}\n" for name, value in values.items())   # cgen.defines
 
 
 def solve_box_qp(A, b, limit) -> np.ndarray:

@@ -188,7 +188,8 @@ def test_the_packed_layout_is_declared_once():
     source = kernel.SOURCE.read_text()
     assert '#include "kernel_layout.h"' in source and "#define HEADER" not in source
     assert not re.search(r"[^a-z_]p(arams)?\[[0-9]", source)            # no numeric offset
-    header = kernel.layout_header()
+    from plant_fmu.spec import kernel_headers
+    header = kernel_headers()["kernel_layout.h"]
     assert ("enum { " + ", ".join(f"P_{n.upper()}" for n in kernel.PACKED_SCALARS) + ", HEADER };\n") in header
     # the Gauss-Legendre tables kernel.c sums with are numpy's numbers, row q - 1 for q points
     from plant_fmu.snake_plant.ground import gauss_legendre
