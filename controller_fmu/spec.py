@@ -1,9 +1,11 @@
 """Build spec of SnakeController.fmu (see fmu_framework.build): n links, n-1 joints."""
 from pathlib import Path
 
-from controller_fmu.snake_controller import kernel, variables
+from controller_fmu.snake_controller import heading, kernel, variables
+from fmu_framework import cgen
 from fmu_framework.build import FmuSpec, compile_library, python_extension
 from fmu_framework.options import kernel_build
+from fmu_framework.runtime import KERNEL_CODES
 
 HERE = Path(__file__).resolve().parent
 WRAP_ANGLE = HERE.parent / "fmu_framework" / "c" / "wrap_angle.h"
@@ -24,10 +26,28 @@ def compile_kernel(dest_folder, cc: str | None = None) -> Path:
                                 headers=kernel_headers()))
 
 
+def layout_header() -> str:
+    """kernel_layout.h, generated from the Python declarations: the settings' enum kernel.c
+    indexes them with (kernel.SETTINGS, the variable table's order) and ``SETTING_ROWS(X)``, the
+    same names as an X-macro (the native FMU maps them to their value references); the state
+    layout (PHASE, SPEED, HEADING, INNER; a PID's memory INTEGRAL ... LAST_H); the outputs'
+    order (OUT_*, OUTPUT_VRS); heading.py's HEADING_SIGN and the kernel code the FMU reports."""
+    vr = lambda name: cgen.Expression(f"VR_{name.upper()}")
+    return cgen.header("controller_fmu/snake_controller (kernel.py, heading.py)",
+                       cgen.enum(kernel.SETTINGS, count="SETTINGS"),
+                       cgen.x_macro("SETTING_ROWS", [name.upper() for name in kernel.SETTINGS]),
+                       f"enum {{ PHASE = {kernel.PHASE}, SPEED = {kernel.SPEED.start}, "
+                       f"HEADING = {kernel.HEADING.start}, INNER = {kernel.INNER} }};\n",
+                       cgen.enum(kernel.PID_MEMORY),
+                       cgen.enum(kernel.OUTPUTS, "OUT_", "OUTPUT_COUNT"),
+                       cgen.table("OUTPUT_VRS", [vr(name) for name in kernel.OUTPUTS]),
+                       cgen.defines({"HEADING_SIGN": heading.HEADING_SIGN, "KERNEL_C": KERNEL_CODES["c"]}))
+
+
 def kernel_headers(sizes: dict | None = None) -> dict:
-    """The headers kernel.c includes besides its own: the generated settings layout and the
-    framework's wrap_angle.h."""
-    return {"kernel_layout.h": kernel.layout_header(), "wrap_angle.h": WRAP_ANGLE.read_text()}
+    """The headers kernel.c includes besides its own: the generated layout and the framework's
+    wrap_angle.h."""
+    return {"kernel_layout.h": layout_header(), "wrap_angle.h": WRAP_ANGLE.read_text()}
 
 
 build_kernel = kernel_build(compile_kernel, "SnakeController.fmu runs the numpy controller")

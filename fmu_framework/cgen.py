@@ -35,8 +35,11 @@ def literal(value: object) -> str:
 
 
 def defines(values: Mapping[str, object], prefix: str = "") -> str:
-    """``#define PREFIXNAME value`` per entry."""
-    return "".join(f"#define {prefix}{name} {literal(value)}\n" for name, value in values.items())
+    """``#define PREFIXNAME value`` per entry (a negative number in parentheses)."""
+    def text(value):
+        c = literal(value)
+        return f"({c})" if c.startswith("-") else c
+    return "".join(f"#define {prefix}{name} {text(value)}\n" for name, value in values.items())
 
 
 def enum(names: Iterable[str], prefix: str = "", count: str | None = None) -> str:

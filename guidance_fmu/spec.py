@@ -1,8 +1,10 @@
 """Build spec of SnakeGuidance.fmu (see fmu_framework.build): K waypoint slots."""
+import math
 from pathlib import Path
 
+from fmu_framework import cgen
 from fmu_framework.build import FmuSpec
-from guidance_fmu.snake_guidance import variables
+from guidance_fmu.snake_guidance import los, variables
 
 HERE = Path(__file__).resolve().parent
 
@@ -12,9 +14,20 @@ def check_links(n_links) -> int:
     return n_links
 
 
+def layout_header(sizes: dict | None = None) -> dict[str, str]:
+    """{"los_layout.h": text}: los.py's codes as C enums (path types and switch rules LOS_*,
+    guidance laws LAW_*) and pi, for los.c and fmu_model.c."""
+    def codes(table: dict, prefix: str) -> str:
+        return "enum { " + ", ".join(f"{prefix}{name.upper()} = {code}" for code, name in table.items()) + " };\n"
+    return {"los_layout.h": cgen.header("guidance_fmu/snake_guidance/los.py", codes(los.PATH_TYPES, "LOS_"),
+                                        codes(los.SWITCH_RULES, "LOS_"), codes(los.GUIDANCE_LAWS, "LAW_"),
+                                        cgen.defines({"PI": math.pi}))}
+
+
 SPEC = FmuSpec(identifier="SnakeGuidance", script=HERE / "SnakeGuidance.py",
                package=HERE / "snake_guidance", table=variables.TABLE,
                sizes=lambda n_links, waypoints=variables.WAYPOINTS, **_: variables.sizes(waypoints),
                check_links=check_links,
                ignored=variables.ignored_parameters,
-               c_sources=(HERE / "snake_guidance" / "los.c", HERE / "snake_guidance" / "fmu_model.c"))
+               c_sources=(HERE / "snake_guidance" / "los.c", HERE / "snake_guidance" / "fmu_model.c"),
+               c_headers=layout_header)

@@ -15,7 +15,6 @@
 #include "kernel_layout.h"
 
 #define K DIM_k
-#define KERNEL_C 1                        /* fmu_runtime.KERNEL_CODES["c"] */
 
 const char *const MODEL_DESCRIPTION = "controller step: compiled C kernel (native FMU)";
 
@@ -70,7 +69,7 @@ fmu_status model_evaluate(Instance *c)
         m->settings[XI_REF] = v[VR_XI_REF_IN];
         m->settings[V_REF] = v[VR_V_REF_IN];
     }
-    static const int at[5] = {VR_U, VR_PHI_REF, VR_OMEGA, VR_GAMMA, VR_GAMMA_FF};
+    static const int at[OUTPUT_COUNT] = OUTPUT_VRS;
     const double kappa = v[VR_CURVATURE_IN];
     controller_evaluate(m->settings, c->state, K, v + VR_PHI, v + VR_PHI_DOT, v[VR_XI], v[VR_V],
                         kappa, at, c->values, m->memo);

@@ -32,13 +32,15 @@ SETTINGS = tuple(row.name for row in TABLE if row.causality == "parameter"
                  and row.name in {f.name for f in fields(ControllerSettings)})
 
 
-def layout_header() -> str:
-    """kernel_layout.h: the settings' enum kernel.c indexes them with, and ``SETTING_ROWS(X)``,
-    the same names as an X-macro (the native FMU maps them to their value references)."""
-    rows = " ".join(f"X({name.upper()})" for name in SETTINGS)
-    return rt.layout_header("", SETTINGS, "SETTINGS") + f"#define SETTING_ROWS(X) {rows}\n"
-#: state array of kernel.c: phase, speed PID, heading PID (5 each), then the inner integrals
-PHASE, SPEED, HEADING, INNER = 0, slice(1, 6), slice(6, 11), 11
+#: a PID's memory in the state array, in order (kernel.c's INTEGRAL ... LAST_H)
+PID_MEMORY = ("integral", "derivative", "previous", "has_previous", "last_h")
+#: state array of kernel.c: phase, speed PID, heading PID (PID_MEMORY each), then the inner
+#: integrals (kernel.c's enum PHASE, SPEED, HEADING, INNER: generated)
+PHASE = 0
+SPEED = slice(1, 1 + len(PID_MEMORY))
+HEADING = slice(SPEED.stop, SPEED.stop + len(PID_MEMORY))
+INNER = HEADING.stop
+#: the outputs kernel.c writes, in the order of its output offsets (OUT_*: generated)
 OUTPUTS = ("u", "phi_ref", "omega", "gamma", "gamma_ff")
 
 def _declare(lib):

@@ -15,8 +15,6 @@
 
 #include "los.h"
 
-#define PI 3.141592653589793            /* math.pi */
-
 static int segments(const los_path *p) { return p->n_pieces; }
 
 /* ---- pieces (los.py Piece, fillet_pieces) ------------------------------------------------ */
@@ -157,7 +155,7 @@ static void active(const los_path *p, const los_state *s, double x, double y, in
 /* LineOfSight._steer */
 static double steer(const los_path *p, const los_state *s, double e)
 {
-    if (p->law == ILOS_LAW) return atan((e + p->sigma * s->y_int) / p->lookahead);
+    if (p->law == LAW_ILOS) return atan((e + p->sigma * s->y_int) / p->lookahead);
     return atan(e / p->lookahead);
 }
 
@@ -222,7 +220,7 @@ static void integrate(const los_path *p, los_state *s, double e, double h)
 void los_advance(const los_path *p, los_state *s, double x, double y, double xi, double h)
 {
     los_output out;
-    if (p->law == ILOS_LAW) {
+    if (p->law == LAW_ILOS) {
         los_evaluate(p, s, x, y, xi, &out);
         integrate(p, s, out.cross_track_error, h);
     }

@@ -18,6 +18,7 @@ from controller_fmu.snake_controller import kernel
 from controller_fmu.snake_controller.controller import ControllerSettings, HierarchicalController
 from controller_fmu.snake_controller.heading import PIDHeading
 from controller_fmu.snake_controller.variables import TABLE, sizes
+from controller_fmu.spec import layout_header
 from fmu_framework.runtime import KERNEL_CODES, layout
 from tests.helpers import compiled_kernel
 
@@ -150,6 +151,6 @@ def test_the_settings_layout_comes_from_the_variable_table():
     assert set(kernel.SETTINGS) == {f.name for f in fields(ControllerSettings)}
     assert list(kernel.SETTINGS) == [n for n in table_order if n in kernel.SETTINGS]
     assert '#include "kernel_layout.h"' in kernel.SOURCE.read_text()
-    assert "enum { ALPHA, BETA" in kernel.layout_header()
+    assert "enum { ALPHA, BETA" in layout_header()
     assert ("OUTER_LOOP, GAMMA_MAX, CURVATURE_FEEDFORWARD, CURVATURE_PER_GAMMA, SETTINGS };\n"
-            "#define SETTING_ROWS(X) X(ALPHA) X(BETA)") in kernel.layout_header()
+            "#define SETTING_ROWS(X) X(ALPHA) X(BETA)") in layout_header()
