@@ -1,7 +1,7 @@
 """Build spec of SnakeController.fmu (see fmu_framework.build): n links, n-1 joints."""
 from pathlib import Path
 
-from controller_fmu.snake_controller import heading, kernel, variables
+from controller_fmu.snake_controller import heading, kernel, messages, variables
 from fmu_framework import cgen
 from fmu_framework.build import FmuSpec, compile_library, python_extension
 from fmu_framework.options import kernel_build
@@ -41,7 +41,8 @@ def layout_header() -> str:
                        cgen.enum(kernel.PID_MEMORY),
                        cgen.enum(kernel.OUTPUTS, "OUT_", "OUTPUT_COUNT"),
                        cgen.table("OUTPUT_VRS", [vr(name) for name in kernel.OUTPUTS]),
-                       cgen.defines({"HEADING_SIGN": heading.HEADING_SIGN, "KERNEL_C": KERNEL_CODES["c"]}))
+                       cgen.defines({"HEADING_SIGN": heading.HEADING_SIGN, "KERNEL_C": KERNEL_CODES["c"]}),
+                       cgen.messages(messages.MESSAGES))
 
 
 def kernel_headers(sizes: dict | None = None) -> dict:

@@ -75,3 +75,40 @@ def x_macro(name: str, items: Iterable[str]) -> str:
 def header(source: str, *parts: str) -> str:
     """A generated header: its first line says from where, then ``parts``."""
     return GENERATED.format(source=source) + "".join(parts)
+
+
+#: how a message field is written in C: a double as repr (the caller passes fmu_repr's text),
+#: an int, a string, a double with a precision
+_FIELD = {("r", ""): "%s", (None, "d"): "%d", (None, "s"): "%s"}
+
+
+def c_format(template: str) -> tuple[str, list[str]]:
+    """(the printf format, the field names in argument order) of a message template: Python
+    ``str.format`` text whose every field says its kind, ``{x!r}`` (a double, written as repr),
+    ``{i:d}``, ``{s:s}`` or ``{x:.Ng}``; ValueError naming any other field."""
+    import string
+    text, names = [], []
+    for literal_text, name, spec, conversion in string.Formatter().parse(template):
+        text.append(literal_text.replace("%", "%%"))
+        if name is None:
+            continue
+        spec = spec or ""
+        kind = _FIELD.get((conversion, spec))
+        if kind is None and conversion is None and spec.startswith(".") and spec.endswith("g"):
+            kind = f"%{spec}"
+        if kind is None:
+            raise ValueError(f"message field {{{name}{'!' + conversion if conversion else ''}"
+                             f"{':' + spec if spec else ''}}} has no C form in {template!r}")
+        text.append(kind)
+        names.append(name)
+    return "".join(text), names
+
+
+def messages(catalogue: Mapping[str, str]) -> str:
+    """``#define MSG_KEY "format"`` per message of a catalogue ({key: template}), each with
+    its arguments' order in a comment: the C code prints the very words Python formats."""
+    out = []
+    for key, template in catalogue.items():
+        fmt, names = c_format(template)
+        out.append(f"#define MSG_{key.upper()} {literal(fmt)}   /* {', '.join(names) or 'no arguments'} */\n")
+    return "".join(out)

@@ -67,6 +67,12 @@ VERSIONS = {2: FMI2, 3: FMI3}
 PLATFORMS = FMI2.platforms
 
 
+def messages_header() -> str:
+    """fmu_messages.h: the framework's refusal texts (runtime.MESSAGES) as MSG_* formats."""
+    from . import cgen, runtime
+    return cgen.header("fmu_framework/runtime.py MESSAGES", cgen.messages(runtime.MESSAGES))
+
+
 def fmi_headers(version: FmiVersion = FMI2) -> Path:
     """The FMI headers of the installed fmpy (``fmpy/c-code``): the standard's, not copies."""
     import fmpy
@@ -191,6 +197,7 @@ def build_native_fmu(spec: FmuSpec, dest: PathLike, n_links: int, default_experi
     guid = native_guid(spec, sizes, default_experiment, files, version)
     files["fmu_variables.h"] = variables_header(spec, sizes, guid).encode()
     files["fmu_variables.c"] = variables_source(spec, sizes).encode()
+    files["fmu_messages.h"] = messages_header().encode()
     if version is FMI3:
         files["buildDescription.xml"] = build_description(spec.identifier, compiled)
     description = model_description(spec, sizes, guid, default_experiment, compiled, version.number)

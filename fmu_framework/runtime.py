@@ -54,6 +54,23 @@ DEFAULT_VARIABILITY = {"input": "continuous", "output": "continuous", "parameter
 BUILD_CONFIG = "fmu_build.json"     # resources/<this>: sizes, default experiment, version
 
 
+#: the framework's refusal texts, declared once: this runtime formats them (:func:`say`), the
+#: native FMI layer (fmu_framework/c/fmu_instance.c) prints the same words through the MSG_*
+#: formats the build generates into fmu_messages.h (fmu_framework.cgen.messages)
+MESSAGES = {
+    "not_finite": "{name:s}={value!r} is invalid: it must be finite",
+    "below": "{name:s}={value!r} is invalid: it must be {op:s} {bound:s}",
+    "above": "{name:s}={value!r} is invalid: it must be <= {bound:s}",
+    "invalid_settings": "cannot {when:s}: invalid setting(s): {reasons:s}",
+    "invalid_step": "step_size={h!r} at t={t!r} is invalid: it must be finite and > 0",
+}
+
+
+def say(key: str, **values: Any) -> str:
+    """The framework's message ``key`` with ``values`` in its fields."""
+    return MESSAGES[key].format(**values)
+
+
 class FmuInputError(ValueError):
     """A value set on the FMU is outside its domain; the message names variable and value."""
 
@@ -162,12 +179,11 @@ def checked_real(name: str, value: Any, *, lower: float | None = None, lower_inc
     except (TypeError, ValueError):
         raise FmuInputError(f"{name}={value!r} is not a real number") from None
     if not math.isfinite(x):
-        raise FmuInputError(f"{name}={x!r} is invalid: it must be finite")
+        raise FmuInputError(say("not_finite", name=name, value=x))
     if lower is not None and (x < lower or (x == lower and not lower_inclusive)):
-        op = ">=" if lower_inclusive else ">"
-        raise FmuInputError(f"{name}={x!r} is invalid: it must be {op} {lower!r}")
+        raise FmuInputError(say("below", name=name, value=x, op=">=" if lower_inclusive else ">", bound=repr(lower)))
     if upper is not None and x > upper:
-        raise FmuInputError(f"{name}={x!r} is invalid: it must be <= {upper!r}")
+        raise FmuInputError(say("above", name=name, value=x, bound=repr(upper)))
     return x
 
 
@@ -327,7 +343,7 @@ class TableSlave(Fmi2Slave):
         """If any variable holds a rejected value, log why ``when`` cannot proceed."""
         if not self.invalid:
             return False
-        report_error(self, f"cannot {when}: invalid setting(s): " + "; ".join(self.invalid.values()))
+        report_error(self, say("invalid_settings", when=when, reasons="; ".join(self.invalid.values())))
         return True
 
     def initialise_model(self, build: Callable[[], Any], error_type: type[Exception],
@@ -352,8 +368,7 @@ class TableSlave(Fmi2Slave):
         if self.invalid_settings(f"step from t={current_time!r}"):
             return False
         if not (math.isfinite(step_size) and step_size > 0.0):
-            report_error(self, f"step_size={step_size!r} at t={current_time!r} is invalid: "
-                               "it must be finite and > 0")
+            report_error(self, say("invalid_step", h=step_size, t=current_time))
             return False
         return True
 

@@ -4,7 +4,7 @@ from pathlib import Path
 
 from fmu_framework import cgen
 from fmu_framework.build import FmuSpec
-from guidance_fmu.snake_guidance import los, variables
+from guidance_fmu.snake_guidance import los, messages, variables
 
 HERE = Path(__file__).resolve().parent
 
@@ -21,7 +21,7 @@ def layout_header(sizes: dict | None = None) -> dict[str, str]:
         return "enum { " + ", ".join(f"{prefix}{name.upper()} = {code}" for code, name in table.items()) + " };\n"
     return {"los_layout.h": cgen.header("guidance_fmu/snake_guidance/los.py", codes(los.PATH_TYPES, "LOS_"),
                                         codes(los.SWITCH_RULES, "LOS_"), codes(los.GUIDANCE_LAWS, "LAW_"),
-                                        cgen.defines({"PI": math.pi}))}
+                                        cgen.defines({"PI": math.pi}), cgen.messages(messages.MESSAGES))}
 
 
 SPEC = FmuSpec(identifier="SnakeGuidance", script=HERE / "SnakeGuidance.py",

@@ -25,6 +25,7 @@ from snake_plant.ground import (
     stiction_with_rk4,
 )
 from snake_plant.kernel import select_plant
+from snake_plant.messages import say
 from snake_plant.model import INTEGRATORS, MAX_ADAPTIVE_STEPS, ModelInputError, OutputMap, SnakeModel, SnakeParameters
 from snake_plant.variables import MODEL_PARAMETERS, TABLE
 
@@ -114,10 +115,8 @@ class SnakePlant(rt.TableSlave):
             return False               # the adaptive integrator's step limit, reported
         if not finite:
             bad = int(np.flatnonzero(~np.isfinite(q))[0])
-            rt.report_error(self, f"numerical blow-up: state {self._model.state_names()[bad]}="
-                                  f"{float(q[bad])!r} after the step from t={current_time!r} "
-                                  f"(h={step_size!r}) with u={self._u.tolist()!r}; the state is "
-                                  f"kept at t={current_time!r}")
+            rt.report_error(self, say("blow_up", name=self._model.state_names()[bad], value=q[bad],
+                                      t=current_time, h=step_size, u=repr(self._u.tolist())))
             return False
         self._q = q                     # and the outputs at q are in self.outputs
         self._power_stale = False
@@ -134,12 +133,8 @@ class SnakePlant(rt.TableSlave):
             q, status = self._step.advance_adaptive(self._q, self._u, h, p["rtol"][0], p["atol"][0],
                                                     p["max_step"][0], control, self.outputs)
             if status == -1:
-                rt.report_error(self, f"the adaptive integrator (dopri5) needs more than "
-                                      f"{MAX_ADAPTIVE_STEPS} steps, or a step below 1e-12 of h, for the "
-                                      f"step from t={t!r} (h={h!r}) at rtol={p['rtol'][0]!r}, "
-                                      f"atol={p['atol'][0]!r}: the ground is too stiff for these "
-                                      "tolerances (v_eps, contact_k, stick_time); loosen rtol/atol, or set "
-                                      "integrator = 0 (rk4) with a small max_step")
+                rt.report_error(self, say("adaptive_gave_up", limit=MAX_ADAPTIVE_STEPS, t=t, h=h,
+                                          rtol=p["rtol"][0], atol=p["atol"][0]))
                 return q, None
             finite = status == 1
         else:

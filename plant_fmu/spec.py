@@ -8,7 +8,7 @@ from fmu_framework import cgen
 from fmu_framework.build import FmuSpec, compile_library, python_extension
 from fmu_framework.options import kernel_build
 from fmu_framework.runtime import KERNEL_CODES
-from plant_fmu.snake_plant import ground, kernel, model, stiction, variables
+from plant_fmu.snake_plant import ground, kernel, messages, model, stiction, variables
 from plant_fmu.snake_plant.model import check_link_count
 
 HERE = Path(__file__).resolve().parent
@@ -57,8 +57,9 @@ def limits() -> str:
 
 def kernel_headers(sizes: dict | None = None) -> dict[str, str]:
     """{"kernel_layout.h": text}: the header kernel.c and fmu_model.c include."""
-    text = cgen.header("plant_fmu/snake_plant (kernel.py, ground.py, model.py, stiction.py)", layouts(),
-                       limits(), friction_laws(), gauss_tables(), stiction.c_constants())
+    text = cgen.header("plant_fmu/snake_plant (kernel.py, ground.py, model.py, stiction.py, messages.py)",
+                       layouts(), limits(), friction_laws(), gauss_tables(), stiction.c_constants(),
+                       cgen.messages(messages.MESSAGES))
     return {"kernel_layout.h": text}
 
 

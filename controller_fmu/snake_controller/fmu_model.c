@@ -53,10 +53,8 @@ static void check_curvature(Instance *c, Controller *m, double kappa)
     const double *s = m->settings;
     const double reach = s[CURVATURE_PER_GAMMA] * s[GAMMA_MAX];
     if (m->warned_curvature || s[OUTER_LOOP] == 0.0 || fabs(kappa) <= reach || c->quiet) return;
-    fmu_log(c, FMU_WARNING, "logStatusWarning", "curvature_in = %.3g 1/m (a turn of radius %.3g m) "
-            "is tighter than the snake can turn within gamma_max = %.3g rad: its smallest turning "
-            "radius is %.3g m (1 / (curvature_per_gamma gamma_max)); it will run wide", kappa,
-            1.0 / fabs(kappa), s[GAMMA_MAX], 1.0 / reach);
+    fmu_log(c, FMU_WARNING, "logStatusWarning", MSG_UNREACHABLE_CURVATURE, kappa, 1.0 / fabs(kappa),
+            s[GAMMA_MAX], 1.0 / reach);
     m->warned_curvature = 1;
 }
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .messages import say
 from .pid import PID
 
 #: Sign of the heading loop. A positive offset gamma makes every phi_i = theta_i - theta_{i+1}
@@ -60,10 +61,8 @@ def unreachable_curvature(kappa, settings):
     reach = settings.curvature_per_gamma * settings.gamma_max
     if not settings.outer_loop or abs(kappa) <= reach:
         return None
-    return (f"curvature_in = {kappa:.3g} 1/m (a turn of radius {1.0 / abs(kappa):.3g} m) is "
-            f"tighter than the snake can turn within gamma_max = {settings.gamma_max:.3g} rad: "
-            f"its smallest turning radius is {1.0 / reach:.3g} m (1 / (curvature_per_gamma "
-            "gamma_max)); it will run wide")
+    return say("unreachable_curvature", kappa=kappa, radius=1.0 / abs(kappa), gamma_max=settings.gamma_max,
+               smallest=1.0 / reach)
 
 
 def limit_gamma(gamma, gamma_max):

@@ -12,6 +12,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "fmu_messages.h"    /* MSG_*: generated from runtime.py's MESSAGES (the pythonfmu flavour's words) */
 #include "fmu_model.h"
 
 /* ---------------------------------------------------------------------------- messages */
@@ -87,12 +88,12 @@ static const char *refusal(unsigned vr, double value, char *out, size_t size)
     char x[32];
     if (v->type == T_BOOLEAN) return NULL;
     if (!isfinite(value)) {
-        snprintf(out, size, "%s=%s is invalid: it must be finite", v->name, fmu_repr(value, x));
+        snprintf(out, size, MSG_NOT_FINITE, v->name, fmu_repr(value, x));
     } else if ((v->flags & F_MIN) && (value < v->min || (value == v->min && (v->flags & F_MIN_EXCLUSIVE)))) {
-        snprintf(out, size, "%s=%s is invalid: it must be %s %s", v->name, fmu_repr(value, x),
-                 (v->flags & F_MIN_EXCLUSIVE) ? ">" : ">=", v->min_text);
+        snprintf(out, size, MSG_BELOW, v->name, fmu_repr(value, x), (v->flags & F_MIN_EXCLUSIVE) ? ">" : ">=",
+                 v->min_text);
     } else if ((v->flags & F_MAX) && value > v->max) {
-        snprintf(out, size, "%s=%s is invalid: it must be <= %s", v->name, fmu_repr(value, x), v->max_text);
+        snprintf(out, size, MSG_ABOVE, v->name, fmu_repr(value, x), v->max_text);
     } else {
         return NULL;           /* the hot path: no formatting */
     }
@@ -115,7 +116,7 @@ int fmu_refused_settings(const Instance *c, const char *when)
                  used < sizeof text ? sizeof text - used : 1, "%s%s", count++ ? "; " : "", c->refusal);
     }
     if (!count) return 0;
-    fmu_error(c, "cannot %s: invalid setting(s): %s", when, text);
+    fmu_error(c, MSG_INVALID_SETTINGS, when, text);
     return 1;
 }
 
@@ -266,8 +267,7 @@ fmu_status fmu_do_step(Instance *c, double t, double h)
         if (fmu_refused_settings(c, step)) return FMU_ERROR;
     }
     if (!(isfinite(h) && h > 0.0)) {
-        fmu_error(c, "step_size=%s at t=%s is invalid: it must be finite and > 0",
-                  fmu_repr(h, step), fmu_repr(t, at));
+        fmu_error(c, MSG_INVALID_STEP, fmu_repr(h, step), fmu_repr(t, at));
         return FMU_ERROR;
     }
     fmu_status status = fmu_refresh(c);

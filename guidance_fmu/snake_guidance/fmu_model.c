@@ -57,13 +57,10 @@ static fmu_status fillet(Instance *c, Guidance *g, double radius)
     los_path *p = &g->path;
     const int status = los_fillet(p->x, p->y, p->count, p->closed, radius, g->pieces, &p->n_pieces, &why);
     if (status == LOS_FILLET_TURNS_BACK)
-        return fmu_refuse(c, "corner_radius=%s is impossible at waypoint %d: the path turns back on "
-                          "itself there (180 deg), no arc joins its segments", fmu_repr(radius, r), why.at + 1);
+        return fmu_refuse(c, MSG_FILLET_TURNS_BACK, fmu_repr(radius, r), why.at + 1);
     if (status == LOS_FILLET_TOO_LARGE)
-        return fmu_refuse(c, "corner_radius=%s is too large: the segment from waypoint %d to %d is "
-                          "%.6g m long, its fillets need %.6g m at waypoint %d and %.6g m at waypoint "
-                          "%d (R tan(turn / 2))", fmu_repr(radius, r), why.from + 1, why.to + 1,
-                          why.length, why.t_in, why.from + 1, why.t_out, why.to + 1);
+        return fmu_refuse(c, MSG_FILLET_TOO_LARGE, fmu_repr(radius, r), why.from + 1, why.to + 1, why.length,
+                          why.t_in, why.from + 1, why.t_out, why.to + 1);
     p->pieces = g->pieces;
     return FMU_OK;
 }
@@ -74,25 +71,21 @@ static fmu_status check_path(Instance *c, const los_path *p)
     char a[32], b[32], d[32], e[32], f[32];
     if (p->type == LOS_CIRCLE) {
         if (p->direction != 1 && p->direction != -1)
-            return fmu_refuse(c, "circle_direction=%d is invalid: it must be 1 (counter-clockwise) "
-                              "or -1 (clockwise)", p->direction);
+            return fmu_refuse(c, MSG_CIRCLE_DIRECTION, p->direction);
         return FMU_OK;
     }
     if (p->closed && p->count < 3)
-        return fmu_refuse(c, "wp_count=%d is invalid: a closed path needs at least 3 waypoints",
-                          p->count);
+        return fmu_refuse(c, MSG_CLOSED_PATH_TOO_SHORT, p->count);
     const int ends = p->closed ? p->count : p->count - 1;
     for (int k = 0; k < ends; ++k) {
         const int j = (k + 1) % p->count;
         const double ax = p->x[k], ay = p->y[k], bx = p->x[j], by = p->y[j];
         const double length = hypot(bx - ax, by - ay);
         if (length == 0.0)
-            return fmu_refuse(c, "wp_x[%d], wp_y[%d] = (%s, %s) equals waypoint %d: consecutive "
-                              "waypoints must differ", j + 1, j + 1, fmu_repr(bx, a), fmu_repr(by, b), k + 1);
+            return fmu_refuse(c, MSG_REPEATED_WAYPOINT, j + 1, j + 1, fmu_repr(bx, a), fmu_repr(by, b), k + 1);
         if (!isfinite(length))
-            return fmu_refuse(c, "waypoints %d (%s, %s) and %d (%s, %s) are invalid: the segment "
-                              "between them is %s m long", k + 1, fmu_repr(ax, a), fmu_repr(ay, b),
-                              j + 1, fmu_repr(bx, d), fmu_repr(by, e), fmu_repr(length, f));
+            return fmu_refuse(c, MSG_INFINITE_SEGMENT, k + 1, fmu_repr(ax, a), fmu_repr(ay, b), j + 1,
+                              fmu_repr(bx, d), fmu_repr(by, e), fmu_repr(length, f));
     }
     return FMU_OK;
 }

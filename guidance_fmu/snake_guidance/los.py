@@ -27,6 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .messages import say
+
 SWITCH_RULES = {0: "projection", 1: "acceptance"}
 #: values of the parameter ``guidance_law``
 GUIDANCE_LAWS = {0: "los", 1: "ilos"}
@@ -135,8 +137,7 @@ def fillet_pieces(points, closed, radius) -> tuple:
     for j in (range(n) if closed else range(1, n - 1)):          # the corners: waypoint j
         dchi = wrap_angle(segs[j % segments][1] - segs[j - 1][1])
         if radius > 0 and abs(dchi) > math.pi - 1e-9:
-            raise PathError(f"corner_radius={radius!r} is impossible at waypoint {j + 1}: the path "
-                            "turns back on itself there (180 deg), no arc joins its segments")
+            raise PathError(say("fillet_turns_back", radius=radius, at=j + 1))
         turns[j], tangents[j] = dchi, radius * math.tan(abs(dchi) / 2.0)
     pieces = []
     for k, ((ax, ay), chi, length) in enumerate(segs):
@@ -144,10 +145,8 @@ def fillet_pieces(points, closed, radius) -> tuple:
         t_in, t_out = tangents.get(i, 0.0), tangents.get(j, 0.0)
         straight = length - t_in - t_out
         if straight < -1e-9 * length:
-            raise PathError(f"corner_radius={radius!r} is too large: the segment from waypoint "
-                            f"{i + 1} to {j + 1} is {length:.6g} m long, its fillets need "
-                            f"{t_in:.6g} m at waypoint {i + 1} and {t_out:.6g} m at waypoint "
-                            f"{j + 1} (R tan(turn / 2))")
+            raise PathError(say("fillet_too_large", radius=radius, start=i + 1, end=j + 1, length=length,
+                                t_in=t_in, t_out=t_out))
         tx, ty = math.cos(chi), math.sin(chi)
         sharp = i in turns and radius == 0.0 and turns[i] != 0.0
         if straight > 1e-9 * length:
@@ -170,8 +169,7 @@ class Polyline:
         if len(pts) < 2:
             raise PathError(f"wp_count={len(pts)} is invalid: a path needs at least 2 waypoints")
         if self.closed and len(pts) < 3:
-            raise PathError(f"wp_count={len(pts)} is invalid: a closed path needs at least 3 "
-                            "waypoints")
+            raise PathError(say("closed_path_too_short", count=len(pts)))
         if not np.isfinite(pts).all():
             raise PathError("waypoints must be finite")
         if not (math.isfinite(self.corner_radius) and self.corner_radius >= 0):
@@ -183,11 +181,10 @@ class Polyline:
             length = math.hypot(bx - ax, by - ay)      # Python floats: inf, not a numpy warning
             j = (k + 1) % len(pts)
             if length == 0.0:
-                raise PathError(f"wp_x[{j + 1}], wp_y[{j + 1}] = ({bx!r}, {by!r}) equals waypoint "
-                                f"{k + 1}: consecutive waypoints must differ")
+                raise PathError(say("repeated_waypoint", j=j + 1, x=bx, y=by, k=k + 1))
             if not math.isfinite(length):
-                raise PathError(f"waypoints {k + 1} ({ax!r}, {ay!r}) and {j + 1} ({bx!r}, {by!r}) "
-                                f"are invalid: the segment between them is {length!r} m long")
+                raise PathError(say("infinite_segment", k=k + 1, ax=ax, ay=ay, j=j + 1, bx=bx, by=by,
+                                    length=length))
         points = tuple(tuple(p) for p in pts.tolist())
         object.__setattr__(self, "pieces", fillet_pieces(points, self.closed,
                                                          float(self.corner_radius)))
@@ -208,8 +205,7 @@ class Circle:
         if not (math.isfinite(self.radius) and self.radius > 0):
             raise PathError(f"circle_radius={self.radius!r} is invalid: it must be > 0")
         if self.direction not in (-1, 1):
-            raise PathError(f"circle_direction={self.direction!r} is invalid: it must be 1 "
-                            "(counter-clockwise) or -1 (clockwise)")
+            raise PathError(say("circle_direction", direction=self.direction))
 
 
 class LineOfSight:

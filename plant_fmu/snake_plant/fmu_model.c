@@ -74,14 +74,12 @@ static fmu_status check_links(Instance *c)
         const double derived[3] = {1.0 / m, J, inv_J};
         for (int k = 0; k < 3; ++k) {
             if (!(isfinite(derived[k]) && derived[k] > 0.0))
-                return fmu_refuse(c, "m[%d]=%s, l[%d]=%s are invalid: the link's 1/m, inertia J = m "
-                                  "l^2/3 = %s or 1/J is not a finite positive number", i + 1,
-                                  fmu_repr(m, a), i + 1, fmu_repr(l, b), fmu_repr(J, d));
+                return fmu_refuse(c, MSG_LINK_INERTIA, i + 1, fmu_repr(m, a), i + 1, fmu_repr(l, b),
+                                  fmu_repr(J, d));
         }
         if (!(isfinite(c_t * m) && isfinite(c_n * m) && isfinite(c_n * J)))
-            return fmu_refuse(c, "c_t[%d]=%s, c_n[%d]=%s are invalid with m[%d]=%s, l[%d]=%s: the "
-                              "friction coefficients c m and c_n J overflow", i + 1, fmu_repr(c_t, a),
-                              i + 1, fmu_repr(c_n, b), i + 1, fmu_repr(m, d), i + 1, fmu_repr(l, e));
+            return fmu_refuse(c, MSG_FRICTION_OVERFLOW, i + 1, fmu_repr(c_t, a), i + 1, fmu_repr(c_n, b), i + 1,
+                              fmu_repr(m, d), i + 1, fmu_repr(l, e));
     }
     return FMU_OK;
 }
@@ -103,8 +101,7 @@ static int lattice_pegs(Instance *c, int *nx, int *ny)
     *nx = *ny = 0;
     if (s == 0.0) return 0;
     if (x1 < x0 || y1 < y0) {
-        fmu_refuse(c, "lattice extent x [%s, %s], y [%s, %s] is invalid: min must be <= max",
-                   fmu_repr(x0, a), fmu_repr(x1, b), fmu_repr(y0, d), fmu_repr(y1, e));
+        fmu_refuse(c, MSG_LATTICE_EXTENT, fmu_repr(x0, a), fmu_repr(x1, b), fmu_repr(y0, d), fmu_repr(y1, e));
         return -1;
     }
     const double fx = lattice_count((x1 - x0) / s), fy = lattice_count((y1 - y0) / s);
@@ -112,9 +109,8 @@ static int lattice_pegs(Instance *c, int *nx, int *ny)
         char count[48];
         if (isfinite(fx * fy)) snprintf(count, sizeof count, "%.0f", fx * fy);
         else snprintf(count, sizeof count, "infinitely many");
-        fmu_refuse(c, "lattice_spacing=%s over x [%s, %s], y [%s, %s] gives %s pegs: at most %d",
-                   fmu_repr(s, f), fmu_repr(x0, a), fmu_repr(x1, b), fmu_repr(y0, d), fmu_repr(y1, e),
-                   count, MAX_LATTICE_PEGS);
+        fmu_refuse(c, MSG_LATTICE_COUNT, fmu_repr(s, f), fmu_repr(x0, a), fmu_repr(x1, b), fmu_repr(y0, d),
+                   fmu_repr(y1, e), count, MAX_LATTICE_PEGS);
         return -1;
     }
     *nx = (int)fx;
@@ -128,8 +124,7 @@ static fmu_status check_slope(Instance *c)
     char a[32];
     const double sigma = c->values[VR_SLOPE];
     if (!(fabs(sigma) < 1.5707963267948966))         /* math.pi / 2 */
-        return fmu_refuse(c, "slope=%s is invalid: it must lie within (-pi/2, pi/2) rad, below 90 "
-                          "degrees", fmu_repr(sigma, a));
+        return fmu_refuse(c, MSG_SLOPE, fmu_repr(sigma, a));
     return FMU_OK;
 }
 
@@ -137,15 +132,14 @@ static fmu_status check_slope(Instance *c)
 static fmu_status check_patches(Instance *c, int patches)
 {
     const double *v = c->values;
-    static const char axes[2] = {'x', 'y'};
+    static const char *const axes[2] = {"x", "y"};
     const int lo_vr[2] = {VR_PATCH_X_MIN, VR_PATCH_Y_MIN}, hi_vr[2] = {VR_PATCH_X_MAX, VR_PATCH_Y_MAX};
     char a[32], b[32];
     for (int k = 0; k < patches; ++k)
         for (int j = 0; j < 2; ++j) {
             const double lo = v[lo_vr[j] + k], hi = v[hi_vr[j] + k];
             if (!(lo <= hi))
-                return fmu_refuse(c, "patch_%c_min[%d]=%s > patch_%c_max[%d]=%s: a patch's min must "
-                                  "be <= its max", axes[j], k + 1, fmu_repr(lo, a), axes[j], k + 1,
+                return fmu_refuse(c, MSG_PATCH_EXTENT, axes[j], k + 1, fmu_repr(lo, a), axes[j], k + 1,
                                   fmu_repr(hi, b));
         }
     return FMU_OK;
@@ -167,27 +161,22 @@ static fmu_status check_stiction(Instance *c, int patches)
 {
     const double *v = c->values;
     const char *const law = law_of(c)->name;
-    static const char axes[2] = {'t', 'n'};
+    static const char *const axes[2] = {"t", "n"};
     const int kinetic[2] = {VR_MU_T, VR_MU_N}, stat[2] = {VR_MU_S_T, VR_MU_S_N};
     const int patch_kinetic[2] = {VR_PATCH_MU_T, VR_PATCH_MU_N};
     const int patch_static[2] = {VR_PATCH_MU_S_T, VR_PATCH_MU_S_N};
     char a[32], b[32];
     if (v[VR_COULOMB_POINTS] != 1.0)
-        return fmu_refuse(c, "coulomb_points=%d is invalid with friction law '%s': the stick-slip "
-                          "law acts at the link centres (coulomb_points = 1)",
-                          (int)v[VR_COULOMB_POINTS], law);
+        return fmu_refuse(c, MSG_STICTION_POINTS, (int)v[VR_COULOMB_POINTS], law);
     for (int j = 0; j < 2; ++j) {
         for (int i = 0; i < N; ++i)
             if (v[stat[j] + i] < v[kinetic[j] + i])
-                return fmu_refuse(c, "mu_s_%c[%d]=%s is invalid: the static coefficient must be >= "
-                                  "the kinetic mu_%c[%d]=%s (friction law '%s')", axes[j], i + 1,
-                                  fmu_repr(v[stat[j] + i], a), axes[j], i + 1,
-                                  fmu_repr(v[kinetic[j] + i], b), law);
+                return fmu_refuse(c, MSG_STATIC_BELOW_KINETIC, axes[j], i + 1, fmu_repr(v[stat[j] + i], a),
+                                  axes[j], i + 1, fmu_repr(v[kinetic[j] + i], b), law);
         for (int k = 0; k < patches; ++k)
             if (v[patch_static[j] + k] < v[patch_kinetic[j] + k])
-                return fmu_refuse(c, "patch_mu_s_%c[%d]=%s is invalid: the static coefficient must "
-                                  "be >= the kinetic patch_mu_%c[%d]=%s (friction law '%s')", axes[j],
-                                  k + 1, fmu_repr(v[patch_static[j] + k], a), axes[j], k + 1,
+                return fmu_refuse(c, MSG_PATCH_STATIC_BELOW_KINETIC, axes[j], k + 1,
+                                  fmu_repr(v[patch_static[j] + k], a), axes[j], k + 1,
                                   fmu_repr(v[patch_kinetic[j] + k], b), law);
     }
     return FMU_OK;
@@ -293,10 +282,7 @@ fmu_status model_initialize(Instance *c, int reset_state)
     c->values[VR_STEPS_TAKEN] = c->state[CONTROL + 1];
     c->values[VR_STEPS_REJECTED] = c->state[CONTROL + 2];
     if (stiction_law(c) && v[VR_INTEGRATOR] == 0.0)          /* ground.py stiction_with_rk4 */
-        fmu_log(c, FMU_WARNING, "logStatusWarning", "friction_law=%d (%s) with integrator=0 (rk4): the "
-                "jump in force at the stick band's edge is resolved only to first order in max_step "
-                "(stick_slip_gait: 0.04 m off after 20 s at max_step 0.01, 5 mm at 0.001); "
-                "integrator=1 (dopri5, the default) pins it down", (int)v[VR_FRICTION_LAW],
+        fmu_log(c, FMU_WARNING, "logStatusWarning", MSG_STICTION_WITH_RK4, (int)v[VR_FRICTION_LAW],
                 law_of(c)->name);
     return FMU_OK;
 }
@@ -344,17 +330,13 @@ static int advance(Instance *c, Plant *p, double t, double h, double *control)
                                                   v[VR_MAX_STEP], MAX_ADAPTIVE_STEPS, control, p->next,
                                                   p->work, p->at, c->values);
         if (status == -1)
-            fmu_error(c, "the adaptive integrator (dopri5) needs more than %d steps, or a step below "
-                      "1e-12 of h, for the step from t=%s (h=%s) at rtol=%s, atol=%s: the ground is "
-                      "too stiff for these tolerances (v_eps, contact_k, stick_time); loosen rtol/atol, or set "
-                      "integrator = 0 (rk4) with a small max_step", MAX_ADAPTIVE_STEPS, fmu_repr(t, a),
-                      fmu_repr(h, b), fmu_repr(v[VR_RTOL], d), fmu_repr(v[VR_ATOL], e));
+            fmu_error(c, MSG_ADAPTIVE_GAVE_UP, MAX_ADAPTIVE_STEPS, fmu_repr(t, a), fmu_repr(h, b),
+                      fmu_repr(v[VR_RTOL], d), fmu_repr(v[VR_ATOL], e));
         return status;
     }
     const double ratio = ceil(h / v[VR_MAX_STEP] - 1e-9);
     if (!(ratio <= 1e9)) {                /* SnakePlant.do_step would loop ~forever */
-        fmu_error(c, "step_size=%s with max_step=%s needs more than 1e9 sub-steps", fmu_repr(h, a),
-                  fmu_repr(v[VR_MAX_STEP], b));
+        fmu_error(c, MSG_TOO_MANY_SUBSTEPS, fmu_repr(h, a), fmu_repr(v[VR_MAX_STEP], b));
         return -1;
     }
     const int substeps = ratio > 1.0 ? (int)ratio : 1;
@@ -375,9 +357,7 @@ fmu_status model_do_step(Instance *c, double t, double h)
         char name[32], x[32], a[32], b[32], torques[40 * N];
         state_name(bad, name, sizeof name);
         list(u, N - 1, torques, sizeof torques);
-        fmu_error(c, "numerical blow-up: state %s=%s after the step from t=%s (h=%s) with u=%s; the "
-                  "state is kept at t=%s", name, fmu_repr(p->next[bad], x), fmu_repr(t, a),
-                  fmu_repr(h, b), torques, a);
+        fmu_error(c, MSG_BLOW_UP, name, fmu_repr(p->next[bad], x), fmu_repr(t, a), fmu_repr(h, b), torques, a);
         return FMU_ERROR;
     }
     memcpy(c->state, p->next, sizeof p->next);

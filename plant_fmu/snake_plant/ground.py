@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import ModelInputError
+from .messages import say
 
 
 class ViscousGround:
@@ -101,11 +102,8 @@ def stiction_with_rk4(law_code: int) -> str:
     """The warning a stick-slip law (``friction_law`` 3, 4) with fixed-step RK4 (``integrator``
     = 0) gets: the switch at the band's edge is a jump in force, which fixed steps resolve to
     first order only (measured on stick_slip_gait, docs/performance.md). fmu_model.c says the
-    same words."""
-    return (f"friction_law={law_code} ({FRICTION_LAWS[law_code]}) with integrator=0 (rk4): the jump "
-            "in force at the stick band's edge is resolved only to first order in max_step "
-            "(stick_slip_gait: 0.04 m off after 20 s at max_step 0.01, 5 mm at 0.001); "
-            "integrator=1 (dopri5, the default) pins it down")
+    same words (messages.py)."""
+    return say("stiction_with_rk4", code=law_code, law=FRICTION_LAWS[law_code])
 
 
 @functools.cache
@@ -195,15 +193,13 @@ def lattice(spacing, x_min, x_max, y_min, y_max, radius) -> list:
         if not (math.isfinite(value) and value >= 0):
             raise ModelInputError(f"{name}={value!r} is invalid: it must be finite and >= 0")
     if x_max < x_min or y_max < y_min:
-        raise ModelInputError(f"lattice extent x [{x_min!r}, {x_max!r}], y [{y_min!r}, {y_max!r}] "
-                              "is invalid: min must be <= max")
+        raise ModelInputError(say("lattice_extent", x_min=x_min, x_max=x_max, y_min=y_min, y_max=y_max))
     # counts as floats first: an extent of 1e308 - (-1e308) or a spacing of 1e-320 gives inf
     fx, fy = (_lattice_count((hi - lo) / spacing) for lo, hi in ((x_min, x_max), (y_min, y_max)))
     if not fx * fy <= MAX_LATTICE_PEGS:
         count = f"{int(fx * fy)}" if math.isfinite(fx * fy) else "infinitely many"
-        raise ModelInputError(f"lattice_spacing={spacing!r} over x [{x_min!r}, {x_max!r}], "
-                              f"y [{y_min!r}, {y_max!r}] gives {count} pegs: at most "
-                              f"{MAX_LATTICE_PEGS}")
+        raise ModelInputError(say("lattice_count", spacing=spacing, x_min=x_min, x_max=x_max, y_min=y_min,
+                                  y_max=y_max, count=count, limit=MAX_LATTICE_PEGS))
     nx, ny = int(fx), int(fy)
     return [(x_min + i * spacing, y_min + j * spacing, radius) for i in range(nx) for j in range(ny)]
 
@@ -330,8 +326,7 @@ class GroundContact:
                 raise ModelInputError(f"{name}={value!r} is invalid: it must be finite and "
                                       f"{'> 0' if strict else '>= 0'}")
         if not (math.isfinite(settings.slope) and abs(settings.slope) < math.pi / 2):
-            raise ModelInputError(f"slope={settings.slope!r} is invalid: it must lie within "
-                                  "(-pi/2, pi/2) rad, below 90 degrees")
+            raise ModelInputError(say("slope", slope=settings.slope))
         q = settings.coulomb_points
         if isinstance(q, bool) or not (isinstance(q, int) and 1 <= q <= MAX_COULOMB_POINTS):
             raise ModelInputError(f"coulomb_points={q!r} is invalid: it must be an integer in "
@@ -345,8 +340,7 @@ class GroundContact:
             for axis in ("x", "y"):
                 lo, hi = getattr(p, f"{axis}_min"), getattr(p, f"{axis}_max")
                 if not lo <= hi:
-                    raise ModelInputError(f"patch_{axis}_min[{k}]={lo!r} > patch_{axis}_max[{k}]"
-                                          f"={hi!r}: a patch's min must be <= its max")
+                    raise ModelInputError(say("patch_extent", axis=axis, k=k, lo=lo, hi=hi))
 
     @staticmethod
     def _check_per_link(settings, n):
@@ -365,25 +359,20 @@ class GroundContact:
         """The stick-slip laws: static coefficients >= the kinetic ones (per link and per
         patch), and the centre law (coulomb_points = 1)."""
         if settings.coulomb_points != 1:
-            raise ModelInputError(f"coulomb_points={settings.coulomb_points!r} is invalid with "
-                                  f"friction law {settings.law!r}: the stick-slip law acts at the "
-                                  "link centres (coulomb_points = 1)")
+            raise ModelInputError(say("stiction_points", points=settings.coulomb_points, law=settings.law))
         for axis in ("t", "n"):
             kinetic = np.broadcast_to(np.asarray(getattr(settings, f"mu_{axis}") or 0.0, float), (n,))
             static = np.broadcast_to(np.asarray(getattr(settings, f"mu_s_{axis}") or 0.0, float), (n,))
             bad = np.flatnonzero(static < kinetic)
             if bad.size:
                 i = bad[0]
-                raise ModelInputError(
-                    f"mu_s_{axis}[{i + 1}]={float(static[i])!r} is invalid: the static coefficient "
-                    f"must be >= the kinetic mu_{axis}[{i + 1}]={float(kinetic[i])!r} "
-                    f"(friction law {settings.law!r})")
+                raise ModelInputError(say("static_below_kinetic", axis=axis, i=i + 1, static=static[i],
+                                          kinetic=kinetic[i], law=settings.law))
             for k, p in enumerate(settings.patches, start=1):
                 if getattr(p, f"mu_s_{axis}") < getattr(p, f"mu_{axis}"):
-                    raise ModelInputError(
-                        f"patch_mu_s_{axis}[{k}]={getattr(p, f'mu_s_{axis}')!r} is invalid: the "
-                        f"static coefficient must be >= the kinetic patch_mu_{axis}[{k}]="
-                        f"{getattr(p, f'mu_{axis}')!r} (friction law {settings.law!r})")
+                    raise ModelInputError(say("patch_static_below_kinetic", axis=axis, k=k,
+                                              static=getattr(p, f"mu_s_{axis}"), kinetic=getattr(p, f"mu_{axis}"),
+                                              law=settings.law))
 
     # ------------------------------------------------------------------ coefficients
     def coefficients(self, z):

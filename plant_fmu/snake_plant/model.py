@@ -25,6 +25,7 @@ import numpy as np
 
 from .errors import ModelInputError
 from .ground import ViscousGround
+from .messages import say
 from .stiction import EPSILON, solve_box_qp
 
 MIN_LINKS = 2
@@ -126,14 +127,10 @@ class SnakeParameters:
         for i, (m, l, c_t, c_n) in enumerate(rows, start=1):
             J = m * l * l / 3.0
             if not all(math.isfinite(x) and x > 0.0 for x in (1.0 / m, J, 1.0 / J if J else 0.0)):
-                raise ModelInputError(
-                    f"m[{i}]={m!r}, l[{i}]={l!r} are invalid: the link's 1/m, inertia "
-                    f"J = m l^2/3 = {J!r} or 1/J is not a finite positive number")
+                raise ModelInputError(say("link_inertia", i=i, m=m, l=l, J=J))
             # eq. (2)-(3): C_t M, C_n M and C_n J
             if not all(math.isfinite(x) for x in (c_t * m, c_n * m, c_n * J)):
-                raise ModelInputError(
-                    f"c_t[{i}]={c_t!r}, c_n[{i}]={c_n!r} are invalid with m[{i}]={m!r}, "
-                    f"l[{i}]={l!r}: the friction coefficients c m and c_n J overflow")
+                raise ModelInputError(say("friction_overflow", i=i, c_t=c_t, c_n=c_n, m=m, l=l))
 
     @property
     def n(self) -> int:

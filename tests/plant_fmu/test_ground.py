@@ -235,8 +235,9 @@ def test_lattice_is_laid_out_over_its_extent_and_bounded():
     assert sorted((x, y) for x, y, _ in pegs) == sorted(
         (x, y) for x in (-3.0, -1.0, 1.0, 3.0) for y in (-1.0, 1.0))
     assert lattice(0.0, 0, 10, 0, 10, 0.1) == []
-    with pytest.raises(ModelInputError, match=r"lattice_spacing=0.01 over x \[0, 100\], "
-                                              r"y \[0, 100\] gives 100020001 pegs: at most 4096"):
+    # the extent is doubles (FMU parameters): written as the native flavour writes them
+    with pytest.raises(ModelInputError, match=r"lattice_spacing=0.01 over x \[0.0, 100.0\], "
+                                              r"y \[0.0, 100.0\] gives 100020001 pegs: at most 4096"):
         lattice(0.01, 0, 100, 0, 100, 0.1)
 
 

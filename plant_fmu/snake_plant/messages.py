@@ -1,0 +1,48 @@
+"""The plant's refusal and warning texts, declared once: the numpy model and the pythonfmu
+flavour format them (:func:`say`), the native FMU prints the same words through the MSG_*
+formats the build generates into kernel_layout.h (fmu_framework.cgen.messages).
+
+Every field says its kind: ``{x!r}`` a double written as repr (C: fmu_repr), ``{i:d}`` an int,
+``{s:s}`` a string; the C caller passes the arguments in the fields' order."""
+from __future__ import annotations
+
+import string
+
+MESSAGES = {
+    "link_inertia": "m[{i:d}]={m!r}, l[{i:d}]={l!r} are invalid: the link's 1/m, inertia J = m l^2/3 = {J!r} "
+                    "or 1/J is not a finite positive number",
+    "friction_overflow": "c_t[{i:d}]={c_t!r}, c_n[{i:d}]={c_n!r} are invalid with m[{i:d}]={m!r}, l[{i:d}]={l!r}: "
+                         "the friction coefficients c m and c_n J overflow",
+    "lattice_extent": "lattice extent x [{x_min!r}, {x_max!r}], y [{y_min!r}, {y_max!r}] is invalid: min must "
+                      "be <= max",
+    "lattice_count": "lattice_spacing={spacing!r} over x [{x_min!r}, {x_max!r}], y [{y_min!r}, {y_max!r}] gives "
+                     "{count:s} pegs: at most {limit:d}",
+    "slope": "slope={slope!r} is invalid: it must lie within (-pi/2, pi/2) rad, below 90 degrees",
+    "patch_extent": "patch_{axis:s}_min[{k:d}]={lo!r} > patch_{axis:s}_max[{k:d}]={hi!r}: a patch's min must "
+                    "be <= its max",
+    "stiction_points": "coulomb_points={points:d} is invalid with friction law '{law:s}': the stick-slip law "
+                       "acts at the link centres (coulomb_points = 1)",
+    "static_below_kinetic": "mu_s_{axis:s}[{i:d}]={static!r} is invalid: the static coefficient must be >= the "
+                            "kinetic mu_{axis:s}[{i:d}]={kinetic!r} (friction law '{law:s}')",
+    "patch_static_below_kinetic": "patch_mu_s_{axis:s}[{k:d}]={static!r} is invalid: the static coefficient "
+                                  "must be >= the kinetic patch_mu_{axis:s}[{k:d}]={kinetic!r} (friction law "
+                                  "'{law:s}')",
+    "stiction_with_rk4": "friction_law={code:d} ({law:s}) with integrator=0 (rk4): the jump in force at the "
+                         "stick band's edge is resolved only to first order in max_step (stick_slip_gait: 0.04 "
+                         "m off after 20 s at max_step 0.01, 5 mm at 0.001); integrator=1 (dopri5, the default) "
+                         "pins it down",
+    "adaptive_gave_up": "the adaptive integrator (dopri5) needs more than {limit:d} steps, or a step below "
+                        "1e-12 of h, for the step from t={t!r} (h={h!r}) at rtol={rtol!r}, atol={atol!r}: the "
+                        "ground is too stiff for these tolerances (v_eps, contact_k, stick_time); loosen "
+                        "rtol/atol, or set integrator = 0 (rk4) with a small max_step",
+    "too_many_substeps": "step_size={h!r} with max_step={max_step!r} needs more than 1e9 sub-steps",
+    "blow_up": "numerical blow-up: state {name:s}={value!r} after the step from t={t!r} (h={h!r}) with "
+               "u={u:s}; the state is kept at t={t!r}",
+}
+
+
+def say(key: str, **values: object) -> str:
+    """The message ``key`` with ``values`` in its fields (a double field's value as a Python
+    float: numpy's scalars would repr as np.float64(...))."""
+    doubles = {name for _, name, _, conversion in string.Formatter().parse(MESSAGES[key]) if conversion == "r"}
+    return MESSAGES[key].format(**{k: float(v) if k in doubles else v for k, v in values.items()})
