@@ -113,7 +113,8 @@ OWNED_NUMBERS = {n: "plant_fmu/snake_plant/model.py" for n in (19372, 6561, 2536
 OWNED_ASSIGNMENTS = {"MAX_ADAPTIVE_STEPS": "plant_fmu/snake_plant/model.py",
                      "MAX_LATTICE_PEGS": "plant_fmu/snake_plant/ground.py",
                      "MAX_COULOMB_POINTS": "plant_fmu/snake_plant/ground.py",
-                     "KERNEL_CODES": "fmu_framework/runtime.py", "FRICTION_LAW_TABLE": "plant_fmu/snake_plant/ground.py",
+                     "KERNEL_CODES": "fmu_framework/runtime.py",
+                     "FRICTION_LAW_TABLE": "plant_fmu/snake_plant/ground.py",
                      "HEADING_SIGN": "controller_fmu/snake_controller/heading.py"}
 
 
