@@ -16,6 +16,7 @@ import numpy as np
 
 from snake_plant import fmu_runtime as rt
 from snake_plant.ground import (
+    DRY_COEFFICIENTS,
     FRICTION_LAWS,
     PATCH_COEFFICIENTS,
     STICTION_LAWS,
@@ -66,16 +67,15 @@ class SnakePlant(rt.TableSlave):
         """The ground parameters of the table as the model's GroundSettings."""
         p = {k: v for k, v in self.parameters.items()}
         one = {k: float(v[0]) for k, v in p.items() if v.size == 1}
-        patches = tuple(Patch(*(float(p[f"patch_{key}"][k]) for key in (
-            "x_min", "x_max", "y_min", "y_max", *PATCH_COEFFICIENTS)))
+        patches = tuple(Patch(**{key: float(p[f"patch_{key}"][k]) for key in (
+            "x_min", "x_max", "y_min", "y_max", *PATCH_COEFFICIENTS)})
             for k in range(int(one["patch_count"])))
         pegs = [(float(p["peg_x"][k]), float(p["peg_y"][k]), float(p["peg_r"][k]))
                 for k in range(int(one["peg_count"]))]
         pegs += lattice(one["lattice_spacing"], one["lattice_x_min"], one["lattice_x_max"],
                         one["lattice_y_min"], one["lattice_y_max"], one["lattice_r"])
-        return GroundSettings(law=FRICTION_LAWS[int(one["friction_law"])], mu_t=tuple(p["mu_t"]),
-                              mu_n=tuple(p["mu_n"]), mu_s_t=tuple(p["mu_s_t"]),
-                              mu_s_n=tuple(p["mu_s_n"]), v_stick=one["v_stick"],
+        return GroundSettings(law=FRICTION_LAWS[int(one["friction_law"])],
+                              **{key: tuple(p[key]) for key in DRY_COEFFICIENTS}, v_stick=one["v_stick"],
                               stick_time=one["stick_time"], v_eps=one["v_eps"], g=one["g"],
                               patches=patches, transition=one["patch_transition"],
                               pegs=tuple(pegs), body_radius=one["body_radius"],

@@ -25,23 +25,30 @@ def gauss_tables() -> str:
 
 
 def friction_laws() -> str:
-    """ground.FRICTION_LAW_TABLE as FRICTION_LAWS_TABLE {name, viscous, coulomb, stiction} by
-    code, and its size: C reads a law's parts from the table, never from its code."""
-    rows = [(law.name, law.viscous, law.coulomb, law.stiction) for law in ground.FRICTION_LAW_TABLE]
+    """ground.FRICTION_LAW_TABLE as FRICTION_LAWS_TABLE {name, flags, and a field per part of
+    ground.LAW_PARTS} by code, and its size: C reads a law's parts and packed flags from the
+    table, never from its code."""
+    rows = [(law.name, law.flags, *(getattr(law, part) for part in ground.LAW_PARTS))
+            for law in ground.FRICTION_LAW_TABLE]
     return (cgen.defines({"FRICTION_LAW_COUNT": len(rows)})
-            + "typedef struct { const char *name; int viscous, coulomb, stiction; } friction_law;\n"
+            + f"typedef struct {{ const char *name; int flags, {', '.join(ground.LAW_PARTS)}; }} friction_law;\n"
             + cgen.table("FRICTION_LAWS_TABLE", rows))
 
 
 def layouts() -> str:
     """The packed scalars (P_*), the output order (OUT_*, and OUTPUT_VRS: their value
-    references, for fmu_model.c), a patch's row (PATCH_ROW, PATCH_ROW_VRS) and the flags."""
-    patch = ("x_min", "x_max", "y_min", "y_max", *ground.PATCH_COEFFICIENTS)
+    references, for fmu_model.c), the ground coefficients per link and per patch (COEF_*,
+    N_COEFFICIENTS, BASE_VRS; a patch's row: PATCH_BOUNDS bounds, then the coefficients,
+    PATCH_ROW, PATCH_ROW_VRS) and the flags."""
+    bounds = ("x_min", "x_max", "y_min", "y_max")
+    patch = (*bounds, *ground.PATCH_COEFFICIENTS)
     vr = lambda name: cgen.Expression(f"VR_{name.upper()}")
     return (cgen.enum(kernel.PACKED_SCALARS, "P_", "HEADER")
             + cgen.enum(kernel.OUTPUT_ORDER, "OUT_", "OUTPUT_COUNT")
             + cgen.table("OUTPUT_VRS", [vr(name) for name in kernel.OUTPUT_ORDER])
-            + cgen.defines({"PATCH_ROW": len(patch)})
+            + cgen.enum(ground.PATCH_COEFFICIENTS, "COEF_", "N_COEFFICIENTS")
+            + cgen.table("BASE_VRS", [vr(name) for name in ground.PATCH_COEFFICIENTS])
+            + cgen.defines({"PATCH_BOUNDS": len(bounds), "PATCH_ROW": len(patch)})
             + cgen.table("PATCH_ROW_VRS", [vr(f"patch_{name}") for name in patch])
             + cgen.defines({flag.name: int(flag) for flag in kernel.GroundFlags}, "FLAG_"))
 

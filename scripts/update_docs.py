@@ -3,7 +3,7 @@ variable tables (and the container FMU of build/, whose table comes from its des
 import argparse
 import sys
 
-from studies.docs import project_tables, update_page
+from studies.docs import SETS, project_tables, set_tables, update_page
 
 if __name__ == "__main__":
     p = argparse.ArgumentParser(description=__doc__)
@@ -14,4 +14,6 @@ if __name__ == "__main__":
              "SnakeController"), ("guidance", "SnakeGuidance"), ("container", "SnakeRobot"))}
     changed = update_page(a.page, project_tables(built))
     print(f"{a.page}: {'updated' if changed else 'already up to date'}")
+    changed = update_page("docs/running.md", set_tables(), SETS)
+    print(f"docs/running.md: {'updated' if changed else 'already up to date'}")
     sys.exit(0)

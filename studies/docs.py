@@ -13,7 +13,8 @@ from pathlib import Path
 
 from fmpy import read_model_description
 
-BEGIN, END = "<!-- interface-tables:begin -->", "<!-- interface-tables:end -->"
+#: the generated sections: docs/interfaces.md's interface tables, docs/running.md's sets
+INTERFACES, SETS = "interface-tables", "parameter-sets"
 _INDEXED = re.compile(r"^(?P<base>[A-Za-z_]+)\[(?P<i>\d+)\]$")
 
 
@@ -97,19 +98,38 @@ def project_tables(built: dict, n_links: int = 6) -> str:
                             built["container"])
 
 
-def update_page(page, tables: str) -> bool:
-    """Replace the generated section of ``page`` with ``tables``; return True if it changed."""
+def _markers(section: str) -> tuple[str, str]:
+    return f"<!-- {section}:begin -->", f"<!-- {section}:end -->"
+
+
+def update_page(page, tables: str, section: str = INTERFACES) -> bool:
+    """Replace the generated ``section`` of ``page`` with ``tables``; return True if it changed."""
+    begin, end = _markers(section)
     path = Path(page)
     text = path.read_text()
-    head, _, rest = text.partition(BEGIN)
-    _, _, tail = rest.partition(END)
-    new = f"{head}{BEGIN}\n{tables}\n{END}{tail}"
+    head, _, rest = text.partition(begin)
+    _, _, tail = rest.partition(end)
+    new = f"{head}{begin}\n{tables}\n{end}{tail}"
     if new != text:
         path.write_text(new)
     return new != text
 
 
-def page_section(page) -> str:
-    """The generated section of ``page``."""
+def page_section(page, section: str = INTERFACES) -> str:
+    """The generated ``section`` of ``page``."""
+    begin, end = _markers(section)
     text = Path(page).read_text()
-    return text.partition(BEGIN)[2].partition(END)[0].strip("\n")
+    return text.partition(begin)[2].partition(end)[0].strip("\n")
+
+
+def set_tables() -> str:
+    """Each archive's parameter sets and what each runs (ssp.wiring's declarations), the
+    default first: docs/running.md's section, so that a new set needs no hand-written list."""
+    from ssp.wiring import SYSTEMS
+    out = []
+    for stem, system in SYSTEMS.items():
+        out += [f"**{stem}.ssp**", "", "| set | what it runs |", "|---|---|"]
+        for k, name in enumerate(system.parameter_sets):
+            out.append(f"| `{name}`{' (default)' if k == 0 else ''} | {system.descriptions.get(name, '')} |")
+        out.append("")
+    return "\n".join(out).rstrip("\n")

@@ -1,6 +1,7 @@
 """Unchanged behaviour (issue #30, point 9): every column of every set of both archives (the
 native FMUs, n = 6) is bit for bit what it was on main before the restructuring (b043681),
-hashed by tests/set_hashes.py into tests/data/set_hashes.json."""
+hashed by tests/set_hashes.py into tests/data/set_hashes.json. Sets and columns added since
+may be there too (the regression rule: new columns may be added)."""
 from __future__ import annotations
 
 import json
@@ -19,7 +20,7 @@ def test_every_column_of_every_set_is_bit_for_bit_as_recorded(built, archive):
         pytest.skip("the hashes are of the native FMUs (no C compiler here)")
     key = "ssp" if archive == "system.ssp" else "path_following_ssp"
     actual = archive_hashes(Path(built[key]))
-    assert sorted(actual) == sorted(RECORDED[archive])
+    assert set(RECORDED[archive]) <= set(actual)
     changed = {(s, c) for s, columns in RECORDED[archive].items() for c, h in columns.items()
                if actual[s].get(c) != h}
     assert changed == set()

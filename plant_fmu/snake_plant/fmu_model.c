@@ -189,15 +189,14 @@ static double *pack(const Instance *c, int patches, int singles, int nx, int ny)
     const double *v = c->values;
     const int pegs = singles + nx * ny;
     const int paper = v[VR_FRICTION_LAW] == 0.0 && patches == 0 && pegs == 0 && v[VR_SLOPE] == 0.0;
-    const size_t size = HEADER + 12 * (size_t)N + PATCH_ROW * (size_t)patches + 3 * (size_t)pegs;
+    const size_t size = HEADER + (6 + N_COEFFICIENTS) * (size_t)N + PATCH_ROW * (size_t)patches + 3 * (size_t)pegs;
     double *p = calloc(size, sizeof(double));
     if (p == NULL) return NULL;
-    const friction_law *law = law_of(c);                   /* kernel.py law_flags */
+    const friction_law *law = law_of(c);                   /* ground.py FrictionLaw.flags */
     p[P_N] = N;
     p[P_K] = paper ? 0 : patches;
     p[P_P] = paper ? 0 : pegs;
-    p[P_FLAGS] = paper ? FLAG_VISCOUS : FLAG_POSITIONS | (law->viscous ? FLAG_VISCOUS : 0)
-                 | (law->coulomb ? FLAG_COULOMB : 0) | (law->stiction ? FLAG_STICTION : 0);
+    p[P_FLAGS] = paper ? FLAG_VISCOUS : law->flags;
     p[P_MASS] = numpy_sum(v + VR_M, N);
     p[P_V_EPS] = paper ? 1.0 : v[VR_V_EPS];
     const double g = v[VR_G], sigma = v[VR_SLOPE], delta = v[VR_SLOPE_DIRECTION];
@@ -212,7 +211,8 @@ static double *pack(const Instance *c, int patches, int singles, int nx, int ny)
     p[P_V_STICK] = paper ? 0.0 : v[VR_V_STICK];
     p[P_STICK_TIME] = paper ? 0.0 : v[VR_STICK_TIME];
     double *J = p + HEADER, *m = J + N, *l = m + N, *im = l + N, *iJ = im + N, *l2J = iJ + N;
-    double *base = l2J + N, *patch = base + 6 * N, *peg = patch + PATCH_ROW * patches;
+    double *base = l2J + N, *patch = base + N_COEFFICIENTS * N, *peg = patch + PATCH_ROW * patches;
+    static const int base_vr[N_COEFFICIENTS] = BASE_VRS;
     for (int i = 0; i < N; ++i) {
         const double mi = v[VR_M + i], li = v[VR_L + i];
         J[i] = mi * (li * li) / 3.0;           /* numpy: m * l ** 2 / 3.0 */
@@ -221,12 +221,8 @@ static double *pack(const Instance *c, int patches, int singles, int nx, int ny)
         im[i] = 1.0 / mi;
         iJ[i] = 1.0 / J[i];
         l2J[i] = (li * li) / J[i];
-        base[i] = v[VR_C_T + i];
-        base[N + i] = v[VR_C_N + i];
-        base[2 * N + i] = paper ? 0.0 : v[VR_MU_T + i];
-        base[3 * N + i] = paper ? 0.0 : v[VR_MU_N + i];
-        base[4 * N + i] = paper ? 0.0 : v[VR_MU_S_T + i];
-        base[5 * N + i] = paper ? 0.0 : v[VR_MU_S_N + i];
+        for (int j = 0; j < N_COEFFICIENTS; ++j)     /* the dry ones are 0 on the paper's ground */
+            base[j * N + i] = paper && j > COEF_C_N ? 0.0 : v[base_vr[j] + i];
     }
     if (paper) return p;
     for (int k = 0; k < patches; ++k) {

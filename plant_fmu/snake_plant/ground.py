@@ -66,16 +66,29 @@ class ViscousGround:
 
 
 # ----------------------------------------------------------------------------- beyond the paper
+#: the parts a friction law may have (FrictionLaw's flags, in order): the viscous law of eq.
+#: (1)-(3), a Coulomb part (the regularised sign, or with ``stiction`` Karnopp's stick band)
+LAW_PARTS = ("viscous", "coulomb", "stiction")
+#: the bits of the kernel's packed ``flags`` (FLAG_* in the generated kernel_layout.h): the
+#: parts, and ``positions`` (the link positions are used: patches, pegs, the general law),
+#: bit k = 1 << k
+FLAG_BITS = ("viscous", "coulomb", "positions", *LAW_PARTS[2:])
+
+
 @dataclass(frozen=True)
 class FrictionLaw:
     """One value of the plant parameter ``friction_law``: its code, its name, and the parts it
-    has: the viscous law of eq. (1)-(3), a Coulomb part (the regularised sign, or with
-    ``stiction`` Karnopp's stick band)."""
+    has (LAW_PARTS)."""
     code: int
     name: str
     viscous: bool
     coulomb: bool
     stiction: bool
+
+    @property
+    def flags(self) -> int:
+        """The packed flags of this law under the general ground (which uses the positions)."""
+        return sum(1 << k for k, part in enumerate(FLAG_BITS) if part == "positions" or getattr(self, part))
 
 
 #: the friction laws, by code: the one table both flavours read (the C kernel through the
@@ -131,8 +144,11 @@ class Patch:
     mu_s_n: float = 0.0
 
 
-#: the coefficients a patch replaces, in the order of GroundContact.coefficients' rows
+#: the coefficients a patch replaces, in the order of GroundContact.coefficients' rows (and of
+#: the packed base coefficients and patch rows of kernel.c: COEF_*, generated): the viscous
+#: ones (SnakeParameters' c_t, c_n), then the dry ones (GroundSettings' per-link tuples)
 PATCH_COEFFICIENTS = ("c_t", "c_n", "mu_t", "mu_n", "mu_s_t", "mu_s_n")
+DRY_COEFFICIENTS = PATCH_COEFFICIENTS[2:]
 
 
 @dataclass(frozen=True)
@@ -284,14 +300,14 @@ class GroundContact:
         if settings.law not in FRICTION_LAWS.values():
             raise ModelInputError(f"friction law {settings.law!r} is unknown; known: "
                                   f"{', '.join(FRICTION_LAWS.values())}")
-        law = LAWS_BY_NAME[settings.law]
+        self.law = law = LAWS_BY_NAME[settings.law]
         self.viscous, self.coulomb, self.stiction = law.viscous, law.coulomb, law.stiction
         self.m, self.J = params.m, params.m * params.l ** 2 / 3.0
         self.l = params.l
         self._check(settings, n)
         per_link = [np.broadcast_to(np.asarray(getattr(settings, key) or 0.0, float), (n,))
-                    for key in ("mu_t", "mu_n", "mu_s_t", "mu_s_n")]
-        self.base = np.array([params.c_t, params.c_n, *per_link])          # (6, n)
+                    for key in DRY_COEFFICIENTS]
+        self.base = np.array([params.c_t, params.c_n, *per_link])          # (PATCH_COEFFICIENTS, n)
         self.v_eps, self.g = settings.v_eps, settings.g
         self.v_stick, self.stick_time = settings.v_stick, settings.stick_time
         self.points = int(settings.coulomb_points)
@@ -345,7 +361,7 @@ class GroundContact:
     @staticmethod
     def _check_per_link(settings, n):
         """The per-link coefficients: 1 or n entries, finite and >= 0."""
-        for name in ("mu_t", "mu_n", "mu_s_t", "mu_s_n"):
+        for name in DRY_COEFFICIENTS:
             values = np.asarray(getattr(settings, name) or 0.0, float).reshape(-1)
             if values.size not in (1, n):
                 raise ModelInputError(f"{name} has {values.size} entries, expected n_links={n}")

@@ -38,8 +38,8 @@
  *   FLAG_STICTION); their enum P_N ... HEADER, the Gauss-Legendre tables GAUSS_NODES,
  *   GAUSS_HALF_WEIGHTS and stiction.py's constants HOLD_* are generated), then
  *   [HEADER ..] J (n), m (n), l (n), 1/m (n), 1/J (n), l^2/J (n),
- *           base coefficients c_t, c_n, mu_t, mu_n, mu_s_t, mu_s_n (6 x n),
- *           patches x0 x1 y0 y1 c_t c_n mu_t mu_n mu_s_t mu_s_n (K x PATCH_ROW), pegs x y reach (P x 3)
+ *           base coefficients (ground.py PATCH_COEFFICIENTS: COEF_*, N_COEFFICIENTS x n),
+ *           patches x0 x1 y0 y1 and the coefficients (K x PATCH_ROW), pegs x y reach (P x 3)
  * Output offsets (ints): theta, theta_dot, phi, phi_dot, xi, w_x, w_y, w_x_dot, w_y_dot, v,
  *   x, y, power, contact_force_x, contact_force_y, contact_count (-1: not an output).
  */
@@ -81,7 +81,7 @@ static void unpack(const double *p, model_t *s)
     s->iJ = s->im + n;
     s->l2J = s->iJ + n;
     s->base = s->l2J + n;
-    s->patches = s->base + 6 * n;
+    s->patches = s->base + N_COEFFICIENTS * n;
     s->pegs = s->patches + PATCH_ROW * s->K;
 }
 
@@ -256,17 +256,17 @@ static void ground_forces(const model_t *s, const double *c, const double *sn, c
 {
     const int n = s->n;
     for (int i = 0; i < n; ++i) {
-        double ct = s->base[i], cn = s->base[n + i], mt = s->base[2 * n + i], mn = s->base[3 * n + i];
-        double mst = s->base[4 * n + i], msn = s->base[5 * n + i];
+        double coef[N_COEFFICIENTS];
+        for (int j = 0; j < N_COEFFICIENTS; ++j) coef[j] = s->base[j * n + i];
         for (int k = 0; k < s->K; ++k) {                     /* GroundContact.coefficients */
             const double *pt = s->patches + PATCH_ROW * k;
             const double ux = fmin(zx[i] - pt[0], pt[1] - zx[i]);
             const double uy = fmin(zy[i] - pt[2], pt[3] - zy[i]);
             const double w = smooth_inside(ux, s->transition) * smooth_inside(uy, s->transition);
-            ct += w * (pt[4] - ct); cn += w * (pt[5] - cn);
-            mt += w * (pt[6] - mt); mn += w * (pt[7] - mn);
-            mst += w * (pt[8] - mst); msn += w * (pt[9] - msn);
+            for (int j = 0; j < N_COEFFICIENTS; ++j) coef[j] += w * (pt[PATCH_BOUNDS + j] - coef[j]);
         }
+        const double ct = coef[COEF_C_T], cn = coef[COEF_C_N], mt = coef[COEF_MU_T], mn = coef[COEF_MU_N];
+        const double mst = coef[COEF_MU_S_T], msn = coef[COEF_MU_S_N];
         double ft = 0.0, fn = 0.0, t = 0.0;
         if (s->flags & FLAG_VISCOUS) {                       /* eq. (1)-(3) */
             ft = -(ct * s->m[i]) * vt[i];

@@ -20,7 +20,7 @@ import numpy as np
 
 from . import fmu_runtime as rt
 from .fmu_runtime import DOUBLE_P, INT_P, double_pointer, library_name, load_library
-from .ground import PATCH_COEFFICIENTS, GroundContact, ViscousGround
+from .ground import DRY_COEFFICIENTS, FLAG_BITS, PATCH_COEFFICIENTS, GroundContact, ViscousGround
 from .model import MAX_ADAPTIVE_STEPS
 
 SOURCE = Path(__file__).with_name("kernel.c")
@@ -36,21 +36,9 @@ PACKED_SCALARS = ("n", "K", "P", "flags", "mass", "v_eps", "g", "transition", "c
                   "stick_time")
 
 
-class GroundFlags(enum.IntFlag):
-    """The packed ``flags``: the parts of the ground kernel.c computes (FLAG_* in the generated
-    kernel_layout.h): the viscous law, a Coulomb part, the link positions (patches, pegs, the
-    general law), stiction."""
-    VISCOUS = 1
-    COULOMB = 2
-    POSITIONS = 4
-    STICTION = 8
-
-
-def law_flags(law) -> GroundFlags:
-    """The flags of a friction law (ground.FrictionLaw, or the GroundContact built from one)
-    under the general ground (which always uses the link positions)."""
-    return (GroundFlags.POSITIONS | (GroundFlags.VISCOUS if law.viscous else 0)
-            | (GroundFlags.COULOMB if law.coulomb else 0) | (GroundFlags.STICTION if law.stiction else 0))
+#: the packed ``flags``: the parts of the ground kernel.c computes (ground.FLAG_BITS; FLAG_* in
+#: the generated kernel_layout.h)
+GroundFlags = enum.IntFlag("GroundFlags", {part.upper(): 1 << k for k, part in enumerate(FLAG_BITS)})
 
 
 def _declare(lib):
@@ -90,11 +78,12 @@ def pack(model) -> np.ndarray:
     """The packed parameter array of kernel.c (its header comment gives the layout)."""
     n, g = model.n, model.ground
     if isinstance(g, ViscousGround):
-        flags, base = GroundFlags.VISCOUS, np.concatenate([model.params.c_t, model.params.c_n, np.zeros(4 * n)])
+        flags, base = GroundFlags.VISCOUS, np.concatenate([model.params.c_t, model.params.c_n,
+                                                           np.zeros(len(DRY_COEFFICIENTS) * n)])
         scalars = (1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0)
         patches, pegs = np.zeros(0), np.zeros(0)
     else:
-        flags = law_flags(g)
+        flags = g.law.flags
         base = g.base.reshape(-1)
         scalars = (g.v_eps, g.g_normal, g.transition, g.k, g.d, g.mu_c, g.gravity.real, g.gravity.imag,
                    g.points, g.v_stick, g.stick_time)

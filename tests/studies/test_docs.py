@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from studies.docs import interface_table, page_section, project_tables
+from studies.docs import SETS, interface_table, page_section, project_tables, set_tables
 
 ROOT = Path(__file__).resolve().parents[2]
 README = ROOT / "README.md"
@@ -27,6 +27,14 @@ def test_interface_tables_match_the_built_fmus(built):
                              ("guidance", "SnakeGuidance")):
         spec = SPECS[identifier]
         assert interface_table(built[comp], spec.table, spec.sizes(6)) == interface_table(built[comp])
+
+
+def test_the_sets_table_is_the_archives_sets():
+    """docs/running.md lists every set of every archive, from the system declarations."""
+    section = page_section(ROOT / "docs" / "running.md", SETS)
+    assert section == set_tables()
+    from ssp.wiring import SYSTEMS
+    assert all(f"| `{name}`" in section for system in SYSTEMS.values() for name in system.parameter_sets)
 
 
 def test_readme_starts_with_the_two_commands_and_stays_short():
