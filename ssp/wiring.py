@@ -55,6 +55,9 @@ def connections(n_links: int) -> list[Connection]:
 
 #: The paper's plant (Section III-V): applies to every scenario.
 PAPER_PLANT = SnakeParameters.DEFAULTS
+#: the plant's per-link parameters (its table's rows sized by the links): a set names them
+#: without an index for every link
+PER_LINK = {row.name for row in PLANT_SPEC.table if row.causality == "parameter" and row.size == "n"}
 
 _PAPER = ControllerSettings()
 _PAPER_GAIT = {"alpha": _PAPER.alpha, "beta": _PAPER.beta, "omega0": _PAPER.omega0}
@@ -169,7 +172,8 @@ class System:
     def parameter_set_values(self, name: str, n_links: int) -> dict[str, dict[str, object]]:
         """{component: {variable: value}} of a set: the paper's plant per link, then the set's
         values (``component.variable``, or the default component's; a per-link plant parameter
-        without an index, e.g. ``plant.c_n``, sets every link)."""
+        without an index, e.g. ``plant.c_n`` or ``plant.mu_n``, sets every link: any row of the
+        plant's table sized by the links)."""
         if name not in self.parameter_sets:
             raise KeyError(f"parameter set {name!r} is unknown; known: {', '.join(self.parameter_sets)}")
         links = range(1, n_links + 1)
@@ -178,7 +182,7 @@ class System:
         for key, value in self.parameter_sets[name].items():
             comp, _, var = key.rpartition(".")
             comp = comp or self.default_component
-            if comp == "plant" and var in PAPER_PLANT:
+            if comp == "plant" and var in PER_LINK:
                 values["plant"].update({f"{var}[{i}]": value for i in links})
             else:
                 values[comp][var] = value
