@@ -113,8 +113,12 @@ PARAMETER_SETS.update({
     "slope_traverse": {**PARAMETER_SETS["closed_loop"], "plant.slope": SLOPE,
                        "plant.slope_direction": -math.pi / 2},
 })
+#: the snakeskin set's coefficients: Hu et al., PNAS 106 (2009), milk snakes: forward, backward,
+#: transverse (this project's normal)
+SNAKESKIN = {"plant.mu_f": 0.11, "plant.mu_b": 0.14, "plant.mu_n": 0.20}
 PARAMETER_SETS.update({
     "stick_slip_gait": {**PARAMETER_SETS["coulomb_gait"], "plant.friction_law": 3},
+    "snakeskin_gait": {**PARAMETER_SETS["coulomb_gait"], "plant.friction_law": 5, **SNAKESKIN},
     "slope_rest": {**PARAMETER_SETS["coulomb_gait"], "plant.friction_law": 3, "controller.alpha": 0.0,
                    "plant.slope": REST_SLOPE, "plant.slope_direction": 0.0},
 })
@@ -141,6 +145,8 @@ SCENARIO_DESCRIPTIONS = {
     "slope_traverse": "the closed loop crossing a 5 deg slope whose downhill points to -y",
     "stick_slip_gait": "coulomb_gait's gait and ground with stiction: Karnopp's stick-slip law, "
                        "static mu_s_t = 0.15, mu_s_n = 0.6 below v_stick = 1 mm/s",
+    "snakeskin_gait": "the paper's open-loop gait on snakeskin: dry friction forward mu_f = 0.11, backward "
+                      "mu_b = 0.14, sideways mu_n = 0.20 (Hu et al., PNAS 2009; plant max_step 1 ms)",
     "slope_rest": "the snake at rest (gait amplitude 0) on stick_slip_gait's ground tilted 5 deg "
                   "along its axis: it stays put (friction_law = 1, the regularised Coulomb law, "
                   "creeps downhill at 13 mm/s)",

@@ -67,8 +67,10 @@ class ViscousGround:
 
 # ----------------------------------------------------------------------------- beyond the paper
 #: the parts a friction law may have (FrictionLaw's flags, in order): the viscous law of eq.
-#: (1)-(3), a Coulomb part (the regularised sign, or with ``stiction`` Karnopp's stick band)
-LAW_PARTS = ("viscous", "coulomb", "stiction")
+#: (1)-(3), a Coulomb part (the regularised sign, or with ``stiction`` Karnopp's stick band),
+#: and with ``directional`` a tangential coefficient that depends on the sliding direction
+#: (snakeskin: mu_f forward, towards the head, mu_b backward)
+LAW_PARTS = ("viscous", "coulomb", "stiction", "directional")
 #: the bits of the kernel's packed ``flags`` (FLAG_* in the generated kernel_layout.h): the
 #: parts, and ``positions`` (the link positions are used: patches, pegs, the general law),
 #: bit k = 1 << k
@@ -84,6 +86,7 @@ class FrictionLaw:
     viscous: bool
     coulomb: bool
     stiction: bool
+    directional: bool = False
 
     @property
     def flags(self) -> int:
@@ -97,7 +100,8 @@ FRICTION_LAW_TABLE = (FrictionLaw(0, "viscous", viscous=True, coulomb=False, sti
                       FrictionLaw(1, "coulomb", viscous=False, coulomb=True, stiction=False),
                       FrictionLaw(2, "viscous+coulomb", viscous=True, coulomb=True, stiction=False),
                       FrictionLaw(3, "stick-slip", viscous=False, coulomb=True, stiction=True),
-                      FrictionLaw(4, "viscous+stick-slip", viscous=True, coulomb=True, stiction=True))
+                      FrictionLaw(4, "viscous+stick-slip", viscous=True, coulomb=True, stiction=True),
+                      FrictionLaw(5, "snakeskin", viscous=False, coulomb=True, stiction=False, directional=True))
 assert [law.code for law in FRICTION_LAW_TABLE] == list(range(len(FRICTION_LAW_TABLE)))
 #: the laws by name, and {code: name} (the values of ``friction_law``)
 LAWS_BY_NAME = {law.name: law for law in FRICTION_LAW_TABLE}
@@ -142,21 +146,26 @@ class Patch:
     mu_n: float
     mu_s_t: float = 0.0
     mu_s_n: float = 0.0
+    mu_f: float = 0.0
+    mu_b: float = 0.0
 
 
 #: the coefficients a patch replaces, in the order of GroundContact.coefficients' rows (and of
 #: the packed base coefficients and patch rows of kernel.c: COEF_*, generated): the viscous
 #: ones (SnakeParameters' c_t, c_n), then the dry ones (GroundSettings' per-link tuples)
-PATCH_COEFFICIENTS = ("c_t", "c_n", "mu_t", "mu_n", "mu_s_t", "mu_s_n")
+PATCH_COEFFICIENTS = ("c_t", "c_n", "mu_t", "mu_n", "mu_s_t", "mu_s_n", "mu_f", "mu_b")
 DRY_COEFFICIENTS = PATCH_COEFFICIENTS[2:]
+#: each coefficient's row in GroundContact.coefficients
+COEF = {name: k for k, name in enumerate(PATCH_COEFFICIENTS)}
 
 
 @dataclass(frozen=True)
 class GroundSettings:
     """Everything about the ground beyond the per-link m, l, c_t, c_n of SnakeParameters.
 
-    ``law``: "viscous" (the paper), "coulomb", "viscous+coulomb", "stick-slip" or
-    "viscous+stick-slip"; ``mu_t``, ``mu_n``: Coulomb (kinetic) coefficients per link;
+    ``law``: "viscous" (the paper), "coulomb", "viscous+coulomb", "stick-slip",
+    "viscous+stick-slip" or "snakeskin"; ``mu_t``, ``mu_n``: Coulomb (kinetic) coefficients per
+    link; ``mu_f``, ``mu_b``: the snakeskin law's forward and backward ones (instead of mu_t);
     ``mu_s_t``, ``mu_s_n``: the static ones of the stick-slip laws (>= the kinetic ones);
     ``v_stick`` [m/s]: the half width of their stick band; ``stick_time`` [s]: the time constant
     with which a stuck link's residual slip is brought to zero; ``v_eps`` [m/s]: the smoothing
@@ -173,6 +182,8 @@ class GroundSettings:
     mu_n: tuple = ()
     mu_s_t: tuple = ()
     mu_s_n: tuple = ()
+    mu_f: tuple = ()
+    mu_b: tuple = ()
     v_stick: float = 1e-3
     stick_time: float = 0.01
     v_eps: float = 0.01
@@ -262,9 +273,17 @@ class GroundContact:
       creep); inside it, whatever force holds the component, up to the breakaway force
       mu_s m g (``stick_limits``). The holding forces depend on the accelerations of the whole
       chain (joint constraint forces included): SnakeModel finds them with eq. (4)-(5)
-      (stiction.py).
+      (stiction.py);
+    * snakeskin: the Coulomb law with a tangential coefficient that depends on the direction
+      of sliding, as a snake's ventral scales give (Hu, Nirody, Scott and Shelley, "The
+      mechanics of slithering locomotion", PNAS 106, 2009, 10081-10085: forward mu_f < backward
+      mu_b < transverse, about 0.11, 0.14 and 0.20): f_t = -mu m g tanh(v_t / v_eps) with
+      mu = mu_f where v_t >= 0 (forward, along the link's tangent e towards the head: the
+      direction the gait drives the snake) and mu_b where v_t < 0, and f_n as the Coulomb law's
+      with mu_n (Hu's "transverse" is this project's normal direction), distributed along the
+      link as that law's with ``coulomb_points`` > 1 (the tangential slip is uniform along it).
 
-    Patches: the coefficients (c_t, c_n, mu_t, mu_n, mu_s_t, mu_s_n) at each link's centre are the default
+    Patches: the coefficients (PATCH_COEFFICIENTS) at each link's centre are the default
     ground's, replaced patch by patch (later patches win where they overlap) with the weight
     w = s_x s_y, s a C1 smoothstep over ``transition`` across each edge: the right-hand side
     stays continuous. Link i's viscous torque uses the c_n at its centre.
@@ -302,6 +321,7 @@ class GroundContact:
                                   f"{', '.join(FRICTION_LAWS.values())}")
         self.law = law = LAWS_BY_NAME[settings.law]
         self.viscous, self.coulomb, self.stiction = law.viscous, law.coulomb, law.stiction
+        self.directional = law.directional
         self.m, self.J = params.m, params.m * params.l ** 2 / 3.0
         self.l = params.l
         self._check(settings, n)
@@ -392,8 +412,8 @@ class GroundContact:
 
     # ------------------------------------------------------------------ coefficients
     def coefficients(self, z):
-        """(c_t, c_n, mu_t, mu_n, mu_s_t, mu_s_n) at each link centre z (complex), each an (n,)
-        array."""
+        """The coefficients (PATCH_COEFFICIENTS' order: c_t, c_n, mu_t, mu_n, mu_s_t, mu_s_n,
+        mu_f, mu_b; COEF gives each row) at each link centre z (complex), each an (n,) array."""
         c = self.base
         if len(self.patches):
             c = c.copy()
@@ -408,7 +428,10 @@ class GroundContact:
     # ------------------------------------------------------------------ forces
     def forces(self, e, v, theta_dot, z):
         """(f, tau) on every link: friction at the centres plus the peg contacts."""
-        c_t, c_n, mu_t, mu_n = self.coefficients(z)[:4]
+        coefficients = self.coefficients(z)
+        c_t, c_n, mu_t, mu_n = (coefficients[COEF[name]] for name in ("c_t", "c_n", "mu_t", "mu_n"))
+        if self.directional:                            # snakeskin: forward mu_f, backward mu_b
+            mu_t = np.where(v.real >= 0.0, coefficients[COEF["mu_f"]], coefficients[COEF["mu_b"]])
         f = np.zeros(len(e), dtype=complex)
         tau = np.zeros(len(e))
         if self.viscous:
@@ -441,7 +464,8 @@ class GroundContact:
     def stick_limits(self, v, z):
         """The breakaway forces mu_s m g of the components in the stick band (|v| < v_stick),
         0 for the slipping ones: tangential of links 1..n, then normal ((2n,) array)."""
-        mu_s_t, mu_s_n = self.coefficients(z)[4:]
+        coefficients = self.coefficients(z)
+        mu_s_t, mu_s_n = coefficients[COEF["mu_s_t"]], coefficients[COEF["mu_s_n"]]
         mg = self.m * self.g_normal
         return np.concatenate([np.where(np.abs(v.real) < self.v_stick, mu_s_t * mg, 0.0),
                                np.where(np.abs(v.imag) < self.v_stick, mu_s_n * mg, 0.0)])

@@ -281,7 +281,9 @@ static void ground_forces(const model_t *s, const double *c, const double *sn, c
             limit[n + i] = fabs(vn[i]) < b ? msn * mg : 0.0;
         } else if (s->flags & FLAG_COULOMB) {
             const double mg = s->m[i] * s->g;
-            ft += -(mt * mg) * tanh(vt[i] / s->v_eps);
+            const double mu = !(s->flags & FLAG_DIRECTIONAL) ? mt       /* snakeskin: forward mu_f */
+                              : vt[i] >= 0.0 ? coef[COEF_MU_F] : coef[COEF_MU_B];
+            ft += -(mu * mg) * tanh(vt[i] / s->v_eps);
             if (s->points == 1) {                            /* at the centre */
                 fn += -(mn * mg) * tanh(vn[i] / s->v_eps);
             } else {                                         /* GroundContact.distributed_sign */

@@ -13,6 +13,7 @@ G = GroundSettings()
 PATCHES, PEGS = 4, 32          # default build-time slots
 MU_T, MU_N = 0.1, 0.5          # default Coulomb coefficients (normal > tangential: propulsion)
 MU_S_T, MU_S_N = 0.15, 0.6     # default static coefficients of the stick-slip laws
+MU_F, MU_B = 0.11, 0.14        # snakeskin's forward and backward coefficients (Hu et al., PNAS 2009)
 
 
 def sizes(n_links: int, patches: int = PATCHES, pegs: int = PEGS) -> dict:
@@ -121,6 +122,10 @@ TABLE = (
     Variable("mu_s_n", "parameter", "1", "normal static friction coefficient, link {k} "
              "(stick-slip laws; >= mu_n)", start=MU_S_N, min=0.0, size="n", variability="fixed",
              exposed=True),
+    Variable("mu_f", "parameter", "1", "forward Coulomb coefficient of the snakeskin law (sliding "
+             "towards the head), link {k}", start=MU_F, min=0.0, size="n", variability="fixed", exposed=True),
+    Variable("mu_b", "parameter", "1", "backward Coulomb coefficient of the snakeskin law, link {k}",
+             start=MU_B, min=0.0, size="n", variability="fixed", exposed=True),
     _fixed("v_stick", "m/s", "half width of the stick band of the stick-slip laws: a slip below "
            "it is held, up to the breakaway force mu_s m g", G.v_stick, min=0.0, min_exclusive=True),
     _fixed("stick_time", "s", "time constant with which a held link's residual slip is brought "
@@ -141,6 +146,8 @@ TABLE = (
     _patch("mu_n", "1", "normal Coulomb coefficient", min=0.0),
     _patch("mu_s_t", "1", "tangential static coefficient (stick-slip laws)", min=0.0),
     _patch("mu_s_n", "1", "normal static coefficient (stick-slip laws)", min=0.0),
+    _patch("mu_f", "1", "forward coefficient (snakeskin law)", min=0.0),
+    _patch("mu_b", "1", "backward coefficient (snakeskin law)", min=0.0),
     _fixed("patch_transition", "m", "width of the smooth blend across a patch edge (0: a step)",
            G.transition, min=0.0),
     _fixed("peg_count", None, "number of active single pegs (the first ones)", 0,

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from cosim.master import SimulationError, simulate
+from plant_fmu.snake_plant.ground import FRICTION_LAW_TABLE
 from ssp import wiring
 
 
@@ -97,7 +98,9 @@ def test_pegs_out_of_reach_leave_the_paper_run_bit_identical(ssp_path):
     ({"plant.contact_k": -5.0}, "contact_k=-5.0 is invalid: it must be >= 0.0"),
     ({"plant.patch_count": 5}, "patch_count=5.0 is invalid: it must be <= 4"),
     ({"plant.peg_count": 33}, "peg_count=33.0 is invalid: it must be <= 32"),
-    ({"plant.friction_law": 5}, "friction_law=5.0 is invalid: it must be <= 4"),
+    # the first code past the friction-law table (ground.FRICTION_LAW_TABLE), refused by its bound
+    ({"plant.friction_law": len(FRICTION_LAW_TABLE)},
+     f"friction_law={float(len(FRICTION_LAW_TABLE))!r} is invalid: it must be <= {len(FRICTION_LAW_TABLE) - 1}"),
     ({"plant.patch_count": 1, "plant.patch_x_min[1]": 2.0, "plant.patch_x_max[1]": 1.0},
      "patch_x_min[1]=2.0 > patch_x_max[1]=1.0"),
 ])

@@ -33,7 +33,7 @@ from tests.helpers import compiled_kernel
 
 TOL = 1e-12
 GROUNDS = ("paper", "viscous+coulomb", "coulomb+patches", "pegs", "everything", "slope", "distributed",
-           "stick-slip")
+           "stick-slip", "snakeskin")
 
 
 @pytest.fixture(scope="module")
@@ -63,7 +63,10 @@ def random_case(rng, n, ground):
                 "stick-slip": GroundSettings(law="viscous+stick-slip", mu_t=0.1, mu_n=0.5,
                                              mu_s_t=tuple(rng.uniform(0.5, 4.0, n)), mu_s_n=4.0,
                                              v_stick=1.0, stick_time=0.5, slope=0.3, slope_direction=1.0,
-                                             patches=(Patch(-1, 2, -3, 3, 1, 5, 0.3, 0.9, 0.5, 3.0),))
+                                             patches=(Patch(-1, 2, -3, 3, 1, 5, 0.3, 0.9, 0.5, 3.0),)),
+                "snakeskin": GroundSettings(law="snakeskin", mu_f=tuple(rng.uniform(0, .2, n)), mu_b=0.3, mu_n=0.5,
+                                            patches=(Patch(-1, 2, -3, 3, 1, 5, 0.3, 0.9, mu_f=0.05, mu_b=0.4),),
+                                            slope=0.1, coulomb_points=5),
                 }[ground]
     model = SnakeModel(params, ground=settings.law_class())
     q = model.initial_state(rng.uniform(-1, 1, n), rng.normal(0, 1, n), rng.normal(0, 1, 2),

@@ -27,7 +27,7 @@ from fmpy import simulate_fmu
 
 from cosim.master import SimulationError, simulate
 from plant_fmu.snake_plant.errors import ModelInputError
-from plant_fmu.snake_plant.ground import GroundSettings, Patch
+from plant_fmu.snake_plant.ground import FRICTION_LAW_TABLE, GroundSettings, Patch
 from plant_fmu.snake_plant.model import SnakeModel, SnakeParameters
 from tests.plant_fmu.test_model import newton_euler_accelerations
 
@@ -292,7 +292,9 @@ def test_the_viscous_part_adds_to_the_stick_slip_law(flavoured):
     ({"plant.v_stick": 0.0}, "v_stick=0.0 is invalid: it must be > 0.0"),
     ({"plant.stick_time": -1.0}, "stick_time=-1.0 is invalid: it must be >= 0.0"),
     ({"plant.stick_time": 0.0}, "stick_time=0.0 is invalid: it must be > 0.0"),
-    ({"plant.friction_law": 5}, "friction_law=5.0 is invalid: it must be <= 4"),
+    # the first code past the friction-law table (ground.FRICTION_LAW_TABLE), refused by its bound
+    ({"plant.friction_law": len(FRICTION_LAW_TABLE)},
+     f"friction_law={float(len(FRICTION_LAW_TABLE))!r} is invalid: it must be <= {len(FRICTION_LAW_TABLE) - 1}"),
 ])
 def test_bad_stiction_input_is_an_fmi_error_naming_it(flavoured, values, message):
     _, fmus = flavoured
