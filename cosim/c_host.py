@@ -22,7 +22,7 @@ import numpy as np
 from fmpy import read_model_description
 
 from .compiled import compile_helper
-from .master import exchange_order
+from .plan import exchange_order
 from .system import SystemInfo, as_system
 
 SOURCE = Path(__file__).with_name("c_host") / "fmi2_host.c"

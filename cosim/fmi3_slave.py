@@ -15,6 +15,8 @@ from typing import Any
 
 from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64
 
+from .fmpy_adapter import raw_function
+
 
 class Fmi3Slave:
     """fmpy's FMU3Slave of one FMU, instantiated (``log(status, text)`` gets its messages)."""
@@ -77,8 +79,7 @@ class Fmi3Slave:
     # ------------------------------------------------------------------ the stepping loop's
     def raw_functions(self) -> tuple[Callable, Callable, Callable]:
         """(get_real, set_real, do_step) taking fmi2's arguments, returning the status."""
-        functions = self.slave._functions
-        get, put, step = (functions[n] for n in ("fmi3GetFloat64", "fmi3SetFloat64", "fmi3DoStep"))
+        get, put, step = (raw_function(self.slave, n) for n in ("fmi3GetFloat64", "fmi3SetFloat64", "fmi3DoStep"))
         flags = [fmi3Boolean() for _ in range(3)]
         last = fmi3Float64()
         refs = [ctypes.byref(f) for f in flags] + [ctypes.byref(last)]

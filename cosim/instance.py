@@ -29,6 +29,8 @@ from fmpy.fmi2 import (
     fmi2ValueReference,
 )
 
+from .fmpy_adapter import raw_function
+
 _libc = ctypes.CDLL(None)
 _calloc = _libc.calloc
 _calloc.restype = ctypes.c_void_p
@@ -160,10 +162,9 @@ class FmuInstance:
         self.alive = True
         # the raw ctypes functions (argtypes set by fmpy) for the stepping loop: fmpy's checked
         # wrappers cost ~3 us a call; the loop checks the returned status itself
-        functions = self.fmu._functions
-        self.get_real_raw = functions["fmi2GetReal"]
-        self.set_real_raw = functions["fmi2SetReal"]
-        self.do_step_raw = functions["fmi2DoStep"]
+        self.get_real_raw = raw_function(self.fmu, "fmi2GetReal")
+        self.set_real_raw = raw_function(self.fmu, "fmi2SetReal")
+        self.do_step_raw = raw_function(self.fmu, "fmi2DoStep")
 
     def _instantiate_fmi3(self, name: str) -> None:
         """An FMI 3.0 FMU behind FMU2Slave's calls (cosim.fmi3_slave); its log comes through a

@@ -15,6 +15,7 @@ Step-response conventions (stated in the report):
 """
 from __future__ import annotations
 
+import contextlib
 import math
 from typing import TYPE_CHECKING, Any
 
@@ -114,6 +115,23 @@ def tracking_error(phi_ref: ArrayLike, phi: ArrayLike) -> float:
     return float(np.sqrt(np.mean(e ** 2)))
 
 
+def link_count(system: SystemInfo) -> int:
+    """Links of the snake: the ``theta[i]`` outputs of the component that has them (0: none)."""
+    return max((sum(1 for n in v if n.startswith("theta[")) for v in system.variables.values()), default=0)
+
+
+def body_meta(system: SystemInfo, parameter_set: str | None, start_values: dict | None = None) -> dict:
+    """What a run's metadata says of the snake it moved: its link half lengths and mass (from
+    the set and the start values), where the system has a snake (a plant of two links or more;
+    else nothing)."""
+    if "plant" not in system.components or link_count(system) < 2:
+        return {}
+    with contextlib.suppress(ValueError):      # ModelInputError too: the FMU said why
+        params = snake_parameters(system, parameter_set, start_values)
+        return {"link_half_lengths": params.l.tolist(), "mass": float(params.m.sum())}
+    return {}
+
+
 def snake_parameters(system: SystemInfo, parameter_set: str | None,
                      start_values: dict | None = None) -> SnakeParameters:
     """The plant's SnakeParameters (m, l, c_t, c_n per link) as a parameter set of a system
@@ -121,7 +139,7 @@ def snake_parameters(system: SystemInfo, parameter_set: str | None,
     them, the model's defaults where neither gives one; the number of links n is the system's."""
     from plant_fmu.snake_plant.model import SnakeParameters
     plant = system.components["plant"]
-    n = system.n_links
+    n = link_count(system)
     values = {name: float(value) for name, _, value in plant.parameter_sets.get(parameter_set, [])}
     values.update({k.split(".", 1)[1]: float(v) for k, v in (start_values or {}).items()
                    if k.split(".", 1)[-1].split("[")[0] in SnakeParameters.DEFAULTS and k.startswith("plant.")})

@@ -3,7 +3,7 @@
 :func:`native_loop` returns a :class:`NativeLoop` where every FMU of the run reports its errors
 through its statuses (the native FMUs; pythonfmu ones log errors under fmi2OK, which only the
 Python loop catches) and the system C compiler built the loop, else None: the master then
-steps in Python (cosim.master.step_loop). Same plan, same rows, same checks: the results are
+steps in Python (cosim.loop.step_loop). Same plan, same rows, same checks: the results are
 bit for bit those of the Python loop (tests/cosim/test_stepper.py).
 """
 from __future__ import annotations
@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from .compiled import compile_helper
+from .fmpy_adapter import raw_function
 
 SOURCE = Path(__file__).with_name("c_host") / "stepper.c"
 CHUNK = 100          # steps per call: signals and the deadline are checked between chunks
@@ -49,8 +50,8 @@ def library() -> Any:
 
 
 def _function_address(fmu: Any, names: tuple[str, ...]) -> list[int | None]:
-    functions = fmu.slave._functions if hasattr(fmu, "slave") else fmu._functions
-    return [ctypes.cast(functions[n], ctypes.c_void_p).value for n in names]
+    slave = fmu.slave if hasattr(fmu, "slave") else fmu
+    return [ctypes.cast(raw_function(slave, n), ctypes.c_void_p).value for n in names]
 
 
 def _indices(cols, width: int) -> np.ndarray:
@@ -74,16 +75,15 @@ class NativeLoop:
         width = data.shape[1]
         self._keep = []
         self._stages = (Stage * len(plan.stages))()
-        for s, (kind, entry) in enumerate(plan.stages):
-            inst, vrs, buf, _view, cols = entry[:5]
-            columns = _indices(cols, width)
-            sources = _indices(entry[5], width) if kind == "set" else columns
+        for s, stage in enumerate(plan.stages):        # cosim.plan.Stage
+            columns = _indices(stage.columns, width)
+            sources = _indices(stage.sources, width) if stage.kind == "set" else columns
             self._keep += [columns, sources]
-            self._stages[s] = Stage(0 if kind == "get" else 1, index[id(inst)], len(vrs),
-                                    ctypes.cast(vrs, ctypes.c_void_p),
+            self._stages[s] = Stage(0 if stage.kind == "get" else 1, index[id(stage.instance)], len(stage.vrs),
+                                    ctypes.cast(stage.vrs, ctypes.c_void_p),
                                     columns.ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
                                     sources.ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
-                                    ctypes.cast(buf, ctypes.c_void_p))
+                                    ctypes.cast(stage.buffer, ctypes.c_void_p))
         self._spent = (ctypes.c_double * (len(fmus) + 1))()
         self._failure = (ctypes.c_int * 4)()
         self._last = ctypes.c_int()
@@ -122,7 +122,7 @@ def native_loop(plan: Any, fmus: list, times: np.ndarray, data: np.ndarray,
                 check_finite: Callable[[Any, np.ndarray, float], None]) -> NativeLoop | None:
     """A NativeLoop for this run, or None where the Python loop must step it; ``check_finite``
     (plan, row, t) raises the master's error for a non-finite row."""
-    if os.environ.get("SNAKE_PYTHON_LOOP") or any(_logs_errors_under_ok(inst) for inst in fmus):
+    if os.environ.get("COSIM_PYTHON_LOOP") or any(_logs_errors_under_ok(inst) for inst in fmus):
         return None
     lib = library()
     if lib is None or not data.flags.c_contiguous:

@@ -76,12 +76,6 @@ class SystemInfo:
             self._variables = _read_variables(self.path, self.components)
         return self._variables
 
-    @property
-    def n_links(self) -> int:
-        """Links of the snake: the ``theta[i]`` outputs of the component that has them."""
-        return max((sum(1 for n in v if n.startswith("theta[")) for v in self.variables.values()),
-                   default=0)
-
     def parameter_types(self) -> dict[str, dict[str, str]]:
         """{component: {parameter: FMI type}}."""
         return {c: {n: v.type for n, v in vs.items() if v.causality == "parameter"}

@@ -325,25 +325,25 @@ def shipped_kernels(ssp) -> dict:
 def component_costs(ssp, repeats=5, number=2000):
     """Per component, in steady state: its doStep plus the get/set the master makes on it in
     one step (controller: set inputs, get outputs, which evaluates the feedthrough, doStep)."""
-    from cosim import master
-    run = master.resolve_run(ssp, "closed_loop", None, None, None, 1.0, "gauss-seidel")
-    loaded = master.LoadedSystem(run.system)
+    from cosim.loaded import LoadedSystem
+    from cosim.plan import exchange, plan_exchange
+    from cosim.run import resolve_run
+    run = resolve_run(ssp, "closed_loop", None, None, None, 1.0, "gauss-seidel")
+    loaded = LoadedSystem(run.system)
     loaded.run(run)
-    plan = master.plan_exchange(run.system, loaded.instances, "gauss-seidel")
+    plan = plan_exchange(run.system, loaded.instances, "gauss-seidel")
     row = np.zeros(1 + len(plan.columns))
-    master.exchange(plan, row, 0.0)
+    exchange(plan, row, 0.0)
     out = {}
     try:
         for comp in loaded.order:
             inst = loaded.instances[comp]
-            sets = [e for kind, e in plan.stages if kind == "set" and e[0] is inst]
-            reads = [e for kind, e in plan.stages if kind == "get" and e[0] is inst]
+            sets = [s for s in plan.stages if s.kind == "set" and s.instance is inst]
+            reads = [s for s in plan.stages if s.kind == "get" and s.instance is inst]
 
             def once(inst=inst, sets=sets, reads=reads):
-                for entry in sets:
-                    master._deliver(entry, row, 0.5)
-                for entry in reads:
-                    master._read(entry, row)
+                for stage in sets + reads:
+                    stage.run(row, 0.5)
                 inst.do_step_raw(inst.fmu.component, 0.5, 0.01, 1)
             out[comp] = _per_call_us(once, repeats, number)
     finally:
@@ -588,7 +588,7 @@ def native_routes(native_ssp, python_ssp, rounds=3, repeats=3, quick=False) -> d
     for _ in range(rounds):          # interleaved: a slow spell of the machine hits all alike
         runs["native pair"].append(in_subprocess("master_run", str(native_ssp), repeats=repeats))
         runs["native pair, Python loop"].append(in_subprocess("master_run", str(native_ssp), repeats=repeats,
-                                                              env={"SNAKE_PYTHON_LOOP": "1"}))
+                                                              env={"COSIM_PYTHON_LOOP": "1"}))
         runs["pythonfmu pair"].append(in_subprocess("master_run", str(python_ssp), repeats=repeats))
     master = {name: merged(r) for name, r in runs.items()}
     n = 4 if quick else 12

@@ -7,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.master import SimulationError, check_output_paths, csv_outputs, simulate
+from cosim.master import SimulationError, simulate
+from cosim.outputs import check_output_paths, csv_outputs
 from cosim.results import write_csv
 from cosim.system import SystemInfo, as_system
 

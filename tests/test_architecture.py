@@ -16,7 +16,7 @@ LAYERS = {"fmu_framework": 0, "plant_fmu": 1, "controller_fmu": 1, "guidance_fmu
 #: names the FMU code uses for its own packages inside an FMU (resources/ on sys.path)
 INSIDE_FMU = {"snake_plant": "plant_fmu.snake_plant", "snake_controller": "controller_fmu.snake_controller",
               "snake_guidance": "guidance_fmu.snake_guidance"}
-LAUNCHERS = {"ssp.__main__"}
+LAUNCHERS = {"ssp.__main__", "snake_cli.__main__"}
 
 
 def module_name(path: Path) -> str:
@@ -141,3 +141,64 @@ def test_every_public_function_says_what_it_does():
                 missing += [f"{path.relative_to(ROOT)}:{m.lineno} {m.name}" for m in members
                             if not m.name.startswith("_") and ast.get_docstring(m) is None]
     assert missing == []
+
+
+#: the words of the snake model (its components and quantities)
+SNAKE_WORDS = ("plant", "controller", "guidance", "snake", "theta", "joint")
+#: the master's modules, which run any archive: they ask the system, never name the snake's parts
+GENERIC = ("master", "system", "graph", "instance", "stepper", "run", "plan", "loop", "loaded", "pool", "outputs")
+
+
+def code_words(path: Path) -> list[str]:
+    """The identifiers and string constants of a module, its docstrings and comments left out."""
+    tree = ast.parse(path.read_text())
+    docstrings = {id(node.body[0].value) for node in ast.walk(tree)
+                  if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef))
+                  and node.body and isinstance(node.body[0], ast.Expr) and isinstance(node.body[0].value, ast.Constant)}
+    words = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Constant) and isinstance(node.value, str) and id(node) not in docstrings:
+            words.append(node.value)
+        elif isinstance(node, ast.Name):
+            words.append(node.id)
+        elif isinstance(node, ast.Attribute):
+            words.append(node.attr)
+        elif isinstance(node, (ast.FunctionDef, ast.ClassDef, ast.arg)):
+            words.append(getattr(node, "name", None) or node.arg)
+    return words
+
+
+def test_the_masters_modules_name_no_part_of_the_snake():
+    """cosim's master, system, graph, instance, stepper (and the modules the master is made of)
+    run any archive: no identifier or string names the snake's components or quantities (the
+    run's metadata asks cosim.metrics, which knows the snake)."""
+    found = {f"{name}.py: {word!r}" for name in GENERIC for word in code_words(ROOT / "cosim" / f"{name}.py")
+             if any(w in word.lower() for w in SNAKE_WORDS)}
+    assert found == set()
+
+
+def test_only_the_adapter_touches_fmpys_private_attributes():
+    """fmpy's private attributes (``slave._functions``) are read in cosim/fmpy_adapter.py alone."""
+    private = ("_functions", "_fmi2Function", "_fmi3Function", "_library", "dll")
+    found = []
+    for path in sorted(p for top in LAYERS for p in (ROOT / top).rglob("*.py")):
+        if path.relative_to(ROOT).as_posix() == "cosim/fmpy_adapter.py":
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Attribute) and node.attr in private and not (
+                    isinstance(node.value, ast.Name) and node.value.id == "self"):
+                found.append(f"{path.relative_to(ROOT)}:{node.lineno} .{node.attr}")
+    assert found == []
+
+
+def test_the_master_is_made_of_modules_with_one_job_each():
+    """The output policy, the instance pool, the plan, the loop and the checked run are modules
+    of their own; the master's own module only puts them together (simulate and its metadata)."""
+    master = {node.name for node in ast.parse((ROOT / "cosim" / "master.py").read_text()).body
+              if isinstance(node, (ast.FunctionDef, ast.ClassDef))}
+    assert master == {"simulate", "_meta", "run_values"}
+    homes = {"outputs": "check_output_paths", "pool": "take_loaded", "loaded": "LoadedSystem", "plan": "Stage",
+             "loop": "step_loop", "run": "resolve_run"}
+    for module, name in homes.items():
+        assert f"def {name}(" in (ROOT / "cosim" / f"{module}.py").read_text() or \
+            f"class {name}" in (ROOT / "cosim" / f"{module}.py").read_text()

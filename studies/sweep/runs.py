@@ -4,8 +4,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from cosim.master import check_time_limit
 from cosim.results import RESULT_WRITERS, write_result
+from cosim.run import check_time_limit
 from cosim.system import as_system
 from fmu_framework.atomic import write_bytes, write_text
 

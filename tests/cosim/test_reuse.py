@@ -9,7 +9,7 @@ import textwrap
 
 import pytest
 
-from cosim import master
+from cosim import pool
 from cosim.master import SimulationError, release_loaded, simulate
 
 
@@ -23,10 +23,10 @@ def test_reused_instances_give_the_bytes_of_fresh_ones(ssp_path, tmp_path):
     release_loaded()
     fresh = {s: csv_bytes(ssp_path, tmp_path, f"fresh_{s}", s, reuse=False)
              for s in ("closed_loop", "turning_gait")}
-    assert not master._idle                          # reuse=False kept nothing
+    assert not pool._idle                          # reuse=False kept nothing
     runs = ["closed_loop", "turning_gait", "closed_loop", "turning_gait"]
     reused = [csv_bytes(ssp_path, tmp_path, f"reused_{k}", s, reuse=True) for k, s in enumerate(runs)]
-    (loaded,) = master._idle.values()
+    (loaded,) = pool._idle.values()
     assert loaded.runs == len(runs)                  # one instantiation, four runs
     for s, data in zip(runs, reused):
         assert data == fresh[s], s
@@ -36,7 +36,7 @@ def test_reused_instances_give_the_bytes_of_fresh_ones(ssp_path, tmp_path):
     assert other != fresh["closed_loop"]
     assert csv_bytes(ssp_path, tmp_path, "again", "closed_loop", reuse=True) == fresh["closed_loop"]
     release_loaded()
-    assert not master._idle
+    assert not pool._idle
 
 
 def test_a_failed_run_frees_the_instances_and_the_next_run_is_clean(ssp_path, tmp_path):
@@ -45,7 +45,7 @@ def test_a_failed_run_frees_the_instances_and_the_next_run_is_clean(ssp_path, tm
     csv_bytes(ssp_path, tmp_path, "warm", "closed_loop", reuse=True)
     with pytest.raises(SimulationError, match="numerical blow-up"):
         simulate(ssp_path, "closed_loop", start_values={"controller.Kp_phi": 1e300}, stop_time=2.0)
-    assert not master._idle                          # the failed system was freed, not kept
+    assert not pool._idle                          # the failed system was freed, not kept
     assert csv_bytes(ssp_path, tmp_path, "after", "closed_loop", reuse=True) == fresh
     release_loaded()
 

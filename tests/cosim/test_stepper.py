@@ -7,7 +7,7 @@ import shutil
 import numpy as np
 import pytest
 
-from cosim import master, stepper
+from cosim import loop, stepper
 from cosim.master import SimulationError, release_loaded, simulate
 from cosim.system import as_system
 
@@ -23,10 +23,10 @@ def both_loops(monkeypatch, run):
     """(run() with the C loop, run() with the Python loop), each on freshly loaded FMUs."""
     release_loaded()
     with_c = run()
-    monkeypatch.setenv("SNAKE_PYTHON_LOOP", "1")
+    monkeypatch.setenv("COSIM_PYTHON_LOOP", "1")
     release_loaded()
     with_python = run()
-    monkeypatch.delenv("SNAKE_PYTHON_LOOP")
+    monkeypatch.delenv("COSIM_PYTHON_LOOP")
     release_loaded()
     return with_c, with_python
 
@@ -36,8 +36,8 @@ def test_the_c_loop_builds_and_steps_native_systems(native, monkeypatch):
     broken stepper.c must not pass unseen as the Python fallback)."""
     assert shutil.which("cc") is not None and stepper.library() is not None
     used = []
-    original = master.native_loop
-    monkeypatch.setattr(master, "native_loop", lambda *a: used.append(original(*a)) or used[-1])
+    original = loop.native_loop
+    monkeypatch.setattr(loop, "native_loop", lambda *a: used.append(original(*a)) or used[-1])
     simulate(native["ssp"], "closed_loop", stop_time=0.1)
     simulate(native["pythonfmu_ssp"], "closed_loop", stop_time=0.1)
     assert isinstance(used[0], stepper.NativeLoop) and used[1] is None   # pythonfmu: Python loop

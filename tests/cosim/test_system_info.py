@@ -44,7 +44,8 @@ def test_a_rebuilt_archive_is_read_again_even_with_the_same_size_and_time(ssp_pa
 
 def test_the_description_holds_variables_sets_and_link_count(ssp_path):
     system = cached_system(ssp_path)
-    assert system.n_links == 6 and system.default_set == "closed_loop"
+    from cosim.metrics import link_count
+    assert link_count(system) == 6 and system.default_set == "closed_loop"
     v = system.variables["plant"]["m[2]"]
     assert (v.causality, v.type, v.unit, v.min) == ("parameter", "Real", "kg", 0.0)
     assert float(system.variables["controller"]["v_ref_in"].start) == 1.0
