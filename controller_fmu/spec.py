@@ -5,7 +5,7 @@ from controller_fmu.snake_controller import heading, kernel, messages, variables
 from fmu_framework import cgen
 from fmu_framework.build import FmuSpec, compile_library, python_extension
 from fmu_framework.options import kernel_build
-from fmu_framework.runtime import KERNEL_CODES
+from fmu_framework.table import KERNEL_CODES
 
 HERE = Path(__file__).resolve().parent
 WRAP_ANGLE = HERE.parent / "fmu_framework" / "c" / "wrap_angle.h"

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from fmu_framework.runtime import block_indices
+from fmu_framework.table import block_indices
 
 from .graph import exchange_stages, port_graph
 from .instance import SimulationError

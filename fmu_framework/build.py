@@ -25,17 +25,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import pythonfmu
-from pythonfmu.builder import FmuBuilder
-
 from . import __version__
 from .atomic import PathLike, atomic_output
 from .compiler import compile_c, source_files
-from .runtime import BUILD_CONFIG, load_extension, model_description_extras
+from .loader import load_extension
+from .table import BUILD_CONFIG, model_description_extras
 from .units import base_unit_attributes, number
 from .wrapper import choose_wrapper
 
-RUNTIME_SOURCE = Path(__file__).with_name("runtime.py")
+#: the framework's modules every pythonfmu FMU carries, as {file in the FMU's package: source}
+RUNTIME_SOURCES = {"fmu_runtime.py": Path(__file__).with_name("runtime.py"),
+                   "fmu_table.py": Path(__file__).with_name("table.py"),
+                   "fmu_loader.py": Path(__file__).with_name("loader.py")}
 #: build options naming a Python extension ("module:Class", importable in the host): a ground
 #: law for the plant, a heading law for the controller. The pythonfmu flavour runs them (with
 #: its numpy model: they have no C version); the native build refuses them.
@@ -47,7 +48,8 @@ class FmuSpec:
     """What the build needs to know of one FMU.
 
     ``script``: the slave script (its class derives from ``fmu_runtime.TableSlave``);
-    ``package``: the pure model package bundled beside it (it gets ``fmu_runtime.py``);
+    ``package``: the pure model package bundled beside it (it gets ``fmu_runtime.py``,
+    ``fmu_table.py`` and ``fmu_loader.py``);
     ``table``: the variable table; ``sizes(n, **options)``: the table's index ranges for a snake
     of n links (and the FMU's own build options);
     ``check_links``: validates n (raises ValueError naming it) and returns it;
@@ -105,6 +107,7 @@ def python_extension(options: dict) -> str | None:
 def complete_model_description(xml_bytes: bytes, extras: dict) -> bytes:
     """Return modelDescription.xml with units, min/max, dependencies and InitialUnknowns added."""
     root = ET.fromstring(xml_bytes)
+    import pythonfmu  # the pythonfmu flavour's build alone needs it
     root.set("generationTool", f"snake-cosim {__version__} (pythonfmu {pythonfmu.__version__})")
     root.set("version", __version__)
     variables = _child(root, "ModelVariables")
@@ -210,7 +213,8 @@ def _build(spec: FmuSpec, dest: Path, n: int, sizes: dict, default_experiment: d
     staging = Path(tmp) / "staging"
     package_copy = staging / spec.package.name
     shutil.copytree(spec.package, package_copy, ignore=shutil.ignore_patterns("__pycache__"))
-    shutil.copy2(RUNTIME_SOURCE, package_copy / "fmu_runtime.py")
+    for name, source in RUNTIME_SOURCES.items():
+        shutil.copy2(source, package_copy / name)
     shutil.copy2(spec.script, staging / spec.script.name)
     config = {"sizes": sizes, "default_experiment": default_experiment, "version": __version__,
               "wrapper": wrapper_record,
@@ -219,6 +223,7 @@ def _build(spec: FmuSpec, dest: Path, n: int, sizes: dict, default_experiment: d
         config["native"] = spec.native(package_copy, **options)
     (staging / BUILD_CONFIG).write_text(json.dumps(config))
     raw = Path(tmp) / "raw.fmu"
+    from pythonfmu.builder import FmuBuilder
     FmuBuilder.build_FMU(staging / spec.script.name, dest=raw,
                          project_files=[package_copy, staging / BUILD_CONFIG], **spec.options)
     extras = model_description_extras(spec.table, sizes)

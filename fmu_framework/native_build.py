@@ -68,9 +68,9 @@ PLATFORMS = FMI2.platforms
 
 
 def messages_header() -> str:
-    """fmu_messages.h: the framework's refusal texts (runtime.MESSAGES) as MSG_* formats."""
-    from . import cgen, runtime
-    return cgen.header("fmu_framework/runtime.py MESSAGES", cgen.messages(runtime.MESSAGES))
+    """fmu_messages.h: the framework's refusal texts (table.MESSAGES) as MSG_* formats."""
+    from . import cgen, table
+    return cgen.header("fmu_framework/table.py MESSAGES", cgen.messages(table.MESSAGES))
 
 
 def fmi_headers(version: FmiVersion = FMI2) -> Path:

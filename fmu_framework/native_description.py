@@ -19,7 +19,7 @@ from pathlib import Path
 
 from . import __version__
 from .build import FmuSpec, insert_unit_definitions, write_model_structure
-from .runtime import DEFAULT_VARIABILITY, expand, model_description_extras
+from .table import DEFAULT_VARIABILITY, expand, model_description_extras
 from .units import number
 
 TYPES = {"Real": "T_REAL", "Integer": "T_INTEGER", "Boolean": "T_BOOLEAN"}

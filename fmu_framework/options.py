@@ -7,7 +7,7 @@ from collections.abc import Callable
 from typing import Any
 
 from .compiler import NativeBuildError
-from .runtime import KERNEL_CHOICES
+from .table import KERNEL_CHOICES
 
 
 def optional_build(option: str, value: str, choices: tuple, build: Callable,

@@ -1,18 +1,16 @@
-"""The FMI side shared by every FMU of the project: the variable table and the slave base class.
+"""The runtime inside every pythonfmu FMU of the project: the slave base class over the variable
+table (fmu_framework.table) and the loader of its C kernels (fmu_framework.loader).
 
-The build copies this file into each FMU as ``<package>/fmu_runtime.py`` (two FMUs in one
-process must not bundle modules of the same top-level name), so it needs only pythonfmu, numpy
-and the standard library. In the source tree ``<package>/fmu_runtime.py`` re-exports it. Its
-last section loads the C kernels an FMU may ship (the plant's and the controller's step), with
-numpy as reference and fallback; compiling them is the build's (fmu_framework.build).
+The build copies this file into each FMU as ``<package>/fmu_runtime.py``, beside the copies
+``fmu_table.py`` and ``fmu_loader.py`` of the other two (two FMUs in one process must not bundle
+modules of the same top-level name), so it needs only pythonfmu, numpy and the standard library.
+In the source tree ``<package>/fmu_runtime.py`` re-exports it; compiling the kernels is the
+build's (fmu_framework.build). Native-only code imports the table, never this module.
 
-One table per FMU. Each FMU's ``variables.py`` lists its variables as :class:`Variable` rows
-(name, causality, variability, type, unit, start, min/max, index range, description). The table
-drives everything about the interface: :class:`TableSlave` registers the variables with
-pythonfmu from it, keeps the inputs, the outputs and the parameters in numpy arrays laid out in
-table order, serves block get/set of whole input or output ranges, checks every value against
-the declared bounds, and saves all of it in the FMU state; the build writes units, bounds and
-output dependencies into modelDescription.xml from it (fmu_framework.build).
+:class:`TableSlave` registers the variables with pythonfmu from the table, keeps the inputs,
+the outputs and the parameters in numpy arrays laid out in table order, serves block get/set of
+whole input or output ranges, checks every value against the declared bounds, and saves all of
+it in the FMU state.
 
 Error contract. pythonfmu 0.7.0 turns any Python exception escaping a callback into fmi2Fatal
 and destroys the Python instance, after which the next call on that instance crashes the host.
@@ -25,21 +23,76 @@ So no callback may raise. Instead:
 """
 from __future__ import annotations
 
-import ctypes
-import functools
 import json
 import math
 import os
-import sys
 import traceback
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from pythonfmu import DefaultExperiment, Fmi2Slave
 from pythonfmu.enums import Fmi2Causality, Fmi2Status, Fmi2Variability
 from pythonfmu.variables import Boolean, Integer, Real
+
+try:                        # inside an FMU: the build's copies beside this file
+    from .fmu_loader import (
+        DOUBLE_P,
+        INT_P,
+        double_pointer,
+        extension,
+        library_name,
+        load_extension,
+        load_library,
+        select_kernel,
+    )
+    from .fmu_table import (
+        BUILD_CONFIG,
+        DEFAULT_VARIABILITY,
+        KERNEL_CHOICES,
+        KERNEL_CODES,
+        MESSAGES,
+        FmuInputError,
+        Variable,
+        block_indices,
+        checked_real,
+        expand,
+        layout,
+        model_description_extras,
+        say,
+    )
+except ImportError:         # in the source tree
+    from .loader import (
+        DOUBLE_P,
+        INT_P,
+        double_pointer,
+        extension,
+        library_name,
+        load_extension,
+        load_library,
+        select_kernel,
+    )
+    from .table import (
+        BUILD_CONFIG,
+        DEFAULT_VARIABILITY,
+        KERNEL_CHOICES,
+        KERNEL_CODES,
+        MESSAGES,
+        FmuInputError,
+        Variable,
+        block_indices,
+        checked_real,
+        expand,
+        layout,
+        model_description_extras,
+        say,
+    )
+
+__all__ = ["BUILD_CONFIG", "DEFAULT_VARIABILITY", "DOUBLE_P", "INT_P", "KERNEL_CHOICES", "KERNEL_CODES",
+           "MESSAGES", "FmuInputError", "TableSlave", "Variable", "block_indices", "checked_real",
+           "double_pointer", "expand", "extension", "layout", "library_name", "load_extension",
+           "load_library", "model_description_extras", "never_raise", "report_error", "say",
+           "select_kernel"]
 
 VARIABLE_CLASS = {"Real": Real, "Boolean": Boolean, "Integer": Integer}
 PLAIN_TYPE = {"Real": float, "Boolean": bool, "Integer": int}    # a value as pythonfmu wants it
@@ -49,142 +102,22 @@ CAUSALITY = {"input": Fmi2Causality.input, "output": Fmi2Causality.output,
              "calculatedParameter": Fmi2Causality.calculatedParameter}
 VARIABILITY = {"fixed": Fmi2Variability.fixed, "tunable": Fmi2Variability.tunable,
                "continuous": Fmi2Variability.continuous, "discrete": Fmi2Variability.discrete}
-DEFAULT_VARIABILITY = {"input": "continuous", "output": "continuous", "parameter": "tunable",
-                       "calculatedParameter": "fixed"}
-BUILD_CONFIG = "fmu_build.json"     # resources/<this>: sizes, default experiment, version
 
 
-#: the framework's refusal texts, declared once: this runtime formats them (:func:`say`), the
-#: native FMI layer (fmu_framework/c/fmu_instance.c) prints the same words through the MSG_*
-#: formats the build generates into fmu_messages.h (fmu_framework.cgen.messages)
-MESSAGES = {
-    "not_finite": "{name:s}={value!r} is invalid: it must be finite",
-    "below": "{name:s}={value!r} is invalid: it must be {op:s} {bound:s}",
-    "above": "{name:s}={value!r} is invalid: it must be <= {bound:s}",
-    "invalid_settings": "cannot {when:s}: invalid setting(s): {reasons:s}",
-    "invalid_step": "step_size={h!r} at t={t!r} is invalid: it must be finite and > 0",
-}
 
 
-def say(key: str, **values: Any) -> str:
-    """The framework's message ``key`` with ``values`` in its fields."""
-    return MESSAGES[key].format(**values)
 
 
-class FmuInputError(ValueError):
-    """A value set on the FMU is outside its domain; the message names variable and value."""
 
 
-@dataclass(frozen=True)
-class Variable:
-    """One row of an FMU's variable table.
-
-    ``size`` is None for a scalar, else the name of an index range (a key of the FMU's sizes,
-    such as ``"n"`` or ``"n-1"``): the row then stands for ``name[1]`` .. ``name[size]`` and
-    ``description`` may use ``{k}`` (the index) and ``{k1}`` (index + 1). ``min`` is inclusive
-    unless ``min_exclusive``; ``max`` may name an index range (e.g. ``max="K"`` for a count of
-    at most K build-time slots). ``depends_on`` (outputs): the table names of the inputs the output
-    depends on, ``()`` for none. ``exposed``: the system's container FMU exposes it. ``start`` of
-    an indexed row may be a tuple: the starts of its first elements, the last one repeated for
-    the rest (``wp_x`` = (0, 10): a default path from x = 0 to x = 10).
-    """
-
-    name: str
-    causality: str
-    unit: str | None = None
-    description: str = ""
-    start: float | bool | None = None
-    min: float | None = None
-    max: float | str | None = None
-    size: str | None = None
-    type: str = "Real"
-    variability: str | None = None
-    min_exclusive: bool = False
-    depends_on: tuple | None = None
-    exposed: bool = False
-
-    def count(self, sizes: dict) -> int:
-        """How many FMI variables the row stands for (1 for a scalar)."""
-        return 1 if self.size is None else int(sizes[self.size])
-
-    def names(self, sizes: dict) -> list[str]:
-        """The FMI names of this row: ``name`` or ``name[1]`` .. ``name[size]``."""
-        if self.size is None:
-            return [self.name]
-        return [f"{self.name}[{k}]" for k in range(1, self.count(sizes) + 1)]
-
-    def text(self, k: int) -> str:
-        """The description of element ``k`` (1-based)."""
-        return self.description.format(k=k, k1=k + 1)
-
-    def start_of(self, i: int) -> Any:
-        """The start value of element ``i`` (0-based)."""
-        if isinstance(self.start, tuple):
-            return self.start[min(i, len(self.start) - 1)]
-        return self.start
-
-    def starts(self, sizes: dict) -> list:
-        """The start values of every element of the row."""
-        return [self.start_of(i) for i in range(self.count(sizes))]
-
-    def upper(self, sizes: dict) -> float | None:
-        """The declared max, an index range's size where ``max`` names one."""
-        return sizes[self.max] if isinstance(self.max, str) else self.max
-
-    def check(self, name: str, value: Any, sizes: dict) -> Any:
-        """The value as the row's type, or FmuInputError naming ``name`` and the value."""
-        if self.type == "Boolean":
-            return bool(value)
-        x = checked_real(name, value, lower=self.min, lower_inclusive=not self.min_exclusive,
-                         upper=self.upper(sizes))
-        if self.type == "Integer" and x != int(x):
-            raise FmuInputError(f"{name}={value!r} is invalid: it must be an integer")
-        return int(x) if self.type == "Integer" else x
 
 
-def expand(table: Sequence[Variable], sizes: dict) -> list[tuple[str, Variable, int]]:
-    """Every FMI variable of a table in declaration order: (name, row, 0-based index)."""
-    return [(name, row, i) for row in table for i, name in enumerate(row.names(sizes))]
 
 
-def layout(table: Sequence[Variable], sizes: dict, causality: str) -> dict[str, slice]:
-    """Row name -> slice of the array that holds the rows of ``causality`` in table order."""
-    out, offset = {}, 0
-    for row in table:
-        if row.causality == causality:
-            out[row.name] = slice(offset, offset + row.count(sizes))
-            offset += row.count(sizes)
-    return out
 
 
-def model_description_extras(table: Sequence[Variable], sizes: dict) -> dict:
-    """name -> unit, min, max, dependencies (FMI names), start: what pythonfmu cannot write (or
-    writes rounded: a Real start of 17 significant digits comes out with 16)."""
-    extras = {}
-    for name, row, i in expand(table, sizes):
-        deps = None
-        if row.depends_on is not None:
-            deps = [d for dep in row.depends_on
-                    for d in next(r for r in table if r.name == dep).names(sizes)]
-        extras[name] = {"unit": row.unit, "min": row.min, "max": row.upper(sizes), "depends_on": deps,
-                        "start": row.start_of(i) if row.causality in ("parameter", "input") else None}
-    return extras
 
 
-def checked_real(name: str, value: Any, *, lower: float | None = None, lower_inclusive: bool = True,
-                 upper: float | None = None) -> float:
-    """Return float(value) or raise FmuInputError naming the variable and the value."""
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise FmuInputError(f"{name}={value!r} is not a real number") from None
-    if not math.isfinite(x):
-        raise FmuInputError(say("not_finite", name=name, value=x))
-    if lower is not None and (x < lower or (x == lower and not lower_inclusive)):
-        raise FmuInputError(say("below", name=name, value=x, op=">=" if lower_inclusive else ">", bound=repr(lower)))
-    if upper is not None and x > upper:
-        raise FmuInputError(say("above", name=name, value=x, bound=repr(upper)))
-    return x
 
 
 def report_error(slave: Fmi2Slave, message: str) -> None:
@@ -205,15 +138,6 @@ def never_raise(method: Callable[..., Any]) -> Callable[..., Any]:
     return wrapper
 
 
-def block_indices(vrs: Sequence[int], lo: int, size: int) -> slice | np.ndarray | None:
-    """vrs - lo if every vr lies in [lo, lo + size): a slice for a run of consecutive ones (a
-    view, not a gather), else an index array; None otherwise."""
-    idx = np.asarray(vrs, dtype=np.intp) - lo
-    if not (idx.size and idx.min() >= 0 and idx.max() < size):
-        return None
-    if np.all(np.diff(idx) == 1):
-        return slice(int(idx[0]), int(idx[-1]) + 1)
-    return idx
 
 
 class TableSlave(Fmi2Slave):
@@ -475,71 +399,3 @@ class TableSlave(Fmi2Slave):
 
     def set_model_state(self, state: Any) -> None:
         """Restore what :meth:`get_model_state` returned."""
-
-
-# ---------------------------------------------------------------------- native libraries
-# The compiled kernels an FMU may ship (the plant's step, the controller's): built at FMU build
-# time by the system C compiler, loaded with ctypes at instantiation, numpy as reference and
-# fallback. Choices and the values of the FMUs' read-only ``kernel`` variables:
-KERNEL_CHOICES = ("auto", "c", "numpy")   # C where a compiler works / C required / numpy only
-KERNEL_CODES = {"numpy": 0, "c": 1}
-
-
-DOUBLE_P = ctypes.POINTER(ctypes.c_double)
-INT_P = ctypes.POINTER(ctypes.c_int)
-
-
-def double_pointer(a: np.ndarray) -> Any:
-    """The ``double *`` of a C-contiguous float64 array, for a kernel's functions."""
-    return a.ctypes.data_as(DOUBLE_P)
-
-
-def library_name(stem: str) -> str:
-    """The file name of shared library ``stem`` on this platform (libstem.so, .dylib, .dll)."""
-    return f"lib{stem}" + (".dll" if os.name == "nt" else ".dylib" if sys.platform == "darwin" else ".so")
-
-
-def load_extension(spec: str) -> Any:
-    """The object "module:Name" names, imported from the running Python's path (ImportError,
-    AttributeError where it is not there)."""
-    import importlib
-    module, _, name = spec.partition(":")
-    return getattr(importlib.import_module(module), name) if name else None
-
-
-def extension(config: dict, key: str, default: Any) -> Any:
-    """The class a build option of fmu_framework.build.EXTENSION_OPTIONS names
-    ("module:Class", imported from the host's path), else ``default``."""
-    spec = config.get("extensions", {}).get(key)
-    return load_extension(spec) if spec else default
-
-
-def select_kernel(uncovered: str | None, load: Callable[[], tuple[Any, str | None]],
-                  compiled: Callable[[Any], Any], numpy_step: Callable[[], Any]) -> tuple[Any, str | None]:
-    """The one kernel interface of the FMUs: (the compiled step, None) where the model is
-    covered (``uncovered`` is None) and ``load()`` gives the library, else (the numpy step, why).
-    Both steps offer the same calls and carry ``name`` ("c" or "numpy", :data:`KERNEL_CODES`)."""
-    lib, reason = (None, uncovered) if uncovered is not None else load()
-    return (numpy_step(), reason) if lib is None else (compiled(lib), None)
-
-
-def load_library(path: str | os.PathLike, declare: Callable[[Any], None],
-                 why_not_built: str | None = None) -> tuple[Any, str | None]:
-    """(library, None) if the shared library at ``path`` loads (``declare(lib)`` sets its
-    function signatures), else (None, the reason); ``why_not_built``: the build's reason for
-    not shipping it. Loaded once per path and process (an FMU loads it at every initialisation)."""
-    path = os.fspath(path)
-    if not os.path.exists(path):
-        return None, f"{os.path.basename(path)} is not in the FMU: " + (
-            why_not_built or "built without a C compiler, or with kernel=numpy")
-    try:
-        return _open_library(path, declare), None
-    except (OSError, AttributeError) as exc:    # not a library here / one without our functions
-        return None, f"{os.path.basename(path)} does not load on this host: {exc}"
-
-
-@functools.lru_cache(maxsize=16)
-def _open_library(path: str, declare):
-    lib = ctypes.CDLL(path)
-    declare(lib)
-    return lib

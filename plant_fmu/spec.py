@@ -7,7 +7,7 @@ from pathlib import Path
 from fmu_framework import cgen
 from fmu_framework.build import FmuSpec, compile_library, python_extension
 from fmu_framework.options import kernel_build
-from fmu_framework.runtime import KERNEL_CODES
+from fmu_framework.table import KERNEL_CODES
 from plant_fmu.snake_plant import ground, kernel, messages, model, stiction, variables
 from plant_fmu.snake_plant.model import check_link_count
 

@@ -10,7 +10,7 @@ from pathlib import Path
 from fmu_framework.build import build_fmu
 from fmu_framework.compiler import NativeBuildError
 from fmu_framework.native_build import HOST_AND_CACHED, build_native_fmu
-from fmu_framework.runtime import KERNEL_CHOICES
+from fmu_framework.table import KERNEL_CHOICES
 from fmu_framework.wrapper import WRAPPER_CHOICES
 from guidance_fmu.snake_guidance.variables import WAYPOINTS
 from plant_fmu.snake_plant.variables import PATCHES, PEGS

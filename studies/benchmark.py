@@ -183,7 +183,7 @@ def ground_costs(links=(6, 24), repeats=5):
         f"peg field ({len(pegs)} pegs)": (GroundSettings(pegs=tuple(pegs)).law_class(),
                                           round(wiring.STEP_SIZE / wiring.PEG_MAX_STEP)),
     }
-    from fmu_framework.runtime import layout
+    from fmu_framework.table import layout
     from plant_fmu.snake_plant import kernel, variables
     lib = kernel_library()
     rows = {}
@@ -234,7 +234,7 @@ def _before_after(repeats):
 def in_process_baseline(n_links=6, repeats=5, warmup=1):
     """Same model and controller, same method and step, no FMUs and no master."""
     from controller_fmu.snake_controller import ControllerSettings, HierarchicalController
-    from fmu_framework.runtime import layout
+    from fmu_framework.table import layout
     from plant_fmu.snake_plant import SnakeModel, SnakeParameters, variables
     from plant_fmu.snake_plant.model import OutputMap
 
@@ -370,7 +370,7 @@ def kernel_model_costs(n_links, repeats=3, substeps=10):
     """One RK4 step [us] of the compiled kernel (called in-process), from ``substeps`` steps per
     call as the FMU's doStep makes them, so that the cost of the ctypes call is spread; and per
     right-hand side, a quarter of that."""
-    from fmu_framework.runtime import layout
+    from fmu_framework.table import layout
     from plant_fmu.snake_plant import SnakeModel, SnakeParameters, kernel, variables
     lib = kernel_library()
     if lib is None:
@@ -482,7 +482,7 @@ def kernel_limit(n_links=6, repeats=5) -> dict | None:
     from controller_fmu.snake_controller import kernel as ckernel
     from controller_fmu.snake_controller.controller import ControllerSettings
     from fmu_framework.compiler import NativeBuildError
-    from fmu_framework.runtime import layout
+    from fmu_framework.table import layout
     from plant_fmu.snake_plant import SnakeModel, SnakeParameters, kernel, variables
     try:
         exe = _compile_limit()

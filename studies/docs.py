@@ -44,7 +44,7 @@ def _rows(md):
 def table_rows(table, sizes) -> list[dict]:
     """The rows of an FMU's variable table as the docs show them: indexed rows folded
     (``theta[1..6]``), their text with the index spelled generically."""
-    from fmu_framework.runtime import DEFAULT_VARIABILITY
+    from fmu_framework.table import DEFAULT_VARIABILITY
     rows = []
     for row in table:
         count = row.count(sizes)

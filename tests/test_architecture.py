@@ -202,3 +202,36 @@ def test_the_master_is_made_of_modules_with_one_job_each():
     for module, name in homes.items():
         assert f"def {name}(" in (ROOT / "cosim" / f"{module}.py").read_text() or \
             f"class {name}" in (ROOT / "cosim" / f"{module}.py").read_text()
+
+
+NO_PYTHONFMU = '''
+import sys, importlib.abc
+class Block(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path, target=None):
+        if name.split(".")[0] == "pythonfmu":
+            raise ImportError(f"{name} is blocked: native-only code must not import it")
+sys.meta_path.insert(0, Block())
+from snake_cli.main import main
+from fmu_framework.native_build import build_native_fmu
+from guidance_fmu.spec import SPEC
+from ssp.wiring import DEFAULT_EXPERIMENT
+build_native_fmu(SPEC, sys.argv[2] + "/G.fmu", 6, DEFAULT_EXPERIMENT, platforms=("linux64",))
+code = main(["run", sys.argv[1], "--set", "closed_loop", "--stop", "0.5", "--out", sys.argv[2] + "/r.csv"])
+print(code, sorted(m for m in sys.modules if m.startswith("pythonfmu")))
+'''
+
+
+def test_native_only_code_imports_no_pythonfmu(built, tmp_path):
+    """The table, the loader and the pythonfmu runtime are three modules (fmu_framework/table.py,
+    loader.py, runtime.py): building a native FMU and running native FMUs from the command line
+    work with pythonfmu made unimportable."""
+    import subprocess
+    import sys
+    if built["flavour"] != "native":
+        import pytest
+        pytest.skip("no native build here")
+    proc = subprocess.run([sys.executable, "-c", NO_PYTHONFMU, str(built["ssp"]), str(tmp_path)],
+                          capture_output=True, text=True, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.split("\n")[-2] == "0 []"
+    assert (tmp_path / "r.csv").exists() and (tmp_path / "G.fmu").exists()

@@ -14,7 +14,7 @@ import pytest
 
 from controller_fmu import spec as controller_spec
 from controller_fmu.snake_controller import messages as controller_messages
-from fmu_framework import runtime
+from fmu_framework import table
 from fmu_framework.native_build import messages_header
 from guidance_fmu import spec as guidance_spec
 from guidance_fmu.snake_guidance import messages as guidance_messages
@@ -32,7 +32,7 @@ GENERATED = {"plant_fmu": plant_spec.kernel_headers()["kernel_layout.h"],
 CATALOGUES = {"plant_fmu/snake_plant/messages.py": plant_messages.MESSAGES,
               "controller_fmu/snake_controller/messages.py": controller_messages.MESSAGES,
               "guidance_fmu/snake_guidance/messages.py": guidance_messages.MESSAGES,
-              "fmu_framework/runtime.py": runtime.MESSAGES}
+              "fmu_framework/table.py": table.MESSAGES}
 #: hand-written code: the project's packages (not pythonfmu's C++ wrapper, not the tests)
 PACKAGES = ("fmu_framework", "plant_fmu", "controller_fmu", "guidance_fmu", "ssp", "cosim", "studies",
             "snake_cli", "scripts")
@@ -113,7 +113,7 @@ OWNED_NUMBERS = {n: "plant_fmu/snake_plant/model.py" for n in (19372, 6561, 2536
 OWNED_ASSIGNMENTS = {"MAX_ADAPTIVE_STEPS": "plant_fmu/snake_plant/model.py",
                      "MAX_LATTICE_PEGS": "plant_fmu/snake_plant/ground.py",
                      "MAX_COULOMB_POINTS": "plant_fmu/snake_plant/ground.py",
-                     "KERNEL_CODES": "fmu_framework/runtime.py",
+                     "KERNEL_CODES": "fmu_framework/table.py",
                      "FRICTION_LAW_TABLE": "plant_fmu/snake_plant/ground.py",
                      "HEADING_SIGN": "controller_fmu/snake_controller/heading.py"}
 

@@ -17,9 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import fmu_runtime as rt
 from .controller import ControllerSettings, HierarchicalController
-from .fmu_runtime import DOUBLE_P, INT_P, double_pointer, library_name, load_library
+from .fmu_loader import DOUBLE_P, INT_P, double_pointer, library_name, load_library, select_kernel
 from .heading import PIDHeading
 from .variables import TABLE
 
@@ -187,8 +186,8 @@ def uncovered(controller: HierarchicalController) -> str | None:
 def select_controller(controller: HierarchicalController, layout, outputs, phi, phi_dot,
                       folder=None, why_not_built=None):
     """(the controller step the FMU uses, None) — kernel.c's where LIBRARY loads and covers
-    ``controller`` — else (the numpy one, the reason) (fmu_runtime.select_kernel)."""
-    return rt.select_kernel(
+    ``controller`` — else (the numpy one, the reason) (fmu_loader.select_kernel)."""
+    return select_kernel(
         uncovered(controller), lambda: load_kernel(folder, why_not_built),
         lambda lib: CompiledController(lib, controller.n_joints, controller.settings, layout,
                                        outputs, phi, phi_dot),

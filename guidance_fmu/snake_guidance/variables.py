@@ -2,7 +2,7 @@
 
 Index range ``K``: the waypoint slots (fixed at build time, default 16).
 """
-from .fmu_runtime import Variable
+from .fmu_table import Variable
 from .los import GUIDANCE_LAWS, PATH_TYPES, SWITCH_RULES
 
 WAYPOINTS = 16

@@ -18,8 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import fmu_runtime as rt
-from .fmu_runtime import DOUBLE_P, INT_P, double_pointer, library_name, load_library
+from .fmu_loader import DOUBLE_P, INT_P, double_pointer, library_name, load_library, select_kernel
 from .ground import DRY_COEFFICIENTS, FLAG_BITS, PATCH_COEFFICIENTS, GroundContact, ViscousGround
 from .model import MAX_ADAPTIVE_STEPS
 
@@ -226,9 +225,9 @@ class NumpyPlant:
 
 def select_plant(model, output_map, layout, u, folder=None, why_not_built=None):
     """(the plant step the FMU uses, None) — kernel.c's where LIBRARY loads and covers
-    ``model`` — else (the numpy model's, the reason) (fmu_runtime.select_kernel). Both offer
+    ``model`` — else (the numpy model's, the reason) (fmu_loader.select_kernel). Both offer
     ``advance(q, u, h, substeps, y)`` -> (the state after h, whether it is finite; when it is,
     every output at it is in ``y``) and ``fill(y, q, u)`` (every output; returns the power)."""
-    return rt.select_kernel(uncovered(model), lambda: load_kernel(folder, why_not_built),
+    return select_kernel(uncovered(model), lambda: load_kernel(folder, why_not_built),
                             lambda lib: CompiledPlant(lib, model, layout, u),
                             lambda: NumpyPlant(model, output_map))

@@ -4,7 +4,7 @@ Index ranges, fixed at build time: ``n`` links, ``n-1`` joints, ``K`` ground pat
 pegs. Defaults come from the model (:data:`SnakeParameters.DEFAULTS`, :data:`MAX_STEP`,
 :class:`GroundSettings`).
 """
-from .fmu_runtime import KERNEL_CODES, Variable
+from .fmu_table import KERNEL_CODES, Variable
 from .ground import FRICTION_LAWS, MAX_COULOMB_POINTS, GroundSettings
 from .model import ATOL, INTEGRATORS, MAX_STEP, RTOL, SnakeParameters
 

@@ -19,7 +19,7 @@ from controller_fmu.snake_controller.controller import ControllerSettings, Hiera
 from controller_fmu.snake_controller.heading import PIDHeading
 from controller_fmu.snake_controller.variables import TABLE, sizes
 from controller_fmu.spec import layout_header
-from fmu_framework.runtime import KERNEL_CODES, layout
+from fmu_framework.table import KERNEL_CODES, layout
 from tests.helpers import compiled_kernel
 
 TOL = 1e-12

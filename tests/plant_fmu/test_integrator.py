@@ -40,7 +40,7 @@ def lib(tmp_path_factory):
                                     GroundSettings(law="viscous+coulomb", mu_t=(0.2,), mu_n=(0.4,), slope=0.1,
                                                    patches=(Patch(-1, 2, -3, 3, 1, 5, 0.3, 0.9),))])
 def test_the_kernels_dopri5_is_the_numpy_models_step_for_step(lib, ground):
-    from fmu_framework.runtime import layout
+    from fmu_framework.table import layout
     from plant_fmu.snake_plant import variables
     model = SnakeModel(SnakeParameters.uniform(6), ground=ground.law_class())
     if type(model.ground).__name__ == "ViscousGround":

@@ -22,7 +22,7 @@ from fmpy import simulate_fmu
 from controller_fmu.snake_controller.kernel import SOURCE as CONTROLLER_SOURCE
 from fmu_framework.build import build_fmu, compile_library
 from fmu_framework.compiler import NativeBuildError
-from fmu_framework.runtime import KERNEL_CODES, layout
+from fmu_framework.table import KERNEL_CODES, layout
 from plant_fmu.snake_plant import kernel
 from plant_fmu.snake_plant.ground import GroundSettings, Patch
 from plant_fmu.snake_plant.model import OutputMap, SnakeModel, SnakeParameters

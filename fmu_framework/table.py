@@ -1,0 +1,181 @@
+"""The variable table of an FMU and the checks of its values: what both flavours, the build and
+the masters read, with numpy and the standard library alone (no pythonfmu: native-only code
+imports this, not the pythonfmu runtime).
+
+One table per FMU. Each FMU's ``variables.py`` lists its variables as :class:`Variable` rows
+(name, causality, variability, type, unit, start, min/max, index range, description). The table
+drives everything about the interface: the pythonfmu runtime (fmu_framework.runtime) registers
+and lays out the variables from it, the native build generates its C tables from it
+(fmu_framework.native_description), the build writes units, bounds and output dependencies
+into modelDescription.xml from it.
+
+The build copies this file into each pythonfmu FMU as ``<package>/fmu_table.py``; in the source
+tree ``<package>/fmu_table.py`` re-exports it.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+#: the values of the FMUs' read-only ``kernel`` variables, and the build option's choices: C
+#: where a compiler works / C required / numpy only
+DEFAULT_VARIABILITY = {"input": "continuous", "output": "continuous", "parameter": "tunable",
+                       "calculatedParameter": "fixed"}
+
+
+BUILD_CONFIG = "fmu_build.json"     # resources/<this>: sizes, default experiment, version
+
+
+#: the framework's refusal texts, declared once: this runtime formats them (:func:`say`), the
+#: native FMI layer (fmu_framework/c/fmu_instance.c) prints the same words through the MSG_*
+#: formats the build generates into fmu_messages.h (fmu_framework.cgen.messages)
+MESSAGES = {
+    "not_finite": "{name:s}={value!r} is invalid: it must be finite",
+    "below": "{name:s}={value!r} is invalid: it must be {op:s} {bound:s}",
+    "above": "{name:s}={value!r} is invalid: it must be <= {bound:s}",
+    "invalid_settings": "cannot {when:s}: invalid setting(s): {reasons:s}",
+    "invalid_step": "step_size={h!r} at t={t!r} is invalid: it must be finite and > 0",
+}
+
+
+def say(key: str, **values: Any) -> str:
+    """The framework's message ``key`` with ``values`` in its fields."""
+    return MESSAGES[key].format(**values)
+
+
+class FmuInputError(ValueError):
+    """A value set on the FMU is outside its domain; the message names variable and value."""
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One row of an FMU's variable table.
+
+    ``size`` is None for a scalar, else the name of an index range (a key of the FMU's sizes,
+    such as ``"n"`` or ``"n-1"``): the row then stands for ``name[1]`` .. ``name[size]`` and
+    ``description`` may use ``{k}`` (the index) and ``{k1}`` (index + 1). ``min`` is inclusive
+    unless ``min_exclusive``; ``max`` may name an index range (e.g. ``max="K"`` for a count of
+    at most K build-time slots). ``depends_on`` (outputs): the table names of the inputs the output
+    depends on, ``()`` for none. ``exposed``: the system's container FMU exposes it. ``start`` of
+    an indexed row may be a tuple: the starts of its first elements, the last one repeated for
+    the rest (``wp_x`` = (0, 10): a default path from x = 0 to x = 10).
+    """
+
+    name: str
+    causality: str
+    unit: str | None = None
+    description: str = ""
+    start: float | bool | None = None
+    min: float | None = None
+    max: float | str | None = None
+    size: str | None = None
+    type: str = "Real"
+    variability: str | None = None
+    min_exclusive: bool = False
+    depends_on: tuple | None = None
+    exposed: bool = False
+
+    def count(self, sizes: dict) -> int:
+        """How many FMI variables the row stands for (1 for a scalar)."""
+        return 1 if self.size is None else int(sizes[self.size])
+
+    def names(self, sizes: dict) -> list[str]:
+        """The FMI names of this row: ``name`` or ``name[1]`` .. ``name[size]``."""
+        if self.size is None:
+            return [self.name]
+        return [f"{self.name}[{k}]" for k in range(1, self.count(sizes) + 1)]
+
+    def text(self, k: int) -> str:
+        """The description of element ``k`` (1-based)."""
+        return self.description.format(k=k, k1=k + 1)
+
+    def start_of(self, i: int) -> Any:
+        """The start value of element ``i`` (0-based)."""
+        if isinstance(self.start, tuple):
+            return self.start[min(i, len(self.start) - 1)]
+        return self.start
+
+    def starts(self, sizes: dict) -> list:
+        """The start values of every element of the row."""
+        return [self.start_of(i) for i in range(self.count(sizes))]
+
+    def upper(self, sizes: dict) -> float | None:
+        """The declared max, an index range's size where ``max`` names one."""
+        return sizes[self.max] if isinstance(self.max, str) else self.max
+
+    def check(self, name: str, value: Any, sizes: dict) -> Any:
+        """The value as the row's type, or FmuInputError naming ``name`` and the value."""
+        if self.type == "Boolean":
+            return bool(value)
+        x = checked_real(name, value, lower=self.min, lower_inclusive=not self.min_exclusive,
+                         upper=self.upper(sizes))
+        if self.type == "Integer" and x != int(x):
+            raise FmuInputError(f"{name}={value!r} is invalid: it must be an integer")
+        return int(x) if self.type == "Integer" else x
+
+
+def expand(table: Sequence[Variable], sizes: dict) -> list[tuple[str, Variable, int]]:
+    """Every FMI variable of a table in declaration order: (name, row, 0-based index)."""
+    return [(name, row, i) for row in table for i, name in enumerate(row.names(sizes))]
+
+
+def layout(table: Sequence[Variable], sizes: dict, causality: str) -> dict[str, slice]:
+    """Row name -> slice of the array that holds the rows of ``causality`` in table order."""
+    out, offset = {}, 0
+    for row in table:
+        if row.causality == causality:
+            out[row.name] = slice(offset, offset + row.count(sizes))
+            offset += row.count(sizes)
+    return out
+
+
+def model_description_extras(table: Sequence[Variable], sizes: dict) -> dict:
+    """name -> unit, min, max, dependencies (FMI names), start: what pythonfmu cannot write (or
+    writes rounded: a Real start of 17 significant digits comes out with 16)."""
+    extras = {}
+    for name, row, i in expand(table, sizes):
+        deps = None
+        if row.depends_on is not None:
+            deps = [d for dep in row.depends_on
+                    for d in next(r for r in table if r.name == dep).names(sizes)]
+        extras[name] = {"unit": row.unit, "min": row.min, "max": row.upper(sizes), "depends_on": deps,
+                        "start": row.start_of(i) if row.causality in ("parameter", "input") else None}
+    return extras
+
+
+def checked_real(name: str, value: Any, *, lower: float | None = None, lower_inclusive: bool = True,
+                 upper: float | None = None) -> float:
+    """Return float(value) or raise FmuInputError naming the variable and the value."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise FmuInputError(f"{name}={value!r} is not a real number") from None
+    if not math.isfinite(x):
+        raise FmuInputError(say("not_finite", name=name, value=x))
+    if lower is not None and (x < lower or (x == lower and not lower_inclusive)):
+        raise FmuInputError(say("below", name=name, value=x, op=">=" if lower_inclusive else ">", bound=repr(lower)))
+    if upper is not None and x > upper:
+        raise FmuInputError(say("above", name=name, value=x, bound=repr(upper)))
+    return x
+
+
+def block_indices(vrs: Sequence[int], lo: int, size: int) -> slice | np.ndarray | None:
+    """vrs - lo if every vr lies in [lo, lo + size): a slice for a run of consecutive ones (a
+    view, not a gather), else an index array; None otherwise."""
+    idx = np.asarray(vrs, dtype=np.intp) - lo
+    if not (idx.size and idx.min() >= 0 and idx.max() < size):
+        return None
+    if np.all(np.diff(idx) == 1):
+        return slice(int(idx[0]), int(idx[-1]) + 1)
+    return idx
+
+
+KERNEL_CHOICES = ("auto", "c", "numpy")   # C where a compiler works / C required / numpy only
+
+
+KERNEL_CODES = {"numpy": 0, "c": 1}
+
