@@ -398,7 +398,9 @@ def test_a_refused_value_is_an_fmi2_error_from_the_set_with_the_variable_and_val
         assert inst.messages[-1] == (3, said)
     with pytest.raises(Exception, match="status 3"):
         s.setInteger([vr["friction_law"]], [7])
-    assert inst.messages[-1] == (3, "[plant] friction_law=7.0 is invalid: it must be <= 4")
+    from plant_fmu.snake_plant.ground import FRICTION_LAW_TABLE  # its bound: the table's last code
+    last = len(FRICTION_LAW_TABLE) - 1
+    assert inst.messages[-1] == (3, f"[plant] friction_law=7.0 is invalid: it must be <= {last}")
     with pytest.raises(Exception, match="status 3"):   # and initialisation refuses while they stand
         s.exitInitializationMode()
     said = inst.messages[-1][1]
@@ -413,7 +415,9 @@ def test_a_refused_value_is_an_fmi2_error_from_the_set_with_the_variable_and_val
 
 def test_fmpy_simulate_of_a_refused_start_value_exits_non_zero_naming_it(native, tmp_path):
     fmpy = os.path.join(os.path.dirname(sys.executable), "fmpy")
-    for args, said in ((["friction_law", "7"], "friction_law=7.0 is invalid: it must be <= 4"),
+    from plant_fmu.snake_plant.ground import FRICTION_LAW_TABLE
+    last = len(FRICTION_LAW_TABLE) - 1
+    for args, said in ((["friction_law", "7"], f"friction_law=7.0 is invalid: it must be <= {last}"),
                        (["m[1]", "-1"], "m[1]=-1.0 is invalid: it must be > 0.0"),
                        (["lattice_spacing", "1e-320", "lattice_x_max", "1e308"], "pegs: at most 4096")):
         proc = subprocess.run([fmpy, "simulate", str(native["plant"]), "--start-values", *args,
