@@ -37,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
+from experiments.sets import COULOMB_MAX_STEP, PEG_LATTICE, PEG_MAX_STEP
 from ssp import wiring
 
 #: issue #14's targets: master step <= 3x the do-nothing pair; simulate() >= 1.5x the in-process
@@ -169,19 +170,19 @@ def ground_costs(links=(6, 24), repeats=5):
     default against the recorded model before the ground laws (BEFORE_GROUND)."""
     from plant_fmu.snake_plant import SnakeModel, SnakeParameters
     from plant_fmu.snake_plant.ground import GroundContact, GroundSettings, Patch, lattice
-    pegs = lattice(*(wiring.PEG_LATTICE[f"plant.lattice_{k}"]
+    pegs = lattice(*(PEG_LATTICE[f"plant.lattice_{k}"]
                      for k in ("spacing", "x_min", "x_max", "y_min", "y_max", "r")))
     patches = tuple(Patch(4.0 * k, 4.0 * k + 3, -5, 5, 0.3, 5.0, 0.1, 0.5) for k in range(4))
     features = {  # name -> (ground law, sub-steps per 10 ms communication step)
         "paper: viscous (default)": (None, 1),
         "viscous through the general law": (lambda p: GroundContact(p, GroundSettings()), 1),
         "coulomb": (GroundSettings(law="coulomb", mu_t=0.1, mu_n=0.5).law_class(),
-                    round(wiring.STEP_SIZE / wiring.COULOMB_MAX_STEP)),
+                    round(wiring.STEP_SIZE / COULOMB_MAX_STEP)),
         "viscous+coulomb": (GroundSettings(law="viscous+coulomb", mu_t=0.1, mu_n=0.5).law_class(),
-                            round(wiring.STEP_SIZE / wiring.COULOMB_MAX_STEP)),
+                            round(wiring.STEP_SIZE / COULOMB_MAX_STEP)),
         "4 patches": (GroundSettings(patches=patches).law_class(), 1),
         f"peg field ({len(pegs)} pegs)": (GroundSettings(pegs=tuple(pegs)).law_class(),
-                                          round(wiring.STEP_SIZE / wiring.PEG_MAX_STEP)),
+                                          round(wiring.STEP_SIZE / PEG_MAX_STEP)),
     }
     from fmu_framework.table import layout
     from plant_fmu.snake_plant import kernel, variables

@@ -17,8 +17,8 @@ from cosim.master import simulate
 from cosim.plots import body
 from cosim.results import read_csv
 from cosim.system import as_system
+from experiments.sets import PARAMETER_SETS
 from plant_fmu.snake_plant.ground import lattice
-from ssp import wiring
 
 from .plots import animation, pyplot, save_figure, write_table
 from .sweep import run_sweep
@@ -208,7 +208,7 @@ def figure_spacing(rows, free_v, out):
 
 def beyond_the_paper(ssp, out, frames=100, spacings=SPACINGS):
     """Run the ground scenarios, write the figures and return (files, markdown section)."""
-    sets = wiring.PARAMETER_SETS
+    sets = PARAMETER_SETS
     runs = {}
     for name in ("coulomb_gait", "friction_patch", "peg_field", "straight_gait", "closed_loop",
                  "slope_traverse", "stick_slip_gait", "slope_rest"):

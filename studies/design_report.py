@@ -3,7 +3,7 @@
 Runs :mod:`ssp.design` end to end: linearisation, inner-loop analysis and design, outer-loop
 identification and design (checked on the co-simulation), gait optimisation; writes Bode plots,
 step responses, before/after tracking, a gait map and ``index.md``; with ``--write-gains`` it
-stores the tuned gains in ``ssp/tuned_gains.json``, which ``ssp.wiring`` ships as the parameter
+stores the tuned gains in ``experiments/tuned_gains.json``, which ``experiments.sets`` ships as the parameter
 set ``tuned`` of system.ssp (rebuild to include a new design).
 """
 from __future__ import annotations
@@ -18,14 +18,14 @@ import numpy as np
 from cosim.master import simulate
 from cosim.metrics import snake_parameters, tracking_error
 from cosim.system import as_system
+from experiments.sets import TUNED_GAINS
 from fmu_framework.atomic import write_text
-from ssp import wiring
 
 from . import design
 from .plots import pyplot, save_figure
 from .report import closed_loop_metrics
 
-TUNED_GAINS = wiring.TUNED_GAINS
+TUNED_GAINS = TUNED_GAINS
 
 
 def _tight_save(fig, path):
@@ -36,7 +36,7 @@ def _tight_save(fig, path):
 def run_design(ssp, out="build/design", write_gains=False, gait_iterations=30):
     """The controller design report: inner loop, its tracking in the co-simulation, outer
     loops, gait optimisation, joint transfer functions; ``out``/index.md and its figures.
-    ``write_gains``: store the designed gains as the ``tuned`` set (ssp/tuned_gains.json)."""
+    ``write_gains``: store the designed gains as the ``tuned`` set (experiments/tuned_gains.json)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     params = snake_parameters(as_system(ssp), "closed_loop")
@@ -296,7 +296,7 @@ def create_command_parser(parser):
     add_package_argument(parser)
     parser.add_argument("--out", default="build/design", help="output folder (default build/design)")
     parser.add_argument("--write-gains", action="store_true",
-                        help="store the tuned gains in ssp/tuned_gains.json (the 'tuned' parameter set)")
+                        help="store the tuned gains in experiments/tuned_gains.json (the 'tuned' parameter set)")
     parser.set_defaults(execute=_execute)
 
 

@@ -123,7 +123,8 @@ def page_section(page, section: str = INTERFACES) -> str:
 
 
 def set_tables() -> str:
-    """Each archive's parameter sets and what each runs (ssp.wiring's declarations), the
+    """Each archive's parameter sets and what each runs (the catalogue, experiments/, as
+    ssp.wiring binds it), the
     default first: docs/running.md's section, so that a new set needs no hand-written list."""
     from ssp.wiring import SYSTEMS
     out = []

@@ -6,7 +6,7 @@ from pathlib import Path
 
 from cosim.master import simulate
 from cosim.plots import plot_closed_loop
-from ssp import wiring
+from experiments.sets import PARAMETER_SETS
 from ssp.build import build_all
 
 
@@ -18,7 +18,7 @@ def run_paper(out_dir="build"):
     built = build_all(out, dist=False, cross=False)
     csv = out / "closed_loop.csv"
     result = simulate(built["ssp"], "closed_loop", output=csv)
-    values = wiring.PARAMETER_SETS["closed_loop"]
+    values = PARAMETER_SETS["closed_loop"]
     png = plot_closed_loop(result, out / "closed_loop.png", values["v_ref"], values["xi_ref"],
                            "closed loop, v* = 1 m/s, xi* = pi/4 (paper Fig. 12-15)")
     print("built " + ", ".join(str(path) for path in built.values()))

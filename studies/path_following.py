@@ -13,8 +13,8 @@ import numpy as np
 
 from cosim import metrics
 from cosim.master import simulate
+from experiments.paths import PATH_SETS
 from guidance_fmu.snake_guidance.los import Polyline
-from ssp import wiring
 
 from .plots import pyplot, save_figure, write_table
 
@@ -148,7 +148,7 @@ def run_sets(ssp, out=None, sets=SETS):
 
 def measure_sets(runs) -> dict:
     """{set: figures of merit} of {set: result}."""
-    return {name: measure(r, wiring.PATH_SETS[name], steady_from(name)) for name, r in runs.items()}
+    return {name: measure(r, PATH_SETS[name], steady_from(name)) for name, r in runs.items()}
 
 
 def lookahead_sweep(ssp, lookaheads=LOOKAHEADS):
@@ -159,7 +159,7 @@ def lookahead_sweep(ssp, lookaheads=LOOKAHEADS):
             change = {"guidance.lookahead": delta}
             r = simulate(ssp, line, start_values=change)
             c = simulate(ssp, circle, start_values=change)
-            rows.append((delta, line, measure(r, wiring.PATH_SETS[line]),
+            rows.append((delta, line, measure(r, PATH_SETS[line]),
                          steady_offset(c, steady_from(circle))))
     return rows
 
@@ -170,7 +170,7 @@ def sigma_sweep(ssp, sigmas=SIGMAS):
     rows = []
     for sigma in sigmas:
         change = {"guidance.ilos_gain": sigma}
-        rows.append((sigma, *(measure(simulate(ssp, name, start_values=change), wiring.PATH_SETS[name],
+        rows.append((sigma, *(measure(simulate(ssp, name, start_values=change), PATH_SETS[name],
                                       steady_from(name)) for name in ("line", "line_slope", "circle"))))
     return rows
 
@@ -219,10 +219,10 @@ def figure_paths(runs, out):
         ratios = [(x1 - x0) / (y1 - y0) for x0, x1, y0, y1 in row_boxes]
         axes = np.atleast_1d(subfig.subplots(1, len(row), gridspec_kw={"width_ratios": ratios}))
         for ax, (label, best, plain), (x0, x1, y0, y1) in zip(axes, row, row_boxes):
-            ax.plot(*_path_xy(wiring.PATH_SETS[best]), "--", color="tab:red", lw=1.2, label="path")
-            radius = lambda name: wiring.PATH_SETS[name].get("guidance.corner_radius", 0.0)
+            ax.plot(*_path_xy(PATH_SETS[best]), "--", color="tab:red", lw=1.2, label="path")
+            radius = lambda name: PATH_SETS[name].get("guidance.corner_radius", 0.0)
             if radius(plain) != radius(best):        # plain LOS's path has its sharp corners
-                ax.plot(*_path_xy(wiring.PATH_SETS[plain]), ":", color="tab:red", lw=0.8,
+                ax.plot(*_path_xy(PATH_SETS[plain]), ":", color="tab:red", lw=0.8,
                         label="sharp corners (plain LOS)")
             ax.plot(runs[best]["plant.w_x"], runs[best]["plant.w_y"], "k-", lw=1.2,
                     label="integral LOS + feed-forward")

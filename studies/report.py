@@ -26,8 +26,8 @@ from cosim.master import simulate
 from cosim.plots import body, link_count
 from cosim.results import read_csv
 from cosim.system import as_system
+from experiments.sets import PARAMETER_SETS
 from fmu_framework.atomic import write_text
-from ssp import wiring
 
 from .plots import animation, pyplot, save_figure, write_table
 
@@ -211,7 +211,7 @@ def build_report(ssp, out="build/report", frames=100, variants=True, beyond=True
     """Run the scenarios, write every figure, the GIF, the data and index.md. Returns the paths."""
     out = Path(out)
     (out / "data").mkdir(parents=True, exist_ok=True)
-    closed_values = wiring.PARAMETER_SETS["closed_loop"]
+    closed_values = PARAMETER_SETS["closed_loop"]
     system = as_system(ssp)
     mass = float(metrics.snake_parameters(system, "closed_loop").m.sum())
     runs = {}

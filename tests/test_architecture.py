@@ -1,6 +1,7 @@
 """The layers import one way, and no module imports itself around a circle.
 
-FMU side (fmu_framework <- plant_fmu, controller_fmu, guidance_fmu) <- system description (ssp) <- running
+FMU side (fmu_framework <- plant_fmu, controller_fmu, guidance_fmu) <- system description (the catalogue
+of experiments, experiments, <- ssp) <- running
 co-simulations (cosim) <- studies <- the command line (snake_cli). Each layer may import the
 layers below it and its own, never one above; the FMU packages do not import each other.
 ``ssp/__main__.py`` is only the launcher of ``python -m ssp`` (nothing imports it).
@@ -11,8 +12,8 @@ import ast
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-LAYERS = {"fmu_framework": 0, "plant_fmu": 1, "controller_fmu": 1, "guidance_fmu": 1, "ssp": 2,
-          "cosim": 3, "studies": 4, "snake_cli": 5}
+LAYERS = {"fmu_framework": 0, "plant_fmu": 1, "controller_fmu": 1, "guidance_fmu": 1, "experiments": 2, "ssp": 3,
+          "cosim": 4, "studies": 5, "snake_cli": 6}
 #: names the FMU code uses for its own packages inside an FMU (resources/ on sys.path)
 INSIDE_FMU = {"snake_plant": "plant_fmu.snake_plant", "snake_controller": "controller_fmu.snake_controller",
               "snake_guidance": "guidance_fmu.snake_guidance"}

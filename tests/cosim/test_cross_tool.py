@@ -24,7 +24,8 @@ import pytest
 
 from cosim import runners
 from cosim.master import simulate
-from ssp import wiring
+from experiments.paths import PATH_SETS
+from experiments.sets import PARAMETER_SETS
 
 pytestmark = pytest.mark.cross_tool
 
@@ -100,8 +101,8 @@ def test_foreign_masters_agree(ssp_path, runs, pset, tool):
 
 MATRIX_STOP = 2.0       # s: every set of both archives in every tool, kept short for the suite
 MATRIX_TOOLS = sorted(set(runners.RUNNERS) - {"master", "master-jacobi", "omsimulator-cli"})
-SYSTEM_SETS = list(wiring.PARAMETER_SETS)
-PATH_SETS = list(wiring.PATH_SETS)
+SYSTEM_SETS = list(PARAMETER_SETS)
+PATH_SETS = list(PATH_SETS)
 
 
 def same_order_tolerance(tool, pset):

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from cosim.master import SimulationError, simulate
+from experiments.sets import COULOMB_MAX_STEP
 from plant_fmu.snake_plant.ground import FRICTION_LAW_TABLE
-from ssp import wiring
 
 
 def final_position(r):
@@ -38,7 +38,7 @@ def test_coulomb_gait_converges_as_max_step_halves(ssp_path):
     err = {ms: np.linalg.norm(pos[ms] - pos[0.0005]) / np.linalg.norm(pos[0.0005])
            for ms in (0.004, 0.002, 0.001)}
     assert err[0.001] < err[0.002] < err[0.004] < 1e-4
-    assert err[wiring.COULOMB_MAX_STEP] < 1e-5
+    assert err[COULOMB_MAX_STEP] < 1e-5
 
 
 def test_the_speed_loop_answers_the_patch(ssp_path):

@@ -13,7 +13,7 @@ import pytest
 
 from controller_fmu.snake_controller.controller import ControllerSettings
 from cosim.master import simulate
-from ssp import wiring
+from experiments.paths import PATH_SETS
 from studies import path_following as pf
 
 
@@ -65,7 +65,7 @@ def test_other_circles_meet_the_circles_targets(path_ssp, name, values):
     """Radius 15 m counter-clockwise and radius 7 m clockwise (through the start): RMS <= 0.12 m
     and gait-averaged offset <= 0.05 m from 40 s on, as on the shipped circle (measured 0.067 /
     0.004 m and 0.060 / 0.018 m)."""
-    m = pf.measure(simulate(path_ssp, name, start_values=values), {**wiring.PATH_SETS[name], **values}, 40.0)
+    m = pf.measure(simulate(path_ssp, name, start_values=values), {**PATH_SETS[name], **values}, 40.0)
     assert m["rms"] < 0.12 and m["offset"] < 0.05
 
 
@@ -80,7 +80,7 @@ def test_other_lines_meet_the_lines_targets(path_ssp, offset_m, angle):
     ax, ay = -10 * math.cos(angle) + offset_m * nx, -10 * math.sin(angle) + offset_m * ny
     values = {"guidance.wp_x[1]": ax, "guidance.wp_y[1]": ay,
               "guidance.wp_x[2]": ax + 160 * math.cos(angle), "guidance.wp_y[2]": ay + 160 * math.sin(angle)}
-    best, plain = (pf.measure(simulate(path_ssp, name, start_values=values), {**wiring.PATH_SETS[name], **values})
+    best, plain = (pf.measure(simulate(path_ssp, name, start_values=values), {**PATH_SETS[name], **values})
                    for name in ("line", "line_los"))
     assert best["first"] <= plain["first"] + 0.01 + 1e-9
     assert best["offset"] < 0.02
@@ -93,7 +93,7 @@ def test_other_lines_meet_the_lines_targets(path_ssp, offset_m, angle):
 def test_other_zigzags_stay_near_their_corners(path_ssp, values):
     """12 m fillets, and a flatter zig-zag (+-8 m): the largest error near a corner stays below
     0.6 m (measured 0.52 and 0.48 m), against 2-3 m at sharp corners with plain LOS."""
-    m = pf.measure(simulate(path_ssp, "zigzag", start_values=values), {**wiring.PATH_SETS["zigzag"], **values})
+    m = pf.measure(simulate(path_ssp, "zigzag", start_values=values), {**PATH_SETS["zigzag"], **values})
     assert len(m["corners"]) == 3 and m["corner_max"] < 0.6
 
 

@@ -20,6 +20,8 @@ from fmpy.validation import validate_fmu
 
 from cosim.master import SimulationError, simulate
 from cosim.system import as_system
+from experiments.paths import PATH_SETS
+from experiments.sets import PARAMETER_SETS
 from fmu_framework.native_build import PLATFORMS, build_native_fmu
 from plant_fmu.spec import SPEC as PLANT_SPEC
 from ssp import wiring
@@ -503,7 +505,7 @@ def test_every_set_runs_clean_under_address_and_undefined_behaviour_sanitizers(n
                           cwd=os.path.dirname(os.path.dirname(os.path.dirname(__file__))))
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-1000:]
     assert "probe: the sanitizers report" in proc.stdout
-    runs = len(wiring.PARAMETER_SETS) + len(wiring.PATH_SETS) + 1     # every set, and the refusal
+    runs = len(PARAMETER_SETS) + len(PATH_SETS) + 1     # every set, and the refusal
     assert proc.stdout.count(", 0 sanitizer reports") == runs, proc.stdout
 
 

@@ -9,6 +9,8 @@ from fmpy.ssp.ssd import read_ssd
 from lxml import etree
 
 from cosim.system import read_system
+from experiments.paths import PATH_SETS
+from experiments.sets import PAPER_SETS, PARAMETER_SETS
 from ssp import wiring
 from ssp.package import NS
 
@@ -46,9 +48,8 @@ def test_archive_layout_experiment_and_step(ssp_path):
 
 def test_every_parameter_set_is_bound_the_papers_first(ssp_path):
     system = read_system(ssp_path)
-    assert system.parameter_set_names == ["closed_loop", "straight_gait", "turning_gait", "tuned",
-                                          "coulomb_gait", "friction_patch", "peg_field", "slope_traverse",
-                                          "stick_slip_gait", "slope_rest"]
+    assert system.parameter_set_names == list(PARAMETER_SETS)           # the catalogue's, in order
+    assert system.parameter_set_names[:3] == ["closed_loop", "straight_gait", "turning_gait"]
     ctrl = {name: {p: v for p, _, v in values}
             for name, values in system.components["controller"].parameter_sets.items()}
     assert ctrl["straight_gait"]["outer_loop"] == "false" and float(ctrl["straight_gait"]["gamma0"]) == 0.0
@@ -69,7 +70,7 @@ def test_every_parameter_set_is_bound_the_papers_first(ssp_path):
     # every set names the plant's integrator: the paper's three RK4, the others dopri5
     integrators = {name: {p: v for p, _, v in values}["integrator"]
                    for name, values in system.components["plant"].parameter_sets.items()}
-    assert integrators == {name: "0" if name in wiring.PAPER_SETS else "1" for name in system.parameter_set_names}
+    assert integrators == {name: "0" if name in PAPER_SETS else "1" for name in system.parameter_set_names}
 
 
 def test_the_default_ssd_binds_one_set_and_each_other_set_is_a_variant(ssp_path, path_ssp):
@@ -79,7 +80,7 @@ def test_the_default_ssd_binds_one_set_and_each_other_set_is_a_variant(ssp_path,
     import zipfile
 
     from fmpy.ssp.ssd import validate_tree
-    for package, sets in ((ssp_path, list(wiring.PARAMETER_SETS)), (path_ssp, list(wiring.PATH_SETS))):
+    for package, sets in ((ssp_path, list(PARAMETER_SETS)), (path_ssp, list(PATH_SETS))):
         with zipfile.ZipFile(package) as z:
             ssds = {n: etree.fromstring(z.read(n)) for n in z.namelist() if n.endswith(".ssd")}
         assert set(ssds) == {"SystemStructure.ssd"} | {f"{s}.ssd" for s in sets[1:]}

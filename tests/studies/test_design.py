@@ -10,8 +10,8 @@ import pytest
 
 from cosim.master import simulate
 from cosim.system import read_system
+from experiments.sets import TUNED_GAINS
 from plant_fmu.snake_plant import SnakeModel, SnakeParameters
-from ssp import wiring
 from studies import design
 from studies.report import closed_loop_metrics
 
@@ -69,7 +69,7 @@ def test_margins_of_the_documented_textbook_plant():
 
 
 def test_the_tuned_inner_loop_meets_its_design_constraints():
-    gains = json.loads(wiring.TUNED_GAINS.read_text())["gains"]
+    gains = json.loads(TUNED_GAINS.read_text())["gains"]
     paper = design.analyse_inner_loop(design.PAPER_GAINS["Kp_phi"], design.PAPER_GAINS["Kd_phi"], PARAMS)
     tuned = design.analyse_inner_loop(gains["Kp_phi"], gains["Kd_phi"], PARAMS)
     assert min(tuned.pm) >= 44.5 and tuned.mimo_gain_margin >= 1.99 and tuned.shape_radius < 1
