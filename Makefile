@@ -34,15 +34,14 @@ run: $(VENV)/.run
 build dist: $(VENV)/.dist
 	$(CLI) build --out-dir build
 
+# mypy runs once, as a test (tests/test_typing.py)
 test: $(VENV)/.test
 	$(VENV)/bin/ruff check .
-	$(VENV)/bin/mypy
 	$(PY) -m pytest -q --durations=20
 
 # the unit tier: no test marked slow or cross_tool (under a minute)
 test-fast: $(VENV)/.test
 	$(VENV)/bin/ruff check .
-	$(VENV)/bin/mypy
 	$(PY) -m pytest -q -m "not slow and not cross_tool"
 
 cross-tool: $(VENV)/.test

@@ -14,12 +14,13 @@ def check_links(n_links) -> int:
     return n_links
 
 
-def layout_header(sizes: dict | None = None) -> dict[str, str]:
-    """{"los_layout.h": text}: los.py's codes as C enums (path types and switch rules LOS_*,
-    guidance laws LAW_*) and pi, for los.c and fmu_model.c."""
+def kernel_headers(sizes: dict | None = None) -> dict[str, str]:
+    """{"kernel_layout.h": text}: los.py's codes as C enums (path types and switch rules LOS_*,
+    guidance laws LAW_*), pi and the messages, for kernel.c (the C port of los.py) and
+    fmu_model.c."""
     def codes(table: dict, prefix: str) -> str:
         return "enum { " + ", ".join(f"{prefix}{name.upper()} = {code}" for code, name in table.items()) + " };\n"
-    return {"los_layout.h": cgen.header("guidance_fmu/snake_guidance/los.py", codes(los.PATH_TYPES, "LOS_"),
+    return {"kernel_layout.h": cgen.header("guidance_fmu/snake_guidance/los.py", codes(los.PATH_TYPES, "LOS_"),
                                         codes(los.SWITCH_RULES, "LOS_"), codes(los.GUIDANCE_LAWS, "LAW_"),
                                         cgen.defines({"PI": math.pi}), cgen.messages(messages.MESSAGES))}
 
@@ -29,5 +30,5 @@ SPEC = FmuSpec(identifier="SnakeGuidance", script=HERE / "SnakeGuidance.py",
                sizes=lambda n_links, waypoints=variables.WAYPOINTS, **_: variables.sizes(waypoints),
                check_links=check_links,
                ignored=variables.ignored_parameters,
-               c_sources=(HERE / "snake_guidance" / "los.c", HERE / "snake_guidance" / "fmu_model.c"),
-               c_headers=layout_header)
+               c_sources=(HERE / "snake_guidance" / "kernel.c", HERE / "snake_guidance" / "fmu_model.c"),
+               c_headers=kernel_headers)

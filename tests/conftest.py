@@ -8,9 +8,16 @@ import os
 import tempfile
 
 import pytest
+from hypothesis import settings
 
 from ssp.build import build_all
 from tests.helpers import FLAVOURS, flavour_build
+
+#: Hypothesis's profile in CI (CI set): the same examples every run (derandomized, no example
+#: database, no deadline: the machines are shared); each test sizes its own max_examples
+settings.register_profile("ci", derandomize=True, database=None, deadline=None, print_blob=True)
+settings.register_profile("dev", deadline=None)
+settings.load_profile("ci" if os.environ.get("CI") else "dev")
 
 
 @pytest.fixture(scope="session")

@@ -236,3 +236,19 @@ def test_native_only_code_imports_no_pythonfmu(built, tmp_path):
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert proc.stdout.split("\n")[-2] == "0 []"
     assert (tmp_path / "r.csv").exists() and (tmp_path / "G.fmu").exists()
+
+
+def test_the_three_fmus_share_one_layout():
+    """Each FMU: its shell <Identifier>.py and spec.py (whose kernel_headers generates its C
+    header) beside one model package holding the variable table, the message catalogue, the
+    C equations (kernel.c, kernel.h) and the native model side (fmu_model.c)."""
+    import importlib
+    for folder, package, identifier in (("plant_fmu", "snake_plant", "SnakePlant"),
+                                        ("controller_fmu", "snake_controller", "SnakeController"),
+                                        ("guidance_fmu", "snake_guidance", "SnakeGuidance")):
+        files = {p.name for p in (ROOT / folder / package).iterdir()}
+        assert {"variables.py", "messages.py", "kernel.c", "kernel.h", "fmu_model.c"} <= files, folder
+        assert (ROOT / folder / f"{identifier}.py").exists() and (ROOT / folder / "spec.py").exists()
+        spec = importlib.import_module(f"{folder}.spec")
+        assert "kernel_layout.h" in spec.kernel_headers(None)
+        assert [p.name for p in spec.SPEC.c_sources] == ["kernel.c", "fmu_model.c"]

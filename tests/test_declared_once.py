@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 #: the generated headers, by the folder of the C code that includes them
 GENERATED = {"plant_fmu": plant_spec.kernel_headers()["kernel_layout.h"],
              "controller_fmu": controller_spec.kernel_headers()["kernel_layout.h"],
-             "guidance_fmu": guidance_spec.layout_header()["los_layout.h"],
+             "guidance_fmu": guidance_spec.kernel_headers()["kernel_layout.h"],
              "fmu_framework": messages_header()}
 #: the catalogues, with the module that declares each
 CATALOGUES = {"plant_fmu/snake_plant/messages.py": plant_messages.MESSAGES,

@@ -1,6 +1,6 @@
 /* SnakeGuidance as a native FMU: the model side of fmu_framework/c/fmu_model.h.
  *
- * The law is los.c (the port of los.py); this file is the C side of SnakeGuidance.py: the path
+ * The law is kernel.c (the C port of los.py); this file is the C side of SnakeGuidance.py: the path
  * and the law from the parameters, their checks in los.py's words (Polyline, Circle), the
  * outputs from the current inputs (direct feedthrough), and doStep committing the sample.
  */
@@ -8,7 +8,7 @@
 #include <stdlib.h>
 
 #include "fmu_model.h"
-#include "los.h"
+#include "kernel.h"
 
 const char *const MODEL_DESCRIPTION = "line-of-sight guidance (native FMU)";
 

@@ -40,7 +40,7 @@ class PathError(ValueError):
 
 
 def hypot(x, y) -> float:
-    """C's hypot (numpy calls libm's), as los.c: Python's math.hypot is its own algorithm and
+    """C's hypot (numpy calls libm's), as kernel.c: Python's math.hypot is its own algorithm and
     differs from it in the last bits."""
     return float(np.hypot(x, y))
 
@@ -66,7 +66,7 @@ class Piece:
     there, length and signed curvature (> 0: turning left); for an arc also its centre, radius
     and the polar angle of the start around the centre. ``end``: the end point; ``sharp``: the
     path direction jumps where the piece starts (a corner without a fillet). The derived
-    geometry is computed once per piece (as los.c's make_piece), not at every projection."""
+    geometry is computed once per piece (as kernel.c's make_piece), not at every projection."""
 
     start: tuple
     heading: float

@@ -1,5 +1,5 @@
 """The guidance's refusal texts, declared once: los.py formats them (:func:`say`), the native
-FMU prints the same words through the MSG_* formats generated into its los_layout.h
+FMU prints the same words through the MSG_* formats generated into its kernel_layout.h
 (fmu_framework.cgen.messages). Fields: ``{x!r}`` a double as repr (C: fmu_repr), ``{k:d}`` an
 int, ``{x:.6g}`` a double with 6 digits; the C caller passes them in the fields' order."""
 from __future__ import annotations

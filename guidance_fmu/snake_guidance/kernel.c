@@ -13,7 +13,7 @@
 
 #include "wrap_angle.h"     /* fmu_framework/c: the wrap of heading.py and los.py */
 
-#include "los.h"
+#include "kernel.h"
 
 static int segments(const los_path *p) { return p->n_pieces; }
 
