@@ -224,9 +224,13 @@ def test_the_cross_compiled_binaries_of_every_platform_have_its_format_and_expor
         pytest.skip("ziglang is not installed: nothing is cross-compiled here")
     specs = {comp: wiring.SPECS[ident] for comp, ident in
              (("plant", "SnakePlant"), ("controller", "SnakeController"), ("guidance", "SnakeGuidance"))}
-    fmus = {version: {comp: build_native_fmu(spec, tmp_path / f"fmi{version}" / f"{spec.identifier}.fmu", 6,
-                                             wiring.DEFAULT_EXPERIMENT, fmi_version=version)
-                      for comp, spec in specs.items()} for version in VERSIONS}
+    from concurrent.futures import ThreadPoolExecutor
+    with ThreadPoolExecutor(max_workers=len(specs) * len(VERSIONS)) as pool:    # every compiler at once
+        futures = {(version, comp): pool.submit(build_native_fmu, spec,
+                                                tmp_path / f"fmi{version}" / f"{spec.identifier}.fmu", 6,
+                                                wiring.DEFAULT_EXPERIMENT, fmi_version=version)
+                   for comp, spec in specs.items() for version in VERSIONS}
+    fmus = {version: {comp: futures[version, comp].result() for comp in specs} for version in VERSIONS}
     for version, built in fmus.items():
         for fmu in built.values():
             with zipfile.ZipFile(fmu) as z:
