@@ -23,7 +23,7 @@ COMMANDS = {
     "sweep-example": ("studies.sweep_examples", "the shipped sweeps, with their plots"),
     "report": ("studies.report", "reproduce the paper's figures and metrics (build/report/)"),
     "design": ("studies.design_report", "controller analysis and design report (build/design/)"),
-    "bench": ("studies.benchmark", "benchmark: table on stdout, JSON in build/bench.json"),
+    "bench": ("studies.bench", "benchmark: table on stdout, JSON in build/bench.json"),
     "cross-tool": ("studies.cross_tool", "the same SSP in every registered runner, side by side"),
 }
 

@@ -11,6 +11,8 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 LAYERS = {"fmu_framework": 0, "plant_fmu": 1, "controller_fmu": 1, "guidance_fmu": 1, "experiments": 2, "ssp": 3,
           "cosim": 4, "studies": 5, "snake_cli": 6}
@@ -222,6 +224,7 @@ print(code, sorted(m for m in sys.modules if m.startswith("pythonfmu")))
 '''
 
 
+@pytest.mark.slow
 def test_native_only_code_imports_no_pythonfmu(built, tmp_path):
     """The table, the loader and the pythonfmu runtime are three modules (fmu_framework/table.py,
     loader.py, runtime.py): building a native FMU and running native FMUs from the command line
@@ -229,7 +232,6 @@ def test_native_only_code_imports_no_pythonfmu(built, tmp_path):
     import subprocess
     import sys
     if built["flavour"] != "native":
-        import pytest
         pytest.skip("no native build here")
     proc = subprocess.run([sys.executable, "-c", NO_PYTHONFMU, str(built["ssp"]), str(tmp_path)],
                           capture_output=True, text=True, cwd=ROOT)

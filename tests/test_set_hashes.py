@@ -14,6 +14,7 @@ from tests.set_hashes import archive_hashes
 RECORDED = json.loads((Path(__file__).with_name("data") / "set_hashes.json").read_text())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("archive", sorted(RECORDED))
 def test_every_column_of_every_set_is_bit_for_bit_as_recorded(built, archive):
     if built["flavour"] != "native":

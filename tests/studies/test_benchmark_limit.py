@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from cosim.master import simulate
-from studies.benchmark import kernel_limit
+from studies.bench.routes import kernel_limit
 
 
 @pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler: the benchmark has no limit row")
