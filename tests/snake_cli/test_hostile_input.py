@@ -107,7 +107,7 @@ def test_ctrl_c_and_sigterm_stop_a_run_cleanly_keeping_the_rows(ssp_path, tmp_pa
                              "--stop", "2000", "--out", str(out)], stderr=subprocess.PIPE, text=True,
                             env={**os.environ, "TMPDIR": str(tmp)})
     deadline = time.time() + 60
-    while time.time() < deadline and not any(tmp.glob("snake_master_*")):
+    while time.time() < deadline and not any(tmp.glob("cosim_master_*")):
         time.sleep(0.1)
     time.sleep(2.0)
     proc.send_signal(sig)
