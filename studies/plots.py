@@ -41,11 +41,28 @@ def write_table(path, columns: dict):
     return write_csv(arr, path)
 
 
+def blitted_frames(fig, ax, draw, count: int) -> list:
+    """The ``count`` frames of an animation as PIL images (10 frames a second in the GIF): the
+    static parts (axes, grid, pegs) drawn once, then per frame only the artists ``draw(j)``
+    returns, drawn over them (Agg blitting: matplotlib's PillowWriter re-renders the whole
+    figure through savefig at every frame, 5x slower)."""
+    from PIL import Image
+    canvas = fig.canvas
+    canvas.draw()
+    background = canvas.copy_from_bbox(fig.bbox)
+    images = []
+    for j in range(count):
+        canvas.restore_region(background)
+        for artist in draw(j):
+            ax.draw_artist(artist)
+        images.append(Image.frombuffer("RGBA", canvas.get_width_height(), bytes(canvas.buffer_rgba())))
+    return images
+
+
 def animation(r, out, frames=100, name="snake.gif", label="closed loop", pegs=()):
     """``name`` (default snake.gif, the closed loop): the body drawn link by link, the path so
     far, and ``pegs`` [(x, y, r)] as circles."""
     plt = pyplot()
-    from matplotlib.animation import FuncAnimation, PillowWriter
     ks = np.linspace(0, len(r) - 1, frames).astype(int)
     fig, ax = plt.subplots(figsize=(5, 5))
     n = link_count(r)
@@ -72,11 +89,12 @@ def animation(r, out, frames=100, name="snake.gif", label="closed loop", pegs=()
         title.set_text(f"{label}, t = {r['time'][k]:4.1f} s")
         return path, links, joints, title
 
-    anim = FuncAnimation(fig, draw, frames=len(ks), blit=False)
     path_out = Path(out) / name
     try:
+        frames_rgba = blitted_frames(fig, ax, draw, len(ks))
         with atomic_output(path_out, suffix=".gif") as tmp:
-            anim.save(tmp, writer=PillowWriter(fps=10))
+            frames_rgba[0].save(tmp, format="GIF", save_all=True, append_images=frames_rgba[1:], duration=100,
+                                loop=0)
     finally:
         plt.close(fig)
     return path_out
