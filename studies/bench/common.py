@@ -19,11 +19,13 @@ from ssp import wiring
 
 
 def stats(samples):
+    """median, min, max and count of ``samples``."""
     return {"median": statistics.median(samples), "min": min(samples), "max": max(samples),
             "n": len(samples)}
 
 
 def repeat(fn, repeats, warmup):
+    """Wall seconds of ``repeats`` calls of ``fn`` after ``warmup`` unmeasured ones."""
     for _ in range(warmup):
         fn()
     out = []
@@ -35,6 +37,7 @@ def repeat(fn, repeats, warmup):
 
 
 def per_call_us(fn, repeats, number=500):
+    """µs per call of ``fn`` (``repeats`` samples of ``number`` calls): stats and the samples."""
     samples = [1e6 * t / number for t in timeit.repeat(fn, number=number, repeat=repeats)]
     return {**stats(samples), "samples": samples}
 

@@ -205,7 +205,7 @@ def _compile_limit() -> Path:
     from fmu_framework.compiler import compile_c, source_files
     from plant_fmu.snake_plant import kernel as pkernel
     from plant_fmu.spec import kernel_headers as plant_headers
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     kernels = (("plant", pkernel.SOURCE, plant_headers()),
                ("controller", ckernel.SOURCE, kernel_headers()))
     objects = {f"{name}.o": compile_c(source_files(source, **headers), [source.name], f"{name}.o",

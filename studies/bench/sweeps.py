@@ -13,7 +13,7 @@ from .common import stats
 def sweep_throughput(ssp, n_variants=40, workers=(1, 2)):
     """Variants per minute of the 20 s closed loop (distinct v_ref, so nothing is resumed),
     through studies.sweep with local worker processes (pool start-up included)."""
-    from .sweep import run_sweep
+    from ..sweep import run_sweep
     rates = {}
     for w in workers:
         with tempfile.TemporaryDirectory() as tmp:
@@ -31,7 +31,7 @@ def sweep_overhead(ssp, n_variants=8):
     from cosim.master import simulate
     from cosim.system import cached_system
 
-    from .sweep import run_variant
+    from ..sweep import run_variant
     system = cached_system(ssp)
     walls, stepping = [], []
     run_variant(ssp, "closed_loop", system.resolve({"v_ref": 0.55}))       # warm-up
@@ -51,7 +51,7 @@ def sweep_overhead(ssp, n_variants=8):
 def sweep_rates(ssps: dict, n_variants=12) -> dict:
     """Variants per minute with one worker (the pool's start-up included), per route:
     {name: (archive, result format)}."""
-    from .sweep import run_sweep
+    from ..sweep import run_sweep
     rates = {}
     for k, (name, (ssp, fmt)) in enumerate(ssps.items()):
         with tempfile.TemporaryDirectory() as tmp:
