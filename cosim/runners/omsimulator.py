@@ -14,12 +14,13 @@ from .registry import register
 
 
 def omsimulator_home() -> Path:
-    """OMSimulator's folder: $OMSIMULATOR_HOME, else .tools/omsimulator (make setup unpacks it)."""
+    """OMSimulator's folder: $OMSIMULATOR_HOME, else .tools/omsimulator (make test and make
+    cross-tool unpack it)."""
     home = Path(os.environ.get("OMSIMULATOR_HOME") or Path(__file__).resolve().parents[2] / ".tools" / "omsimulator")
     if not (home / "lib" / "x86_64-linux-gnu" / "OMSimulator").is_dir():
-        raise ToolUnavailable(f"OMSimulator is not installed at {str(home)!r}: `make setup` unpacks it "
-                              "where this project's machines provide a build; elsewhere `pip install "
-                              "omsimulator` (needs internet) and set OMSIMULATOR_HOME")
+        raise ToolUnavailable(f"OMSimulator is not installed at {str(home)!r}: `make test` (or `make "
+                              "cross-tool`) unpacks it where this project's machines provide a build; "
+                              "elsewhere `pip install omsimulator` (needs internet) and set OMSIMULATOR_HOME")
     return home
 
 
