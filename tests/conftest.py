@@ -1,4 +1,5 @@
-"""Shared fixtures: the FMUs and system.ssp are built once per test session into a temp dir
+"""Shared fixtures: the FMUs and system.ssp are built once per test run into a temp dir (shared
+by pytest-xdist's workers)
 (this machine's binaries: the cross-compiles are checked in one test of their own,
 tests/fmu_framework/test_native.py; every C artefact comes from the compile cache where it
 holds it)."""
@@ -20,11 +21,31 @@ settings.register_profile("dev", deadline=None)
 settings.load_profile("ci" if os.environ.get("CI") else "dev")
 
 
+def shared_build(tmp_path_factory, name: str, **options) -> dict:
+    """``build_all(**options)`` made once per test run: under pytest-xdist the first worker
+    builds into the run's shared temporary folder (a file lock), the others read what it built
+    (``built.json``); without xdist, a build of this session's."""
+    import fcntl
+    import json
+    from pathlib import Path
+    root = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        root = root.parent                      # the workers' common folder of this run
+    folder, record = root / name, root / f"{name}.json"
+    with open(root / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not record.exists():
+            built = build_all(folder, **options)
+            record.write_text(json.dumps({k: str(v) for k, v in built.items()}))
+        saved = json.loads(record.read_text())
+    return {k: v if k == "flavour" else Path(v) for k, v in saved.items()}
+
+
 @pytest.fixture(scope="session")
 def built(tmp_path_factory):
     """{'plant', 'controller', 'ssp'} -> paths of a fresh 6-link build (both flavours, FMI 2.0
-    and 3.0, this machine's binaries)."""
-    return build_all(tmp_path_factory.mktemp("build"), n_links=6, cross=False)
+    and 3.0, this machine's binaries), one per test run."""
+    return shared_build(tmp_path_factory, "build", n_links=6, cross=False)
 
 
 @pytest.fixture(params=FLAVOURS)
@@ -49,7 +70,7 @@ def path_ssp(built):
 @pytest.fixture(scope="session")
 def numpy_built(tmp_path_factory):
     """The same build with the numpy plant and controller forced (``kernel="numpy"``)."""
-    return build_all(tmp_path_factory.mktemp("build_numpy"), n_links=6, kernel="numpy")
+    return shared_build(tmp_path_factory, "build_numpy", n_links=6, kernel="numpy")
 
 
 @pytest.fixture(scope="session", autouse=True)
