@@ -34,16 +34,15 @@ run: $(VENV)/.run
 build dist: $(VENV)/.dist
 	$(CLI) build --out-dir build
 
-# mypy runs once, as a test (tests/test_typing.py); the tests run on every core (pytest-xdist,
-# a test file per worker: its module fixtures stay one), the build shared by the workers
+# mypy runs once, as a test (tests/test_typing.py)
 test: $(VENV)/.test
 	$(VENV)/bin/ruff check .
-	$(PY) -m pytest -q -n auto --dist loadfile --durations=20
+	$(PY) -m pytest -q --durations=20
 
 # the unit tier: no test marked slow or cross_tool (under a minute)
 test-fast: $(VENV)/.test
 	$(VENV)/bin/ruff check .
-	$(PY) -m pytest -q -n auto --dist loadfile -m "not slow and not cross_tool"
+	$(PY) -m pytest -q -m "not slow and not cross_tool"
 
 cross-tool: $(VENV)/.test
 	$(CLI) build --out-dir build
