@@ -41,6 +41,47 @@ def shared_build(tmp_path_factory, name: str, **options) -> dict:
     return {k: v if k == "flavour" else Path(v) for k, v in saved.items()}
 
 
+#: the cross-compile test, whose builds start in the background once the run is collected
+CROSS_TEST = "test_the_cross_compiled_binaries_of_every_platform_have_its_format_and_export_the_fmi_functions"
+_CROSS: dict = {}
+
+
+def _start_cross_builds(folder) -> dict:
+    """Every FMU for every platform of FMI 2.0 and 3.0, as ``make build`` makes them, built in a
+    thread: {(version, component): Future}."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from fmu_framework.native_build import VERSIONS, build_native_fmu
+    from ssp import wiring
+    specs = {comp: wiring.SPECS[ident] for comp, ident in
+             (("plant", "SnakePlant"), ("controller", "SnakeController"), ("guidance", "SnakeGuidance"))}
+    _CROSS["pool"] = pool = ThreadPoolExecutor(max_workers=1)
+    return {(version, comp): pool.submit(build_native_fmu, spec, folder / f"fmi{version}" / f"{spec.identifier}.fmu",
+                                         6, wiring.DEFAULT_EXPERIMENT, fmi_version=version)
+            for version in VERSIONS for comp, spec in specs.items()}
+
+
+def pytest_collection_finish(session):
+    """Where the run holds the cross-compile test, its builds start now, in a thread: the suite
+    runs on one core, the zig compilers take the other."""
+    if any(item.name == CROSS_TEST for item in session.items):
+        folder = session.config._tmp_path_factory.mktemp("cross")
+        _CROSS["futures"] = _start_cross_builds(folder)
+
+
+def pytest_sessionfinish(session, exitstatus):
+    if "pool" in _CROSS:
+        _CROSS["pool"].shutdown(wait=True, cancel_futures=True)
+
+
+@pytest.fixture(scope="session")
+def cross_builds(tmp_path_factory):
+    """The cross builds of this run ({(version, component): Future}), started at collection."""
+    if "futures" not in _CROSS:
+        _CROSS["futures"] = _start_cross_builds(tmp_path_factory.mktemp("cross"))
+    return _CROSS["futures"]
+
+
 @pytest.fixture(scope="session")
 def built(tmp_path_factory):
     """{'plant', 'controller', 'ssp'} -> paths of a fresh 6-link build (both flavours, FMI 2.0

@@ -214,23 +214,17 @@ def _fmi3_binaries_are_built_for_every_platform_fmi3_names(fmus: dict) -> None:
 
 
 @pytest.mark.slow
-def test_the_cross_compiled_binaries_of_every_platform_have_its_format_and_export_the_fmi_functions(tmp_path):
+def test_the_cross_compiled_binaries_of_every_platform_have_its_format_and_export_the_fmi_functions(cross_builds):
     """The cross-compiles, checked in this one test (issue #30, point 8; the session's build is
     this machine's binaries only): every FMU for every platform FMI 2.0 and 3.0 name, with
-    ziglang, as ``make build`` builds them. Binaries that cannot run here are checked for their
-    format and their exported symbols; this machine's are the same as the session's."""
+    ziglang, as ``make build`` builds them (conftest's ``cross_builds``, compiled in the
+    background from the session's start). Binaries that cannot run here are checked for their
+    format and their exported symbols."""
     from fmu_framework.native_build import VERSIONS, cross_compiler_available
     if not cross_compiler_available():
         pytest.skip("ziglang is not installed: nothing is cross-compiled here")
-    specs = {comp: wiring.SPECS[ident] for comp, ident in
-             (("plant", "SnakePlant"), ("controller", "SnakeController"), ("guidance", "SnakeGuidance"))}
-    from concurrent.futures import ThreadPoolExecutor
-    with ThreadPoolExecutor(max_workers=len(specs) * len(VERSIONS)) as pool:    # every compiler at once
-        futures = {(version, comp): pool.submit(build_native_fmu, spec,
-                                                tmp_path / f"fmi{version}" / f"{spec.identifier}.fmu", 6,
-                                                wiring.DEFAULT_EXPERIMENT, fmi_version=version)
-                   for comp, spec in specs.items() for version in VERSIONS}
-    fmus = {version: {comp: futures[version, comp].result() for comp in specs} for version in VERSIONS}
+    fmus = {version: {comp: future.result() for (v, comp), future in cross_builds.items() if v == version}
+            for version in VERSIONS}
     for version, built in fmus.items():
         for fmu in built.values():
             with zipfile.ZipFile(fmu) as z:
