@@ -76,6 +76,7 @@ def worst_difference(actual, expected, header):
     return max((err(name), name) for name in header)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("parameter_set", PAPER_SETS)
 def test_paper_runs_with_the_numpy_plant_are_bit_identical_to_the_reference(numpy_built, tmp_path,
                                                                            parameter_set):
@@ -96,6 +97,7 @@ def test_paper_runs_with_the_numpy_plant_are_bit_identical_to_the_reference(nump
         assert actual[name] == expected[name], name
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("parameter_set", PAPER_SETS)
 def test_paper_runs_with_the_numpy_plant_agree_with_the_reference_to_1e_12(numpy_built, tmp_path,
                                                                           parameter_set):

@@ -44,6 +44,7 @@ def shuffle_listing(seed):
     return change
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("archive,stop", [("ssp_path", 5.0), ("path_ssp", 10.0)])
 def test_any_listing_order_gives_the_same_values(request, tmp_path, archive, stop):
     original = request.getfixturevalue(archive)
@@ -67,6 +68,7 @@ def loop_through_the_power(root):
             c.set("startConnector", "power")
 
 
+@pytest.mark.slow
 def test_an_algebraic_loop_is_refused_naming_its_ports(ssp_path, tmp_path):
     looped = rewritten(ssp_path, tmp_path / "loop.ssp", loop_through_the_power)
     with pytest.raises(AlgebraicLoop) as info:

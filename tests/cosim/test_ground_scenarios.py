@@ -71,6 +71,7 @@ def test_isotropic_ground_gives_no_net_motion_in_open_space(ssp_path):
     assert r["plant.contact_count"].max() == 0
 
 
+@pytest.mark.slow
 def test_the_peg_field_is_pushed_against_and_converges_with_the_step(ssp_path):
     """Contacts happen; over 3 s (before the contact sequence makes paths sensitive to every
     digit) the link positions converge as the communication step halves (first order:

@@ -67,6 +67,7 @@ SOAK = textwrap.dedent("""
 """)
 
 
+@pytest.mark.slow
 def test_200_consecutive_variants_in_one_process_grow_rss_by_less_than_10_percent(ssp_path):
     out = subprocess.run([sys.executable, "-c", SOAK, str(ssp_path)], capture_output=True,
                          text=True, timeout=600, check=True)

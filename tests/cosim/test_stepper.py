@@ -43,6 +43,7 @@ def test_the_c_loop_builds_and_steps_native_systems(native, monkeypatch):
     assert isinstance(used[0], stepper.NativeLoop) and used[1] is None   # pythonfmu: Python loop
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("archive", ["ssp", "path_following_ssp"])
 def test_every_set_gives_the_python_loops_rows_bit_for_bit(native, monkeypatch, archive):
     for pset in as_system(native[archive]).parameter_set_names:

@@ -142,6 +142,7 @@ def test_an_unwritable_cache_falls_back_to_a_folder_of_the_user(monkeypatch, tmp
     assert cache_root().name == f"snake-cosim-{os.getuid()}"
 
 
+@pytest.mark.slow
 def test_a_native_fmu_rebuilt_unchanged_compiles_nothing(cache, tmp_path):
     from fmu_framework.native_build import build_native_fmu
     from guidance_fmu.spec import SPEC

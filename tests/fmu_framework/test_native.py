@@ -246,6 +246,7 @@ def rebuilt_from_sources(fmu, dest):
     return dest
 
 
+@pytest.mark.slow
 def test_the_source_fmu_rebuilds_here_with_fmpy_and_runs_the_same(native, tmp_path):
     """The sources under sources/ (listed in <SourceFiles>) are all an importer needs: fmpy's
     compiler rebuilds the binary from them alone, and the rebuilt plant steps as the shipped one."""
@@ -463,6 +464,7 @@ def _damaged(fmu: bytes, damage: str, tmp_path) -> bytes:
     return out.read_bytes()
 
 
+@pytest.mark.slow
 @pytest.mark.filterwarnings("ignore:no C compiler found.*runs the numpy")   # the kernels' fallback
 def test_without_any_c_compiler_the_build_falls_back_to_pythonfmu_with_a_warning(tmp_path, monkeypatch):
     monkeypatch.setenv("CC", "no-such-compiler-here")      # the one the builds ask for
@@ -536,6 +538,7 @@ def test_each_fmi3_fmu_passes_fmpy_validate_and_declares_the_fmi2_interface(nati
     assert a.guid != b.guid
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("archive", ["ssp", "path_following_ssp"])
 def test_the_fmi3_archives_give_the_fmi2_trajectories_in_the_project_master(native, fmi3, archive):
     """The same C code behind the fmi3 layer: every set, every column, bit for bit (the
@@ -560,6 +563,7 @@ def test_fmpy_simulate_gives_each_fmi3_fmu_the_fmi2_trajectory(native, fmi3, com
     assert np.ptp(runs[1][outputs[0]]) > 0                # something happened over the run
 
 
+@pytest.mark.slow
 def test_the_fmi3_source_fmu_rebuilds_with_fmpy_from_its_build_description(fmi3, tmp_path):
     stripped = rebuilt_from_sources(fmi3["controller"], tmp_path / "SnakeController.fmu")
     import fmpy as fmpy_module

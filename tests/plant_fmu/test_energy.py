@@ -150,6 +150,7 @@ def run_balance(model, h, seconds=2.0):
     return work[0] + work[1] - work[2], energies[-1] - energies[0], abs(work).sum()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("law", [k for k in SMOOTH_LAWS if k != "pegs"])
 def test_motor_work_is_the_kinetic_energy_gained_plus_the_dissipated(law):
     """Over 2 s with constant torques: W_motor + W_gravity - E_dissipated = delta T, to 1e-7 of
@@ -163,6 +164,7 @@ def test_motor_work_is_the_kinetic_energy_gained_plus_the_dissipated(law):
     assert errors[1] < errors[0] / 8 or errors[1] < 1e-12
 
 
+@pytest.mark.slow
 def test_with_pegs_the_penalty_energy_joins_the_balance():
     """The pegs' springs store k delta^2 / 2: W_motor - E_dissipated = delta (T + V)."""
     model = model_of("pegs")
@@ -203,6 +205,7 @@ def test_newton_euler_holds_for_coulomb_friction_on_a_slope():
         np.testing.assert_allclose(w_ddot, a_com, rtol=1e-9, atol=1e-9)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("law", ["coulomb", "slope"])
 def test_rk4_is_fourth_order_on_every_law(law):
     """Halving h divides RK4's error (against a run at h = 0.25 ms) by ~16 on the smooth laws,
@@ -222,6 +225,7 @@ def test_rk4_is_fourth_order_on_every_law(law):
     assert 10.0 < e1 / e2 < 22.0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("law,steps", [("viscous", (1e-2, 5e-3)), ("coulomb", (5e-3, 2.5e-3)),
                                        ("slope", (5e-3, 2.5e-3))])
 def test_dopri5_is_at_least_fifth_order_at_fixed_steps(law, steps):

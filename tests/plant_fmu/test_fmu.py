@@ -91,6 +91,7 @@ def test_power_is_u_dot_phi_dot(built):
         assert get(inst, "power")[0] == pytest.approx(np.dot([1.0, -2.0, 0.5, 0.0, 3.0], phi_dot), rel=1e-14)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n", [2, 12])
 def test_number_of_links_is_a_build_option(tmp_path, n):
     path = build_fmu(SPEC, tmp_path / "SnakePlant.fmu", n, DEFAULT_EXPERIMENT)

@@ -136,6 +136,7 @@ def collision(model, h, t_end=0.8, v0=1.0):
     return integrate(model, model.initial_state(w_dot=(0.0, v0)), t_end, h)
 
 
+@pytest.mark.slow
 def test_frictionless_undamped_contact_conserves_kinetic_plus_penalty_energy():
     """No ground friction, no contact damping or friction: T + k delta^2 / 2 is conserved up to
     the integrator's error, which falls as the step halves (to < 1e-5 of T0 at 0.25 ms)."""
@@ -150,6 +151,7 @@ def test_frictionless_undamped_contact_conserves_kinetic_plus_penalty_energy():
     assert drift[2.5e-4] < drift[5e-4] / 3         # converging (order > 1.5 across the kinks)
 
 
+@pytest.mark.slow
 def test_damped_contact_never_gains_energy_and_penetration_stays_bounded():
     """With Hunt-Crossley damping and contact friction, T + V never increases (beyond the
     integrator's 1e-9 of T0 per step); energy alone bounds the penetration:

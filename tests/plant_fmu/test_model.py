@@ -46,6 +46,7 @@ def integrate(model, q, u, h, T):
 
 
 # ----------------------------------------------------------------------------- invariants
+@pytest.mark.slow
 def test_energy_momenta_conserved_without_friction():
     """c_t = c_n = 0, u = 0: T, linear and angular momentum constant over 10 s.
 

@@ -87,6 +87,7 @@ def test_on_a_slope_it_slides_at_g_sin_minus_mu_cos_with_the_coefficient_of_its_
     assert np.hypot(*v) == pytest.approx(0.5 + a * 2.0, rel=1e-12)
 
 
+@pytest.mark.slow
 def test_between_the_two_friction_angles_head_first_accelerates_and_tail_first_creeps():
     """tan sigma = 0.125 lies between mu_f = 0.11 and mu_b = 0.14: head first the snake
     accelerates at g (sin - mu_f cos); tail first it settles where the regularised backward

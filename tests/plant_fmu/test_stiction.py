@@ -324,6 +324,7 @@ def test_the_model_refuses_bad_stiction_settings(settings, message):
         SnakeModel(SnakeParameters.uniform(4), ground=GroundSettings(**{**base, **settings}).law_class())
 
 
+@pytest.mark.slow
 def test_the_slope_rest_set_stays_put_where_the_regularised_law_creeps(ssp_path):
     """slope_rest through the system (the controller's gait amplitude 0: no torques), the
     default coefficients: tan(5 deg) = 0.087 below mu_t = 0.1 and mu_s_t = 0.15, so the snake
@@ -373,6 +374,7 @@ def test_stiction_with_fixed_steps_is_warned_of(flavoured, integrator):
         assert not warned
 
 
+@pytest.mark.slow
 def test_a_stick_time_too_short_for_the_tolerances_is_an_error_naming_it(flavoured):
     """stick_time = 1e-300 s makes the held slips' decay infinitely stiff: the adaptive
     integrator gives up within its step limit and says which settings make the ground stiff."""

@@ -75,6 +75,7 @@ def test_fmpy_simulate_with_a_start_value(built, tmp_path):
     assert r["v"][late].mean() < 0.7          # slower than with v* = 1 (pure PD: ~20 % above v*)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fmu", ["plant", "controller", "guidance", "container", "path_following_container"])
 def test_a_second_checker_finds_every_fmu_compliant(built, fmu):
     """fmu-manipulation-toolbox's ``fmutool -check``, besides fmpy's validation."""

@@ -51,6 +51,7 @@ def test_every_page_is_linked_and_every_link_resolves():
     assert all((ROOT / link).exists() for link in linked | set(re.findall(r"\]\((docs/images/[^)]+)\)", text)))
 
 
+@pytest.mark.slow
 def test_the_site_builds_strictly(tmp_path):
     mkdocs = Path(sys.executable).with_name("mkdocs")
     proc = subprocess.run([str(mkdocs), "build", "--strict", "--site-dir", str(tmp_path / "site")],

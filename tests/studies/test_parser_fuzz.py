@@ -20,6 +20,7 @@ from studies.sweep import parse_grid, read_variants_file
 TEXT = st.text(alphabet=st.characters(codec="utf-8", exclude_categories=("Cs",)), max_size=40)
 
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None, derandomize=True)
 @given(spec=st.one_of(TEXT, st.builds(lambda n, a, b, k: f"{n}={a}:{b}:{k}", TEXT, TEXT, TEXT, TEXT),
                       st.builds(lambda n, v: f"{n}={v}", TEXT, TEXT)))

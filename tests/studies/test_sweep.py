@@ -67,6 +67,7 @@ def local_sweep(ssp_path, tmp_path_factory):
     return out, variants, rows
 
 
+@pytest.mark.slow
 def test_failures_are_isolated_and_recorded(local_sweep):
     out, variants, rows = local_sweep
     assert [r["status"] for r in rows] == ["ok"] * 4 + ["failed", "ok"]
@@ -117,6 +118,7 @@ def test_interrupted_sweep_resumes(ssp_path, local_sweep, tmp_path):
             assert (out / "variants" / name).stat().st_mtime_ns == m
 
 
+@pytest.mark.slow
 def test_dask_cluster_gives_the_same_bits(ssp_path, local_sweep, tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     out, variants, rows = local_sweep
@@ -132,6 +134,7 @@ def test_dask_cluster_gives_the_same_bits(ssp_path, local_sweep, tmp_path):
         assert a == b
 
 
+@pytest.mark.slow
 def test_cli_sweep(ssp_path, tmp_path):
     proc = subprocess.run([sys.executable, "-m", "ssp", "sweep", str(ssp_path), "--grid",
                            "alpha=0.3:0.5:2", "--set", "straight_gait", "--stop", "1",

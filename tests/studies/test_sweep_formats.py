@@ -8,6 +8,7 @@ from cosim.results import read_result, write_result
 from studies.sweep import run_sweep
 
 
+@pytest.mark.slow
 def test_npz_and_csv_sweeps_hold_the_same_signals(ssp_path, tmp_path):
     variants = [{"alpha": 0.4}, {"alpha": 0.6}]
     kept = {}
