@@ -42,9 +42,18 @@ MESSAGES = {
 }
 
 
+def format_message(template: str, values: dict) -> str:
+    """A catalogue's ``template`` (every FMU's messages.py, :data:`MESSAGES`) with ``values``
+    in its fields; a double field's (``{x!r}``) value as a Python float (numpy's scalars would
+    repr as np.float64(...)), as the native flavour writes it."""
+    import string
+    doubles = {name for _, name, _, conversion in string.Formatter().parse(template) if conversion == "r"}
+    return template.format(**{k: float(v) if k in doubles else v for k, v in values.items()})
+
+
 def say(key: str, **values: Any) -> str:
     """The framework's message ``key`` with ``values`` in its fields."""
-    return MESSAGES[key].format(**values)
+    return format_message(MESSAGES[key], values)
 
 
 class FmuInputError(ValueError):

@@ -3,6 +3,8 @@ native FMU prints the same words through the MSG_* formats generated into its ke
 (fmu_framework.cgen.messages). Fields: ``{x:.3g}`` a double with 3 digits (C: %.3g)."""
 from __future__ import annotations
 
+from .fmu_table import format_message
+
 MESSAGES = {
     "unreachable_curvature": "curvature_in = {kappa:.3g} 1/m (a turn of radius {radius:.3g} m) is tighter than "
                              "the snake can turn within gamma_max = {gamma_max:.3g} rad: its smallest turning "
@@ -11,5 +13,5 @@ MESSAGES = {
 
 
 def say(key: str, **values: object) -> str:
-    """The message ``key`` with ``values`` in its fields."""
-    return MESSAGES[key].format(**values)
+    """The message ``key`` with ``values`` in its fields (fmu_table.format_message)."""
+    return format_message(MESSAGES[key], values)

@@ -4,7 +4,7 @@ FMU prints the same words through the MSG_* formats generated into its kernel_la
 int, ``{x:.6g}`` a double with 6 digits; the C caller passes them in the fields' order."""
 from __future__ import annotations
 
-import string
+from .fmu_table import format_message
 
 MESSAGES = {
     "fillet_turns_back": "corner_radius={radius!r} is impossible at waypoint {at:d}: the path turns back on itself "
@@ -23,7 +23,5 @@ MESSAGES = {
 
 
 def say(key: str, **values: object) -> str:
-    """The message ``key`` with ``values`` in its fields (a double field's value as a Python
-    float: numpy's scalars would repr as np.float64(...))."""
-    doubles = {name for _, name, _, conversion in string.Formatter().parse(MESSAGES[key]) if conversion == "r"}
-    return MESSAGES[key].format(**{k: float(v) if k in doubles else v for k, v in values.items()})
+    """The message ``key`` with ``values`` in its fields (fmu_table.format_message)."""
+    return format_message(MESSAGES[key], values)

@@ -6,7 +6,7 @@ Every field says its kind: ``{x!r}`` a double written as repr (C: fmu_repr), ``{
 ``{s:s}`` a string; the C caller passes the arguments in the fields' order."""
 from __future__ import annotations
 
-import string
+from .fmu_table import format_message
 
 MESSAGES = {
     "link_inertia": "m[{i:d}]={m!r}, l[{i:d}]={l!r} are invalid: the link's 1/m, inertia J = m l^2/3 = {J!r} "
@@ -42,7 +42,5 @@ MESSAGES = {
 
 
 def say(key: str, **values: object) -> str:
-    """The message ``key`` with ``values`` in its fields (a double field's value as a Python
-    float: numpy's scalars would repr as np.float64(...))."""
-    doubles = {name for _, name, _, conversion in string.Formatter().parse(MESSAGES[key]) if conversion == "r"}
-    return MESSAGES[key].format(**{k: float(v) if k in doubles else v for k, v in values.items()})
+    """The message ``key`` with ``values`` in its fields (fmu_table.format_message)."""
+    return format_message(MESSAGES[key], values)
