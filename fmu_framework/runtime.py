@@ -36,57 +36,19 @@ from pythonfmu.enums import Fmi2Causality, Fmi2Status, Fmi2Variability
 from pythonfmu.variables import Boolean, Integer, Real
 
 try:                        # inside an FMU: the build's copies beside this file
-    from .fmu_loader import (
-        DOUBLE_P,
-        INT_P,
-        double_pointer,
-        extension,
-        library_name,
-        load_extension,
-        load_library,
-        select_kernel,
-    )
-    from .fmu_table import (
-        BUILD_CONFIG,
-        DEFAULT_VARIABILITY,
-        KERNEL_CHOICES,
-        KERNEL_CODES,
-        MESSAGES,
-        FmuInputError,
-        Variable,
-        block_indices,
-        checked_real,
-        expand,
-        layout,
-        model_description_extras,
-        say,
-    )
+    from . import fmu_loader as _loader  # type: ignore[attr-defined]
+    from . import fmu_table as _table  # type: ignore[attr-defined]
 except ImportError:         # in the source tree
-    from .loader import (
-        DOUBLE_P,
-        INT_P,
-        double_pointer,
-        extension,
-        library_name,
-        load_extension,
-        load_library,
-        select_kernel,
-    )
-    from .table import (
-        BUILD_CONFIG,
-        DEFAULT_VARIABILITY,
-        KERNEL_CHOICES,
-        KERNEL_CODES,
-        MESSAGES,
-        FmuInputError,
-        Variable,
-        block_indices,
-        checked_real,
-        expand,
-        layout,
-        model_description_extras,
-        say,
-    )
+    from . import loader as _loader
+    from . import table as _table
+
+DOUBLE_P, INT_P, double_pointer = _loader.DOUBLE_P, _loader.INT_P, _loader.double_pointer
+extension, library_name, load_extension = _loader.extension, _loader.library_name, _loader.load_extension
+load_library, select_kernel = _loader.load_library, _loader.select_kernel
+BUILD_CONFIG, DEFAULT_VARIABILITY, MESSAGES = _table.BUILD_CONFIG, _table.DEFAULT_VARIABILITY, _table.MESSAGES
+KERNEL_CHOICES, KERNEL_CODES, FmuInputError = _table.KERNEL_CHOICES, _table.KERNEL_CODES, _table.FmuInputError
+Variable, block_indices, checked_real, say = _table.Variable, _table.block_indices, _table.checked_real, _table.say
+expand, layout, model_description_extras = _table.expand, _table.layout, _table.model_description_extras
 
 __all__ = ["BUILD_CONFIG", "DEFAULT_VARIABILITY", "DOUBLE_P", "INT_P", "KERNEL_CHOICES", "KERNEL_CODES",
            "MESSAGES", "FmuInputError", "TableSlave", "Variable", "block_indices", "checked_real",
