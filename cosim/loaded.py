@@ -71,6 +71,18 @@ def initialise(run: Run, instances: dict, order: list) -> None:
         inst.call("fmi2ExitInitializationMode", inst.fmu.exitInitializationMode)
 
 
+def fmu_warnings(instances) -> list[str]:
+    """The fmi2Warning messages the instances logged, each once, as "instance: text" (a
+    leading "[instance] " of the text dropped)."""
+    said = []
+    for inst in instances:
+        for status, text in inst.messages:
+            if status == 1:
+                text = text.removeprefix(f"[{inst.name}] ").strip()
+                said.append(f"{inst.name}: {text}")
+    return list(dict.fromkeys(said))
+
+
 class LoadedSystem:
     """The FMUs of one SSP archive, extracted and instantiated once, run again and again.
 
@@ -87,6 +99,7 @@ class LoadedSystem:
         self.instances: dict = {}
         self.order: list = []
         self.runs = 0
+        self.warnings: list[str] = []      # the last run's fmi2Warning messages, "instance: text"
 
     def _ready(self):
         if self.instances:
@@ -124,8 +137,10 @@ class LoadedSystem:
                 step_loop(plan, fmus, run.times, data, spent, initial, stop, deadline)
             spent["loop"] = time.perf_counter() - t0
         except BaseException:
+            self.warnings = fmu_warnings(self.instances.values())
             self.close()
             raise
+        self.warnings = fmu_warnings(fmus)
         self.runs += 1
         if timings is not None:
             timings.update(spent, steps=len(run.times) - 1)

@@ -78,8 +78,8 @@ def step_loop(plan: Plan, fmus: list, times: np.ndarray, data: np.ndarray, spent
             exchange(plan, data[k + 1], times[k + 1])
             spent["exchange"] += clock() - t0
             check_finite(plan, data[k + 1], times[k + 1])
-            if (stop and stop[0]) or t0 > deadline:
-                k += 1
+            if ((stop and stop[0]) or t0 > deadline) and k + 2 < len(times):
+                k += 1                     # (a run that has taken its last step is finished)
                 raise stopped(stop, times[k])
     except SimulationError as exc:
         exc.partial = structured(data[:k + 1], plan.columns)
@@ -112,7 +112,7 @@ def _native_steps(native, times: np.ndarray, spent: dict, stop: list | None, dea
                 native.check_logged(times[k1])
             except SimulationError as exc:
                 raise _Failed(exc, k1) from None
-            if (stop and stop[0]) or time.perf_counter() > deadline:
+            if k1 < n and ((stop and stop[0]) or time.perf_counter() > deadline):
                 raise _Failed(stopped(stop, times[k1]), k1)
     finally:
         for key, seconds in native.spent().items():

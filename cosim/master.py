@@ -31,9 +31,11 @@ from __future__ import annotations
 
 import os
 
+from .bounds import check_budgets, stability_warnings
 from .instance import SimulationError
 from .loaded import LoadedSystem
-from .outputs import check_output_paths, csv_outputs
+from .notices import FmuWarning, StabilityWarning, emit
+from .outputs import RESULT_FORMATS, check_output_paths, csv_outputs
 from .pool import keep_loaded, release_loaded, take_loaded
 from .results import SimulationResult, described
 from .run import ALGORITHMS, Run, check_time_limit, resolve_run
@@ -58,27 +60,37 @@ def simulate(ssp_path: SystemInfo | str | os.PathLike, parameter_set: str | None
     see the module docstring) or "jacobi". ``timings``: a dict filled with the wall seconds
     spent in each component's doStep, in the exchanges (``exchange``) and in the whole step
     loop (``loop``: those and the master's checks per step), and ``steps``.
-    ``output``: also write CSV (atomically) with a ``.meta.json`` side-car holding units and
-    the run settings. ``reuse``: keep the loaded FMUs for the next call on the same archive
+    ``output``: also write the result (CSV, or npz by its extension; by the output policy of
+    :mod:`cosim.outputs`) with a ``.meta.json`` side file holding units and the run settings.
+    ``reuse``: keep the loaded FMUs for the next call on the same archive
     (:class:`LoadedSystem`: same results, less set-up; :func:`release_loaded` frees them);
     False frees them after the run. ``time_limit``: wall seconds the stepping may take; past
-    it the run stops with SimulationError (``timed_out``, ``partial``). Raises ValueError (bad arguments or archive) or
+    it the run stops with SimulationError (``timed_out``, ``partial``). Warnings (an FMU's
+    fmi2Warning messages, a bound of the sampled loop past which the result means nothing:
+    :mod:`cosim.notices`) are raised as Python warnings (``SimulationWarning``), logged on the
+    ``cosim`` logger and listed in ``result.meta["warnings"]``. Raises ValueError (bad arguments or archive) or
     SimulationError (an FMU refused a value or a step; ``.partial`` holds the rows computed so
     far).
     """
     run = resolve_run(ssp_path, parameter_set, start_values, step_size, start_time, stop_time,
                       algorithm)
-    check_output_paths(csv_outputs(output), inputs=[run.system.path])
-    loaded = take_loaded(run.system)
+    check_output_paths(csv_outputs(output), inputs=[run.system.path],
+                       formats={"output": RESULT_FORMATS})
+    check_budgets(run)
     check_time_limit(time_limit)
-    rows = loaded.run(run, timings, time_limit)
+    said = emit(stability_warnings(run), StabilityWarning)
+    loaded = take_loaded(run.system)
+    try:
+        rows = loaded.run(run, timings, time_limit)
+    finally:
+        said += emit(loaded.warnings, FmuWarning)
     if reuse:
         keep_loaded(loaded)
     else:
         loaded.close()
-    result = described(rows, _meta(run, start_values, loaded.order))
+    result = described(rows, _meta(run, start_values, loaded.order) | {"warnings": said})
     if output is not None:
-        result.to_csv(output)
+        result.write(output)
     return result
 
 

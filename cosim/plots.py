@@ -84,10 +84,21 @@ def plot_closed_loop(result: np.ndarray, path: str | os.PathLike, v_ref: Any = N
     if title:
         fig.suptitle(title)
     fig.tight_layout()
-    path = Path(path)
+    return save_figure(fig, path, dpi=110)
+
+
+def save_figure(fig, path, dpi: int = 100) -> Path:
+    """Write ``fig`` by the output policy (cosim.outputs: atomically, or to a stream) in the
+    format its extension names (matplotlib's; a stream without one: PNG), and close it; an
+    extension matplotlib cannot write is refused, naming the path."""
+    import matplotlib.pyplot as plt
+
+    from .outputs import check_output_path, plot_formats
     try:
-        with atomic_output(path, suffix=".png") as tmp:
-            fig.savefig(tmp, dpi=110)
+        check_output_path(path, "plot", plot_formats())
+        fmt = Path(os.fspath(path)).suffix[1:].lower() or "png"
+        with atomic_output(path, suffix=f".{fmt}") as tmp:
+            fig.savefig(tmp, dpi=dpi, format=fmt)
     finally:
         plt.close(fig)
-    return path
+    return Path(path)

@@ -89,6 +89,10 @@ class SimulationResult(np.ndarray):
         """Write the rows as CSV and the run's description as ``<stem>.meta.json``."""
         return write_csv(self, path, self.meta)
 
+    def write(self, path: str | os.PathLike) -> Path:
+        """Write the rows in the format the extension names (CSV or npz: write_result)."""
+        return write_result(self, path, self.meta)
+
     def plot(self, path: str | os.PathLike, title: str = "", **references: Any) -> Path:
         """The run's four panels as PNG (:func:`cosim.plots.plot_closed_loop`; ``references``:
         ``v_ref``, ``xi_ref``, ``reference_path``)."""
@@ -125,9 +129,16 @@ def write_csv(result: np.ndarray, path: str | os.PathLike, meta: dict | None = N
         np.savetxt(f, result.view((np.float64, len(names))).reshape(len(result), -1),
                    delimiter=",", fmt="%.17g")
     write_text(path, write_rows)
-    if meta is not None:
-        write_text(path.with_suffix(".meta.json"), lambda f: json.dump(meta, f, indent=1))
+    _write_meta(path, meta)
     return path
+
+
+def _write_meta(path: Path, meta: dict | None) -> None:
+    """The ``.meta.json`` beside a result (none for a stream: cosim.outputs.meta_path)."""
+    from .outputs import meta_path
+    where = None if meta is None else meta_path(path)
+    if where is not None:
+        write_text(where, lambda f: json.dump(meta, f, indent=1))
 
 
 def write_npz(result: np.ndarray, path: str | os.PathLike, meta: dict | None = None) -> Path:
@@ -136,8 +147,7 @@ def write_npz(result: np.ndarray, path: str | os.PathLike, meta: dict | None = N
     ``<stem>.meta.json``, each atomically. :func:`read_result` reads it back."""
     path = Path(path)
     write_text(path, lambda f: np.savez(f, result=np.asarray(result)), binary=True)
-    if meta is not None:
-        write_text(path.with_suffix(".meta.json"), lambda f: json.dump(meta, f, indent=1))
+    _write_meta(path, meta)
     return path
 
 
@@ -147,10 +157,10 @@ RESULT_WRITERS = {".csv": write_csv, ".npz": write_npz}
 
 def write_result(result: np.ndarray, path: str | os.PathLike, meta: dict | None = None) -> Path:
     """Write a result in the format its suffix names (:data:`RESULT_WRITERS`)."""
-    suffix = Path(path).suffix
-    if suffix not in RESULT_WRITERS:
-        raise ValueError(f"{str(path)!r}: a result is written as {' or '.join(RESULT_WRITERS)}")
-    return RESULT_WRITERS[suffix](result, path, meta)
+    from .outputs import check_output_path
+    check_output_path(path, "result", tuple(RESULT_WRITERS))
+    suffix = Path(path).suffix.lower()
+    return RESULT_WRITERS.get(suffix, write_csv)(result, path, meta)   # a stream: CSV
 
 
 def read_result(path: str | os.PathLike) -> SimulationResult:

@@ -1,19 +1,35 @@
-"""Atomic file output: write to a temporary file beside the destination, then rename.
+"""Where every output goes, and how it is written: the output policy of every command.
 
-A reader (or a crash) never sees a half-written CSV, FMU, SSP, PNG or JSON: the destination
-either keeps its previous content or gets the complete new one.
+What sits at the path decides (:func:`output_target`):
+
+* a regular file, or nothing: written to a temporary file beside it, then renamed over it, so a
+  reader (or a crash) never sees a half-written CSV, FMU, SSP, PNG or JSON: the path keeps its
+  previous content or gets the complete new one;
+* a symbolic link: followed (through every link) to its target, which is replaced so; the
+  link stays a link;
+* a character or block device, a FIFO, or ``-`` (standard output): written as a stream, once
+  the content is complete (it is first written to a temporary file elsewhere);
+* anything else (a folder, a socket, a link loop): refused, naming the path as given.
+
+Every error names the path the user gave, never the temporary one.
 """
 from __future__ import annotations
 
 import contextlib
 import os
+import shutil
+import stat
+import sys
 import tempfile
 from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 #: a file's path as callers give it
 PathLike = str | os.PathLike
+#: the path that means standard output
+STDOUT = "-"
 
 
 def _default_mode() -> int:
@@ -26,25 +42,99 @@ def _default_mode() -> int:
 _MODE = _default_mode()
 
 
+@dataclass(frozen=True)
+class OutputTarget:
+    """Where an output given as ``given`` is written: ``path`` (a symlink's final target) and
+    whether it is a ``stream`` (device, FIFO, standard output) or a file replaced atomically."""
+    given: str
+    path: Path
+    stream: bool
+
+    @property
+    def stdout(self) -> bool:
+        return self.given == STDOUT
+
+
+def output_target(dest: PathLike) -> OutputTarget:
+    """The :class:`OutputTarget` of ``dest``, or ValueError naming ``dest`` where nothing can be
+    written there (a folder, a socket, a symbolic link loop)."""
+    given = os.fspath(dest)
+    if given == STDOUT:
+        return OutputTarget(given, Path(STDOUT), True)
+    link = os.path.islink(given)
+    if link and _names_a_descriptor(given):     # /dev/stdout, /dev/fd/3: whatever they lead to
+        return OutputTarget(given, Path(given), True)
+    try:
+        mode = os.stat(given).st_mode           # through every link
+    except FileNotFoundError:                   # nothing there (or a dangling link: its target)
+        return OutputTarget(given, Path(os.path.realpath(given) if link else given), False)
+    except OSError as exc:
+        loop = " (a symbolic link that leads to itself)" if link else ""
+        raise ValueError(f"{given!r} cannot be written: {exc.strerror or exc}{loop}") from None
+    if stat.S_ISREG(mode):
+        return OutputTarget(given, Path(os.path.realpath(given) if link else given), False)
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) or stat.S_ISFIFO(mode):
+        return OutputTarget(given, Path(given), True)      # opened as given (/dev/stdout)
+    kind = "a directory, not a file" if stat.S_ISDIR(mode) else \
+        "a socket" if stat.S_ISSOCK(mode) else "not a regular file, device or FIFO"
+    raise ValueError(f"{given!r} is {kind}")
+
+
+def _names_a_descriptor(path: str) -> bool:
+    """Whether the chain of links from ``path`` passes through an open file descriptor's name
+    (/proc/.../fd/N, /dev/fd/N): the shell's redirection, a stream even where it is a file."""
+    for _ in range(40):
+        if path.startswith(("/proc/", "/dev/fd/")):
+            return True
+        if not os.path.islink(path):
+            return False
+        path = os.path.join(os.path.dirname(path), os.readlink(path))
+    return False
+
+
 @contextlib.contextmanager
 def atomic_output(dest: PathLike, suffix: str | None = None) -> Iterator[str]:
-    """Yield a temporary path in dest's folder; on success it replaces ``dest``. ``suffix``
-    (default ".part") matters to writers that pick a format from the name (matplotlib)."""
-    dest = Path(dest)
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=dest.parent, prefix=f".{dest.stem}.", suffix=suffix or ".part")
+    """Yield a temporary path; on success its content goes to ``dest`` by the output policy
+    (module docstring). ``suffix`` (default ".part") matters to writers that pick a format from
+    the name (matplotlib)."""
+    target = output_target(dest)
+    folder = None if target.stream else target.path.parent
+    try:
+        if folder is not None:
+            folder.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{target.path.stem}.", suffix=suffix or ".part")
+    except OSError as exc:
+        raise OSError(exc.errno, f"{target.given!r} cannot be written: {exc.strerror}") from None
     os.close(fd)
     try:
         yield tmp
-        os.chmod(tmp, _MODE)
-        os.replace(tmp, dest)
+        try:
+            if target.stream:
+                _copy_to_stream(tmp, target)
+            else:
+                os.chmod(tmp, _MODE)
+                os.replace(tmp, target.path)
+        except OSError as exc:
+            raise OSError(exc.errno, f"{target.given!r} cannot be written: {exc.strerror}") from None
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
 
 
+def _copy_to_stream(tmp: str, target: OutputTarget) -> None:
+    with open(tmp, "rb") as src:
+        if target.stdout:
+            sys.stdout.flush()
+            shutil.copyfileobj(src, sys.stdout.buffer)
+            sys.stdout.buffer.flush()
+        else:
+            with open(target.path, "wb") as out:
+                shutil.copyfileobj(src, out)
+
+
 def write_text(dest: PathLike, write: Callable[[Any], Any], binary: bool = False) -> Path:
-    """Atomically write ``dest`` with ``write(f)`` on an open file (fsync'd before the rename)."""
+    """Write ``dest`` with ``write(f)`` on an open file (fsync'd before the rename), by the
+    output policy."""
     with atomic_output(dest) as tmp:
         with open(tmp, "wb") if binary else open(tmp, "w", newline="") as f:
             write(f)
@@ -54,5 +144,5 @@ def write_text(dest: PathLike, write: Callable[[Any], Any], binary: bool = False
 
 
 def write_bytes(dest: PathLike, data: bytes) -> Path:
-    """Atomically write ``data`` to ``dest``."""
+    """Write ``data`` to ``dest`` by the output policy."""
     return write_text(dest, lambda f: f.write(data), binary=True)

@@ -154,6 +154,8 @@ class TableSlave(Fmi2Slave):
     def _register_table(self):
         first: dict[str, int] = {}
         offsets = {"input": 0, "output": 0}
+        self._output_names = [name for name, row, _ in expand(self.TABLE, self.sizes)
+                              if row.causality == "output"]
         for name, row, i in expand(self.TABLE, self.sizes):
             if row.causality == "parameter":
                 getter, setter = self._parameter_access(name, row, i)
@@ -164,7 +166,7 @@ class TableSlave(Fmi2Slave):
                 k = offsets[row.causality]
                 offsets[row.causality] += 1
                 getter, setter = ((lambda k=k: self.inputs[k]), self._input_setter(name, row, k)) \
-                    if row.causality == "input" else ((lambda k=k: self.current_outputs()[k]), None)
+                    if row.causality == "input" else ((lambda k=k: self.checked_outputs()[k]), None)
             cls = VARIABLE_CLASS[row.type]
             start = None if row.causality == "output" else row.start_of(i)
             var = cls(name, start=start, causality=CAUSALITY[row.causality],
@@ -204,6 +206,21 @@ class TableSlave(Fmi2Slave):
         plain = PLAIN_TYPE[row.type]
         getter = lambda: plain(values[i])
         return getter, self._guarded(name, apply)
+
+    def checked_outputs(self) -> np.ndarray:
+        """:meth:`current_outputs`, every one finite: else the first non-finite is logged as an
+        error naming it, and the instance refuses to step until the outputs are finite again."""
+        y = self.current_outputs()
+        total = float(y.sum())
+        if total - total == 0.0:
+            self.invalid.pop("outputs", None)
+            return y
+        k = int(np.flatnonzero(~np.isfinite(y))[0])
+        message = say("output_not_finite", name=self._output_names[k], value=y[k])
+        if self.invalid.get("outputs") != message:
+            self.invalid["outputs"] = message
+            report_error(self, message)
+        return y
 
     # ------------------------------------------------------------------ hooks
     def current_outputs(self) -> np.ndarray:
@@ -278,7 +295,7 @@ class TableSlave(Fmi2Slave):
 
     def get_real(self, vrs: Sequence[int]) -> list:
         """fmi2GetReal: a block of inputs or outputs in one indexing, else pythonfmu's getters."""
-        y = self.current_outputs()
+        y = self.checked_outputs()
         idx = self._block(vrs, "output", self._output_vr0, y.size)
         if idx is None:
             return super().get_real(vrs)
@@ -304,7 +321,7 @@ class TableSlave(Fmi2Slave):
         """(first value reference, float64 bytes) of the output block in the current state: the
         wrapper serves fmi2GetReal of outputs from a copy until the next call that can change
         a value (a set, doStep, reset, ...)."""
-        return self._output_vr0, self.current_outputs().tobytes()
+        return self._output_vr0, self.checked_outputs().tobytes()
 
     def set_real_block(self, vrs: bytes, values: bytes) -> None:
         """fmi2SetReal of several finite values (the wrapper checked) as bytes: uint32 value

@@ -39,6 +39,8 @@ MESSAGES = {
     "above": "{name:s}={value!r} is invalid: it must be <= {bound:s}",
     "invalid_settings": "cannot {when:s}: invalid setting(s): {reasons:s}",
     "invalid_step": "step_size={h!r} at t={t!r} is invalid: it must be finite and > 0",
+    "output_not_finite": "output {name:s}={value!r} is not finite: the current inputs and parameters "
+                         "(gains, set-points) drive it out of range; the FMU refuses to step on from it",
 }
 
 

@@ -28,7 +28,19 @@ from snake_plant.ground import (
 from snake_plant.kernel import select_plant
 from snake_plant.messages import say
 from snake_plant.model import INTEGRATORS, MAX_ADAPTIVE_STEPS, ModelInputError, OutputMap, SnakeModel, SnakeParameters
+from snake_plant.stability import peg_overlap, rk4_warnings
 from snake_plant.variables import MODEL_PARAMETERS, TABLE
+
+
+def gave_up(before, after, t, h, p) -> str:
+    """Why the adaptive integrator gave up on the step from t (h), from what it measured:
+    its step budget spent, or its step vanished (the counters before and after the step)."""
+    taken, rejected = int(after[1] - before[1]), int(after[2] - before[2])
+    common = dict(t=t, h=h, rtol=p["rtol"][0], atol=p["atol"][0], taken=taken, rejected=rejected)
+    if taken + rejected >= MAX_ADAPTIVE_STEPS:
+        return say("adaptive_budget_spent", limit=MAX_ADAPTIVE_STEPS, size=h / max(taken, 1),
+                   max_step=p["max_step"][0], **common)
+    return say("adaptive_step_vanished", **common)
 
 
 class SnakePlant(rt.TableSlave):
@@ -89,6 +101,7 @@ class SnakePlant(rt.TableSlave):
     def exit_initialization_mode(self):
         """Build the model from the parameters and the initial state from the start values; False
         (fmi2Error) with the reason logged where a value is refused."""
+        self.invalid.pop("start", None)
         if not self.initialise_model(self._build_model, ModelInputError):
             return False
         p = self.parameters
@@ -97,11 +110,32 @@ class SnakePlant(rt.TableSlave):
             (p["w_x_dot_start"][0], p["w_y_dot_start"][0]))
         self._control[:] = 0.0
         self._update_outputs()
+        if not self._check_start():
+            return False
         self.log_kernel("plant step", self._kernel_reason)
         law = int(p["friction_law"][0])
+        warnings = rk4_warnings(p)
         if FRICTION_LAWS[law] in STICTION_LAWS and INTEGRATORS[int(p["integrator"][0])] == "rk4":
-            self.log(f"[{self.instance_name}] {stiction_with_rk4(law)}", rt.Fmi2Status.warning)
+            warnings.insert(0, stiction_with_rk4(law))
+        for text in warnings:
+            self.log(f"[{self.instance_name}] {text}", rt.Fmi2Status.warning)
         return True
+
+    def _check_start(self) -> bool:
+        """Refuse (logged; marks the instance invalid) a start with a link inside a peg."""
+        y, layout = self.outputs, self.output_layout
+        ground = self._model.ground
+        pegs = [(px, py, reach) for (px, py, _r), reach in
+                zip(getattr(ground, "pegs", np.zeros((0, 3))).tolist(), getattr(ground, "reach", np.zeros(0)).tolist())]
+        found = peg_overlap(pegs, y[layout["x"]].tolist(), y[layout["y"]].tolist(),
+                            y[layout["theta"]].tolist(), self._model.params.l.tolist())
+        if found is None:
+            return True
+        k, i, (px, py, reach), d = found
+        self.invalid["start"] = say("peg_overlap", k=k, x=px, y=py, reach=reach, i=i, d=d,
+                                    depth=reach - d)
+        rt.report_error(self, self.invalid["start"])
+        return False
 
     @rt.never_raise
     def do_step(self, current_time, step_size):
@@ -130,11 +164,15 @@ class SnakePlant(rt.TableSlave):
         control = self._trial
         control[:] = self._control
         if INTEGRATORS[int(p["integrator"][0])] == "dopri5":
+            steps = h / p["max_step"][0]
+            if not steps <= MAX_ADAPTIVE_STEPS:
+                rt.report_error(self, say("adaptive_budget", h=h, max_step=p["max_step"][0], steps=steps,
+                                          limit=MAX_ADAPTIVE_STEPS, needed=h / MAX_ADAPTIVE_STEPS))
+                return self._q, None
             q, status = self._step.advance_adaptive(self._q, self._u, h, p["rtol"][0], p["atol"][0],
                                                     p["max_step"][0], control, self.outputs)
             if status == -1:
-                rt.report_error(self, say("adaptive_gave_up", limit=MAX_ADAPTIVE_STEPS, t=t, h=h,
-                                          rtol=p["rtol"][0], atol=p["atol"][0]))
+                rt.report_error(self, gave_up(self._control, control, t, h, p))
                 return q, None
             finite = status == 1
         else:

@@ -8,7 +8,7 @@ from fmu_framework import cgen
 from fmu_framework.build import FmuSpec, compile_library, python_extension
 from fmu_framework.options import kernel_build
 from fmu_framework.table import KERNEL_CODES
-from plant_fmu.snake_plant import ground, kernel, messages, model, stiction, variables
+from plant_fmu.snake_plant import ground, kernel, messages, model, stability, stiction, variables
 from plant_fmu.snake_plant.model import check_link_count
 
 HERE = Path(__file__).resolve().parent
@@ -25,13 +25,14 @@ def gauss_tables() -> str:
 
 
 def friction_laws() -> str:
-    """ground.FRICTION_LAW_TABLE as FRICTION_LAWS_TABLE {name, flags, and a field per part of
+    """ground.FRICTION_LAW_TABLE as FRICTION_LAWS_TABLE {name, flags, uses (the coefficients it
+    reads, bits of COEF_*), and a field per part of
     ground.LAW_PARTS} by code, and its size: C reads a law's parts and packed flags from the
     table, never from its code."""
-    rows = [(law.name, law.flags, *(getattr(law, part) for part in ground.LAW_PARTS))
+    rows = [(law.name, law.flags, law.uses, *(getattr(law, part) for part in ground.LAW_PARTS))
             for law in ground.FRICTION_LAW_TABLE]
     return (cgen.defines({"FRICTION_LAW_COUNT": len(rows)})
-            + f"typedef struct {{ const char *name; int flags, {', '.join(ground.LAW_PARTS)}; }} friction_law;\n"
+            + f"typedef struct {{ const char *name; int flags, uses, {', '.join(ground.LAW_PARTS)}; }} friction_law;\n"
             + cgen.table("FRICTION_LAWS_TABLE", rows))
 
 
@@ -53,11 +54,20 @@ def layouts() -> str:
             + cgen.defines({flag.name: int(flag) for flag in kernel.GroundFlags}, "FLAG_"))
 
 
+def _bits(names) -> int:
+    """The COEF_* bits of the coefficients ``names``."""
+    return sum(1 << ground.COEF[name] for name in names)
+
+
 def limits() -> str:
     """The limits and codes: the adaptive step budget, the lattice bound, the most Coulomb
     points, the kernel code the FMU reports, and the Dormand-Prince tableau."""
     return (cgen.defines({"MAX_ADAPTIVE_STEPS": model.MAX_ADAPTIVE_STEPS, "MAX_LATTICE_PEGS": ground.MAX_LATTICE_PEGS,
                           "MAX_COULOMB_POINTS": ground.MAX_COULOMB_POINTS, "KERNEL_C": KERNEL_CODES["c"]})
+            + cgen.defines({"RK4_REAL_BOUND": stability.RK4_REAL_BOUND, "RK4_IMAG_BOUND": stability.RK4_IMAG_BOUND,
+                            "VISCOUS_COEFFICIENTS": _bits(stability.VISCOUS),
+                            "KINETIC_COEFFICIENTS": _bits(stability.KINETIC)})
+            + cgen.table("COEFFICIENT_NAMES", list(ground.PATCH_COEFFICIENTS))
             + cgen.table("DP_A_TABLE", [list(row) + [0.0] * (6 - len(row)) for row in model.DP_A])
             + cgen.table("DP_E_TABLE", list(model.DP_E)))
 

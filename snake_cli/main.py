@@ -11,6 +11,7 @@ import importlib
 import signal
 import sys
 import threading
+import warnings
 import zipfile
 
 #: command -> (module with create_command_parser, help)
@@ -61,7 +62,8 @@ def _terminate(_signum, _frame):
 
 def main(argv=None) -> int:
     """Run the command ``argv`` asks for: 0, or 2 (130/143 for a signal) with one line 'error:
-    ...' on stderr. A signal at any moment ends the command so: within a run's stepping the
+    ...' on stderr; each warning of a run (an FMU's, a bound's) once as 'warning: ...'. A
+    signal at any moment ends the command so: within a run's stepping the
     master stops between steps and keeps the rows; elsewhere (e.g. writing a CSV) SIGINT and
     SIGTERM end it at once, the atomic writes leaving no half-written file."""
     argv = sys.argv[1:] if argv is None else list(argv)
@@ -76,7 +78,26 @@ def main(argv=None) -> int:
             signal.signal(signal.SIGTERM, previous)
 
 
+def _show_warning(message, category, _filename, _lineno, _file=None, _line=None):
+    """A run's warning (cosim.notices) as one line ``warning: ...`` on stderr; others as Python
+    shows them."""
+    from cosim.notices import SimulationWarning
+    if issubclass(category, SimulationWarning):
+        print(f"warning: {_one_line(message)}", file=sys.stderr)
+    else:
+        print(warnings.formatwarning(message, category, _filename, _lineno, _line), end="",
+              file=sys.stderr)
+
+
 def _run(args, SimulationError) -> int:
+    from cosim.notices import SimulationWarning
+    with warnings.catch_warnings():
+        warnings.simplefilter("once", SimulationWarning)     # each text once, whatever the run
+        warnings.showwarning = _show_warning
+        return _execute(args, SimulationError)
+
+
+def _execute(args, SimulationError) -> int:
     try:
         args.execute(args)
     except KeyboardInterrupt:

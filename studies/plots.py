@@ -21,14 +21,9 @@ def pyplot():
 
 
 def save_figure(fig, path):
-    """Write ``fig`` atomically (the format from the suffix) and close it."""
-    path = Path(path)
-    try:
-        with atomic_output(path, suffix=path.suffix) as tmp:
-            fig.savefig(tmp, dpi=100)
-    finally:
-        pyplot().close(fig)
-    return path
+    """Write ``fig`` (cosim.plots.save_figure: the format from the extension) and close it."""
+    from cosim.plots import save_figure as save
+    return save(fig, path, dpi=100)
 
 
 def write_table(path, columns: dict):

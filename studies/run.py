@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.master import SimulationError, simulate
-from cosim.outputs import check_output_paths, csv_outputs
+from cosim.outputs import RESULT_FORMATS, check_output_paths, csv_outputs, is_stream, plot_formats
 from cosim.results import write_csv
 from cosim.system import SystemInfo, as_system
 
@@ -34,13 +34,27 @@ def once(pairs) -> dict:
 
 
 def run_outputs(out=None, plot=None) -> dict:
-    """{what: path} of every file a run may write."""
+    """{what: path} of every file a run may write (a stream --out gets the result only)."""
     outputs = {f"--out{'' if what == 'output' else ' (' + what + ')'}": path
                for what, path in csv_outputs(out).items()}
-    if out is not None:
-        outputs["--out (rows kept on failure)"] = Path(out).with_suffix(".partial.csv")
+    partial = partial_path(out)
+    if partial is not None and partial != out:
+        outputs["--out (rows kept on failure)"] = partial
     outputs["--plot"] = plot
     return outputs
+
+
+def partial_path(out):
+    """Where the rows computed before a failure go: ``<out>.partial.csv``, or the stream
+    ``out`` itself (None without --out)."""
+    if out is None:
+        return None
+    return out if is_stream(out) else Path(out).with_suffix(".partial.csv")
+
+
+#: the format each output option takes, by extension
+def run_formats() -> dict:
+    return {"--out": RESULT_FORMATS, "--plot": plot_formats()}
 
 
 def run_scenario(ssp, parameter_set=None, start_values=None, step=None, start=None, stop=None,
@@ -56,13 +70,14 @@ def run_scenario(ssp, parameter_set=None, start_values=None, step=None, start=No
     parameter_set = parameter_set or system.default_set
     if parameter_set in system.parameter_set_names:
         check_effective(system, parameter_set, start_values)
-    check_output_paths(run_outputs(out, plot), inputs=[ssp])
+    check_output_paths(run_outputs(out, plot), inputs=[ssp],
+                       formats=run_formats() if plot else {"--out": RESULT_FORMATS})
     try:
         result = simulate(ssp, parameter_set, start_values, step_size=step, start_time=start,
                           stop_time=stop, output=out)
     except SimulationError as exc:
         if out and exc.partial is not None and len(exc.partial):
-            partial = Path(out).with_suffix(".partial.csv")
+            partial = partial_path(out)
             write_csv(exc.partial, partial)
             print(f"error: rows up to the failure kept in {partial}", file=sys.stderr)
         if given and exc.args:          # the values the user gave, beside what went wrong
@@ -112,9 +127,12 @@ def create_command_parser(parser):
                              "SystemStructure.ssd binds; the sets are listed by `cross-tool`, "
                              "and an unknown name is refused with the list)")
     parser.add_argument("--out", default=None,
-                        help="CSV file (a .meta.json with units goes beside it); without it, "
-                             "nothing is written")
-    parser.add_argument("--plot", default=None, help="also write the four-panel PNG here")
+                        help="result file, CSV (.csv) or npz (.npz) by its extension (a .meta.json "
+                             "with units goes beside it); '-', a device or a FIFO gets the CSV "
+                             "as a stream and no side file; without it, nothing is written")
+    parser.add_argument("--plot", default=None,
+                        help="also write the four-panel figure here, in the format its extension "
+                             "names (.png, .svg, .pdf, ...)")
     parser.add_argument("--step", type=float, default=None, help="communication step [s]")
     parser.add_argument("--start", type=float, default=None, help="start time [s]")
     parser.add_argument("--stop", type=float, default=None, help="stop time [s]")
@@ -129,4 +147,5 @@ def _execute(args):
     result = run_scenario(args.ssp, args.parameter_set, once(args.start_value), args.step,
                           args.start, args.stop, args.out, args.plot)
     print(f"{len(result)} rows, t = {result['time'][0]:g} .. {result['time'][-1]:g} s"
-          + (f", written to {args.out}" if args.out else "; nothing written (give --out FILE.csv)"))
+          + (f", written to {args.out}" if args.out else "; nothing written (give --out FILE.csv)"),
+          file=sys.stderr if args.out and is_stream(args.out) else sys.stdout)

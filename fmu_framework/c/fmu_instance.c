@@ -214,6 +214,16 @@ fmu_status fmu_set_value(Instance *c, unsigned vr, double value, int type)
     return FMU_OK;
 }
 
+/* runtime.TableSlave.checked_outputs: every output finite, else refuse naming the first */
+static fmu_status check_outputs(Instance *c)
+{
+    char x[32];
+    for (unsigned vr = 0; vr < N_VARIABLES; ++vr)
+        if (VARIABLES[vr].causality == C_OUTPUT && !isfinite(c->values[vr]))
+            return fmu_refuse(c, MSG_OUTPUT_NOT_FINITE, VARIABLES[vr].name, fmu_repr(c->values[vr], x));
+    return FMU_OK;
+}
+
 fmu_status fmu_refresh(Instance *c)
 {
     if (!c->dirty) return FMU_OK;
@@ -228,6 +238,7 @@ fmu_status fmu_refresh(Instance *c)
         c->quiet = 0;
     } else if (c->model != NULL) {
         status = model_evaluate(c);
+        if (status == FMU_OK) status = check_outputs(c);
     }
     c->dirty = 0;
     return status;

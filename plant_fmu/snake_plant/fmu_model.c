@@ -245,6 +245,88 @@ static double *pack(const Instance *c, int patches, int singles, int nx, int ny)
     return p;
 }
 
+/* ---------------------------------------------------------------------------- start checks */
+/* stability.py _largest: the largest of the coefficients the law reads whose COEF_* bit is in
+ * mask, per link and per active patch, links first; its name into name */
+static double largest(const Instance *c, int patches, int mask, char *name, size_t size)
+{
+    static const int base_vr[N_COEFFICIENTS] = BASE_VRS;
+    static const int patch_vr[PATCH_ROW] = PATCH_ROW_VRS;
+    static const char *const names[N_COEFFICIENTS] = COEFFICIENT_NAMES;
+    const double *v = c->values;
+    double best = -HUGE_VAL;
+    for (int j = 0; j < N_COEFFICIENTS; ++j) {
+        if (!((law_of(c)->uses & mask) >> j & 1)) continue;
+        for (int i = 0; i < N; ++i)
+            if (v[base_vr[j] + i] > best) {
+                best = v[base_vr[j] + i];
+                snprintf(name, size, "%s[%d]", names[j], i + 1);
+            }
+        for (int k = 0; k < patches; ++k)
+            if (v[patch_vr[PATCH_BOUNDS + j] + k] > best) {
+                best = v[patch_vr[PATCH_BOUNDS + j] + k];
+                snprintf(name, size, "patch_%s[%d]", names[j], k + 1);
+            }
+    }
+    return best;
+}
+
+/* stability.py rk4_warnings: fixed-step RK4 past its stability bound (viscous, Coulomb, pegs) */
+static void warn_rk4_bounds(Instance *c, int patches)
+{
+    const double *v = c->values, h = v[VR_MAX_STEP];
+    char name[48], a[32], b[32], d[32], e[32], f[32], g[32], k2[32];
+    if (law_of(c)->uses & VISCOUS_COEFFICIENTS) {
+        const double k = largest(c, patches, VISCOUS_COEFFICIENTS, name, sizeof name);
+        if (k * h > RK4_REAL_BOUND)
+            fmu_log(c, FMU_WARNING, "logStatusWarning", MSG_RK4_VISCOUS, fmu_repr(h, a),
+                    fmu_repr(RK4_REAL_BOUND, b), name, fmu_repr(k, d), fmu_repr(k * h, e),
+                    fmu_repr(RK4_REAL_BOUND / k, f));
+    }
+    if (law_of(c)->uses & KINETIC_COEFFICIENTS) {
+        const double mu = largest(c, patches, KINETIC_COEFFICIENTS, name, sizeof name);
+        const double rate = mu * v[VR_G] * fabs(cos(v[VR_SLOPE])) / v[VR_V_EPS];
+        if (rate * h > RK4_REAL_BOUND)
+            fmu_log(c, FMU_WARNING, "logStatusWarning", MSG_RK4_COULOMB, fmu_repr(h, a),
+                    fmu_repr(RK4_REAL_BOUND, b), fmu_repr(rate, d), name, fmu_repr(mu, e),
+                    fmu_repr(v[VR_V_EPS], f), fmu_repr(rate * h, g), fmu_repr(RK4_REAL_BOUND / rate, k2));
+    }
+    if (v[VR_PEG_COUNT] > 0.0 || v[VR_LATTICE_SPACING] > 0.0) {
+        int i_min = 0;
+        for (int i = 1; i < N; ++i)
+            if (v[VR_M + i] < v[VR_M + i_min]) i_min = i;
+        const double rate = sqrt(v[VR_CONTACT_K] / v[VR_M + i_min]);
+        if (rate * h > RK4_IMAG_BOUND)
+            fmu_log(c, FMU_WARNING, "logStatusWarning", MSG_RK4_CONTACT, fmu_repr(h, a),
+                    fmu_repr(RK4_IMAG_BOUND, b), i_min + 1, fmu_repr(rate, d), fmu_repr(rate * h, e),
+                    fmu_repr(RK4_IMAG_BOUND / rate, f));
+    }
+}
+
+/* stability.py peg_overlap: refuse a start with a link's axis inside a peg's reach (the
+ * outputs x, y, theta hold the start) */
+static fmu_status check_peg_overlap(Instance *c, const double *params, int patches, int pegs)
+{
+    const double *v = c->values, *l = v + VR_L;
+    const double *peg = params + HEADER + (6 + N_COEFFICIENTS) * N + PATCH_ROW * patches;
+    char a[32], b[32], d[32];
+    for (int k = 0; k < pegs; ++k) {
+        const double px = peg[3 * k], py = peg[3 * k + 1], reach = peg[3 * k + 2];
+        for (int i = 0; i < N; ++i) {
+            const double ex = cos(v[VR_THETA + i]), ey = sin(v[VR_THETA + i]);
+            const double x = v[VR_X + i], y = v[VR_Y + i];
+            double s = (px - x) * ex + (py - y) * ey;
+            s = s > l[i] ? l[i] : s < -l[i] ? -l[i] : s;
+            const double dx = px - (x + s * ex), dy = py - (y + s * ey);
+            const double dist = sqrt(dx * dx + dy * dy);
+            if (dist < reach)
+                return fmu_refuse(c, MSG_PEG_OVERLAP, k + 1, fmu_repr(px, a), fmu_repr(py, b),
+                                  fmu_repr(reach, d), i + 1, dist, reach - dist);
+        }
+    }
+    return FMU_OK;
+}
+
 /* ---------------------------------------------------------------------------- the model */
 fmu_status model_initialize(Instance *c, int reset_state)
 {
@@ -277,9 +359,12 @@ fmu_status model_initialize(Instance *c, int reset_state)
     }
     c->values[VR_STEPS_TAKEN] = c->state[CONTROL + 1];
     c->values[VR_STEPS_REJECTED] = c->state[CONTROL + 2];
+    snake_outputs(p->params, c->state, c->values + VR_U, p->at, c->values);
+    if (check_peg_overlap(c, p->params, patches, (int)p->params[P_P]) != FMU_OK) return FMU_ERROR;
     if (stiction_law(c) && v[VR_INTEGRATOR] == 0.0)          /* ground.py stiction_with_rk4 */
         fmu_log(c, FMU_WARNING, "logStatusWarning", MSG_STICTION_WITH_RK4, (int)v[VR_FRICTION_LAW],
                 law_of(c)->name);
+    if (v[VR_INTEGRATOR] == 0.0) warn_rk4_bounds(c, patches);
     return FMU_OK;
 }
 
@@ -322,12 +407,27 @@ static int advance(Instance *c, Plant *p, double t, double h, double *control)
     const double *v = c->values, *u = v + VR_U;
     char a[32], b[32], d[32], e[32];
     if (v[VR_INTEGRATOR] == 1.0) {
+        const double steps = h / v[VR_MAX_STEP];
+        if (!(steps <= MAX_ADAPTIVE_STEPS)) {          /* SnakePlant._advance: refused up front */
+            fmu_error(c, MSG_ADAPTIVE_BUDGET, fmu_repr(h, a), fmu_repr(v[VR_MAX_STEP], b), steps,
+                      MAX_ADAPTIVE_STEPS, fmu_repr(h / MAX_ADAPTIVE_STEPS, d));
+            return -1;
+        }
         const int status = snake_advance_adaptive(p->params, c->state, u, h, v[VR_RTOL], v[VR_ATOL],
                                                   v[VR_MAX_STEP], MAX_ADAPTIVE_STEPS, control, p->next,
                                                   p->work, p->at, c->values);
-        if (status == -1)
-            fmu_error(c, MSG_ADAPTIVE_GAVE_UP, MAX_ADAPTIVE_STEPS, fmu_repr(t, a), fmu_repr(h, b),
-                      fmu_repr(v[VR_RTOL], d), fmu_repr(v[VR_ATOL], e));
+        if (status == -1) {                            /* SnakePlant.gave_up: what was measured */
+            const int taken = (int)(control[1] - c->state[CONTROL + 1]);
+            const int rejected = (int)(control[2] - c->state[CONTROL + 2]);
+            char f[32];
+            if (taken + rejected >= MAX_ADAPTIVE_STEPS)
+                fmu_error(c, MSG_ADAPTIVE_BUDGET_SPENT, MAX_ADAPTIVE_STEPS, taken, rejected, fmu_repr(t, a),
+                          fmu_repr(h, b), fmu_repr(v[VR_RTOL], d), fmu_repr(v[VR_ATOL], e),
+                          h / (taken > 1 ? taken : 1), fmu_repr(v[VR_MAX_STEP], f));
+            else
+                fmu_error(c, MSG_ADAPTIVE_STEP_VANISHED, fmu_repr(v[VR_RTOL], d), fmu_repr(v[VR_ATOL], e),
+                          fmu_repr(t, a), fmu_repr(h, b), taken, rejected);
+        }
         return status;
     }
     const double ratio = ceil(h / v[VR_MAX_STEP] - 1e-9);

@@ -89,6 +89,23 @@ class FrictionLaw:
     directional: bool = False
 
     @property
+    def coefficients(self) -> tuple[str, ...]:
+        """The per-link (and per-patch) coefficients this law reads, of PATCH_COEFFICIENTS: c_t,
+        c_n where it is viscous; mu_t, mu_n where it is Coulomb (mu_f, mu_b, mu_n where it is
+        directional); mu_s_t, mu_s_n where it has stiction. The others have no effect."""
+        used = {"c_t", "c_n"} if self.viscous else set()
+        if self.coulomb:
+            used |= {"mu_f", "mu_b", "mu_n"} if self.directional else {"mu_t", "mu_n"}
+        if self.stiction:
+            used |= {"mu_s_t", "mu_s_n"}
+        return tuple(name for name in PATCH_COEFFICIENTS if name in used)
+
+    @property
+    def uses(self) -> int:
+        """:attr:`coefficients` as bits of their COEF_* rows (the C table's ``uses``)."""
+        return sum(1 << COEF[name] for name in self.coefficients)
+
+    @property
     def flags(self) -> int:
         """The packed flags of this law under the general ground (which uses the positions)."""
         return sum(1 << k for k, part in enumerate(FLAG_BITS) if part == "positions" or getattr(self, part))

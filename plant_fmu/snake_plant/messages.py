@@ -31,10 +31,34 @@ MESSAGES = {
                          "stick band's edge is resolved only to first order in max_step (stick_slip_gait: 0.04 "
                          "m off after 20 s at max_step 0.01, 5 mm at 0.001); integrator=1 (dopri5, the default) "
                          "pins it down",
-    "adaptive_gave_up": "the adaptive integrator (dopri5) needs more than {limit:d} steps, or a step below "
-                        "1e-12 of h, for the step from t={t!r} (h={h!r}) at rtol={rtol!r}, atol={atol!r}: the "
-                        "ground is too stiff for these tolerances (v_eps, contact_k, stick_time); loosen "
-                        "rtol/atol, or set integrator = 0 (rk4) with a small max_step",
+    "adaptive_budget_spent": "the adaptive integrator (dopri5) took its {limit:d} steps ({taken:d} accepted, "
+                             "{rejected:d} rejected) and did not finish the step from t={t!r} (h={h!r}): at "
+                             "rtol={rtol!r}, atol={atol!r} its error control kept the steps near {size:.3g} s "
+                             "(max_step={max_step!r}), so the motion here is stiff for these tolerances "
+                             "(v_eps, contact_k, stick_time); loosen rtol/atol, or set integrator = 0 (rk4) "
+                             "with a small max_step",
+    "adaptive_step_vanished": "the adaptive integrator (dopri5) could not meet rtol={rtol!r}, atol={atol!r} on "
+                              "the step from t={t!r} (h={h!r}): after {taken:d} accepted and {rejected:d} "
+                              "rejected steps its step fell below 1e-12 of h while the error estimate stayed "
+                              "above the tolerance, so the right-hand side jumps or is not finite at this "
+                              "state (a discontinuous ground law, an overflow)",
+    "adaptive_budget": "step_size={h!r} with max_step={max_step!r} needs {steps:.3g} adaptive steps, more than "
+                       "the {limit:d} one step may take (MAX_ADAPTIVE_STEPS): raise max_step above {needed!r} "
+                       "or shorten the communication step",
+    "rk4_viscous": "integrator=0 (rk4) with max_step={max_step!r} is past RK4's stability bound {bound!r} for "
+                   "the viscous friction {name:s}={c!r} 1/s: c x max_step = {product!r}, so the run is unstable, "
+                   "not only inexact: set max_step < {needed!r}, or integrator=1 (dopri5)",
+    "rk4_coulomb": "integrator=0 (rk4) with max_step={max_step!r} is past RK4's stability bound {bound!r} for "
+                   "the Coulomb law's rate mu g cos(slope) / v_eps = {rate!r} 1/s ({name:s}={mu!r}, "
+                   "v_eps={v_eps!r}): rate x max_step = {product!r}, so slides stop short and creep: set "
+                   "max_step < {needed!r}, or integrator=1 (dopri5)",
+    "rk4_contact": "integrator=0 (rk4) with max_step={max_step!r} is past RK4's stability bound {bound!r} for "
+                   "a peg contact's frequency sqrt(contact_k / m[{i:d}]) = {rate!r} rad/s: omega x max_step = "
+                   "{product!r}, so contacts gain energy: set max_step < {needed!r}, or integrator=1 (dopri5)",
+    "peg_overlap": "peg {k:d} at ({x!r}, {y!r}) with contact reach {reach!r} m (its radius + body_radius) "
+                   "overlaps link {i:d} at the start: the link's axis passes {d:.3g} m from the peg's centre, "
+                   "{depth:.3g} m inside; move the peg (pegs count single ones first, then the lattice's) "
+                   "or the snake's start (w_x_start, w_y_start, theta_start)",
     "too_many_substeps": "step_size={h!r} with max_step={max_step!r} needs more than 1e9 sub-steps",
     "blow_up": "numerical blow-up: state {name:s}={value!r} after the step from t={t!r} (h={h!r}) with "
                "u={u:s}; the state is kept at t={t!r}",

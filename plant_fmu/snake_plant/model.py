@@ -18,6 +18,7 @@ Conventions
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -37,6 +38,9 @@ MAX_STEP = 0.01
 INTEGRATORS = {0: "rk4", 1: "dopri5"}
 #: default tolerances of the adaptive integrator (the norm of HNW I eq. II.4.11)
 RTOL, ATOL = 1e-9, 1e-11
+#: the smallest rtol the error control can honour: 100 eps (below it the error estimate of a
+#: step is rounding, HNW I Sec. II.4)
+RTOL_MIN = 100 * sys.float_info.epsilon
 #: most adaptive steps in one communication step: past it the step fails, naming the cause
 MAX_ADAPTIVE_STEPS = 100_000
 #: Dormand-Prince RK5(4)7M: stage coefficients a_jm and the error weights b_m - b*_m

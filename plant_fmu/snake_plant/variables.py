@@ -6,7 +6,7 @@ pegs. Defaults come from the model (:data:`SnakeParameters.DEFAULTS`, :data:`MAX
 """
 from .fmu_table import KERNEL_CODES, Variable
 from .ground import FRICTION_LAWS, MAX_COULOMB_POINTS, GroundSettings
-from .model import ATOL, INTEGRATORS, MAX_STEP, RTOL, SnakeParameters
+from .model import ATOL, INTEGRATORS, MAX_STEP, RTOL, RTOL_MIN, SnakeParameters
 
 P = SnakeParameters.DEFAULTS
 G = GroundSettings()
@@ -103,8 +103,8 @@ TABLE = (
         f"{k} = {v}" for k, v in INTEGRATORS.items()) + " (dopri5: Dormand-Prince 5(4) under "
         "error control, rtol and atol; rk4: fixed steps of at most max_step)", 1, type="Integer",
         min=0, max=max(INTEGRATORS)),
-    _fixed("rtol", "1", "relative tolerance of the adaptive integrator", RTOL, min=0.0,
-           min_exclusive=True),
+    _fixed("rtol", "1", "relative tolerance of the adaptive integrator (at least 100 eps = "
+           f"{RTOL_MIN!r}: below it the error estimate is rounding)", RTOL, min=RTOL_MIN),
     _fixed("atol", "1", "absolute tolerance of the adaptive integrator (the state's units: rad, "
            "rad/s, m, m/s)", ATOL, min=0.0, min_exclusive=True),
     # ---- ground beyond the paper (ground.py): friction law, patches, pegs

@@ -162,14 +162,16 @@ def test_the_step_proposal_and_counters_are_part_of_the_fmu_state(flavoured):
 def test_a_tolerance_too_tight_for_the_ground_is_an_error_naming_the_cause(ssp_path):
     """v_eps = 1e-8 makes the smoothed sign's rate mu g / v_eps = 5e8 1/s: dopri5's stability
     alone needs ~1e6 steps per 10 ms. The plant stops with the reason, no endless loop."""
-    with pytest.raises(SimulationError, match=r"the adaptive integrator \(dopri5\) needs more than 100000 "
-                                              r"steps.*rtol=1e-14"):
-        simulate(ssp_path, "coulomb_gait", start_values={"plant.rtol": 1e-14, "plant.atol": 1e-16,
+    with pytest.raises(SimulationError, match=r"the adaptive integrator \(dopri5\) took its 100000 steps "
+                                              r"\((\d+) accepted, (\d+) rejected\).*rtol=1e-12.*stiff"):
+        simulate(ssp_path, "coulomb_gait", start_values={"plant.rtol": 1e-12, "plant.atol": 1e-16,
                                                           "plant.v_eps": 1e-8}, stop_time=0.5)
 
 
 @pytest.mark.parametrize("name,value,said", [
-    ("rtol", 0.0, "rtol=0.0 is invalid: it must be > 0.0"), ("atol", -1.0, "atol=-1.0 is invalid: it must be >="),
+    ("rtol", 0.0, "rtol=0.0 is invalid: it must be >= 2.220446049250313e-14"),
+    ("rtol", 1e-15, "rtol=1e-15 is invalid: it must be >= 2.220446049250313e-14"),
+    ("atol", -1.0, "atol=-1.0 is invalid: it must be >="),
     ("rtol", math.nan, "rtol=nan is invalid: it must be finite"),
     ("integrator", 2, "integrator=2.0 is invalid: it must be <= 1")])
 def test_bad_integrator_settings_are_refused_naming_them(ssp_path, name, value, said):

@@ -1,0 +1,89 @@
+"""Bounds of a run that no single FMU can check, because they span FMUs or need the
+communication step: checked by :func:`cosim.master.simulate` (so by ``run`` and ``sweep``)
+before the first step. A bound one FMU can compute from its own values is that FMU's (the
+plant's RK4 bounds: plant_fmu/snake_plant/stability.py).
+
+* :func:`check_budgets` refuses what cannot finish: the plant's adaptive integrator may take
+  at most MAX_ADAPTIVE_STEPS steps per communication step, so h / max_step above it (the
+  plant refuses the same at its first doStep).
+* :func:`stability_warnings` warns past a bound of the sampled loop: the inner joint loop
+  u = K_p (phi_ref - phi) - K_d phi_dot, held over h, acts on phi_ddot = B u with
+  B = lambda_max(D F(0)^-1 D^T) (the snake's joint inertia at the straight posture, eq. (5)):
+  its fast mode phi_dot_{k+1} = (1 - h B K_d) phi_dot_k is stable only for h B K_d < 2
+  (forward-Euler bound of the zero-order hold).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .run import Run
+
+#: the sampled joint loop's bound h B K_d < JOINT_LOOP_BOUND
+JOINT_LOOP_BOUND = 2.0
+
+
+def run_value(run: Run, name: str, default: float | None = None) -> float | None:
+    """``component.variable`` as the run sets it: its override, else the set's value, else the
+    FMU's start value, else ``default`` (None where there is none or it is not a number)."""
+    comp, _, var = name.partition(".")
+    value = run.overrides.get(comp, {}).get(var)
+    if value is None and run.parameter_set is not None:
+        value = run.system.set_values(run.parameter_set).get(name)
+    if value is None:
+        info = run.system.variables.get(comp, {}).get(var)
+        value = None if info is None else info.start
+    try:
+        text = str(value).strip().lower()
+        return default if value is None else {"true": 1.0, "false": 0.0}.get(text, float(value))
+    except (TypeError, ValueError):
+        return default
+
+
+def check_budgets(run: Run) -> None:
+    """ValueError naming plant.max_step where the adaptive integrator could not finish one
+    communication step within its budget."""
+    if "plant" not in run.system.components or run_value(run, "plant.integrator") != 1.0:
+        return
+    from plant_fmu.snake_plant.messages import say
+    from plant_fmu.snake_plant.model import MAX_ADAPTIVE_STEPS
+    max_step = run_value(run, "plant.max_step")
+    if max_step is not None and max_step > 0 and not run.step / max_step <= MAX_ADAPTIVE_STEPS:
+        raise ValueError(say("adaptive_budget", h=run.step, max_step=max_step,
+                             steps=run.step / max_step, limit=MAX_ADAPTIVE_STEPS,
+                             needed=run.step / MAX_ADAPTIVE_STEPS))
+
+
+def joint_gain(run: Run) -> float | None:
+    """B = lambda_max(D F(0)^-1 D^T) of the run's snake, 1 / (kg m^2) (None without a snake)."""
+    from .metrics import link_count, snake_parameters
+    if "plant" not in run.system.components or link_count(run.system) < 2:
+        return None
+    from plant_fmu.snake_plant.model import SnakeModel
+    try:
+        model = SnakeModel(snake_parameters(run.system, run.parameter_set, _values(run)))
+    except ValueError:                # the plant names the bad value itself
+        return None
+    mass = model.mass_matrix(np.zeros(model.n))
+    return float(np.linalg.eigvalsh(model.D @ np.linalg.solve(mass, model.D.T)).max())
+
+
+def stability_warnings(run: Run) -> list[str]:
+    """The texts of the bounds the run is past (none where it is within them)."""
+    if "controller" not in run.system.components:
+        return []
+    kd = run_value(run, "controller.Kd_phi")
+    b = joint_gain(run)
+    if kd is None or b is None or not np.isfinite(kd) or kd <= 0:
+        return []
+    product = run.step * b * kd
+    if product < JOINT_LOOP_BOUND:
+        return []
+    return [f"step_size={run.step!r} makes the sampled joint loop unstable: h B K_d = {product:.3g} "
+            f">= {JOINT_LOOP_BOUND:g} (B = {b:.4g} 1/(kg m^2) of the snake's joint inertia, "
+            f"controller.Kd_phi={kd!r}); the torques grow without bound: use --step below "
+            f"{JOINT_LOOP_BOUND / (b * kd):.3g} s or a smaller Kd_phi"]
+
+
+def _values(run: Run) -> dict:
+    return {f"{comp}.{name}": value for comp, values in run.overrides.items()
+            for name, value in values.items()}

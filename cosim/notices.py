@@ -1,0 +1,33 @@
+"""Warnings of a run, one channel for all of them: what an FMU logged with fmi2Warning
+(:class:`FmuWarning`, "instance: text") and the bounds the master checks before the first step
+(:class:`StabilityWarning`). Each is raised as a Python warning of its category and logged on
+the ``cosim`` logger; the result's meta lists them (``meta["warnings"]``), the CLI prints each
+once on stderr (``warning: ...``), a sweep records them per variant."""
+from __future__ import annotations
+
+import logging
+import warnings
+
+LOG = logging.getLogger("cosim")
+LOG.addHandler(logging.NullHandler())     # a library logs; the application decides where to
+
+
+class SimulationWarning(UserWarning):
+    """A run's result may not mean what it seems to: the text says why and what to change."""
+
+
+class FmuWarning(SimulationWarning):
+    """An FMU logged a message with status fmi2Warning (the text starts with its instance)."""
+
+
+class StabilityWarning(SimulationWarning):
+    """A setting lies past a bound of the numerical method (the text names bound and setting)."""
+
+
+def emit(texts, category: type[SimulationWarning]) -> list[str]:
+    """Raise each of ``texts`` (once, in order) as a ``category`` warning and log it; the list."""
+    said = list(dict.fromkeys(texts))
+    for text in said:
+        LOG.warning(text)
+        warnings.warn(text, category, stacklevel=3)
+    return said
