@@ -56,10 +56,10 @@ class FmuSpec:
     ``native(package_copy, **options) -> dict``: optional, compiles what the FMU ships besides
     Python into its staged package (e.g. the plant's C kernel) and returns what it built, for
     the build config;
-    ``ignored(values) -> {name: reason}``: optional, given the component's parameter values
-    ({table name: value}, every parameter), the parameters among them that have no effect under
-    the others (e.g. the controller's v_ref while reference_source = 1), each with the reason.
-    Masters and studies refuse a value the user gives to one of them.
+    ``inert``: the FMU's inert-parameter table (:class:`fmu_framework.table.Inert` rules,
+    declared next to its variable table): which parameters have no effect under which settings
+    (e.g. the controller's v_ref while reference_source = 1). ``run`` and ``sweep`` refuse a
+    value the user gives to one of them; docs/interfaces.md prints the table.
 
     The native flavour (fmu_framework.native_build): ``c_sources``, the C files of the model
     (its kernel and its ``fmu_model.c``; a ``.h`` of the same stem goes along), None for a model
@@ -76,7 +76,7 @@ class FmuSpec:
     options: dict = field(default_factory=lambda: {"canGetAndSetFMUstate": True,
                                                    "canSerializeFMUstate": True})
     native: Callable[..., dict] | None = None
-    ignored: Callable[[dict], dict] | None = None
+    inert: tuple = ()
     c_sources: tuple[Path, ...] | None = None
     c_headers: Callable[[dict], dict] | None = None
     native_refusal: Callable[[dict], str | None] | None = None

@@ -15,7 +15,7 @@ tree ``<package>/fmu_table.py`` re-exports it.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -56,6 +56,40 @@ def format_message(template: str, values: dict) -> str:
 def say(key: str, **values: Any) -> str:
     """The framework's message ``key`` with ``values`` in its fields."""
     return format_message(MESSAGES[key], values)
+
+
+@dataclass(frozen=True)
+class Inert:
+    """A rule of an FMU's inert-parameter table (declared next to its variable table): the
+    ``parameters`` (table rows) have no effect on any output while the rule holds.
+
+    ``condition``: when, in words (docs/interfaces.md prints it); ``reason(value)``: the reason
+    they are inert under the current values, or None where the rule does not hold (``value(name,
+    default)`` gives a parameter's number: the user's, else the set's, else ``default``, pass
+    the row's start); ``beyond``: for indexed rows, the count parameter above which an index is
+    inert (``peg_x[k]`` for k > peg_count), the rule then holding for those indices only."""
+    parameters: tuple[str, ...]
+    condition: str
+    reason: Callable[[Callable[[str, float], float]], str | None]
+    beyond: str | None = None
+
+
+def inert_reason(rules: Sequence[Inert], value: Callable[[str, float], float], name: str) -> str | None:
+    """Why the parameter ``name`` (an FMI name, ``peg_x[3]``) has no effect under ``value``
+    (see :class:`Inert`), or None where it has one."""
+    row, _, index = name.partition("[")
+    for rule in rules:
+        if row not in rule.parameters:
+            continue
+        if rule.beyond is not None:
+            count = int(value(rule.beyond, 0.0))
+            if index and int(index.rstrip("]")) > count:
+                return f"{rule.beyond} = {count}: the indices above it are not used"
+            continue
+        why = rule.reason(value)
+        if why is not None:
+            return why
+    return None
 
 
 class FmuInputError(ValueError):

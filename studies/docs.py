@@ -94,8 +94,19 @@ def project_tables(built: dict, n_links: int = 6) -> str:
     from ssp.wiring import SPECS
     specs = {"plant": SPECS["SnakePlant"], "controller": SPECS["SnakeController"],
              "guidance": SPECS["SnakeGuidance"]}
-    return interface_tables(*[(built[c], s.table, s.sizes(n_links)) for c, s in specs.items()],
-                            built["container"])
+    return "\n\n".join([*(interface_table(built[c], s.table, s.sizes(n_links)) + "\n\n" + inert_table(s)
+                          for c, s in specs.items()), interface_table(built["container"])])
+
+
+def inert_table(spec) -> str:
+    """An FMU's inert-parameter table (FmuSpec.inert) as Markdown: which parameters have no
+    effect under which settings (``run`` and ``sweep`` refuse a value given to one of them)."""
+    lines = [f"Inert parameters of {spec.identifier}.fmu: a value given to one of these while its "
+             "condition holds has no effect on any output (`run` and `sweep` refuse it; the sets' "
+             "own values are kept).", "", "| parameters | no effect while |", "|---|---|"]
+    for rule in spec.inert:
+        lines.append(f"| {', '.join(f'`{p}`' for p in rule.parameters)} | {rule.condition} |")
+    return "\n".join(lines)
 
 
 def _markers(section: str) -> tuple[str, str]:

@@ -36,25 +36,28 @@ def received_references(result, system: SystemInfo, parameter_set, values) -> di
 
 
 def check_effective(system: SystemInfo, parameter_set: str, values: dict):
-    """ValueError for a user's value that the run would not use (a parameter another one
-    makes ineffective, as the FMU's build spec declares: ``FmuSpec.ignored``)."""
+    """ValueError for a user's value that the run would not use: a parameter the FMU's
+    inert-parameter table (``FmuSpec.inert``) declares inert under the run's values (the set's,
+    with the user's on top). The set's own values are never refused."""
+    from fmu_framework.table import inert_reason
     from ssp.wiring import SPECS
-    base = system.set_values(parameter_set)
+    base = system.set_values(parameter_set) if parameter_set else {}
     for comp, info in system.components.items():
         spec = SPECS.get(Path(info.source).stem)
         given = {k.split(".", 1)[1]: v for k, v in values.items() if k.startswith(f"{comp}.")}
-        if spec is None or spec.ignored is None or not given:
+        if spec is None or not spec.inert or not given:
             continue
         current = {**{k.split(".", 1)[1]: v for k, v in base.items() if k.startswith(f"{comp}.")},
                    **given}
-        try:
-            ignored = spec.ignored({k: _number(v) for k, v in current.items()})
-        except (TypeError, ValueError, OverflowError):
-            continue              # a value the FMU itself refuses (NaN, text), with its name
-        for name, value in given.items():
-            row = name.split("[", 1)[0]
-            if row in ignored:
-                raise ValueError(f"{comp}.{name}={value!r} would have no effect: {ignored[row]}")
+        starts = {name: v.start for name, v in system.variables.get(comp, {}).items()}
+
+        def value(name, default, current=current, starts=starts):
+            number = _number(current.get(name, current.get(f"{name}[1]", starts.get(name, default))))
+            return number if isinstance(number, float) else float("nan")
+        for name, given_value in given.items():
+            why = inert_reason(spec.inert, value, name)
+            if why is not None:
+                raise ValueError(f"{comp}.{name}={given_value!r} would have no effect: {why}")
 
 
 def _number(value):

@@ -4,7 +4,7 @@ Index range ``k``: the n-1 joints (fixed at build time). Parameter defaults are 
 :class:`ControllerSettings` (the paper's values).
 """
 from .controller import ControllerSettings
-from .fmu_table import KERNEL_CODES, Variable
+from .fmu_table import Inert, KERNEL_CODES, Variable
 
 S = ControllerSettings()
 ALL_INPUTS = ("phi", "phi_dot", "xi", "v", "xi_ref_in", "v_ref_in", "curvature_in")
@@ -86,14 +86,22 @@ TABLE = (
 )
 
 
-def ignored_parameters(values: dict) -> dict:
-    """{parameter: reason} of the parameters ``values`` (table names) make ineffective: the
-    set-point parameters while the set-points come from the inputs (reference_source = 1)."""
-    out = {}
-    if int(float(values.get("reference_source", 0))) == 1:
-        why = ("reference_source = 1 takes the set-points from the inputs xi_ref_in, v_ref_in "
-               "(in path_following.ssp the guidance's outputs: set guidance.speed for the speed)")
-        out.update({"v_ref": why, "xi_ref": why})
-    if str(values.get("curvature_feedforward", True)).lower() in ("0", "0.0", "false"):
-        out["curvature_per_gamma"] = "curvature_feedforward = false does not use it"
-    return out
+def _flag(value, name, default) -> bool:
+    return value(name, default) not in (0, 0.0)
+
+
+#: the inert-parameter table (docs/interfaces.md; tests/test_inert_parameters.py checks it)
+OUTER_LOOP = ("v_ref", "xi_ref", "Kp_v", "Ki_v", "Kd_v", "Kp_xi", "Ki_xi", "Kd_xi", "T_f", "gamma_max",
+              "curvature_feedforward", "curvature_per_gamma", "reference_source")
+INERT = (
+    Inert(OUTER_LOOP, "outer_loop = false",
+          lambda v: None if _flag(v, "outer_loop", 1) else
+          "outer_loop = false runs the open-loop gait omega0, gamma0"),
+    Inert(("v_ref", "xi_ref"), "reference_source = 1",
+          lambda v: "reference_source = 1 takes the set-points from the inputs xi_ref_in, v_ref_in (in "
+          "path_following.ssp the guidance's outputs: set guidance.speed for the speed)"
+          if v("reference_source", 0) == 1 else None),
+    Inert(("curvature_per_gamma",), "curvature_feedforward = false",
+          lambda v: None if _flag(v, "curvature_feedforward", 1) else
+          "curvature_feedforward = false does not use it"),
+)

@@ -2,7 +2,7 @@
 
 Index range ``K``: the waypoint slots (fixed at build time, default 16).
 """
-from .fmu_table import Variable
+from .fmu_table import Inert, Variable
 from .los import GUIDANCE_LAWS, PATH_TYPES, SWITCH_RULES
 
 WAYPOINTS = 16
@@ -90,13 +90,18 @@ POLYLINE_PARAMETERS = ("wp_count", "wp_x", "wp_y", "closed", "corner_radius", "s
 ILOS_PARAMETERS = ("ilos_gain", "ilos_bound", "ilos_band")
 
 
-def ignored_parameters(values: dict) -> dict:
-    """{parameter: reason} of the parameters the path type makes ineffective: a circle's
-    with a polyline, the waypoints' with a circle."""
-    circle = PATH_TYPES.get(int(float(values.get("path_type", 0)))) == "circle"
-    unused = POLYLINE_PARAMETERS if circle else CIRCLE_PARAMETERS
-    why = f"path_type = {'1 (circle)' if circle else '0 (polyline)'} does not use it"
-    out = {name: why for name in unused}
-    if GUIDANCE_LAWS.get(int(float(values.get("guidance_law", 1)))) != "ilos":
-        out.update({name: "guidance_law = 0 (los) does not use it" for name in ILOS_PARAMETERS})
-    return out
+def _circle(value) -> bool:
+    return PATH_TYPES.get(int(value("path_type", 0))) == "circle"
+
+
+#: the inert-parameter table (docs/interfaces.md; tests/test_inert_parameters.py checks it)
+INERT = (
+    Inert(CIRCLE_PARAMETERS, "path_type = 0 (polyline)",
+          lambda v: None if _circle(v) else "path_type = 0 (polyline) does not use it"),
+    Inert(POLYLINE_PARAMETERS, "path_type = 1 (circle)",
+          lambda v: "path_type = 1 (circle) does not use it" if _circle(v) else None),
+    Inert(("wp_x", "wp_y"), "index > wp_count", None, beyond="wp_count"),
+    Inert(ILOS_PARAMETERS, "guidance_law = 0 (los)",
+          lambda v: None if GUIDANCE_LAWS.get(int(v("guidance_law", 1))) == "ilos" else
+          "guidance_law = 0 (los) does not use it"),
+)

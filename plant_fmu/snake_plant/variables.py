@@ -4,8 +4,8 @@ Index ranges, fixed at build time: ``n`` links, ``n-1`` joints, ``K`` ground pat
 pegs. Defaults come from the model (:data:`SnakeParameters.DEFAULTS`, :data:`MAX_STEP`,
 :class:`GroundSettings`).
 """
-from .fmu_table import KERNEL_CODES, Variable
-from .ground import FRICTION_LAWS, MAX_COULOMB_POINTS, GroundSettings
+from .fmu_table import KERNEL_CODES, Inert, Variable
+from .ground import FRICTION_LAW_TABLE, FRICTION_LAWS, MAX_COULOMB_POINTS, PATCH_COEFFICIENTS, GroundSettings
 from .model import ATOL, INTEGRATORS, MAX_STEP, RTOL, RTOL_MIN, SnakeParameters
 
 P = SnakeParameters.DEFAULTS
@@ -180,3 +180,59 @@ TABLE = (
 
 #: the model's parameters (SnakeParameters fields), as rows of the table
 MODEL_PARAMETERS = tuple(SnakeParameters.DEFAULTS)
+
+
+# ---- the inert-parameter table: what has no effect under which settings (docs/interfaces.md;
+# tests/test_inert_parameters.py sets each on every shipped set where it applies and checks the
+# outputs are bit for bit the same)
+def _law(value):
+    return FRICTION_LAW_TABLE[int(value("friction_law", 0))]
+
+
+def _unread_by_law(coefficient: str) -> Inert:
+    users = [f"{law.code}" for law in FRICTION_LAW_TABLE if coefficient in law.coefficients]
+
+    def reason(value):
+        law = _law(value)
+        return None if coefficient in law.coefficients else \
+            f"friction_law = {law.code} ({law.name}) does not read {coefficient}"
+    return Inert((coefficient, f"patch_{coefficient}"), f"friction_law not in {{{', '.join(users)}}}",
+                 reason)
+
+
+def _pegs(value) -> bool:
+    return value("peg_count", 0) > 0 or value("lattice_spacing", 0.0) > 0.0
+
+
+def _when(test, why):
+    return lambda value: why if test(value) else None
+
+
+PATCH_ROWS = tuple(f"patch_{key}" for key in ("x_min", "x_max", "y_min", "y_max", *PATCH_COEFFICIENTS))
+LATTICE = ("lattice_x_min", "lattice_x_max", "lattice_y_min", "lattice_y_max", "lattice_r")
+CONTACT = ("body_radius", "contact_k", "contact_d", "contact_mu")
+INERT = (
+    *(_unread_by_law(c) for c in PATCH_COEFFICIENTS),
+    Inert(("v_stick", "stick_time"), "a friction law without stiction",
+          _when(lambda v: not _law(v).stiction, "the friction law has no stiction")),
+    Inert(("coulomb_points",), "a friction law without a Coulomb part",
+          _when(lambda v: not _law(v).coulomb, "the friction law has no Coulomb part")),
+    Inert(("v_eps",), "no Coulomb part and no pegs",
+          _when(lambda v: not _law(v).coulomb and not _pegs(v),
+                "neither the friction law (no Coulomb part) nor a peg contact (no pegs) smooths a sign")),
+    Inert(("g",), "no Coulomb part and slope = 0",
+          _when(lambda v: not _law(v).coulomb and v("slope", 0.0) == 0.0,
+                "nothing weighs: no Coulomb part (normal load) and slope = 0")),
+    Inert(("rtol", "atol"), "integrator = 0 (rk4)",
+          _when(lambda v: v("integrator", 1) == 0, "integrator = 0 (rk4) takes fixed steps")),
+    Inert(("patch_transition",), "patch_count = 0",
+          _when(lambda v: v("patch_count", 0) == 0, "patch_count = 0: no patch has an edge")),
+    Inert(PATCH_ROWS, "index > patch_count", None, beyond="patch_count"),
+    Inert(("peg_x", "peg_y", "peg_r"), "index > peg_count", None, beyond="peg_count"),
+    Inert(LATTICE, "lattice_spacing = 0",
+          _when(lambda v: v("lattice_spacing", 0.0) == 0.0, "lattice_spacing = 0: no lattice")),
+    Inert(CONTACT, "no pegs (peg_count = 0 and lattice_spacing = 0)",
+          _when(lambda v: not _pegs(v), "no pegs (peg_count = 0, lattice_spacing = 0)")),
+    Inert(("slope_direction",), "slope = 0",
+          _when(lambda v: v("slope", 0.0) == 0.0, "slope = 0: the plane has no downhill direction")),
+)
