@@ -39,10 +39,20 @@ def run_value(run: Run, name: str, default: float | None = None) -> float | None
         return default
 
 
+def _readable(run: Run) -> bool:
+    """Whether the archive's FMUs can be read (else loading them says why, naming the FMU)."""
+    try:
+        run.system.variables
+    except Exception:
+        return False
+    return True
+
+
 def check_budgets(run: Run) -> None:
     """ValueError naming plant.max_step where the adaptive integrator could not finish one
     communication step within its budget."""
-    if "plant" not in run.system.components or run_value(run, "plant.integrator") != 1.0:
+    if "plant" not in run.system.components or not _readable(run) \
+            or run_value(run, "plant.integrator") != 1.0:
         return
     from plant_fmu.snake_plant.messages import say
     from plant_fmu.snake_plant.model import MAX_ADAPTIVE_STEPS
@@ -69,7 +79,7 @@ def joint_gain(run: Run) -> float | None:
 
 def stability_warnings(run: Run) -> list[str]:
     """The texts of the bounds the run is past (none where it is within them)."""
-    if "controller" not in run.system.components:
+    if "controller" not in run.system.components or not _readable(run):
         return []
     kd = run_value(run, "controller.Kd_phi")
     b = joint_gain(run)

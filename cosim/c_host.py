@@ -49,6 +49,10 @@ def default_host() -> Path:
 
 
 def _binary(fmu_folder: Path, md) -> Path:
+    if md.fmiVersion.startswith("3"):
+        raise RuntimeError(f"{md.modelName} is an FMI {md.fmiVersion} FMU: the C host is an FMI 2.0 "
+                           "host (fmi2_host.c); run FMI 3.0 archives with the project master, fmpy "
+                           "or ecos")
     path = fmu_folder / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
     if not path.exists():
         raise RuntimeError(f"{md.modelName} has no linux64 binary: the C host runs native FMUs")

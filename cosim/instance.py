@@ -14,7 +14,6 @@ import struct
 from collections.abc import Callable, Sequence
 from typing import Any
 
-import numpy as np
 from fmpy import extract, read_model_description, sharedLibraryExtension
 from fmpy import platform as fmpy_platform
 from fmpy import platform_tuple as fmpy_platform_tuple
@@ -30,6 +29,10 @@ from fmpy.fmi2 import (
 )
 
 from .fmpy_adapter import raw_function
+from .values import as_bool as _as_bool
+from .values import as_int as _as_int
+from .values import as_real as _as_real
+from .values import check_declared_bounds as _check_declared_bounds
 
 _libc = ctypes.CDLL(None)
 _calloc = _libc.calloc
@@ -255,42 +258,3 @@ class FmuInstance:
 
 def _one_line(text) -> str:
     return " ".join(part.strip() for part in str(text).splitlines() if part.strip())
-
-
-def _as_real(name, value) -> float:
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}={value!r} is not a real number") from None
-
-
-def _check_declared_bounds(name, var, value):
-    """ValueError naming the variable unless value lies within its declared min/max."""
-    x = _as_real(name, value)
-    if var.min is not None and x < float(var.min):
-        raise ValueError(f"{name}={x!r} is invalid: it must be >= {var.min} (its declared min)")
-    if var.max is not None and x > float(var.max):
-        raise ValueError(f"{name}={x!r} is invalid: it must be <= {var.max} (its declared max)")
-
-
-def _as_int(name, value) -> int:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}={value!r} is not an integer") from None
-    if not (x == x and abs(x) < 2 ** 31 and x == int(x)):
-        raise ValueError(f"{name}={value!r} is not an integer")
-    return int(x)
-
-
-def _as_bool(name, value) -> bool:
-    if isinstance(value, str):
-        text = value.strip().lower()
-        if text in ("true", "1"):
-            return True
-        if text in ("false", "0"):
-            return False
-        raise ValueError(f"{name}={value!r} is not a Boolean (true/false)")
-    if isinstance(value, (bool, int, np.integer)) or (isinstance(value, float) and value in (0.0, 1.0)):
-        return bool(value)
-    raise ValueError(f"{name}={value!r} is not a Boolean (true/false)")

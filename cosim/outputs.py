@@ -68,7 +68,6 @@ def check_output_paths(outputs: dict, inputs: Iterable = (), formats: dict | Non
     for what, path in outputs.items():
         if path is None:
             continue
-        check_output_path(path, what, (formats or {}).get(what))
         real = STDOUT if os.fspath(path) == STDOUT else os.path.realpath(path)
         for src in inputs:
             if real == os.path.realpath(src):
@@ -77,6 +76,9 @@ def check_output_paths(outputs: dict, inputs: Iterable = (), formats: dict | Non
             raise ValueError(f"{what} {str(path)!r} is the same file as {seen[real][0]} "
                              f"{str(seen[real][1])!r}: give them different names")
         seen[real] = (what, path)
+    for what, path in outputs.items():
+        if path is not None:
+            check_output_path(path, what, (formats or {}).get(what))
 
 
 def meta_path(output: str | os.PathLike) -> Path | None:

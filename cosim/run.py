@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .system import SystemInfo, as_system
+from .values import check_value
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 #: largest result the master keeps in memory (rows x columns x 8 bytes)
@@ -46,8 +47,9 @@ def check_experiment(start: float, stop: float, step: float) -> None:
 
 def resolve_run(ssp_path: SystemInfo | str | os.PathLike, parameter_set: str | None,
                 start_values: dict | None, step_size: float | None, start_time: float | None,
-                stop_time: float | None, algorithm: str) -> Run:
-    """Read the system and check every argument against it (ValueError naming the bad one)."""
+                stop_time: float | None, algorithm: str, grid: bool = True) -> Run:
+    """Read the system and check every argument against it (ValueError naming the bad one).
+    ``grid``: also build the time grid (False: only check, as a sweep does for every variant)."""
     if algorithm not in ALGORITHMS:
         raise ValueError(f"algorithm={algorithm!r} is unknown; use one of {', '.join(ALGORITHMS)}")
     system = as_system(ssp_path)
@@ -71,6 +73,12 @@ def resolve_run(ssp_path: SystemInfo | str | os.PathLike, parameter_set: str | N
         if (comp, var) in fed:
             raise ValueError(f"start value {key}={value!r}: {key} is an input connected to "
                              f"{'.'.join(fed[comp, var])}, which sets it at every step")
+        info = _declared(system, comp, var)
+        if info is not None and info.causality in ("parameter", "input"):
+            try:
+                check_value(var, info, value)
+            except ValueError as exc:
+                raise ValueError(f"{comp}.{exc}") from None
         overrides.setdefault(comp, {})[var] = value
     steps = (stop - start) / h
     if not steps <= MAX_STEPS:
@@ -79,9 +87,18 @@ def resolve_run(ssp_path: SystemInfo | str | os.PathLike, parameter_set: str | N
     n_steps = max(1, math.ceil(steps - 1e-9))
     # from the arithmetic, before anything is allocated: every connector is at most one column
     check_result_size(n_steps + 1, 1 + sum(len(c.connectors) for c in system.components.values()), h)
-    times = start + h * np.arange(n_steps + 1)
+    times = start + h * np.arange(n_steps + 1) if grid else np.array([start, stop])
     times[-1] = stop
     return Run(system, parameter_set, overrides, start, stop, h, times, algorithm)
+
+
+def _declared(system: SystemInfo, comp: str, var: str):
+    """The variable's VariableInfo, or None (also where an FMU cannot be read: loading it
+    says why)."""
+    try:
+        return system.variables.get(comp, {}).get(var)
+    except Exception:
+        return None
 
 
 def check_result_size(rows: int, columns: int, step: float) -> None:

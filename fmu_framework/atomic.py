@@ -52,6 +52,7 @@ class OutputTarget:
 
     @property
     def stdout(self) -> bool:
+        """Whether the output is standard output (``-``)."""
         return self.given == STDOUT
 
 
@@ -66,7 +67,7 @@ def output_target(dest: PathLike) -> OutputTarget:
         return OutputTarget(given, Path(given), True)
     try:
         mode = os.stat(given).st_mode           # through every link
-    except FileNotFoundError:                   # nothing there (or a dangling link: its target)
+    except (FileNotFoundError, NotADirectoryError):   # nothing there (or a dangling link's target)
         return OutputTarget(given, Path(os.path.realpath(given) if link else given), False)
     except OSError as exc:
         loop = " (a symbolic link that leads to itself)" if link else ""

@@ -29,11 +29,20 @@ COMMANDS = {
 }
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """argparse's parser, a usage error as one line ``error: ...`` (exit code 2); ``--help``
+    shows the usage."""
+
+    def error(self, message):
+        """Exit 2 with ``message`` as one line."""
+        self.exit(2, f"error: {self.prog}: {_one_line(message)} (see {self.prog} --help)\n")
+
+
 def build_parser(commands=()) -> argparse.ArgumentParser:
     """The parser; the sub-parsers of ``commands`` are complete (their modules imported), the
     others only named, so that ``--help`` and a command start without importing what the other
     commands need (python-control, scipy, matplotlib)."""
-    parser = argparse.ArgumentParser(prog="snake-cosim",
+    parser = OneLineParser(prog="snake-cosim",
                                      description="Snake robot co-simulation (FMI 2.0 / SSP 1.0)")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, (module, text) in COMMANDS.items():

@@ -119,18 +119,46 @@ def _systems(fmus: dict, out: Path, copy: bool = False, container: bool = True) 
     return built
 
 
-def ensure_built(ssp: str | os.PathLike) -> Path:
-    """``ssp``; if it does not exist, build the default system into its folder first."""
+def ensure_built(ssp: str | os.PathLike, option: str = "--ssp") -> Path:
+    """``ssp``; where it does not exist and its name is an archive the build makes
+    (``system.ssp``, ``path_following.ssp``: wiring.SYSTEMS), that archive alone is built there
+    first (its FMUs, the container FMU inside it: nothing else lands beside it). Any other
+    missing path is refused, naming it (``option``: how the user gave it)."""
     ssp = Path(ssp)
-    if not ssp.exists():
-        build_all(ssp.parent)
+    if ssp.exists():
+        return ssp
+    names = {f"{stem}.ssp": system for stem, system in wiring.SYSTEMS.items()}
+    if ssp.name not in names:
+        raise ValueError(f"{option} {str(ssp)!r} does not exist, and the build makes no archive of that "
+                         f"name ({', '.join(names)}): give an existing archive or one of those names")
+    build_archive(ssp, names[ssp.name])
     return ssp
+
+
+def build_archive(dest: Path, system, n_links: int = DEFAULT_LINKS) -> Path:
+    """One system's SSP archive at ``dest``, its FMUs (native where a C compiler works, else
+    pythonfmu) and container built in a temporary folder that is removed."""
+    import tempfile
+    specs = system.components
+    sizes = {"patches": PATCHES, "pegs": PEGS, "waypoints": WAYPOINTS}
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix=".build_", dir=dest.parent) as tmp:
+        work = Path(tmp)
+        fmus = _native_fmus(specs, work, n_links, sizes, required=False, platforms=HOST_AND_CACHED)
+        if fmus is None:
+            fmus = {comp: build_fmu(spec, work / f"{spec.identifier}.fmu", n_links,
+                                    wiring.DEFAULT_EXPERIMENT, **sizes) for comp, spec in specs.items()}
+        inner = build_container_fmu(fmus, work / f"{system.name}.fmu", system)
+        return build_system_ssp(fmus, dest, system, container_fmu=inner)
 
 
 def add_package_argument(parser: argparse.ArgumentParser, default: str = "build/system.ssp") -> None:
     """The ``--ssp`` option of the studies that run a package (built if missing)."""
     parser.add_argument("--ssp", default=default,
-                        help=f"SSP package; built (n = {DEFAULT_LINKS}) if missing (default {default})")
+                        help=f"SSP package (default {default}); where it is missing and named as "
+                             "the build names its archives (system.ssp, path_following.ssp), that "
+                             f"archive alone is built there (n = {DEFAULT_LINKS}); another missing "
+                             "path is refused")
 
 
 def create_command_parser(parser: argparse.ArgumentParser) -> None:

@@ -12,6 +12,7 @@ from cosim.outputs import RESULT_FORMATS, check_output_paths, csv_outputs, is_st
 from cosim.results import write_csv
 from cosim.system import SystemInfo, as_system
 
+from .options import finite_number, positive_number
 from .parameters import check_effective, effective, received_references
 
 
@@ -52,8 +53,8 @@ def partial_path(out):
     return out if is_stream(out) else Path(out).with_suffix(".partial.csv")
 
 
-#: the format each output option takes, by extension
 def run_formats() -> dict:
+    """The formats each output option takes, by extension."""
     return {"--out": RESULT_FORMATS, "--plot": plot_formats()}
 
 
@@ -124,8 +125,8 @@ def create_command_parser(parser):
     parser.add_argument("ssp", help="SSP archive to run (build/system.ssp, build/path_following.ssp)")
     parser.add_argument("--set", dest="parameter_set", default=None,
                         help="parameter set of the archive (default: its default set, the one "
-                             "SystemStructure.ssd binds; the sets are listed by `cross-tool`, "
-                             "and an unknown name is refused with the list)")
+                             "SystemStructure.ssd binds; `snake-cosim cross-tool ARCHIVE "
+                             "--list-sets` lists them, and an unknown name is refused with the list)")
     parser.add_argument("--out", default=None,
                         help="result file, CSV (.csv) or npz (.npz) by its extension (a .meta.json "
                              "with units goes beside it); '-', a device or a FIFO gets the CSV "
@@ -133,9 +134,9 @@ def create_command_parser(parser):
     parser.add_argument("--plot", default=None,
                         help="also write the four-panel figure here, in the format its extension "
                              "names (.png, .svg, .pdf, ...)")
-    parser.add_argument("--step", type=float, default=None, help="communication step [s]")
-    parser.add_argument("--start", type=float, default=None, help="start time [s]")
-    parser.add_argument("--stop", type=float, default=None, help="stop time [s]")
+    parser.add_argument("--step", type=positive_number, default=None, help="communication step [s]")
+    parser.add_argument("--start", type=finite_number, default=None, help="start time [s]")
+    parser.add_argument("--stop", type=finite_number, default=None, help="stop time [s]")
     parser.add_argument("--start-value", "-v", type=start_value, action="append", default=[],
                         metavar="[COMP.]VAR=VALUE",
                         help="override a parameter, e.g. controller.v_ref=0.5, v_ref=0.5 (one component "

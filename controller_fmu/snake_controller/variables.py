@@ -4,7 +4,7 @@ Index range ``k``: the n-1 joints (fixed at build time). Parameter defaults are 
 :class:`ControllerSettings` (the paper's values).
 """
 from .controller import ControllerSettings
-from .fmu_table import Inert, KERNEL_CODES, Variable
+from .fmu_table import KERNEL_CODES, Inert, Variable
 
 S = ControllerSettings()
 ALL_INPUTS = ("phi", "phi_dot", "xi", "v", "xi_ref_in", "v_ref_in", "curvature_in")

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..options import positive_int, positive_number
 from .outputs import RETRIED
 from .runs import run_sweep
 from .spec import MAX_VARIANTS, grid, parse_grid, read_variants_file
@@ -21,18 +22,22 @@ def create_command_parser(parser):
     parser.add_argument("--set", dest="base_set", default=None,
                         help="base parameter set of the archive (default: its default set, the "
                              "one SystemStructure.ssd binds)")
-    parser.add_argument("--stop", type=float, default=None, help="stop time of every variant [s]")
-    parser.add_argument("--step", type=float, default=None, help="communication step [s]")
+    parser.add_argument("--stop", type=positive_number, default=None,
+                        help="stop time [s] of every variant that does not set its own "
+                             "(a file's stop_time column or key wins); default: the SSD's")
+    parser.add_argument("--step", type=positive_number, default=None,
+                        help="communication step [s] of every variant that does not set its own "
+                             "(a file's step_size wins); default: the SSD's")
     parser.add_argument("--out", default="build/sweep",
                         help="output folder; an existing one is resumed, and its summary lists "
                              "every variant in it (default build/sweep)")
-    parser.add_argument("--workers", type=int, default=None,
+    parser.add_argument("--workers", type=positive_int, default=None,
                         help="worker processes (default: the number of cores)")
     parser.add_argument("--scheduler", default=None, help="Dask scheduler address, tcp://HOST:PORT")
-    parser.add_argument("--time-limit", type=float, default=VARIANT_TIME_LIMIT, metavar="SECONDS",
+    parser.add_argument("--time-limit", type=positive_number, default=VARIANT_TIME_LIMIT, metavar="SECONDS",
                         help="wall-time limit of one variant; past it the variant stops with "
                              f"status timeout (default {VARIANT_TIME_LIMIT:g})")
-    parser.add_argument("--max-variants", type=int, default=MAX_VARIANTS, metavar="N",
+    parser.add_argument("--max-variants", type=positive_int, default=MAX_VARIANTS, metavar="N",
                         help=f"refuse a sweep of more variants (default {MAX_VARIANTS})")
     parser.add_argument("--retry-failed", action="store_true",
                         help="on resume, run variants recorded as timeout, error or failed again")

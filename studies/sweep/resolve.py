@@ -6,6 +6,8 @@ from __future__ import annotations
 import hashlib
 import json
 
+from cosim.bounds import check_budgets
+from cosim.run import resolve_run
 from cosim.system import RUN_KEYS, archive_digest
 from ssp.package import NS, SSV, value_text
 
@@ -35,6 +37,17 @@ def variant_ssv(name: str, base: dict, values: dict, types: dict) -> bytes:
     return etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
 
 
+def check_variant(system, base_set, values: dict) -> None:
+    """The checks ``run`` makes, for one variant (ValueError naming the value): its times
+    (cosim.run.resolve_run), every value against its variable's type and declared bounds, the
+    adaptive step budget (cosim.bounds.check_budgets), values the run would not use."""
+    start = {k: v for k, v in values.items() if k not in RUN_KEYS}
+    run = resolve_run(system, base_set, start, values.get("step_size"), None, values.get("stop_time"),
+                      "gauss-seidel", grid=False)
+    check_budgets(run)
+    check_effective(system, base_set, values)
+
+
 def plan_variants(system, variants, base_set, max_variants=MAX_VARIANTS, progress=None):
     """Qualified variants and their ids (in the given order), and the distinct ones to run:
     every name resolved and checked once, duplicates dropped in one pass."""
@@ -43,7 +56,7 @@ def plan_variants(system, variants, base_set, max_variants=MAX_VARIANTS, progres
     qualified, ids, distinct = [], [], {}
     for values in variants:
         q = system.resolve(values)
-        check_effective(system, base_set, q)
+        check_variant(system, base_set, q)
         vid = variant_id(base_set, q, digest)
         qualified.append(q)
         ids.append(vid)

@@ -12,7 +12,7 @@ from fmu_framework.atomic import write_bytes, write_text
 from .backends import _run_dask, _run_local
 from .outputs import RETRIED, Progress, _earlier, _folder_records, locked_folder, remove_partial_files, write_summary
 from .resolve import plan_variants, variant_ssv
-from .spec import MAX_VARIANTS
+from .spec import MAX_VARIANTS, check_workers
 from .variant import VARIANT_TIME_LIMIT
 
 
@@ -37,6 +37,9 @@ def run_sweep(ssp, variants, out_dir, base_set=None, workers=None, executor=None
     sweeps too.
     """
     check_time_limit(time_limit)
+    check_workers(workers)
+    if isinstance(max_variants, bool) or not isinstance(max_variants, int) or max_variants < 1:
+        raise ValueError(f"max_variants={max_variants!r} is invalid: it must be a whole number >= 1")
     if f".{result_format}" not in RESULT_WRITERS:
         raise ValueError(f"result_format={result_format!r} is invalid: choose csv or npz")
     ssp = Path(ssp)

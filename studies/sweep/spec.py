@@ -63,6 +63,12 @@ def grid(axes, max_variants: int = MAX_VARIANTS) -> list[dict]:
     return [dict(zip(names, combo)) for combo in itertools.product(*[v for _, v in axes])]
 
 
+def check_workers(workers, what: str = "workers") -> None:
+    """ValueError naming ``what`` unless ``workers`` is None or a whole number >= 1."""
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise ValueError(f"{what}={workers!r} is invalid: it must be a whole number of processes >= 1")
+
+
 def check_count(count: int, max_variants: int, what: str = ""):
     """ValueError giving the count when a sweep would have more than ``max_variants``."""
     if count > max_variants:
@@ -99,6 +105,11 @@ def read_variants_file(path) -> list[dict]:
     header = [h.strip() for h in rows[0]]
     if any(not h for h in header):
         raise ValueError(f"{path}, line 1: column {header.index('') + 1} has no name")
+    twice = next((h for h in header if header.count(h) > 1), None)
+    if twice is not None:
+        columns = [str(k + 1) for k, h in enumerate(header) if h == twice]
+        raise ValueError(f"{path}, line 1: column {twice!r} is given twice (columns "
+                         f"{', '.join(columns)}): give each name once")
     return [_csv_variant(path, line, header, row) for line, row in enumerate(rows[1:], start=2)]
 
 

@@ -106,7 +106,9 @@ def test_pegs_out_of_reach_leave_the_paper_run_bit_identical(ssp_path):
      "patch_x_min[1]=2.0 > patch_x_max[1]=1.0"),
 ])
 def test_bad_ground_input_is_an_fmi_error_naming_it(ssp_path, values, message):
-    with pytest.raises(SimulationError, match=message.replace("[", r"\[").replace("]", r"\]")):
+    """Refused naming the value: by the master before the run where the model description's
+    bounds exclude it (ValueError), else by the FMU (SimulationError)."""
+    with pytest.raises((SimulationError, ValueError), match=message.replace("[", r"\[").replace("]", r"\]")):
         simulate(ssp_path, "straight_gait", start_values=values, stop_time=0.1)
 
 

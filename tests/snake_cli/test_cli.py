@@ -45,8 +45,9 @@ def test_run_writes_csv_with_units_and_matches_the_api(ssp_path, tmp_path):
     (["-v", "controller.v_ref=fast"], "v_ref='fast' is not a real number"),
     (["-v", "controller.v_ref=nan"], "v_ref=nan is invalid: it must be finite"),
     (["-v", "plant.v=1"], "plant.v is an output and cannot be set"),
-    (["--step", "0"], "step_size=0.0 is invalid: it must be > 0"),
-    (["--step", "-0.01"], "step_size=-0.01 is invalid: it must be > 0"),
+    (["--step", "0"], "argument --step: 0 is invalid: it must be > 0"),
+    (["--step", "-0.01"], "argument --step: -0.01 is invalid: it must be > 0"),
+    (["--step", "nan"], "argument --step: nan is invalid: it must be a finite number"),
     (["--step", "100"], "step_size=100.0 is invalid: it must be <= stop_time - start_time"),
     (["--stop", "-1"], "stop_time=-1.0 is invalid: it must be > start_time=0.0"),
 ])

@@ -271,10 +271,21 @@ def test_the_sweeps_base_set_defaults_to_the_archives_default(path_ssp, tmp_path
     assert [r["base_set"] for r in summary_rows(tmp_path / "summary.csv")] == ["line"]
 
 
-def test_cross_tool_fails_when_no_tool_could_run(ssp_path):
+def test_cross_tool_fails_when_no_tool_could_run(ssp_path, monkeypatch, capsys):
+    """A set the archive lacks is refused before any tool runs (naming the archive's); a
+    comparison where every tool fails exits 2 (a runner that always fails, registered here)."""
     proc = cli("cross-tool", ssp_path, "--set", "no_such_set", "--tool", "master")
-    assert "could not run: parameter set 'no_such_set'" in proc.stdout
-    assert "no tool could run" in one_error_line(proc)
+    line = one_error_line(proc)
+    assert "parameter set 'no_such_set' is not in" in line and "closed_loop" in line
+    from cosim.runners import RUNNERS, Runner
+    from snake_cli.main import main
+
+    def fail(*_args):
+        raise RuntimeError("this tool always fails")
+    monkeypatch.setitem(RUNNERS, "broken", Runner("broken", "always fails", "gauss-seidel", fail))
+    assert main(["cross-tool", str(ssp_path), "--set", "straight_gait", "--tool", "broken"]) == 2
+    out, err = capsys.readouterr()
+    assert "could not run" in out and "no tool could run" in err
 
 
 def test_paper_reports_every_file_it_built(tmp_path):

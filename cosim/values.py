@@ -1,0 +1,71 @@
+"""A value given for a variable, checked against what its model description declares (type,
+min, max), by one rule for every source (``-v``, a sweep's grid, CSV or TOML file, the master
+setting it): :func:`check_value` before a run, the same functions when the master sets it."""
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+
+def check_value(name: str, info: Any, value: Any) -> None:
+    """ValueError naming ``name`` unless ``value`` fits the variable ``info`` (a VariableInfo or
+    fmpy's ScalarVariable): its type (an Integer a whole number, a Boolean true/false) and
+    its declared min and max."""
+    if info.type == "Boolean":
+        as_bool(name, value)
+        return
+    if info.type in ("Integer", "Enumeration"):
+        as_int(name, value)
+    else:
+        as_real(name, value)
+    check_declared_bounds(name, info, value)
+
+
+def as_real(name, value) -> float:
+    """``value`` as a float, else ValueError naming ``name``."""
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}={value!r} is not a real number") from None
+
+
+def check_declared_bounds(name, var, value):
+    """ValueError naming the variable unless value lies within its declared min/max."""
+    x = as_real(name, value)
+    if var.min is not None and x < float(var.min):
+        raise ValueError(f"{name}={x!r} is invalid: it must be >= {_text(var.min, var.type)} (its declared min)")
+    if var.max is not None and x > float(var.max):
+        raise ValueError(f"{name}={x!r} is invalid: it must be <= {_text(var.max, var.type)} (its declared max)")
+
+
+def _text(bound, type_name: str) -> str:
+    """A declared bound as the model description writes it (an Integer's 4, a Real's 0.0)."""
+    if isinstance(bound, str):
+        return bound
+    return str(int(bound)) if type_name != "Real" and float(bound).is_integer() else repr(float(bound))
+
+
+def as_int(name, value) -> int:
+    """``value`` as a whole number (a float with no fraction too), else ValueError naming ``name``."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}={value!r} is not an integer") from None
+    if not (x == x and abs(x) < 2 ** 31 and x == int(x)):
+        raise ValueError(f"{name}={value!r} is not an integer")
+    return int(x)
+
+
+def as_bool(name, value) -> bool:
+    """``value`` as a Boolean (true/false, 1/0), else ValueError naming ``name``."""
+    if isinstance(value, str):
+        text = value.strip().lower()
+        if text in ("true", "1"):
+            return True
+        if text in ("false", "0"):
+            return False
+        raise ValueError(f"{name}={value!r} is not a Boolean (true/false)")
+    if isinstance(value, (bool, int, np.integer)) or (isinstance(value, float) and value in (0.0, 1.0)):
+        return bool(value)
+    raise ValueError(f"{name}={value!r} is not a Boolean (true/false)")
