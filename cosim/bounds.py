@@ -42,10 +42,9 @@ def run_value(run: Run, name: str, default: float | None = None) -> float | None
 def _readable(run: Run) -> bool:
     """Whether the archive's FMUs can be read (else loading them says why, naming the FMU)."""
     try:
-        run.system.variables
+        return run.system.variables is not None
     except Exception:
         return False
-    return True
 
 
 def check_budgets(run: Run) -> None:
