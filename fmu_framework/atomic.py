@@ -102,6 +102,9 @@ def atomic_output(dest: PathLike, suffix: str | None = None) -> Iterator[str]:
     folder = None if target.stream else target.path.parent
     try:
         if folder is not None:
+            blocking = next((p for p in (folder, *folder.parents) if p.exists() and not p.is_dir()), None)
+            if blocking is not None:
+                raise ValueError(f"{target.given!r} cannot be written: {str(blocking)!r} is not a folder")
             folder.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{target.path.stem}.", suffix=suffix or ".part")
     except OSError as exc:

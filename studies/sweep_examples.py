@@ -15,6 +15,7 @@ import numpy as np
 
 from controller_fmu.snake_controller.controller import ControllerSettings
 
+from .options import positive_int
 from .sweep import grid, run_sweep
 
 PAPER = ControllerSettings()
@@ -91,25 +92,25 @@ def plot_example(name, rows, out: Path) -> Path:
                  lambda r: abs(r["final_heading_error"]), "|heading error| at 20 s [rad]")
     fig.suptitle(f"sweep: {name} ({len(rows)} variants; x = failed)")
     fig.tight_layout()
-    png = out / f"{name}.png"
-    fig.savefig(png, dpi=100)
-    plt.close(fig)
-    return png
+    from cosim.plots import save_figure
+    return save_figure(fig, out / f"{name}.png", dpi=100)
 
 
 def create_command_parser(parser):
     """``sweep-example``: one of the shipped sweeps, with its plot."""
     parser.add_argument("name", choices=list(EXAMPLES), help="which example")
-    parser.add_argument("--ssp", default="build/system.ssp",
-                        help="SSP package (default build/system.ssp)")
+    from ssp.build import add_package_argument
+    add_package_argument(parser)
     parser.add_argument("--out", default=None, help="output folder (default build/sweeps/<name>)")
-    parser.add_argument("--workers", type=int, default=None,
+    parser.add_argument("--workers", type=positive_int, default=None,
                         help="worker processes (default: the number of cores)")
     parser.add_argument("--scheduler", default=None, help="Dask scheduler address, tcp://HOST:PORT")
     parser.set_defaults(execute=_execute)
 
 
 def _execute(args):
+    from ssp.build import ensure_built
+    ensure_built(args.ssp)
     out = args.out or f"build/sweeps/{args.name}"
     png = run_example(args.name, args.ssp, out, workers=args.workers, scheduler=args.scheduler)
     print(f"wrote {Path(out) / 'summary.csv'} and {png}")

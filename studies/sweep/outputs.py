@@ -118,9 +118,10 @@ def _folder_records(vdir: Path, records: dict, ids: list) -> list[dict]:
 
 def write_summary(rows, path) -> Path:
     """One row per variant: id, base set, values, status (``retried_after``: the status of the
-    earlier run a ``retry_failed`` resume replaced), reason, metrics, wall time."""
+    earlier run a ``retry_failed`` resume replaced), reason, warnings (``; ``-separated), metrics,
+    wall time."""
     names = sorted({k for r in rows for k in r["values"]})
-    header = ["id", "base_set", *names, "status", "retried_after", "reason", *SUMMARY_METRICS,
+    header = ["id", "base_set", *names, "status", "retried_after", "reason", "warnings", *SUMMARY_METRICS,
               "wall_s"]
 
     def write(f):
@@ -129,6 +130,6 @@ def write_summary(rows, path) -> Path:
         for r in rows:
             w.writerow([r["id"], r.get("base_set", ""), *[r["values"].get(n, "") for n in names],
                         r["status"], r.get("retried_after", ""),
-                        r.get("reason", "").replace("\n", " "),
+                        r.get("reason", "").replace("\n", " "), "; ".join(r.get("warnings", [])),
                         *[r.get(m, "") for m in SUMMARY_METRICS], f"{r.get('wall_s', 0):.3f}"])
     return write_text(path, write)

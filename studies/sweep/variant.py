@@ -9,12 +9,14 @@ import os
 import sys
 import tempfile
 import time
+import warnings
 
 import numpy as np
 
 from controller_fmu.snake_controller.heading import wrap_angle
 from cosim import metrics
 from cosim.master import SimulationError, simulate
+from cosim.notices import SimulationWarning
 from cosim.results import write_result
 from cosim.system import RUN_KEYS, cached_system
 from fmu_framework import __version__
@@ -83,7 +85,8 @@ VARIANT_TIME_LIMIT = 600.0
 
 def run_variant(ssp, base_set: str, values: dict,
                 time_limit: float | None = VARIANT_TIME_LIMIT) -> tuple[dict, np.ndarray | None]:
-    """Run one (qualified) variant; never raises: returns (record, result or None). Status:
+    """Run one (qualified) variant; never raises: returns (record, result or None); the
+    record's ``warnings`` lists what the run warned of (cosim.notices), each once. Status:
     ok, failed (the run stopped: reason), timeout (past ``time_limit`` wall seconds of stepping;
     the rows computed so far are kept), interrupted (by a signal: not recorded as finished, so
     a resumed sweep runs it again) or error."""
@@ -95,12 +98,15 @@ def run_variant(ssp, base_set: str, values: dict,
                            "pythonfmu": pythonfmu.__version__, "numpy": np.__version__,
                            "python": sys.version.split()[0]}}
     result = None
+    caught: list = []
     try:
         path = _local_ssp(ssp)
         start = {k: v for k, v in values.items() if k not in RUN_KEYS}
-        result = simulate(path, base_set, start_values=start,
-                          step_size=values.get("step_size"), stop_time=values.get("stop_time"),
-                          time_limit=time_limit)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", SimulationWarning)
+            result = simulate(path, base_set, start_values=start,
+                              step_size=values.get("step_size"), stop_time=values.get("stop_time"),
+                              time_limit=time_limit)
         xi_ref = received_references(result, cached_system(path), base_set, start)["xi_ref"]
         record.update(summary_metrics(result, xi_ref, result.meta["mass"]))
     except SimulationError as exc:
@@ -110,6 +116,8 @@ def run_variant(ssp, base_set: str, values: dict,
         result = exc.partial
     except Exception as exc:  # a bad variant must not stop the sweep
         record.update(status="error", reason=f"{type(exc).__name__}: {exc}")
+    record["warnings"] = list(dict.fromkeys(str(w.message) for w in caught
+                                            if issubclass(w.category, SimulationWarning)))
     record["wall_s"] = time.perf_counter() - t0
     return record, result
 
