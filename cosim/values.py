@@ -22,12 +22,23 @@ def check_value(name: str, info: Any, value: Any) -> None:
     check_declared_bounds(name, info, value)
 
 
+def shown(value) -> str:
+    """A value as a message shows it: a number as a number whatever its source (the text
+    "0.5" of ``-v`` as 0.5, as a grid's 0.5), anything else as repr."""
+    if isinstance(value, str):
+        try:
+            return repr(float(value))
+        except ValueError:
+            return repr(value)
+    return repr(value)
+
+
 def as_real(name, value) -> float:
     """``value`` as a float, else ValueError naming ``name``."""
     try:
         return float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"{name}={value!r} is not a real number") from None
+        raise ValueError(f"{name}={shown(value)} is not a real number") from None
 
 
 def check_declared_bounds(name, var, value):
@@ -51,9 +62,9 @@ def as_int(name, value) -> int:
     try:
         x = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"{name}={value!r} is not an integer") from None
+        raise ValueError(f"{name}={shown(value)} is not an integer") from None
     if not (x == x and abs(x) < 2 ** 31 and x == int(x)):
-        raise ValueError(f"{name}={value!r} is not an integer")
+        raise ValueError(f"{name}={shown(value)} is not an integer")
     return int(x)
 
 
@@ -65,7 +76,7 @@ def as_bool(name, value) -> bool:
             return True
         if text in ("false", "0"):
             return False
-        raise ValueError(f"{name}={value!r} is not a Boolean (true/false)")
+        raise ValueError(f"{name}={shown(value)} is not a Boolean (true/false)")
     if isinstance(value, (bool, int, np.integer)) or (isinstance(value, float) and value in (0.0, 1.0)):
         return bool(value)
-    raise ValueError(f"{name}={value!r} is not a Boolean (true/false)")
+    raise ValueError(f"{name}={shown(value)} is not a Boolean (true/false)")

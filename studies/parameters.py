@@ -35,6 +35,23 @@ def received_references(result, system: SystemInfo, parameter_set, values) -> di
     return {k: value(f"controller.{k}", np.nan) for k in ("v_ref", "xi_ref")}
 
 
+def check_variant(system, base_set, values: dict, start: float | None = None) -> None:
+    """What ``run`` and every sweep variant are checked by, before anything runs (ValueError
+    naming the value), whatever the source of the values (-v, a grid, a CSV or TOML file): the
+    times (cosim.run.resolve_run; ``values`` may hold step_size and stop_time, ``start`` is
+    run's --start), every value
+    against its variable's type and declared bounds, the adaptive step budget
+    (cosim.bounds.check_budgets), values the run would not use (:func:`check_effective`)."""
+    from cosim.bounds import check_budgets
+    from cosim.run import resolve_run
+    from cosim.system import RUN_KEYS
+    given = {k: v for k, v in values.items() if k not in RUN_KEYS}
+    run = resolve_run(system, base_set, given, values.get("step_size"), start, values.get("stop_time"),
+                      "gauss-seidel", grid=False)
+    check_budgets(run)
+    check_effective(system, base_set, values)
+
+
 def check_effective(system: SystemInfo, parameter_set: str, values: dict):
     """ValueError for a user's value that the run would not use: a parameter the FMU's
     inert-parameter table (``FmuSpec.inert``) declares inert under the run's values (the set's,

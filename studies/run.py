@@ -13,7 +13,7 @@ from cosim.results import write_csv
 from cosim.system import SystemInfo, as_system
 
 from .options import finite_number, positive_number
-from .parameters import check_effective, effective, received_references
+from .parameters import check_variant, effective, received_references
 
 
 def start_value(text: str):
@@ -70,7 +70,9 @@ def run_scenario(ssp, parameter_set=None, start_values=None, step=None, start=No
     start_values = system.resolve(given, unknown="pass")
     parameter_set = parameter_set or system.default_set
     if parameter_set in system.parameter_set_names:
-        check_effective(system, parameter_set, start_values)
+        runs = {"step_size": step, "stop_time": stop}
+        check_variant(system, parameter_set, {**start_values, **{k: v for k, v in runs.items() if v is not None}},
+                      start=start)
     check_output_paths(run_outputs(out, plot), inputs=[ssp],
                        formats=run_formats() if plot else {"--out": RESULT_FORMATS})
     try:

@@ -6,12 +6,10 @@ from __future__ import annotations
 import hashlib
 import json
 
-from cosim.bounds import check_budgets
-from cosim.run import resolve_run
 from cosim.system import RUN_KEYS, archive_digest
 from ssp.package import NS, SSV, value_text
 
-from ..parameters import check_effective
+from ..parameters import check_variant
 from .spec import MAX_VARIANTS, check_count
 
 
@@ -35,17 +33,6 @@ def variant_ssv(name: str, base: dict, values: dict, types: dict) -> bytes:
         vtype = types[comp][var]
         etree.SubElement(p, f"{SSV}{vtype}", value=value_text(vtype, merged[key]))
     return etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
-
-
-def check_variant(system, base_set, values: dict) -> None:
-    """The checks ``run`` makes, for one variant (ValueError naming the value): its times
-    (cosim.run.resolve_run), every value against its variable's type and declared bounds, the
-    adaptive step budget (cosim.bounds.check_budgets), values the run would not use."""
-    start = {k: v for k, v in values.items() if k not in RUN_KEYS}
-    run = resolve_run(system, base_set, start, values.get("step_size"), None, values.get("stop_time"),
-                      "gauss-seidel", grid=False)
-    check_budgets(run)
-    check_effective(system, base_set, values)
 
 
 def plan_variants(system, variants, base_set, max_variants=MAX_VARIANTS, progress=None):
