@@ -8,6 +8,7 @@ import shutil
 import tempfile
 import time
 import zipfile
+from collections.abc import Iterable
 
 import numpy as np
 
@@ -71,7 +72,7 @@ def initialise(run: Run, instances: dict, order: list) -> None:
         inst.call("fmi2ExitInitializationMode", inst.fmu.exitInitializationMode)
 
 
-def fmu_warnings(instances) -> list[str]:
+def fmu_warnings(instances: Iterable) -> list[str]:
     """The fmi2Warning messages the instances logged, each once, as "instance: text" (a
     leading "[instance] " of the text dropped)."""
     said = []

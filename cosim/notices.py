@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import logging
 import warnings
+from collections.abc import Iterable
 
 LOG = logging.getLogger("cosim")
 LOG.addHandler(logging.NullHandler())     # a library logs; the application decides where to
@@ -24,7 +25,7 @@ class StabilityWarning(SimulationWarning):
     """A setting lies past a bound of the numerical method (the text names bound and setting)."""
 
 
-def emit(texts, category: type[SimulationWarning]) -> list[str]:
+def emit(texts: Iterable[str], category: type[SimulationWarning]) -> list[str]:
     """Raise each of ``texts`` (once, in order) as a ``category`` warning and log it; the list."""
     said = list(dict.fromkeys(texts))
     for text in said:

@@ -87,7 +87,7 @@ def plot_closed_loop(result: np.ndarray, path: str | os.PathLike, v_ref: Any = N
     return save_figure(fig, path, dpi=110)
 
 
-def save_figure(fig, path, dpi: int = 100) -> Path:
+def save_figure(fig: Any, path: str | os.PathLike, dpi: int = 100) -> Path:
     """Write ``fig`` by the output policy (cosim.outputs: atomically, or to a stream) in the
     format its extension names (matplotlib's; a stream without one: PNG), and close it; an
     extension matplotlib cannot write is refused, naming the path."""

@@ -22,7 +22,7 @@ def check_value(name: str, info: Any, value: Any) -> None:
     check_declared_bounds(name, info, value)
 
 
-def shown(value) -> str:
+def shown(value: Any) -> str:
     """A value as a message shows it: a number as a number whatever its source (the text
     "0.5" of ``-v`` as 0.5, as a grid's 0.5), anything else as repr."""
     if isinstance(value, str):
@@ -33,7 +33,7 @@ def shown(value) -> str:
     return repr(value)
 
 
-def as_real(name, value) -> float:
+def as_real(name: str, value: Any) -> float:
     """``value`` as a float, else ValueError naming ``name``."""
     try:
         return float(value)
@@ -41,7 +41,7 @@ def as_real(name, value) -> float:
         raise ValueError(f"{name}={shown(value)} is not a real number") from None
 
 
-def check_declared_bounds(name, var, value):
+def check_declared_bounds(name: str, var: Any, value: Any) -> None:
     """ValueError naming the variable unless value lies within its declared min/max."""
     x = as_real(name, value)
     if var.min is not None and x < float(var.min):
@@ -57,7 +57,7 @@ def _text(bound, type_name: str) -> str:
     return str(int(bound)) if type_name != "Real" and float(bound).is_integer() else repr(float(bound))
 
 
-def as_int(name, value) -> int:
+def as_int(name: str, value: Any) -> int:
     """``value`` as a whole number (a float with no fraction too), else ValueError naming ``name``."""
     try:
         x = float(value)
@@ -68,7 +68,7 @@ def as_int(name, value) -> int:
     return int(x)
 
 
-def as_bool(name, value) -> bool:
+def as_bool(name: str, value: Any) -> bool:
     """``value`` as a Boolean (true/false, 1/0), else ValueError naming ``name``."""
     if isinstance(value, str):
         text = value.strip().lower()

@@ -145,24 +145,27 @@ def _csv_at(path):
     return check
 
 
+_READERS: dict = {}
+
+
 def _fifo(tmp):
     os.mkfifo(tmp / "f.csv")
-    got = tmp / "got.csv"
+    got: list = []
 
     def read():
         with open(tmp / "f.csv", "rb") as src:
-            got.write_bytes(src.read())
-    threading.Thread(target=read, daemon=True).start()
+            got.append(src.read())
+    thread = threading.Thread(target=read, daemon=True)
+    thread.start()
+    _READERS[tmp] = (thread, got)
 
 
 def _fifo_check(tmp, _out, _err):
-    for _ in range(50):
-        if (tmp / "got.csv").exists():
-            break
-        time.sleep(0.05)
+    thread, got = _READERS.pop(tmp)
+    thread.join(20)
     if not stat.S_ISFIFO(os.lstat(tmp / "f.csv").st_mode):
         return "the FIFO was replaced"
-    return None if (tmp / "got.csv").read_text().startswith("time,") else "the reader got no CSV"
+    return None if got and got[0].startswith(b"time,") else "the reader got no CSV"
 
 
 def _socket(tmp):

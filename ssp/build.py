@@ -135,7 +135,7 @@ def ensure_built(ssp: str | os.PathLike, option: str = "--ssp") -> Path:
     return ssp
 
 
-def build_archive(dest: Path, system, n_links: int = DEFAULT_LINKS) -> Path:
+def build_archive(dest: Path, system: wiring.System, n_links: int = DEFAULT_LINKS) -> Path:
     """One system's SSP archive at ``dest``, its FMUs (native where a C compiler works, else
     pythonfmu) and container built in a temporary folder that is removed."""
     import tempfile

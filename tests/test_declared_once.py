@@ -38,9 +38,14 @@ PACKAGES = ("fmu_framework", "plant_fmu", "controller_fmu", "guidance_fmu", "ssp
             "snake_cli", "scripts")
 
 
+#: scripts that quote the messages they expect, as the tests do (the hostile trial)
+QUOTING = ("scripts/hostile_trial.py",)
+
+
 def hand_written(*suffixes: str) -> list[Path]:
     return [p for package in PACKAGES for p in sorted((ROOT / package).rglob("*"))
-            if p.suffix in suffixes and "pythonfmu_export" not in p.parts]
+            if p.suffix in suffixes and "pythonfmu_export" not in p.parts
+            and p.relative_to(ROOT).as_posix() not in QUOTING]
 
 
 def owned_names(text: str) -> set[str]:

@@ -49,7 +49,7 @@ EXTRA_PARAM = '<ssv:Parameter name="{name}"><ssv:{typ} value="{value}"/></ssv:Pa
     ({CTRL_SSV: sub("</ssv:Parameters>", EXTRA_PARAM.format(name="Kp_nope", typ="Real", value="1"))},
      (), "controller.Kp_nope: SnakeController has no variable 'Kp_nope'"),
     ({CTRL_SSV: sub("</ssv:Parameters>", EXTRA_PARAM.format(name="outer_loop", typ="Real", value="0.5"))},
-     (), "outer_loop='0.5' is not a Boolean"),
+     (), "outer_loop=0.5 is not a Boolean"),
     ({CTRL_SSV: sub("</ssv:Parameters>", EXTRA_PARAM.format(name="v_ref", typ="Real", value="INF"))},
      (), "v_ref=inf is invalid: it must be finite"),
     ({CTRL_SSV: sub("</ssv:Parameters>", EXTRA_PARAM.format(name="xi_ref", typ="Real", value="NaN"))},

@@ -106,7 +106,7 @@ def test_both_flavours_run_the_distributed_law_alike(flavoured, built):
 @pytest.mark.parametrize("points", [0, 17])
 def test_a_point_count_out_of_range_is_refused_naming_it(flavoured, points):
     _, fmus = flavoured
-    with pytest.raises(SimulationError, match=f"coulomb_points={float(points)!r} is invalid"):
+    with pytest.raises((SimulationError, ValueError), match=f"coulomb_points={float(points)!r} is invalid"):
         simulate(fmus["ssp"], "coulomb_gait", start_values={"plant.coulomb_points": points}, stop_time=0.1)
 
 

@@ -29,7 +29,7 @@ def test_npz_and_csv_sweeps_hold_the_same_signals(ssp_path, tmp_path):
 
 def test_a_result_is_written_only_as_csv_or_npz(tmp_path):
     data = np.zeros(2, dtype=[("time", float), ("x", float)])
-    with pytest.raises(ValueError, match="written as .csv or .npz"):
+    with pytest.raises(ValueError, match="it is written as .csv, .npz"):
         write_result(data, tmp_path / "r.parquet")
     with pytest.raises(ValueError, match="result_format='parquet' is invalid"):
         run_sweep("build/system.ssp", [{}], tmp_path / "s", result_format="parquet")
