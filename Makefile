@@ -9,6 +9,9 @@ PY := $(VENV)/bin/python
 PIP := $(PY) -m pip install --quiet --disable-pip-version-check
 CLI := $(PY) -m snake_cli
 
+# frames of the report's snake.gif (the docs test makes the report with fewer)
+REPORT_FRAMES ?= 100
+
 .PHONY: setup run build dist test test-fast cross-tool bench report design docs clean
 
 $(VENV)/.run: pyproject.toml
@@ -54,7 +57,7 @@ bench: $(VENV)/.dist
 
 report: $(VENV)/.dist
 	$(CLI) build --out-dir build
-	$(CLI) report --ssp build/system.ssp --out build/report
+	$(CLI) report --ssp build/system.ssp --out build/report --frames $(REPORT_FRAMES)
 
 design: $(VENV)/.dist
 	$(CLI) build --out-dir build

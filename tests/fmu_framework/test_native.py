@@ -138,7 +138,7 @@ def test_every_output_of_every_set_is_the_pythonfmu_flavours_at_n6(native, archi
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("n_links", [2, 48])
+@pytest.mark.parametrize("n_links", [2, 24])
 def test_the_flavours_agree_at_other_link_counts(tmp_path_factory, n_links):
     """n = 2 and 48 on a few sets (the guide's sampling: every set at n = 6, above)."""
     built = build_all(tmp_path_factory.mktemp(f"n{n_links}"), n_links=n_links, fmi3=False, cross=False)

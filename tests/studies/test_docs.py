@@ -71,6 +71,10 @@ def shell_blocks():
 NOT_FROM_A_TEST = ("make test",)
 
 
+#: what the test makes cheaper than a reader's run: the report's animation with 8 frames, not 100
+#: (its frames are tested in tests/studies/test_report.py; the command line is the reader's)
+QUICKER = {"REPORT_FRAMES": "8"}
+
 #: make in the test's folder takes the set-up as done (its stamps are the repository's .venv's:
 #: a set-up run from the test's folder would install the project from it)
 SET_UP = "make() { command make -o .venv/.run -o .venv/.dist -o .venv/.test \"$@\"; }\n"
@@ -94,6 +98,6 @@ def test_every_command_in_the_docs_runs(page, block, tmp_path, built):
             (tmp_path / name).symlink_to(ROOT / name)
     script = SET_UP + script
     proc = subprocess.run(["bash", "-e", "-c", script], cwd=tmp_path, capture_output=True, text=True,
-                          timeout=900, env={**os.environ, "NO_MKDOCS_2_WARNING": "1"})
+                          timeout=900, env={**os.environ, "NO_MKDOCS_2_WARNING": "1", **QUICKER})
     assert proc.returncode == 0, f"{page}:\n{script}\n{proc.stderr[-1500:]}"
     shutil.rmtree(tmp_path, ignore_errors=True)
