@@ -342,8 +342,11 @@ def _bounds(S, PY, build) -> list[Case]:
         Case(5, "absurd gains through the master: the plant's blow-up, named", ["run", S, "-v", "Kp_phi=1e308",
              "--stop", "0.1"], "error", "numerical blow-up"),
     ]
+    from experiments.paths import PATH_SETS
     out += [Case(5, f"shipped set {name} does not warn", ["run", S, "--set", name, "--stop", "0.2"], "ok")
             for name in PARAMETER_SETS]
+    out += [Case(5, f"shipped set {name} of path_following.ssp does not warn",
+                 ["run", build / "path_following.ssp", "--set", name, "--stop", "0.2"], "ok") for name in PATH_SETS]
     return out
 
 

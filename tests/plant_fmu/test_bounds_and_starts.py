@@ -180,3 +180,37 @@ def test_a_non_finite_controller_output_is_an_error_naming_it(flavoured):
     finally:
         inst.close()
         shutil.rmtree(workdir, ignore_errors=True)
+
+
+@pytest.mark.parametrize("max_step", [0.005, 0.0056, 0.0058, 0.006, 0.01])
+def test_the_coulomb_bound_is_where_rk4_stops_meaning_anything(max_step):
+    """A straight snake sliding sideways at 0.5 m/s on Coulomb ground (mu_n = 0.5, v_eps = 0.01:
+    rate mu g / v_eps = 490.5 1/s) stops after (v0^2 + v_eps^2 pi^2 / 6) / (2 mu g) = 0.02550 m
+    (the smoothed law's closed form). Inside the bound (rate x max_step < 2.785) RK4 lands on it
+    within 1e-4 and stays put; past it the snake creeps (measured 2.4e-5, 1e-4, 2.8e-3 m/s at
+    2.85, 2.94, 4.9) and stops short (10 % at 4.9). The plant warns exactly past it."""
+    import numpy as np
+
+    from plant_fmu.snake_plant.stability import rk4_warnings
+    from tests.plant_fmu.test_ground import coulomb_model
+    model = coulomb_model()
+    q = model.initial_state(w_dot=(0.0, 0.5))
+    n, y = int(round(1.0 / max_step)), []
+    for _ in range(n):
+        q = model.step(q, np.zeros(5), max_step)
+        y.append(q[13])
+    t = max_step * np.arange(1, n + 1)
+    late = t > 0.5
+    creep = abs(y[-1] - y[int(np.argmax(late))]) / (t[-1] - t[late][0])
+    closed = (0.5 ** 2 + 0.01 ** 2 * np.pi ** 2 / 6) / (2 * 0.5 * G)
+    past = 0.5 * G / 0.01 * max_step > RK4_REAL_BOUND
+    if past:
+        assert creep > 1e-5
+    else:
+        assert abs(y[-1] - closed) < 1e-4 * closed and creep < 1e-6
+    one = lambda x: np.array([float(x)])
+    p = {"integrator": one(0), "max_step": one(max_step), "friction_law": one(1), "mu_t": np.full(6, 0.1),
+         "mu_n": np.full(6, 0.5), "patch_count": one(0), "patch_mu_t": np.zeros(4), "patch_mu_n": np.zeros(4),
+         "g": one(G), "v_eps": one(0.01), "slope": one(0.0), "peg_count": one(0), "lattice_spacing": one(0.0),
+         "m": np.ones(6)}
+    assert bool(rk4_warnings(p)) == past

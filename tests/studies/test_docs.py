@@ -74,10 +74,26 @@ NOT_FROM_A_TEST = ("make test",)
 #: what the test makes cheaper than a reader's run: the report's animation with 8 frames, not 100
 #: (its frames are tested in tests/studies/test_report.py; the command line is the reader's)
 QUICKER = {"REPORT_FRAMES": "8"}
+#: make targets whose work the suite runs in tests of its own (the report: test_report.py,
+#: test_beyond, test_paper_reports_every_file_it_built; the design: test_design.py): the docs'
+#: command is run as make's dry run, and every command line of its recipe must parse as the CLI
+#: takes it (options, choices, types) - a renamed option or command fails here
+DRY_RUN = ("report", "design")
 
 #: make in the test's folder takes the set-up as done (its stamps are the repository's .venv's:
 #: a set-up run from the test's folder would install the project from it)
 SET_UP = "make() { command make -o .venv/.run -o .venv/.dist -o .venv/.test \"$@\"; }\n"
+
+
+def check_recipe(text: str) -> None:
+    """Every ``python -m snake_cli ...`` line of a make recipe parses as the CLI takes it."""
+    import shlex
+
+    from snake_cli.main import build_parser
+    lines = [shlex.split(line)[3:] for line in text.splitlines() if " -m snake_cli " in line]
+    assert lines, f"no command line in the recipe:\n{text}"
+    for argv in lines:
+        build_parser([argv[0]]).parse_args(argv)        # argparse exits on what it refuses
 
 
 @pytest.mark.slow
@@ -96,8 +112,12 @@ def test_every_command_in_the_docs_runs(page, block, tmp_path, built):
     for name in (".venv", ".tools", "Makefile", "pyproject.toml", "scripts"):
         if (ROOT / name).exists():
             (tmp_path / name).symlink_to(ROOT / name)
+    for target in DRY_RUN:
+        script = re.sub(rf"^make {target}\b", f"make -n {target} > .recipe_{target}", script, flags=re.M)
     script = SET_UP + script
     proc = subprocess.run(["bash", "-e", "-c", script], cwd=tmp_path, capture_output=True, text=True,
                           timeout=900, env={**os.environ, "NO_MKDOCS_2_WARNING": "1", **QUICKER})
     assert proc.returncode == 0, f"{page}:\n{script}\n{proc.stderr[-1500:]}"
+    for recipe in tmp_path.glob(".recipe_*"):
+        check_recipe(recipe.read_text())
     shutil.rmtree(tmp_path, ignore_errors=True)
