@@ -9,6 +9,8 @@ PY := $(VENV)/bin/python
 PIP := $(PY) -m pip install --quiet --disable-pip-version-check
 CLI := $(PY) -m snake_cli
 
+# pytest-xdist workers of make test (the session's build is made once and shared: conftest.py)
+JOBS ?= 2
 # frames of the report's snake.gif (the docs test makes the report with fewer)
 REPORT_FRAMES ?= 100
 
@@ -40,12 +42,12 @@ build dist: $(VENV)/.dist
 # mypy runs once, as a test (tests/test_typing.py)
 test: $(VENV)/.test
 	$(VENV)/bin/ruff check .
-	$(PY) -m pytest -q --durations=20
+	$(PY) -m pytest -q -n $(JOBS) --durations=20
 
 # the unit tier: no test marked slow or cross_tool (under a minute)
 test-fast: $(VENV)/.test
 	$(VENV)/bin/ruff check .
-	$(PY) -m pytest -q -m "not slow and not cross_tool"
+	$(PY) -m pytest -q -n $(JOBS) -m "not slow and not cross_tool"
 
 cross-tool: $(VENV)/.test
 	$(CLI) build --out-dir build

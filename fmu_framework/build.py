@@ -200,6 +200,21 @@ def build_fmu(spec: FmuSpec, dest: PathLike, n_links: int, default_experiment: d
         shutil.rmtree(staging, ignore_errors=True)
 
 
+def pythonfmu_builder() -> Any:
+    """pythonfmu's FmuBuilder, from a pythonfmu that has its binaries. A pythonfmu FMU carries a
+    copy of the package in its resources, and its wrapper puts that folder on sys.path when it
+    is loaded: in a process that loaded one before pythonfmu itself was imported, ``import
+    pythonfmu`` finds the FMU's copy, which has no binaries, and every FMU built from it would
+    have none. Refused, naming where it came from."""
+    import pythonfmu.builder as builder
+    binaries = Path(builder.__file__).parent / "resources" / "binaries"
+    if not any(binaries.rglob("*.so")) and not any(binaries.rglob("*.dll")):
+        raise RuntimeError(f"pythonfmu was imported from {str(binaries.parents[1])!r}, a copy without its "
+                           "binaries (a pythonfmu FMU's resources, put on sys.path when that FMU was loaded "
+                           "in this process): import pythonfmu before loading FMUs, or build in a new process")
+    return builder.FmuBuilder
+
+
 def _forget_modules(spec: FmuSpec, inside: Path | None = None):
     for name in [k for k in sys.modules if k.split(".")[0] in (spec.package.name, spec.script.stem)]:
         where = getattr(sys.modules[name], "__file__", None) or ""
@@ -223,7 +238,7 @@ def _build(spec: FmuSpec, dest: Path, n: int, sizes: dict, default_experiment: d
         config["native"] = spec.native(package_copy, **options)
     (staging / BUILD_CONFIG).write_text(json.dumps(config))
     raw = Path(tmp) / "raw.fmu"
-    from pythonfmu.builder import FmuBuilder
+    FmuBuilder = pythonfmu_builder()
     FmuBuilder.build_FMU(staging / spec.script.name, dest=raw,
                          project_files=[package_copy, staging / BUILD_CONFIG], **spec.options)
     extras = model_description_extras(spec.table, sizes)

@@ -9,6 +9,7 @@ import os
 import tempfile
 
 import pytest
+import pythonfmu.builder  # noqa: F401  (the installed one, before any FMU puts its bundled copy on sys.path)
 from hypothesis import settings
 
 from ssp.build import build_all
@@ -62,9 +63,10 @@ def _start_cross_builds(folder) -> dict:
 
 
 def pytest_collection_finish(session):
-    """Where the run holds the cross-compile test, its builds start now, in a thread: the suite
-    runs on one core, the zig compilers take the other."""
-    if any(item.name == CROSS_TEST for item in session.items):
+    """Where a serial run holds the cross-compile test, its builds start now, in a thread: the
+    suite runs on one core, the zig compilers take the other. Under pytest-xdist (make test:
+    both cores run tests) the test builds when it runs, in its worker."""
+    if not os.environ.get("PYTEST_XDIST_WORKER") and any(item.name == CROSS_TEST for item in session.items):
         folder = session.config._tmp_path_factory.mktemp("cross")
         _CROSS["futures"] = _start_cross_builds(folder)
 
