@@ -44,7 +44,7 @@ test: $(VENV)/.test
 	$(VENV)/bin/ruff check .
 	$(PY) -m pytest -q -n $(JOBS) --durations=20
 
-# the unit tier: no test marked slow or cross_tool (under a minute)
+# the unit tier: no test marked slow or cross_tool (about a minute)
 test-fast: $(VENV)/.test
 	$(VENV)/bin/ruff check .
 	$(PY) -m pytest -q -n $(JOBS) -m "not slow and not cross_tool"

@@ -22,6 +22,9 @@ from studies.parameters import _number, check_effective
 from studies.run import run_scenario
 from studies.sweep import run_sweep
 
+#: runs of whole archives and sweeps: the slow tier (make test; not make test-fast)
+pytestmark = pytest.mark.slow
+
 STOP = 0.3      # 30 communication steps: every output moves (gait, loops, ground forces)
 
 

@@ -11,6 +11,9 @@ from snake_cli.main import COMMANDS, build_parser, main
 from studies import cross_tool
 from studies.sweep.cli import _execute as sweep_execute  # noqa: F401  (the command the help is of)
 
+#: runs of whole archives and sweeps: the slow tier (make test; not make test-fast)
+pytestmark = pytest.mark.slow
+
 
 def _help(command) -> dict:
     """{option: help text} of a command's parser."""

@@ -12,6 +12,9 @@ from cosim.master import simulate
 from cosim.notices import FmuWarning, SimulationWarning, StabilityWarning
 from snake_cli.main import main
 
+#: runs of whole archives and sweeps: the slow tier (make test; not make test-fast)
+pytestmark = pytest.mark.slow
+
 #: (variable, bad value, what the refusal says)
 BAD = [("plant.peg_count", "0.5", "plant.peg_count=0.5 is not an integer"),
        ("plant.friction_law", "1.5", "plant.friction_law=1.5 is not an integer"),
