@@ -140,8 +140,11 @@ def headers_under(folders: Sequence[Path]) -> dict[str, bytes]:
 
 def cache_key(command: Sequence[str], flags: Sequence[str], libraries: Sequence[str], compiled: Sequence[str],
               files: Mapping[str, bytes], include_dirs: Sequence[Path], name: str) -> str:
-    """The SHA-256 of everything that decides the artefact (see the module's docstring)."""
-    digest = hashlib.sha256(json.dumps({"command": list(command), "compiler": _compiler_identity(tuple(command)),
+    """The SHA-256 of everything that decides the artefact (see the module's docstring). The
+    interpreter that runs ``python -m ziglang`` is not part of it (its path differs per clone
+    and virtual environment; ziglang's version is the compiler's identity)."""
+    stable = ["python", *command[1:]] if command and command[0] == sys.executable else list(command)
+    digest = hashlib.sha256(json.dumps({"command": stable, "compiler": _compiler_identity(tuple(command)),
                                         "flags": list(flags),
                                         "libraries": list(libraries), "compiled": list(compiled),
                                         "name": name}).encode())

@@ -175,3 +175,20 @@ def test_every_c_artefact_goes_through_the_one_compile_path():
                                                                 "snake_cli", "scripts")
                  for p in sorted((ROOT / package).rglob("*.py")) if _calls_a_compiler(p)]
     assert set(offenders) <= allowed, offenders
+
+
+def test_a_cross_compiles_key_does_not_depend_on_the_interpreters_path(monkeypatch):
+    """``python -m ziglang`` runs from each clone's own virtual environment: the same inputs
+    give the same key wherever the interpreter lives (a fresh clone finds what another built)."""
+    import sys
+
+    from fmu_framework import compiler
+    keys = []
+    for python in ("/one/clone/.venv/bin/python", "/another/.venv/bin/python"):
+        monkeypatch.setattr(sys, "executable", python)
+        command = [python, "-m", "ziglang", "cc", "-target", "x86_64-windows-gnu"]
+        keys.append(compiler.cache_key(command, ["-O2"], [], ["a.c"], {"a.c": b"int x;"}, [], "a.dll"))
+    assert keys[0] == keys[1]
+    other = compiler.cache_key([sys.executable, "-m", "ziglang", "cc", "-target", "aarch64-linux-gnu"], ["-O2"],
+                               [], ["a.c"], {"a.c": b"int x;"}, [], "a.dll")
+    assert other != keys[1]
