@@ -1,4 +1,4 @@
-"""#31: the hostile trial (scripts/hostile_trial.py, 122 cases, 5 or more per class of the
+"""#31: the hostile trial (scripts/hostile_trial.py, 130 cases, 5 or more per class of the
 issue) against this run's build: every case ends as the rules of docs/reliability.md promise."""
 from __future__ import annotations
 
