@@ -14,6 +14,8 @@ plant's RK4 bounds: plant_fmu/snake_plant/stability.py).
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from .run import Run
@@ -67,12 +69,23 @@ def joint_gain(run: Run) -> float | None:
     from .metrics import link_count, snake_parameters
     if "plant" not in run.system.components or link_count(run.system) < 2:
         return None
-    from plant_fmu.snake_plant.model import SnakeModel
     try:
-        model = SnakeModel(snake_parameters(run.system, run.parameter_set, _values(run)))
+        params = snake_parameters(run.system, run.parameter_set, _values(run))
+        return _joint_gain(tuple(params.m.tolist()), tuple(params.l.tolist()))
     except ValueError:                # the plant names the bad value itself
         return None
-    mass = model.mass_matrix(np.zeros(model.n))
+
+
+@functools.lru_cache(maxsize=256)
+def _joint_gain(m: tuple, l: tuple) -> float:
+    """lambda_max(D F(0)^-1 D^T) of links of masses ``m`` and half lengths ``l`` (once per
+    snake: a sweep's variants share it)."""
+    from plant_fmu.snake_plant.model import SnakeModel, SnakeParameters
+    n = len(m)
+    model = SnakeModel(SnakeParameters(
+        m=np.array(m), l=np.array(l), c_t=np.full(n, SnakeParameters.DEFAULTS["c_t"]),
+        c_n=np.full(n, SnakeParameters.DEFAULTS["c_n"])))
+    mass = model.mass_matrix(np.zeros(n))
     return float(np.linalg.eigvalsh(model.D @ np.linalg.solve(mass, model.D.T)).max())
 
 
