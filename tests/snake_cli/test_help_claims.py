@@ -3,6 +3,7 @@ sets of each archive read from the archive itself)."""
 from __future__ import annotations
 
 import argparse
+import re
 
 import pytest
 
@@ -76,3 +77,30 @@ def test_cross_tool_differences_are_to_the_master_with_a_scale_near_zero(built):
     jacobi, master = rows
     assert master["d_pos"] == 0.0 and master["d_v"] == 0.0
     assert 0.0 < jacobi["d_pos"] < 0.03 and jacobi["d_v"] < 0.01
+
+
+def _literal(token: str, default) -> bool:
+    try:
+        return float(token) == float(default)
+    except (TypeError, ValueError):
+        return token == str(default)
+
+
+def test_every_default_a_help_string_states_is_the_default_the_command_takes():
+    """Every "(default X)" of every option of every command: X is argparse's default for it
+    (a value the command takes where X is a value; where the default is computed - None in
+    argparse - the help describes it in words, e.g. "the number of cores", or as a template,
+    "build/sweeps/<name>")."""
+    checked = 0
+    for command in COMMANDS:
+        parser = build_parser([command])
+        sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices[command]
+        for action in sub._actions:
+            for match in re.finditer(r"default:? ([^)\s;,]+)", action.help or ""):
+                token = match.group(1)
+                if action.default is None:     # computed: words, or a template of what it computes
+                    assert "<" in token or not re.fullmatch(r"[0-9.e+-]+|.*/.*", token), (command, action.dest, token)
+                else:
+                    assert _literal(token, action.default), (command, action.dest, token, action.default)
+                    checked += 1
+    assert checked >= 20
