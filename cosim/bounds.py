@@ -25,20 +25,8 @@ JOINT_LOOP_BOUND = 2.0
 
 
 def run_value(run: Run, name: str, default: float | None = None) -> float | None:
-    """``component.variable`` as the run sets it: its override, else the set's value, else the
-    FMU's start value, else ``default`` (None where there is none or it is not a number)."""
-    comp, _, var = name.partition(".")
-    value = run.overrides.get(comp, {}).get(var)
-    if value is None and run.parameter_set is not None:
-        value = run.system.set_values(run.parameter_set).get(name)
-    if value is None:
-        info = run.system.variables.get(comp, {}).get(var)
-        value = None if info is None else info.start
-    try:
-        text = str(value).strip().lower()
-        return default if value is None else {"true": 1.0, "false": 0.0}.get(text, float(value))
-    except (TypeError, ValueError):
-        return default
+    """``component.variable`` as the run sets it (SystemInfo.value_of)."""
+    return run.system.value_of(run.parameter_set, _values(run), name, default)
 
 
 def _readable(run: Run) -> bool:
@@ -52,8 +40,7 @@ def _readable(run: Run) -> bool:
 def check_budgets(run: Run) -> None:
     """ValueError naming plant.max_step where the adaptive integrator could not finish one
     communication step within its budget."""
-    if "plant" not in run.system.components or not _readable(run) \
-            or run_value(run, "plant.integrator") != 1.0:
+    if "plant" not in run.system.components or run_value(run, "plant.integrator") != 1.0:
         return
     from plant_fmu.snake_plant.messages import say
     from plant_fmu.snake_plant.model import MAX_ADAPTIVE_STEPS

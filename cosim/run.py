@@ -73,7 +73,7 @@ def resolve_run(ssp_path: SystemInfo | str | os.PathLike, parameter_set: str | N
         if (comp, var) in fed:
             raise ValueError(f"start value {key}={value!r}: {key} is an input connected to "
                              f"{'.'.join(fed[comp, var])}, which sets it at every step")
-        info = _declared(system, comp, var)
+        info = system.declared(comp, var)
         if info is not None and info.causality in ("parameter", "input"):
             try:
                 check_value(var, info, value)
@@ -90,15 +90,6 @@ def resolve_run(ssp_path: SystemInfo | str | os.PathLike, parameter_set: str | N
     times = start + h * np.arange(n_steps + 1) if grid else np.array([start, stop])
     times[-1] = stop
     return Run(system, parameter_set, overrides, start, stop, h, times, algorithm)
-
-
-def _declared(system: SystemInfo, comp: str, var: str):
-    """The variable's VariableInfo, or None (also where an FMU cannot be read: loading it
-    says why)."""
-    try:
-        return system.variables.get(comp, {}).get(var)
-    except Exception:
-        return None
 
 
 def check_result_size(rows: int, columns: int, step: float) -> None:

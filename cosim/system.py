@@ -18,6 +18,8 @@ from lxml import etree
 
 from ssp.package import NS
 
+from .values import as_number
+
 
 @dataclass
 class Experiment:
@@ -95,6 +97,28 @@ class SystemInfo:
                 f"{comp}.{name}": value for comp, info in self.components.items()
                 for name, _typ, value in info.parameter_sets.get(parameter_set, [])}
         return self._set_values[parameter_set]
+
+    def declared(self, component: str, variable: str) -> VariableInfo | None:
+        """The variable as its FMU declares it, or None (also where an FMU cannot be read:
+        loading it says why)."""
+        try:
+            return self.variables.get(component, {}).get(variable)
+        except Exception:
+            return None
+
+    def value_of(self, parameter_set: str | None, values: dict, name: str,
+                 default: float | None = None) -> float | None:
+        """``component.variable`` as a run uses it: ``values``' (the user's), else the set's,
+        else the FMU's start, else ``default``; as a number (Booleans 0/1), ``default`` where it
+        is none."""
+        value = values.get(name)
+        if value is None and parameter_set:
+            value = self.set_values(parameter_set).get(name)
+        if value is None:
+            info = self.declared(*name.partition(".")[::2])
+            value = None if info is None else info.start
+        number = None if value is None else as_number(value)
+        return default if number is None else number
 
     def resolve(self, values: dict, unknown: str = "refuse") -> dict:
         """Names users give resolved to ``component.variable``: an index-less per-link name means

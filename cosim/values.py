@@ -22,6 +22,18 @@ def check_value(name: str, info: Any, value: Any) -> None:
     check_declared_bounds(name, info, value)
 
 
+def as_number(value: Any) -> float | None:
+    """A parameter value as a float (Booleans, also the text an .ssv holds, as 1/0), or None
+    where it is not a number (the FMU or check_value names what is wrong with it)."""
+    text = str(value).strip().lower()
+    if text in ("true", "false"):
+        return 1.0 if text == "true" else 0.0
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return None
+
+
 def shown(value: Any) -> str:
     """A value as a message shows it: a number as a number whatever its source (the text
     "0.5" of ``-v`` as 0.5, as a grid's 0.5), anything else as repr."""

@@ -14,13 +14,9 @@ from cosim.system import SystemInfo
 
 
 def effective(system: SystemInfo, parameter_set: str, values: dict):
-    """value(name, default): ``component.variable`` as a run uses it - the user's value, else
-    the set's, else ``default`` - as a float (Booleans as 0/1)."""
-    base = system.set_values(parameter_set)
-
-    def value(name, default):
-        return float(_number(values.get(name, base.get(name, default))))
-    return value
+    """value(name, default): ``component.variable`` as a run uses it (SystemInfo.value_of: the
+    user's value, else the set's, else the FMU's start, else ``default``)."""
+    return lambda name, default: system.value_of(parameter_set, values, name, default)
 
 
 def received_references(result, system: SystemInfo, parameter_set, values) -> dict:
@@ -58,32 +54,15 @@ def check_effective(system: SystemInfo, parameter_set: str, values: dict):
     with the user's on top). The set's own values are never refused."""
     from fmu_framework.table import inert_reason
     from ssp.wiring import SPECS
-    base = system.set_values(parameter_set) if parameter_set else {}
     for comp, info in system.components.items():
         spec = SPECS.get(Path(info.source).stem)
         given = {k.split(".", 1)[1]: v for k, v in values.items() if k.startswith(f"{comp}.")}
         if spec is None or not spec.inert or not given:
             continue
-        current = {**{k.split(".", 1)[1]: v for k, v in base.items() if k.startswith(f"{comp}.")},
-                   **given}
-        starts = {name: v.start for name, v in system.variables.get(comp, {}).items()}
 
-        def value(name, default, current=current, starts=starts):
-            number = _number(current.get(name, current.get(f"{name}[1]", starts.get(name, default))))
-            return number if isinstance(number, float) else float("nan")
+        def value(name, default, comp=comp):
+            return system.value_of(parameter_set, values, f"{comp}.{name}", default)
         for name, given_value in given.items():
             why = inert_reason(spec.inert, value, name)
             if why is not None:
                 raise ValueError(f"{comp}.{name}={given_value!r} would have no effect: {why}")
-
-
-def _number(value):
-    """A parameter value as a number (booleans, also as the text an .ssv holds, as 1/0);
-    anything else as given (the FMU names what is wrong with it)."""
-    text = str(value).strip().lower()
-    if text in ("true", "false"):
-        return 1.0 if text == "true" else 0.0
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        return value

@@ -16,9 +16,10 @@ import pytest
 
 from cosim.master import simulate
 from cosim.system import as_system
+from cosim.values import as_number as _number
 from fmu_framework.table import inert_reason
 from ssp.wiring import SPECS
-from studies.parameters import _number, check_effective
+from studies.parameters import check_effective
 from studies.run import run_scenario
 from studies.sweep import run_sweep
 
