@@ -2,7 +2,8 @@
 #                                 make test  -> ruff, mypy and the test suite (what CI runs: .ci/run)
 # Each target sets up what it needs and nothing more (stamps in .venv/): run = the runtime
 # packages; build/bench/report/design add the cross-compiler; test adds the test, docs and
-# foreign-tool packages, Debian's libtbb12 (ecos) and OMSimulator.
+# foreign-tool packages, Debian's libtbb12 (ecos), wine64, qemu-user and libc6-arm64-cross (the
+# Windows and aarch64 FMU binaries run under emulation) and OMSimulator.
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
@@ -42,12 +43,12 @@ build dist: $(VENV)/.dist
 # mypy runs once, as a test (tests/test_typing.py)
 test: $(VENV)/.test
 	$(VENV)/bin/ruff check .
-	$(PY) -m pytest -q -n $(JOBS) --durations=20
+	$(PY) -m pytest -q -n $(JOBS) --dist loadgroup --durations=20
 
 # the unit tier: no test marked slow or cross_tool (about a minute)
 test-fast: $(VENV)/.test
 	$(VENV)/bin/ruff check .
-	$(PY) -m pytest -q -n $(JOBS) -m "not slow and not cross_tool"
+	$(PY) -m pytest -q -n $(JOBS) --dist loadgroup -m "not slow and not cross_tool"
 
 cross-tool: $(VENV)/.test
 	$(CLI) build --out-dir build

@@ -57,7 +57,7 @@ build_kernel = kernel_build(compile_kernel, "SnakeController.fmu runs the numpy 
 SPEC = FmuSpec(identifier="SnakeController", script=HERE / "SnakeController.py",
                package=HERE / "snake_controller", table=variables.TABLE,
                sizes=lambda n_links, **_: variables.sizes(n_links - 1), check_links=check_links,
-               inert=variables.INERT,
+               inert=variables.INERT, model_exchange=variables.MODEL_EXCHANGE,
                native=build_kernel,
                c_sources=(kernel.SOURCE, HERE / "snake_controller" / "fmu_model.c"),
                native_refusal=python_extension,

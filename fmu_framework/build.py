@@ -80,6 +80,7 @@ class FmuSpec:
     c_sources: tuple[Path, ...] | None = None
     c_headers: Callable[[dict], dict] | None = None
     native_refusal: Callable[[dict], str | None] | None = None
+    model_exchange: Any = None
 
 
 def check_extensions(options: dict) -> None:
@@ -150,30 +151,47 @@ def insert_unit_definitions(root: ET.Element, units: set) -> None:
         root.insert(list(root).index(_child(root, "CoSimulation")) + 1, unit_defs)
 
 
-def write_model_structure(root: ET.Element, variables: ET.Element, extras: dict) -> None:
+def write_model_structure(root: ET.Element, variables: ET.Element, extras: dict,
+                          states: tuple[str, ...] = (), derivatives: tuple[str, ...] = ()) -> None:
     """<ModelStructure>: outputs with their input dependencies (``extras[name]["depends_on"]``,
-    FMI names; None: not stated); every output and calculated parameter is an initial
-    unknown (FMI 2.0, section 2.2.8)."""
-    index = {sv.get("name"): k + 1 for k, sv in enumerate(variables)}
+    FMI names; None: not stated); with Model Exchange, the ``derivatives`` of the ``states``
+    (FMI names, in the state vector's order): each output then also depends on the states (a
+    state output on itself alone), the derivatives on everything (not stated). Every output,
+    calculated parameter, state and derivative is an initial unknown (FMI 2.0, section 2.2.8)."""
+    index = {sv.get("name", ""): k + 1 for k, sv in enumerate(variables)}
     structure = root.find("ModelStructure")
     if structure is None:
         structure = ET.SubElement(root, "ModelStructure")
     for child in list(structure):
         structure.remove(child)
-    outputs = [sv for sv in variables if sv.get("causality") == "output"]
-    if not outputs:
-        return
-    node = ET.SubElement(structure, "Outputs")
-    for sv in outputs:
-        attrs = {"index": str(index[sv.get("name")])}
-        deps = extras.get(sv.get("name"), {}).get("depends_on")
-        if deps is not None:
-            attrs["dependencies"] = " ".join(str(index[d]) for d in deps)
-        ET.SubElement(node, "Unknown", attrs)
-    node = ET.SubElement(structure, "InitialUnknowns")
-    calculated = [sv for sv in variables if sv.get("causality") == "calculatedParameter"]
-    for sv in sorted(outputs + calculated, key=lambda sv: index[sv.get("name")]):
-        ET.SubElement(node, "Unknown", index=str(index[sv.get("name")]))
+    outputs = [sv.get("name", "") for sv in variables if sv.get("causality") == "output"]
+    if outputs:
+        node = ET.SubElement(structure, "Outputs")
+        for name in outputs:
+            attrs = {"index": str(index[name])}
+            deps = output_dependencies(name, extras, states)
+            if deps is not None:
+                attrs["dependencies"] = " ".join(str(index[d]) for d in deps)
+            ET.SubElement(node, "Unknown", attrs)
+    if derivatives:
+        node = ET.SubElement(structure, "Derivatives")
+        for name in derivatives:
+            ET.SubElement(node, "Unknown", index=str(index[name]))
+    calculated = [sv.get("name", "") for sv in variables if sv.get("causality") == "calculatedParameter"]
+    initial = set(outputs) | set(calculated) | set(states) | set(derivatives)
+    if initial:
+        node = ET.SubElement(structure, "InitialUnknowns")
+        for name in sorted(initial, key=index.__getitem__):
+            ET.SubElement(node, "Unknown", index=str(index[name]))
+
+
+def output_dependencies(name: str, extras: dict, states: tuple[str, ...]) -> list[str] | None:
+    """The knowns an output depends on: its inputs (the table's ``depends_on``; None: not
+    stated, so all), and with Model Exchange the continuous states (a state output: itself)."""
+    deps = extras.get(name, {}).get("depends_on")
+    if deps is None or not states:
+        return deps
+    return [*deps, name] if name in states else [*deps, *states]
 
 
 def build_fmu(spec: FmuSpec, dest: PathLike, n_links: int, default_experiment: dict,

@@ -24,7 +24,7 @@ import numpy as np
 #: the values of the FMUs' read-only ``kernel`` variables, and the build option's choices: C
 #: where a compiler works / C required / numpy only
 DEFAULT_VARIABILITY = {"input": "continuous", "output": "continuous", "parameter": "tunable",
-                       "calculatedParameter": "fixed"}
+                       "calculatedParameter": "fixed", "local": "continuous"}
 
 
 BUILD_CONFIG = "fmu_build.json"     # resources/<this>: sizes, default experiment, version
@@ -90,6 +90,31 @@ def inert_reason(rules: Sequence[Inert], value: Callable[[str, float], float], n
         if why is not None:
             return why
     return None
+
+
+@dataclass(frozen=True)
+class State:
+    """One row of a native FMU's continuous state vector (Model Exchange, FMI 2.0 section 3.2):
+    the table row that holds the state (an output such as the plant's ``theta``, or a row of
+    :attr:`ModelExchange.locals`) and the row that holds its derivative; ``derivative`` None:
+    the native description adds the local ``der(<element>)`` in ``derivative_unit``."""
+    row: str
+    derivative: str | None = None
+    derivative_unit: str | None = None
+
+
+@dataclass(frozen=True)
+class ModelExchange:
+    """What a native FMU's model offers besides co-simulation (fmu_framework/c/fmu_model.h,
+    "Model Exchange"): its continuous states in the order of the C model's state vector; the
+    ``locals`` that hold states which are not rows of the FMU's table (native flavour only:
+    appended after the table, so no value reference of the table moves); how many event
+    indicators it has for the table's sizes (fixed at build time: ``event_indicators(sizes)``)
+    and what each stands for (``indicator_layout``, in words, for the docs)."""
+    states: tuple[State, ...]
+    event_indicators: Callable[[dict], int]
+    indicator_layout: str = ""
+    locals: tuple = ()
 
 
 class FmuInputError(ValueError):

@@ -29,6 +29,6 @@ SPEC = FmuSpec(identifier="SnakeGuidance", script=HERE / "SnakeGuidance.py",
                package=HERE / "snake_guidance", table=variables.TABLE,
                sizes=lambda n_links, waypoints=variables.WAYPOINTS, **_: variables.sizes(waypoints),
                check_links=check_links,
-               inert=variables.INERT,
+               inert=variables.INERT, model_exchange=variables.MODEL_EXCHANGE,
                c_sources=(HERE / "snake_guidance" / "kernel.c", HERE / "snake_guidance" / "fmu_model.c"),
                c_headers=kernel_headers)

@@ -94,5 +94,5 @@ SPEC = FmuSpec(identifier="SnakePlant", script=HERE / "SnakePlant.py",
                variables.sizes(n_links, patches, pegs),
                check_links=check_link_count, native=build_kernel,
                c_sources=(kernel.SOURCE, HERE / "snake_plant" / "fmu_model.c"),
-               native_refusal=python_extension, inert=variables.INERT,
+               native_refusal=python_extension, inert=variables.INERT, model_exchange=variables.MODEL_EXCHANGE,
                c_headers=kernel_headers)

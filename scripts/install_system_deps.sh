@@ -1,17 +1,27 @@
 #!/usr/bin/env bash
-# System libraries the Python packages cannot bring: Debian's libtbb12 for ecospy (ecos).
-# Installs with apt-get when run as root; otherwise says what is missing (those tests skip).
+# System packages the Python packages cannot bring, for `make test` only (never `make run`):
+#   libtbb12            ecospy (the ecos tests)
+#   wine64              runs the win64 / x86_64-windows FMU binaries (its program: /usr/lib/wine/wine64)
+#   qemu-user           runs the aarch64-linux FMU binaries (qemu-aarch64)
+#   libc6-arm64-cross   the aarch64 glibc sysroot qemu-aarch64 -L takes (/usr/aarch64-linux-gnu)
+# Installs what is missing with apt-get when run as root; otherwise says what is missing (the
+# tests that need it skip, naming it).
 set -u
-if ldconfig -p 2>/dev/null | grep -q 'libtbb\.so\.12'; then
+missing=()
+ldconfig -p 2>/dev/null | grep -q 'libtbb\.so\.12' || missing+=(libtbb12)
+[ -x /usr/lib/wine/wine64 ] || command -v wine64 >/dev/null 2>&1 || missing+=(wine64)
+command -v qemu-aarch64 >/dev/null 2>&1 || missing+=(qemu-user)
+[ -d /usr/aarch64-linux-gnu/lib ] || missing+=(libc6-arm64-cross)
+if [ ${#missing[@]} -eq 0 ]; then
   exit 0
 fi
 if [ "$(id -u)" = "0" ] && command -v apt-get >/dev/null 2>&1; then
-  echo "installing libtbb12 (needed by ecospy) with apt-get"
-  apt-get update -qq >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libtbb12 >/dev/null \
-    && exit 0
-  echo "warning: apt-get could not install libtbb12: the ecos tests will be skipped" >&2
+  echo "installing ${missing[*]} with apt-get (ecos; the Windows and aarch64 FMU binaries under wine and qemu)"
+  apt-get update -qq >/dev/null && DEBIAN_FRONTEND=noninteractive \
+    apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null && exit 0
+  echo "warning: apt-get could not install ${missing[*]}: the tests that need them will be skipped" >&2
 else
-  echo "warning: libtbb12 is missing and cannot be installed here (not root / no apt-get):" \
-       "the ecos tests will be skipped" >&2
+  echo "warning: ${missing[*]} missing and cannot be installed here (not root / no apt-get):" \
+       "the tests that need them will be skipped" >&2
 fi
 exit 0

@@ -1,7 +1,7 @@
 """The native FMUs under AddressSanitizer and UndefinedBehaviorSanitizer.
 
 Builds the three native FMUs with ``-fsanitize=address,undefined`` (linux64), both archives
-from them, and the C host (cosim/c_host/fmi2_host.c) with the same flags, then runs every
+from them, and the C host (cosim/c_host/fmi_host.c) with the same flags, then runs every
 parameter set of both archives to its stop time in the host, and a run whose start value the
 plant refuses. Prints one line per run; exits 1 if any sanitizer reported anything.
 

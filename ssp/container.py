@@ -105,7 +105,7 @@ def build_container_fmu(fmus: dict, dest: str | os.PathLike, system: wiring.Syst
         for (comp, name), outer in zip(exposed, container_names(exposed)):
             inner = byname[comp][name]
             var = copy.copy(inner)
-            var.name = outer
+            var.name, var.derivative = outer, None     # the container is co-simulation: no states
             if var.causality == "parameter":
                 value = default[comp].get(name, inner.start)
                 var.start = value_text(var.type, value)

@@ -21,6 +21,8 @@ _INDEXED = re.compile(r"^(?P<base>[A-Za-z_]+)\[(?P<i>\d+)\]$")
 def _rows(md):
     rows, seen = [], {}
     for v in md.modelVariables:
+        if v.causality == "local":      # Model Exchange's rows: model_exchange_table
+            continue
         m = _INDEXED.match(v.name)
         key = m.group("base") if m else v.name
         if key in seen:
@@ -95,7 +97,36 @@ def project_tables(built: dict, n_links: int = 6) -> str:
     specs = {"plant": SPECS["SnakePlant"], "controller": SPECS["SnakeController"],
              "guidance": SPECS["SnakeGuidance"]}
     return "\n\n".join([*(interface_table(built[c], s.table, s.sizes(n_links)) + "\n\n" + inert_table(s)
-                          for c, s in specs.items()), interface_table(built["container"])])
+                            + "\n\n" + model_exchange_table(built[c], s) for c, s in specs.items()),
+                          interface_table(built["container"])])
+
+
+def model_exchange_table(fmu_path, spec) -> str:
+    """An FMU's Model Exchange interface as Markdown, from its model description: the
+    continuous states (folded as the interface table folds them) with their derivatives and
+    units, the number of event indicators and what each stands for (the spec's
+    ``model_exchange.indicator_layout``); a line saying so where it has none."""
+    md = read_model_description(str(fmu_path))
+    if md.modelExchange is None or spec.model_exchange is None:
+        return f"{spec.identifier}.fmu offers co-simulation only."
+    lines = [f"Model Exchange of {spec.identifier}.fmu (the native flavour; the same binary): "
+             f"{md.numberOfContinuousStates} continuous states, {md.numberOfEventIndicators} event "
+             "indicators.", "", "| state | unit | derivative | derivative unit |", "|---|---|---|---|"]
+    seen: dict = {}
+    for d in md.derivatives:
+        state, der = d.variable.derivative, d.variable
+        m = _INDEXED.match(state.name)
+        key = m.group("base") if m else state.name
+        if key in seen:
+            seen[key][1] += 1
+            continue
+        der_name = re.sub(r"\[\d+\]", "[i]", der.name) if m else der.name
+        seen[key] = [key + ("[1..{}]" if m else ""), 1, state.unit or "", der_name, der.unit or ""]
+    for name, count, unit, der_name, der_unit in seen.values():
+        lines.append(f"| `{name.format(count)}` | {unit} | `{der_name}` | {der_unit} |")
+    lines += ["", "Event indicators (`event_indicator[1..]`; the offsets below count from 0): "
+              + spec.model_exchange.indicator_layout]
+    return "\n".join(lines)
 
 
 def inert_table(spec) -> str:

@@ -256,8 +256,23 @@ def build_report(ssp, out="build/report", frames=100, variants=True, beyond=True
             more, section = path_following_section(path_ssp, out)
             files += more
             text += section
+        more, section = _continuous(ssp, out)
+        files += more
+        text += section
     index = write_text(out / "index.md", lambda f: f.write(text))
     return [index, *files]
+
+
+def _continuous(ssp, out) -> tuple[list, str]:
+    """The continuous loop (Model Exchange) against the sampled one, where the FMUs have it."""
+    from cosim.continuous import NoModelExchange
+
+    from .continuous import continuous_section
+    progress("the continuous loop (Model Exchange) against the sampled loop")
+    try:
+        return continuous_section(ssp, out)
+    except NoModelExchange as exc:
+        return [], f"\n## The continuous loop against the sampled loop\n\nNot run: {exc}.\n"
 
 
 def render(m, ol, rows, params) -> str:

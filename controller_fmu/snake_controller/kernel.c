@@ -19,7 +19,8 @@
  * State (doubles): [0] phase; [1..5] speed PID and [6..10] heading PID, each: integral,
  *   filtered derivative, previous error, 1 if there is a previous error else 0, last step;
  *   [11 .. 11 + k) the inner loop's integrals.
- * Memo (doubles; what advance needs of the last evaluation): e (k), e_dot (k), e_v, e_xi, omega.
+ * Memo (doubles; what advance needs of the last evaluation): e (k), e_dot (k), e_v, e_xi, omega,
+ *   and gamma before the limit (the native FMU's Model Exchange event indicators).
  * Output offsets (ints): u, phi_ref, omega, gamma, gamma_ff.
  */
 #include <math.h>
@@ -80,14 +81,15 @@ void controller_evaluate(const double *s, const double *state, int k, const doub
 {
     double *e = memo, *e_dot = memo + k;
     const double e_v = s[V_REF] - v;
-    double omega = s[OMEGA0], gamma = s[GAMMA0], e_xi = 0.0, gamma_ff = 0.0;
+    double omega = s[OMEGA0], gamma = s[GAMMA0], e_xi = 0.0, gamma_ff = 0.0, unlimited = gamma;
     if (s[OUTER_LOOP] != 0.0) {
         omega = s[OMEGA0] + pid_output(state + SPEED, s[KP_V], s[KI_V], s[KD_V], s[T_F], e_v);
         e_xi = wrap_angle(s[XI_REF] - xi);
         gamma = s[GAMMA0] + HEADING_SIGN * pid_output(state + HEADING, s[KP_XI], s[KI_XI],
                                                       s[KD_XI], s[T_F], e_xi);
         gamma_ff = curvature_feedforward(s, kappa);
-        gamma = limit_gamma(gamma + gamma_ff, s[GAMMA_MAX]);
+        unlimited = gamma + gamma_ff;
+        gamma = limit_gamma(unlimited, s[GAMMA_MAX]);
     }
     const double rate = s[ALPHA] * omega;
     for (int i = 0; i < k; ++i) {
@@ -104,6 +106,7 @@ void controller_evaluate(const double *s, const double *state, int k, const doub
     memo[2 * k] = e_v;
     memo[2 * k + 1] = e_xi;
     memo[2 * k + 2] = omega;
+    memo[2 * k + 3] = unlimited;
 }
 
 /* HierarchicalController.advance over h with the memo of the last evaluation */

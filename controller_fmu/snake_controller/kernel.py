@@ -92,7 +92,7 @@ class CompiledController:
         self._lib, self.k, self.settings = lib, n_joints, settings
         self._settings = np.zeros(len(SETTINGS))
         self._state = np.zeros(INNER + n_joints)
-        self._memo = np.zeros(2 * n_joints + 3)
+        self._memo = np.zeros(2 * n_joints + 4)   # kernel.c: e, e_dot, e_v, e_xi, omega, gamma unlimited
         self._keep = (outputs, phi, phi_dot)           # the arrays behind the pointers
         self._s, self._q, self._m = (double_pointer(a) for a in (self._settings, self._state,
                                                                    self._memo))

@@ -4,7 +4,7 @@ Index range ``k``: the n-1 joints (fixed at build time). Parameter defaults are 
 :class:`ControllerSettings` (the paper's values).
 """
 from .controller import ControllerSettings
-from .fmu_table import KERNEL_CODES, Inert, Variable
+from .fmu_table import KERNEL_CODES, Inert, ModelExchange, State, Variable
 
 S = ControllerSettings()
 ALL_INPUTS = ("phi", "phi_dot", "xi", "v", "xi_ref_in", "v_ref_in", "curvature_in")
@@ -105,3 +105,26 @@ INERT = (
           lambda v: None if _flag(v, "curvature_feedforward", 1) else
           "curvature_feedforward = false does not use it"),
 )
+
+
+def _state(name, unit, text, **extra):
+    return Variable(name, "local", unit, text, **extra)
+
+
+#: Model Exchange (native flavour): the controller in continuous time, doStep its forward-Euler
+#: twin (fmu_model.c): the gait phase, the outer loops' integrals and derivative filters
+#: (dz/dt = (e - z) / T_f), the inner loop's integrals; 3 event indicators.
+MODEL_EXCHANGE = ModelExchange(
+    states=tuple(State(name, None, unit) for name, unit in (
+        ("gait_phase", "rad/s"), ("speed_integral", "m/s"), ("speed_filter", "m/s2"),
+        ("heading_integral", "rad"), ("heading_filter", "rad/s"), ("joint_integral", "rad"))),
+    locals=(_state("gait_phase", "rad", "gait phase Phi of eq. (14), dPhi/dt = omega"),
+            _state("speed_integral", "m", "C_v: integral of the speed error v_ref - v"),
+            _state("speed_filter", "m/s", "C_v: derivative filter state z, D = (e - z) / T_f"),
+            _state("heading_integral", "rad.s", "C_xi: integral of the heading error"),
+            _state("heading_filter", "rad", "C_xi: derivative filter state z, D = (e - z) / T_f"),
+            _state("joint_integral", "rad.s", "C_phi: integral of joint {k}'s angle error", size="k")),
+    event_indicators=lambda sizes: 3,
+    indicator_layout="[0] cos((xi_ref - xi) / 2): the wrapped heading error jumps by 2 pi where it "
+                     "changes sign; [1], [2] gamma_max -/+ the turning offset before its limit (the "
+                     "saturation's kinks); 1 in open loop.")

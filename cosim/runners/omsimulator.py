@@ -34,6 +34,48 @@ inst.initialize(); inst.simulate(); inst.terminate(); inst.delete()
 """
 
 
+#: OMSimulator's strongly coupled system (SC): the components of the archive as Model Exchange
+#: FMUs in one system, integrated by OMSimulator's own solver ("euler" at a fixed step, or
+#: "cvode" with a tolerance); docs/tools.md quotes it. Its SSD annotations reader takes any
+#: annotation of ours for a solver without a name: those are dropped first.
+_OMS_SC_SCRIPT = """
+import sys
+from OMSimulator import SSP, CRef
+archive, out, stop, method, setting = sys.argv[1], sys.argv[2], float(sys.argv[3]), sys.argv[4], float(sys.argv[5])
+model = SSP(archive)
+system = model.activeVariant.system
+system.solvers = [s for s in system.solvers if "name" in s]
+option = {"stepSize": setting} if method == "euler" else {"tolerance": setting}
+model.newSolver({"name": "sc", "method": method, **option})
+for component in sys.argv[6:]:
+    model.setSolver(CRef(system.name, component), "sc")
+inst = model.instantiate()
+inst.setResultFile(out); inst.setStopTime(stop)
+inst.initialize(); inst.simulate(); inst.terminate(); inst.delete()
+"""
+
+
+def run_omsimulator_sc(package: Package, parameter_set: str, stop_time: float, method: str = "euler",
+                       setting: float = 1e-4) -> dict:
+    """The set's archive as OMSimulator's strongly coupled system: every component through its
+    Model Exchange interface, integrated by OMSimulator (``method`` "euler" with step
+    ``setting``, or "cvode" with tolerance ``setting``); the plant's columns as the runners
+    return them. Not a registered runner: it integrates the continuous loop, which the sampled
+    runners approximate (tests/cosim/test_continuous.py compares them)."""
+    from ..system import as_system
+    lib = omsimulator_home() / "lib" / "x86_64-linux-gnu"
+    with tempfile.TemporaryDirectory() as tmp, chosen_set(package, parameter_set) as archive:
+        out = Path(tmp) / "oms_sc.csv"
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(lib), os.environ.get("PYTHONPATH")]))}
+        args = [str(Path(archive).resolve()), str(out), repr(stop_time), method, repr(setting),
+                *as_system(archive).components]
+        proc = subprocess.run([sys.executable, "-c", _OMS_SC_SCRIPT, *args], capture_output=True, text=True,
+                              env=env, cwd=tmp)
+        if proc.returncode != 0 or not out.exists():
+            raise RuntimeError(f"OMSimulator (SC) failed ({proc.returncode}): {proc.stderr.strip()[-400:]}")
+        return _omsimulator_columns(out)
+
+
 @register("omsimulator", "OMSimulator (Python API)", "gauss-seidel")
 def run_omsimulator(package: Package, parameter_set: str, step_size: float, stop_time: float) -> dict:
     """OMSimulator's Python API (``SSP(path).instantiate()``, Gauss-Seidel), in a child process,

@@ -1,10 +1,12 @@
-/* The FMI 2.0 co-simulation layer of the project's native FMUs, written against the
- * standard's headers (fmi2Functions.h, taken from the installed fmpy at build time).
+/* The FMI 2.0 layer of the project's native FMUs, co-simulation and Model Exchange, written
+ * against the standard's headers (fmi2Functions.h, taken from the installed fmpy at build time).
  *
  * Every call checks its component and translates into fmu_instance.c; nothing here knows a
  * model. Statuses: fmu_status has fmi2Status's values. A refused value gets fmi2Error from the
  * call that sets it (and from fmi2ExitInitializationMode while it stands), with a logger
- * message naming the variable and the value.
+ * message naming the variable and the value. A Model Exchange call made in a mode the standard
+ * does not allow it in (section 3.2.3), or with the wrong count, gets fmi2Error with a message
+ * naming the call and the mode; so does an interface's call on an instance of the other.
  */
 #include <stdlib.h>
 #include <string.h>
@@ -58,7 +60,9 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         return NULL;
     }
     const char *refusal = NULL;
-    if (fmuType != fmi2CoSimulation) refusal = "is a co-simulation FMU: fmuType must be fmi2CoSimulation";
+    if (fmuType != fmi2CoSimulation && !(MODEL_EXCHANGE && fmuType == fmi2ModelExchange))
+        refusal = "was asked for an interface it does not have (fmuType must be fmi2CoSimulation"
+                  " or fmi2ModelExchange)";
     else if (fmuGUID == NULL || strcmp(fmuGUID, MODEL_GUID) != 0)
         refusal = "was given the GUID of another FMU (the modelDescription.xml of this one says " MODEL_GUID ")";
     if (refusal != NULL) {
@@ -67,6 +71,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         free(component);
         return NULL;
     }
+    component->c->model_exchange = fmuType == fmi2ModelExchange;
     return component;
 }
 
@@ -249,6 +254,7 @@ fmi2Status fmi2DoStep(fmi2Component component, fmi2Real currentCommunicationPoin
                       fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
 {
     COMPONENT();
+    if (fmu_check_interface(c, 0, "fmi2DoStep") != FMU_OK) return fmi2Error;
     (void)noSetFMUStatePriorToCurrentPoint;
     return (fmi2Status)fmu_do_step(c, currentCommunicationPoint, communicationStepSize);
 }
@@ -289,4 +295,78 @@ fmi2Status fmi2GetStringStatus(fmi2Component component, const fmi2StatusKind s, 
     COMPONENT();
     (void)s; (void)value;
     return fmi2Discard;
+}
+
+/* ---------------------------------------------------------------------------- Model Exchange */
+fmi2Status fmi2EnterEventMode(fmi2Component component)
+{
+    COMPONENT();
+    return (fmi2Status)fmu_enter_event_mode(c, "fmi2EnterEventMode");
+}
+
+fmi2Status fmi2NewDiscreteStates(fmi2Component component, fmi2EventInfo *info)
+{
+    COMPONENT();
+    if (info == NULL) return fmi2Error;
+    int changed = 0;
+    fmu_status status = fmu_update_discrete_states(c, &changed, "fmi2NewDiscreteStates");
+    info->newDiscreteStatesNeeded = fmi2False;
+    info->terminateSimulation = fmi2False;
+    info->nominalsOfContinuousStatesChanged = fmi2False;
+    info->valuesOfContinuousStatesChanged = changed ? fmi2True : fmi2False;
+    info->nextEventTimeDefined = fmi2False;
+    info->nextEventTime = 0.0;
+    return (fmi2Status)status;
+}
+
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component component)
+{
+    COMPONENT();
+    return (fmi2Status)fmu_enter_continuous_mode(c, "fmi2EnterContinuousTimeMode");
+}
+
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component component, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation)
+{
+    COMPONENT();
+    (void)noSetFMUStatePriorToCurrentPoint;
+    if (enterEventMode) *enterEventMode = fmi2False;       /* no step events: state events only */
+    if (terminateSimulation) *terminateSimulation = fmi2False;
+    return (fmi2Status)fmu_completed_integrator_step(c, "fmi2CompletedIntegratorStep");
+}
+
+fmi2Status fmi2SetTime(fmi2Component component, fmi2Real time)
+{
+    COMPONENT();
+    return (fmi2Status)fmu_set_time(c, time, "fmi2SetTime");
+}
+
+fmi2Status fmi2SetContinuousStates(fmi2Component component, const fmi2Real x[], size_t nx)
+{
+    COMPONENT();
+    return (fmi2Status)fmu_set_states(c, x, nx, "fmi2SetContinuousStates");
+}
+
+fmi2Status fmi2GetDerivatives(fmi2Component component, fmi2Real derivatives[], size_t nx)
+{
+    COMPONENT();
+    return (fmi2Status)fmu_get_derivatives(c, derivatives, nx, "fmi2GetDerivatives");
+}
+
+fmi2Status fmi2GetEventIndicators(fmi2Component component, fmi2Real eventIndicators[], size_t ni)
+{
+    COMPONENT();
+    return (fmi2Status)fmu_get_event_indicators(c, eventIndicators, ni, "fmi2GetEventIndicators");
+}
+
+fmi2Status fmi2GetContinuousStates(fmi2Component component, fmi2Real x[], size_t nx)
+{
+    COMPONENT();
+    return (fmi2Status)fmu_get_states(c, x, nx, "fmi2GetContinuousStates");
+}
+
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component component, fmi2Real x_nominal[], size_t nx)
+{
+    COMPONENT();
+    return (fmi2Status)fmu_get_nominals(c, x_nominal, nx, "fmi2GetNominalsOfContinuousStates");
 }

@@ -4,8 +4,8 @@
  *
  * Types: the tables' Real, Integer and Boolean are FMI 3.0's Float64, Int32 and Boolean. FMI 3.0
  * wants one independent variable: ``time``, value reference N_VARIABLES, after the table's.
- * Co-simulation only, without event mode or intermediate updates: every other function
- * answers fmi3Error with a message saying so.
+ * Co-simulation (without event mode or intermediate updates) and Model Exchange (where the
+ * model declares it); every other function answers fmi3Error with a message saying so.
  */
 #include <stdlib.h>
 #include <string.h>
@@ -46,6 +46,34 @@ fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, siz
     return fmi3OK;
 }
 
+/* an instance for co-simulation or Model Exchange, or NULL with the refusal logged */
+static fmi3Instance instantiate(fmi3String instanceName, fmi3String instantiationToken, fmi3Boolean loggingOn,
+                                fmi3InstanceEnvironment instanceEnvironment, fmi3LogMessageCallback logMessage,
+                                int model_exchange, const char *refusal)
+{
+    Component *component = calloc(1, sizeof *component);
+    if (component == NULL) return NULL;
+    component->environment = instanceEnvironment;
+    component->log = logMessage;
+    component->c = fmu_instantiate(instanceName ? instanceName : MODEL_IDENTIFIER, host_log, component,
+                                   loggingOn);
+    if (component->c == NULL) {
+        free(component);
+        return NULL;
+    }
+    if (instantiationToken == NULL || strcmp(instantiationToken, MODEL_GUID) != 0)
+        refusal = "was given the instantiation token of another FMU (the modelDescription.xml of this one says "
+                  MODEL_GUID ")";
+    if (refusal != NULL) {
+        fmu_error(component->c, "%s %s", MODEL_IDENTIFIER, refusal);
+        fmu_free(component->c);
+        free(component);
+        return NULL;
+    }
+    component->c->model_exchange = model_exchange;
+    return component;
+}
+
 fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String instantiationToken,
                                          fmi3String resourcePath, fmi3Boolean visible,
                                          fmi3Boolean loggingOn, fmi3Boolean eventModeUsed,
@@ -58,35 +86,16 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
 {
     (void)resourcePath; (void)visible; (void)earlyReturnAllowed;
     (void)requiredIntermediateVariables; (void)nRequiredIntermediateVariables; (void)intermediateUpdate;
-    Component *component = calloc(1, sizeof *component);
-    if (component == NULL) return NULL;
-    component->environment = instanceEnvironment;
-    component->log = logMessage;
-    component->c = fmu_instantiate(instanceName ? instanceName : MODEL_IDENTIFIER, host_log, component,
-                                   loggingOn);
-    if (component->c == NULL) {
-        free(component);
-        return NULL;
-    }
-    const char *refusal = NULL;
-    if (instantiationToken == NULL || strcmp(instantiationToken, MODEL_GUID) != 0)
-        refusal = "was given the instantiation token of another FMU (the modelDescription.xml of this one says "
-                  MODEL_GUID ")";
-    else if (eventModeUsed)
-        refusal = "has no event mode (hasEventMode=\"false\"): instantiate it with eventModeUsed = false";
-    if (refusal != NULL) {
-        fmu_error(component->c, "%s %s", MODEL_IDENTIFIER, refusal);
-        fmu_free(component->c);
-        free(component);
-        return NULL;
-    }
-    return component;
+    return instantiate(instanceName, instantiationToken, loggingOn, instanceEnvironment, logMessage, 0,
+                       eventModeUsed ? "has no event mode in co-simulation (hasEventMode=\"false\"): "
+                                       "instantiate it with eventModeUsed = false" : NULL);
 }
 
 static fmi3Status unsupported(fmi3Instance instance, const char *what)
 {
     INSTANCE();
-    fmu_error(c, "%s is not supported by %s (a co-simulation FMU without event mode)", what, MODEL_IDENTIFIER);
+    fmu_error(c, "%s is not supported by %s (see the capabilities in its modelDescription.xml)", what,
+              MODEL_IDENTIFIER);
     return fmi3Error;
 }
 
@@ -95,11 +104,9 @@ fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String in
                                           fmi3Boolean loggingOn, fmi3InstanceEnvironment instanceEnvironment,
                                           fmi3LogMessageCallback logMessage)
 {
-    (void)instanceName; (void)instantiationToken; (void)resourcePath; (void)visible; (void)loggingOn;
-    if (logMessage != NULL)
-        logMessage(instanceEnvironment, fmi3Error, "logStatusError",
-                   MODEL_IDENTIFIER " is a co-simulation FMU: it has no model exchange interface");
-    return NULL;
+    (void)resourcePath; (void)visible;
+    return instantiate(instanceName, instantiationToken, loggingOn, instanceEnvironment, logMessage, 1,
+                       MODEL_EXCHANGE ? NULL : "is a co-simulation FMU: it has no model exchange interface");
 }
 
 fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3String instantiationToken,
@@ -143,7 +150,11 @@ fmi3Status fmi3ExitInitializationMode(fmi3Instance instance)
     return (fmi3Status)fmu_exit_initialization(c);
 }
 
-fmi3Status fmi3EnterEventMode(fmi3Instance instance) { return unsupported(instance, "fmi3EnterEventMode"); }
+fmi3Status fmi3EnterEventMode(fmi3Instance instance)
+{
+    INSTANCE();
+    return (fmi3Status)fmu_enter_event_mode(c, "fmi3EnterEventMode");
+}
 
 fmi3Status fmi3Terminate(fmi3Instance instance)
 {
@@ -317,6 +328,101 @@ fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte seriali
     return (fmi3Status)fmu_state_deserialize(c, serializedState, size, state);
 }
 
+/* ---------------------------------------------------------------------------- Model Exchange */
+fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance instance)
+{
+    INSTANCE();
+    return (fmi3Status)fmu_check_interface(c, 1, "fmi3EvaluateDiscreteStates");   /* no clocks */
+}
+
+fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate,
+                                    fmi3Boolean *terminateSimulation, fmi3Boolean *nominalsOfContinuousStatesChanged,
+                                    fmi3Boolean *valuesOfContinuousStatesChanged, fmi3Boolean *nextEventTimeDefined,
+                                    fmi3Float64 *nextEventTime)
+{
+    INSTANCE();
+    int changed = 0;
+    fmu_status status = fmu_update_discrete_states(c, &changed, "fmi3UpdateDiscreteStates");
+    if (discreteStatesNeedUpdate) *discreteStatesNeedUpdate = fmi3False;
+    if (terminateSimulation) *terminateSimulation = fmi3False;
+    if (nominalsOfContinuousStatesChanged) *nominalsOfContinuousStatesChanged = fmi3False;
+    if (valuesOfContinuousStatesChanged) *valuesOfContinuousStatesChanged = changed ? fmi3True : fmi3False;
+    if (nextEventTimeDefined) *nextEventTimeDefined = fmi3False;
+    if (nextEventTime) *nextEventTime = 0.0;
+    return (fmi3Status)status;
+}
+
+fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance)
+{
+    INSTANCE();
+    return (fmi3Status)fmu_enter_continuous_mode(c, "fmi3EnterContinuousTimeMode");
+}
+
+fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation)
+{
+    INSTANCE();
+    (void)noSetFMUStatePriorToCurrentPoint;
+    if (enterEventMode) *enterEventMode = fmi3False;       /* no step events: state events only */
+    if (terminateSimulation) *terminateSimulation = fmi3False;
+    return (fmi3Status)fmu_completed_integrator_step(c, "fmi3CompletedIntegratorStep");
+}
+
+fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time)
+{
+    INSTANCE();
+    return (fmi3Status)fmu_set_time(c, time, "fmi3SetTime");
+}
+
+fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[],
+                                   size_t nContinuousStates)
+{
+    INSTANCE();
+    return (fmi3Status)fmu_set_states(c, continuousStates, nContinuousStates, "fmi3SetContinuousStates");
+}
+
+fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives[],
+                                             size_t nContinuousStates)
+{
+    INSTANCE();
+    return (fmi3Status)fmu_get_derivatives(c, derivatives, nContinuousStates,
+                                           "fmi3GetContinuousStateDerivatives");
+}
+
+fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[], size_t nEventIndicators)
+{
+    INSTANCE();
+    return (fmi3Status)fmu_get_event_indicators(c, eventIndicators, nEventIndicators, "fmi3GetEventIndicators");
+}
+
+fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[], size_t nContinuousStates)
+{
+    INSTANCE();
+    return (fmi3Status)fmu_get_states(c, continuousStates, nContinuousStates, "fmi3GetContinuousStates");
+}
+
+fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[], size_t nContinuousStates)
+{
+    INSTANCE();
+    return (fmi3Status)fmu_get_nominals(c, nominals, nContinuousStates, "fmi3GetNominalsOfContinuousStates");
+}
+
+fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators)
+{
+    INSTANCE();
+    if (nEventIndicators == NULL) return fmi3Error;
+    *nEventIndicators = N_EVENT_INDICATORS;
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nContinuousStates)
+{
+    INSTANCE();
+    if (nContinuousStates == NULL) return fmi3Error;
+    *nContinuousStates = N_STATES;
+    return fmi3OK;
+}
+
 /* ---------------------------------------------------------------------------- stepping */
 fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoint,
                       fmi3Float64 communicationStepSize, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
@@ -389,38 +495,6 @@ UNSUPPORTED(fmi3SetShiftFraction,
             (fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const fmi3UInt64 counters[],
              const fmi3UInt64 resolutions[]),
             (void)vr; (void)nvr; (void)counters; (void)resolutions)
-UNSUPPORTED(fmi3EvaluateDiscreteStates, (fmi3Instance instance), (void)0)
-UNSUPPORTED(fmi3UpdateDiscreteStates,
-            (fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate, fmi3Boolean *terminateSimulation,
-             fmi3Boolean *nominalsOfContinuousStatesChanged, fmi3Boolean *valuesOfContinuousStatesChanged,
-             fmi3Boolean *nextEventTimeDefined, fmi3Float64 *nextEventTime),
-            (void)discreteStatesNeedUpdate; (void)terminateSimulation; (void)nominalsOfContinuousStatesChanged;
-            (void)valuesOfContinuousStatesChanged; (void)nextEventTimeDefined; (void)nextEventTime)
-UNSUPPORTED(fmi3EnterContinuousTimeMode, (fmi3Instance instance), (void)0)
-UNSUPPORTED(fmi3CompletedIntegratorStep,
-            (fmi3Instance instance, fmi3Boolean noSetFMUStatePriorToCurrentPoint, fmi3Boolean *enterEventMode,
-             fmi3Boolean *terminateSimulation),
-            (void)noSetFMUStatePriorToCurrentPoint; (void)enterEventMode; (void)terminateSimulation)
-UNSUPPORTED(fmi3SetTime, (fmi3Instance instance, fmi3Float64 time), (void)time)
-UNSUPPORTED(fmi3SetContinuousStates,
-            (fmi3Instance instance, const fmi3Float64 continuousStates[], size_t nContinuousStates),
-            (void)continuousStates; (void)nContinuousStates)
-UNSUPPORTED(fmi3GetContinuousStateDerivatives,
-            (fmi3Instance instance, fmi3Float64 derivatives[], size_t nContinuousStates),
-            (void)derivatives; (void)nContinuousStates)
-UNSUPPORTED(fmi3GetEventIndicators,
-            (fmi3Instance instance, fmi3Float64 eventIndicators[], size_t nEventIndicators),
-            (void)eventIndicators; (void)nEventIndicators)
-UNSUPPORTED(fmi3GetContinuousStates,
-            (fmi3Instance instance, fmi3Float64 continuousStates[], size_t nContinuousStates),
-            (void)continuousStates; (void)nContinuousStates)
-UNSUPPORTED(fmi3GetNominalsOfContinuousStates,
-            (fmi3Instance instance, fmi3Float64 nominals[], size_t nContinuousStates),
-            (void)nominals; (void)nContinuousStates)
-UNSUPPORTED(fmi3GetNumberOfEventIndicators, (fmi3Instance instance, size_t *nEventIndicators),
-            (void)nEventIndicators)
-UNSUPPORTED(fmi3GetNumberOfContinuousStates, (fmi3Instance instance, size_t *nContinuousStates),
-            (void)nContinuousStates)
 UNSUPPORTED(fmi3EnterStepMode, (fmi3Instance instance), (void)0)
 UNSUPPORTED(fmi3GetOutputDerivatives,
             (fmi3Instance instance, const fmi3ValueReference vr[], size_t nValueReferences,

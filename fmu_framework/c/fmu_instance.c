@@ -15,6 +15,8 @@
 #include "fmu_messages.h"    /* MSG_*: generated from runtime.py's MESSAGES (the pythonfmu flavour's words) */
 #include "fmu_model.h"
 
+static int changed_indicators(Instance *c, char *text, size_t size);   /* Model Exchange, below */
+
 /* ---------------------------------------------------------------------------- messages */
 const char *fmu_repr(double x, char *buf)
 {
@@ -186,9 +188,11 @@ fmu_status fmu_set_value(Instance *c, unsigned vr, double value, int type)
 {
     if (check_reference(c, vr, type, "set") != FMU_OK) return FMU_ERROR;
     const fmu_variable *v = &VARIABLES[vr];
-    if (v->causality == C_OUTPUT || v->causality == C_CALCULATED) {
+    if (v->causality == C_OUTPUT || v->causality == C_CALCULATED || v->causality == C_LOCAL) {
         fmu_error(c, "%s cannot be set: it is %s", v->name,
-                  v->causality == C_OUTPUT ? "an output" : "a calculated parameter");
+                  v->causality == C_OUTPUT ? "an output" : v->causality == C_LOCAL
+                  ? "a local variable (a Model Exchange state is set by fmi2SetContinuousStates)"
+                  : "a calculated parameter");
         return FMU_ERROR;
     }
     if (v->causality == C_PARAMETER && v->variability == V_FIXED && c->mode != MODE_INSTANTIATED
@@ -244,11 +248,14 @@ fmu_status fmu_refresh(Instance *c)
     return status;
 }
 
+static fmu_status refresh_locals(Instance *c);
+
 fmu_status fmu_get_value(Instance *c, unsigned vr, double *value, int type)
 {
     if (check_reference(c, vr, type, "get") != FMU_OK) return FMU_ERROR;
     fmu_status status = FMU_OK;
     if (VARIABLES[vr].causality == C_OUTPUT) status = fmu_refresh(c);
+    else if (VARIABLES[vr].causality == C_LOCAL) status = refresh_locals(c);
     *value = c->values[vr];
     return status;
 }
@@ -260,14 +267,25 @@ fmu_status fmu_exit_initialization(Instance *c)
     model_release(c);
     if (model_initialize(c, 1) != FMU_OK) return FMU_ERROR;
     fmu_log(c, FMU_OK, "logAll", "%s", MODEL_DESCRIPTION);
-    c->mode = MODE_STEP;
+    c->mode = c->model_exchange ? MODE_EVENT : MODE_STEP;
+    c->events = 0;
     c->dirty = 1;
+    if (c->model_exchange) {              /* the states co-simulation does not have: their start */
+        int changed = 0;
+        fmu_refresh(c);
+        if (model_event_update(c, 1, &changed) > FMU_WARNING) return FMU_ERROR;
+        c->dirty = 1;
+        if (fmu_refresh(c) > FMU_WARNING) return FMU_ERROR;
+        char none[8];
+        changed_indicators(c, none, 0);     /* the indicators the first event compares against */
+    }
     return fmu_refresh(c);
 }
 
 fmu_status fmu_do_step(Instance *c, double t, double h)
 {
     char at[32], step[48];
+    if (fmu_check_interface(c, 0, "doStep") != FMU_OK) return FMU_ERROR;
     if (c->mode != MODE_STEP) {
         fmu_error(c, "doStep at t=%s: the FMU is not initialized (call ExitInitializationMode "
                   "first)", fmu_repr(t, at));
@@ -374,7 +392,7 @@ fmu_status fmu_state_restore(Instance *c, const unsigned char *data, size_t size
     c->mode = (fmu_mode)(int)scalars[1];
     c->model_refused = (int)scalars[2];
     c->dirty = 1;
-    if (c->mode == MODE_STEP && !c->model_refused) {
+    if ((c->mode == MODE_STEP || c->mode == MODE_EVENT || c->mode == MODE_CONTINUOUS) && !c->model_refused) {
         c->quiet = 1;                 /* these values were accepted when the state was saved */
         fmu_status status = model_initialize(c, 0);
         c->quiet = 0;
@@ -451,4 +469,210 @@ fmu_status fmu_state_deserialize(Instance *c, const unsigned char *bytes, size_t
     free(*state);
     *state = s;
     return FMU_OK;
+}
+
+/* ---------------------------------------------------------------------------- Model Exchange */
+static const char *const MODE_NAMES[] = {"Instantiated", "Initialization Mode", "Step Mode",
+                                         "Terminated", "Event Mode", "Continuous-Time Mode"};
+
+fmu_status fmu_check_interface(const Instance *c, int model_exchange, const char *call)
+{
+    if (c->model_exchange == model_exchange) return FMU_OK;
+    fmu_error(c, "%s: this instance of %s was instantiated for %s, not %s", call, MODEL_IDENTIFIER,
+              c->model_exchange ? "Model Exchange" : "co-simulation",
+              model_exchange ? "Model Exchange" : "co-simulation");
+    return FMU_ERROR;
+}
+
+/* the call is allowed in the modes of ``allowed`` (a bit per fmu_mode), else FMU_ERROR naming
+ * the call and the mode the instance is in */
+static fmu_status check_mode(const Instance *c, unsigned allowed, const char *call)
+{
+    if (fmu_check_interface(c, 1, call) != FMU_OK) return FMU_ERROR;
+    if (allowed & (1u << c->mode)) return FMU_OK;
+    char modes[160] = "";
+    size_t used = 0;
+    for (int m = 0; m <= MODE_CONTINUOUS; ++m)
+        if (allowed & (1u << m))
+            used += (size_t)snprintf(modes + used, sizeof modes - used, "%s%s", used ? " or " : "",
+                                     MODE_NAMES[m]);
+    fmu_error(c, "%s is not allowed in %s (only in %s)", call, MODE_NAMES[c->mode], modes);
+    return FMU_ERROR;
+}
+
+#define IN(mode) (1u << (mode))
+#define INITIALIZED (IN(MODE_EVENT) | IN(MODE_CONTINUOUS))
+
+static fmu_status check_count(const Instance *c, size_t n, size_t expected, const char *what, const char *call)
+{
+    if (n == expected) return FMU_OK;
+    fmu_error(c, "%s: %zu %s given, but %s has %zu", call, n, what, MODEL_IDENTIFIER, expected);
+    return FMU_ERROR;
+}
+
+fmu_status fmu_set_time(Instance *c, double t, const char *call)
+{
+    char x[32];
+    if (check_mode(c, INITIALIZED, call) != FMU_OK) return FMU_ERROR;
+    if (!isfinite(t)) {
+        fmu_error(c, "%s: time=%s is invalid: it must be finite", call, fmu_repr(t, x));
+        return FMU_ERROR;
+    }
+    c->time = t;
+    c->dirty = 1;
+    return FMU_OK;
+}
+
+fmu_status fmu_set_states(Instance *c, const double *x, size_t n, const char *call)
+{
+    char a[32];
+    if (check_mode(c, INITIALIZED, call) != FMU_OK) return FMU_ERROR;
+    if (check_count(c, n, N_STATES, "states", call) != FMU_OK || (n && x == NULL)) return FMU_ERROR;
+    for (size_t k = 0; k < n; ++k)
+        if (!isfinite(x[k])) {
+            fmu_error(c, "%s: state %zu (%s) = %s is invalid: a state must be finite (none was set)", call,
+                      k + 1, VARIABLES[STATE_VRS[k]].name, fmu_repr(x[k], a));
+            return FMU_ERROR;
+        }
+    model_set_states(c, x);
+    c->dirty = 1;
+    return FMU_OK;
+}
+
+fmu_status fmu_get_states(Instance *c, double *x, size_t n, const char *call)
+{
+    if (check_mode(c, INITIALIZED | IN(MODE_TERMINATED), call) != FMU_OK) return FMU_ERROR;
+    if (check_count(c, n, N_STATES, "states", call) != FMU_OK || (n && x == NULL)) return FMU_ERROR;
+    if (c->model == NULL) return FMU_ERROR;
+    model_get_states(c, x);
+    return FMU_OK;
+}
+
+fmu_status fmu_get_nominals(Instance *c, double *x, size_t n, const char *call)
+{
+    if (fmu_check_interface(c, 1, call) != FMU_OK) return FMU_ERROR;
+    if (check_count(c, n, N_STATES, "states", call) != FMU_OK || (n && x == NULL)) return FMU_ERROR;
+    for (size_t k = 0; k < n; ++k) x[k] = 1.0;
+    return FMU_OK;
+}
+
+/* the derivatives, refused (naming the first) where one is not finite: a state that makes the
+ * model blow up */
+static fmu_status derivatives(Instance *c, double *dx, const char *call)
+{
+    char a[32], t[32];
+    if (c->model == NULL) return FMU_ERROR;
+    fmu_status status = model_derivatives(c, dx);
+    if (status > FMU_WARNING) return status;
+    for (size_t k = 0; k < N_STATES; ++k)
+        if (!isfinite(dx[k])) {
+            fmu_error(c, "%s at t=%s: %s = %s is not finite: the state blows up (the last states set, "
+                      "the inputs or the parameters drive it out of range)", call, fmu_repr(c->time, t),
+                      VARIABLES[DERIVATIVE_VRS[k]].name, fmu_repr(dx[k], a));
+            return FMU_ERROR;
+        }
+    return status;
+}
+
+fmu_status fmu_get_derivatives(Instance *c, double *dx, size_t n, const char *call)
+{
+    if (check_mode(c, INITIALIZED | IN(MODE_TERMINATED), call) != FMU_OK) return FMU_ERROR;
+    if (check_count(c, n, N_STATES, "derivatives", call) != FMU_OK || (n && dx == NULL)) return FMU_ERROR;
+    fmu_status status = fmu_refresh(c);       /* the outputs' check (finite) holds here too */
+    if (status > FMU_WARNING) return status;
+    return derivatives(c, dx, call);
+}
+
+fmu_status fmu_get_event_indicators(Instance *c, double *z, size_t n, const char *call)
+{
+    if (check_mode(c, INITIALIZED | IN(MODE_TERMINATED), call) != FMU_OK) return FMU_ERROR;
+    if (check_count(c, n, N_EVENT_INDICATORS, "event indicators", call) != FMU_OK || (n && z == NULL))
+        return FMU_ERROR;
+    if (c->model == NULL) return FMU_ERROR;
+    if (n) model_event_indicators(c, z);
+    return FMU_OK;
+}
+
+fmu_status fmu_enter_event_mode(Instance *c, const char *call)
+{
+    if (check_mode(c, INITIALIZED, call) != FMU_OK) return FMU_ERROR;
+    c->mode = MODE_EVENT;
+    return FMU_OK;
+}
+
+/* the indicators that changed sign since the last event into text (the first few by name);
+ * their count; the current ones become the last event's */
+static int changed_indicators(Instance *c, char *text, size_t size)
+{
+    double z[N_EVENT_INDICATORS + 1];
+    int count = 0;
+    size_t used = 0;
+    text[0] = '\0';
+#if N_EVENT_INDICATORS == 0
+    (void)z; (void)used; (void)c; (void)size;
+#else
+    model_event_indicators(c, z);
+    for (size_t k = 0; k < N_EVENT_INDICATORS; ++k) {
+        if ((z[k] > 0.0) == (c->indicators[k] > 0.0)) continue;
+        if (++count <= 4 && used < size)
+            used += (size_t)snprintf(text + used, size - used, "%s%s %s", count > 1 ? ", " : "",
+                                     VARIABLES[VR_EVENT_INDICATOR + k].name, z[k] > 0.0 ? "-+" : "+-");
+    }
+    if (count > 4 && used < size) snprintf(text + used, size - used, ", ...");
+    memcpy(c->indicators, z, sizeof z);
+#endif
+    return count;
+}
+
+fmu_status fmu_update_discrete_states(Instance *c, int *states_changed, const char *call)
+{
+    char t[32], which[256];
+    *states_changed = 0;
+    if (check_mode(c, IN(MODE_EVENT), call) != FMU_OK) return FMU_ERROR;
+    fmu_status status = fmu_refresh(c);
+    if (status > FMU_WARNING) return status;
+    const int crossed = changed_indicators(c, which, sizeof which);
+    status = model_event_update(c, 0, states_changed);
+    if (status > FMU_WARNING) return status;
+    ++c->events;
+    fmu_log(c, FMU_OK, "logAll", "event %ld at t=%s: %d event indicator(s) changed sign%s%s%s%s", c->events,
+            fmu_repr(c->time, t), crossed, crossed ? " (" : "", which, crossed ? ")" : "",
+            *states_changed ? "; the continuous states changed" : "");
+    c->dirty = 1;
+    return status;
+}
+
+fmu_status fmu_enter_continuous_mode(Instance *c, const char *call)
+{
+    if (check_mode(c, IN(MODE_EVENT), call) != FMU_OK) return FMU_ERROR;
+    c->mode = MODE_CONTINUOUS;
+    return FMU_OK;
+}
+
+fmu_status fmu_completed_integrator_step(Instance *c, const char *call)
+{
+    if (check_mode(c, IN(MODE_CONTINUOUS), call) != FMU_OK) return FMU_ERROR;
+    fmu_status status = fmu_refresh(c);
+    if (status > FMU_WARNING) return status;
+    model_completed_step(c);
+    return FMU_OK;
+}
+
+/* a local's value (a state, a derivative, an event indicator) at the current state */
+static fmu_status refresh_locals(Instance *c)
+{
+    if (c->model == NULL || !MODEL_EXCHANGE) return FMU_OK;
+    double x[N_STATES + 1], dx[N_STATES + 1];
+    fmu_status status = fmu_refresh(c);
+    if (status > FMU_WARNING) return status;
+    model_get_states(c, x);
+    status = derivatives(c, dx, "get a derivative");
+    for (size_t k = 0; k < N_STATES; ++k) {
+        c->values[STATE_VRS[k]] = x[k];
+        c->values[DERIVATIVE_VRS[k]] = dx[k];
+    }
+#if N_EVENT_INDICATORS > 0
+    model_event_indicators(c, c->values + VR_EVENT_INDICATOR);
+#endif
+    return status;
 }

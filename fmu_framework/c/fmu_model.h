@@ -10,6 +10,12 @@
  * indexed by value reference; the FMI layer checks every value set against the table (type,
  * finiteness, min/max, causality, mode) before it lands there, and keeps a refused value out
  * with the reason (``refused``), as the pythonfmu flavour does.
+ *
+ * Two interfaces from one model (after Reference-FMUs' model.c): co-simulation (model_do_step,
+ * the model's own integrators) and Model Exchange, where the importer's solver integrates the
+ * model's continuous states (model_get_states ... model_event_update; N_STATES and
+ * N_EVENT_INDICATORS are generated from the FMU's ModelExchange declaration). The model's
+ * co-simulation integrators step the same derivative function Model Exchange offers.
  */
 #ifndef SNAKE_FMU_MODEL_H
 #define SNAKE_FMU_MODEL_H
@@ -19,7 +25,9 @@
 #include "fmu_variables.h"   /* generated: N_VARIABLES, VR_*, DIM_*, the VARIABLES table */
 
 typedef enum { FMU_OK = 0, FMU_WARNING = 1, FMU_DISCARD = 2, FMU_ERROR = 3, FMU_FATAL = 4 } fmu_status;
-typedef enum { MODE_INSTANTIATED, MODE_INITIALIZATION, MODE_STEP, MODE_TERMINATED } fmu_mode;
+/* MODE_STEP: co-simulation; MODE_EVENT, MODE_CONTINUOUS: Model Exchange (FMI 2.0 section 3.1) */
+typedef enum { MODE_INSTANTIATED, MODE_INITIALIZATION, MODE_STEP, MODE_TERMINATED, MODE_EVENT,
+               MODE_CONTINUOUS } fmu_mode;
 
 /* what the host gave at instantiation: its logger, wrapped by the FMI layer */
 typedef void (*fmu_log_function)(void *env, const char *instance, fmu_status status,
@@ -31,7 +39,10 @@ typedef struct Instance {
     void *log_env;
     int logging_on;
     fmu_mode mode;
+    int model_exchange;                    /* instantiated for Model Exchange (else co-simulation) */
     double time;
+    long events;                           /* Model Exchange: event updates since initialisation */
+    double indicators[N_EVENT_INDICATORS + 1];   /* ... and the event indicators at the last one */
     double values[N_VARIABLES];            /* by value reference */
     double rejected[N_VARIABLES];          /* the refused value, where refused[vr] */
     unsigned char refused[N_VARIABLES];    /* 1: the last value set was refused */
@@ -56,6 +67,22 @@ void model_release(Instance *c);                      /* free Instance.model */
  * initialisation Instance.model may be NULL */
 fmu_status model_evaluate(Instance *c);
 fmu_status model_do_step(Instance *c, double t, double h);
+
+/* Model Exchange: the continuous states x (N_STATES, in the order of the FMU's ModelExchange
+ * declaration), their derivatives at c->time, the inputs and x, the event indicators z
+ * (N_EVENT_INDICATORS: an event where one changes sign), and the event update. Called with
+ * Instance.model built. model_derivatives: FMU_ERROR with the reason logged if it cannot be
+ * computed (the FMI layer also refuses a derivative that is not finite, naming it). */
+void model_get_states(const Instance *c, double *x);
+void model_set_states(Instance *c, const double *x);
+fmu_status model_derivatives(Instance *c, double *dx);
+void model_event_indicators(Instance *c, double *z);
+/* at an event (at_start: the end of initialisation, where Model Exchange states that
+ * co-simulation does not have get their start, e.g. a derivative filter's): the discrete
+ * states' update; *states_changed: the continuous states were changed */
+fmu_status model_event_update(Instance *c, int at_start, int *states_changed);
+/* after each step of the importer's integrator: bookkeeping that changes no output */
+void model_completed_step(Instance *c);
 
 /* ---- offered to the model by the FMI layer (fmu_instance.c) ----------------------------- */
 void fmu_log(const Instance *c, fmu_status status, const char *category, const char *format, ...)
@@ -85,6 +112,19 @@ fmu_status fmu_exit_initialization(Instance *c);
 fmu_status fmu_do_step(Instance *c, double t, double h);
 fmu_status fmu_refresh(Instance *c);                  /* outputs up to date */
 int fmu_refused_settings(const Instance *c, const char *when);
+/* Model Exchange (each checks the mode and the count, naming the call): */
+fmu_status fmu_set_time(Instance *c, double t, const char *call);
+fmu_status fmu_set_states(Instance *c, const double *x, size_t n, const char *call);
+fmu_status fmu_get_states(Instance *c, double *x, size_t n, const char *call);
+fmu_status fmu_get_nominals(Instance *c, double *x, size_t n, const char *call);
+fmu_status fmu_get_derivatives(Instance *c, double *dx, size_t n, const char *call);
+fmu_status fmu_get_event_indicators(Instance *c, double *z, size_t n, const char *call);
+fmu_status fmu_enter_event_mode(Instance *c, const char *call);
+fmu_status fmu_update_discrete_states(Instance *c, int *states_changed, const char *call);
+fmu_status fmu_enter_continuous_mode(Instance *c, const char *call);
+fmu_status fmu_completed_integrator_step(Instance *c, const char *call);
+/* a co-simulation call on a Model Exchange instance or the reverse: FMU_ERROR naming both */
+fmu_status fmu_check_interface(const Instance *c, int model_exchange, const char *call);
 /* FMU state: one block of doubles (time, mode, values, refusals, model state) behind a header
  * naming the flavour, the model and its GUID */
 size_t fmu_state_bytes(const Instance *c);

@@ -3,6 +3,10 @@
  * The law is kernel.c (the C port of los.py); this file is the C side of SnakeGuidance.py: the path
  * and the law from the parameters, their checks in los.py's words (Polyline, Circle), the
  * outputs from the current inputs (direct feedthrough), and doStep committing the sample.
+ *
+ * Model Exchange: the state is ILOS's integral y_int (los_integral_rate); the switch to the
+ * next piece of a polyline (and the reset of y_int at a sharp corner) is an event
+ * (los_event_indicators), committed as doStep commits a sample, with a step of 0.
  */
 #include <math.h>
 #include <stdlib.h>
@@ -133,4 +137,52 @@ fmu_status model_do_step(Instance *c, double t, double h)
     los_advance(&g->path, state_of(c), v[VR_W_X], v[VR_W_Y], v[VR_XI], h);
     c->dirty = 1;
     return FMU_OK;
+}
+
+/* ---------------------------------------------------------------------------- Model Exchange */
+/* the counts the description declares (generated from variables.py MODEL_EXCHANGE) are
+ * this model's: a mismatch does not compile */
+typedef char model_exchange_counts_match[(N_EVENT_INDICATORS == LOS_INDICATORS && N_STATES == 1) ? 1 : -1];
+void model_get_states(const Instance *c, double *x) { x[0] = state_of((Instance *)c)->y_int; }
+
+void model_set_states(Instance *c, const double *x) { state_of(c)->y_int = x[0]; }
+
+fmu_status model_derivatives(Instance *c, double *dx)
+{
+    const Guidance *g = c->model;
+    dx[0] = los_integral_rate(&g->path, state_of(c), c->values[VR_CROSS_TRACK_ERROR]);
+    return FMU_OK;
+}
+
+void model_event_indicators(Instance *c, double *z)
+{
+    const Guidance *g = c->model;
+    const double *v = c->values;
+    los_event_indicators(&g->path, state_of(c), v[VR_W_X], v[VR_W_Y], v[VR_XI], z);
+}
+
+/* the sample committed with a step of 0: the switch to the next piece, y_int's reset at a
+ * sharp corner passed, a circle's polar angle */
+static int commit(Instance *c)
+{
+    const Guidance *g = c->model;
+    const double *v = c->values;
+    const double before = state_of(c)->y_int;
+    los_advance(&g->path, state_of(c), v[VR_W_X], v[VR_W_Y], v[VR_XI], 0.0);
+    c->dirty = 1;
+    return state_of(c)->y_int != before;
+}
+
+fmu_status model_event_update(Instance *c, int at_start, int *states_changed)
+{
+    (void)at_start;
+    *states_changed = commit(c);
+    return FMU_OK;
+}
+
+/* a circle's polar angle committed after every step of the importer (along_track unwraps it) */
+void model_completed_step(Instance *c)
+{
+    const Guidance *g = c->model;
+    if (g->path.type == LOS_CIRCLE) commit(c);
 }

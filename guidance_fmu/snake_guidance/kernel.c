@@ -215,6 +215,45 @@ static void integrate(const los_path *p, los_state *s, double e, double h)
     }
 }
 
+/* ILOS in continuous time (Model Exchange; integrate is its forward-Euler step): y_int' =
+ * Delta e / ((e + sigma y_int)^2 + Delta^2) while |e| < band, 0 where |sigma y_int| is at the
+ * bound and the rate would push it beyond */
+double los_integral_rate(const los_path *p, const los_state *s, double e)
+{
+    if (p->law != LAW_ILOS || fabs(e) >= p->band) return 0.0;
+    const double d = p->lookahead, a = e + p->sigma * s->y_int;
+    const double rate = d * e / (a * a + d * d);
+    if (p->sigma > 0.0 && fabs(p->sigma * s->y_int) >= p->bound && rate * s->y_int > 0.0) return 0.0;
+    return rate;
+}
+
+/* Model Exchange's event indicators (LOS_INDICATORS): [0] the switch of the active piece
+ * (projection: L - s along it; acceptance: dist to its end - the radius; a circle: cos of half
+ * the polar angle since the last commit, which los_advance must see below pi), [1] band - |e|
+ * (ILOS's conditional integration), [2] bound - |sigma y_int| (its anti-wind-up); 1 where off */
+void los_event_indicators(const los_path *p, const los_state *s, double x, double y, double xi, double *z)
+{
+    los_output out;
+    los_evaluate(p, s, x, y, xi, &out);
+    z[0] = z[1] = z[2] = 1.0;
+    if (p->type == LOS_CIRCLE) {
+        if (s->has_angle != 0.0) z[0] = cos((atan2(y - p->cy, x - p->cx) - s->angle) / 2.0);
+    } else {
+        const int last = p->closed ? -1 : segments(p) - 1, k = (int)s->completed;
+        if (last < 0 || k < last) {
+            const los_piece *q = piece(p, k);
+            double along, e, direction;
+            project(q, x, y, &along, &e, &direction);
+            z[0] = p->switch_rule == LOS_PROJECTION ? q->length - along
+                                                    : hypot(q->ex - x, q->ey - y) - p->acceptance_radius;
+        }
+    }
+    if (p->law == LAW_ILOS) {
+        if (isfinite(p->band)) z[1] = p->band - fabs(out.cross_track_error);
+        if (p->sigma > 0.0) z[2] = p->bound - fabs(p->sigma * s->y_int);
+    }
+}
+
 /* LineOfSight.advance: commit the sample; ILOS's integral is reset where the switch passes a
  * sharp corner */
 void los_advance(const los_path *p, los_state *s, double x, double y, double xi, double h)

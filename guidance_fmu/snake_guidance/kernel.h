@@ -50,4 +50,9 @@ typedef struct { double xi_ref, cross_track_error, along_track, curvature; int s
 void los_evaluate(const los_path *p, const los_state *s, double x, double y, double xi, los_output *out);
 void los_advance(const los_path *p, los_state *s, double x, double y, double xi, double h);
 
+/* Model Exchange (kernel.c): the ILOS integral's rate and the LOS_INDICATORS event indicators */
+enum { LOS_INDICATORS = 3 };
+double los_integral_rate(const los_path *p, const los_state *s, double e);
+void los_event_indicators(const los_path *p, const los_state *s, double x, double y, double xi, double *z);
+
 #endif

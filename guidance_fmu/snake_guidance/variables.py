@@ -2,7 +2,7 @@
 
 Index range ``K``: the waypoint slots (fixed at build time, default 16).
 """
-from .fmu_table import Inert, Variable
+from .fmu_table import Inert, ModelExchange, State, Variable
 from .los import GUIDANCE_LAWS, PATH_TYPES, SWITCH_RULES
 
 WAYPOINTS = 16
@@ -105,3 +105,16 @@ INERT = (
           lambda v: None if GUIDANCE_LAWS.get(int(v("guidance_law", 1))) == "ilos" else
           "guidance_law = 0 (los) does not use it"),
 )
+
+
+#: Model Exchange (native flavour): the state is ILOS's integral; the switch to the next piece
+#: of a polyline is an event (kernel.c los_event_indicators: LOS_INDICATORS = 3).
+MODEL_EXCHANGE = ModelExchange(
+    states=(State("ilos_integral", None, "1"),),
+    locals=(Variable("ilos_integral", "local", "s", "ILOS integral y_int (dy_int/dt = Delta e / "
+                     "((e + sigma y_int)^2 + Delta^2) while |e| < ilos_band)"),),
+    event_indicators=lambda sizes: 3,
+    indicator_layout="[0] the active piece's switch (projection: its length - the distance along "
+                     "it; acceptance: the distance to its end - the acceptance radius; a circle: cos "
+                     "of half the polar angle since the last commit); [1] ilos_band - |e| (conditional "
+                     "integration); [2] ilos_bound - |sigma y_int| (anti-wind-up).")

@@ -463,3 +463,43 @@ fmu_status model_do_step(Instance *c, double t, double h)
     c->dirty = 0;                         /* the kernel wrote the outputs at the new state */
     return FMU_OK;
 }
+
+/* ---------------------------------------------------------------------------- Model Exchange */
+/* the counts the description declares (generated from variables.py MODEL_EXCHANGE) are
+ * this model's: a mismatch does not compile */
+typedef char model_exchange_counts_match[(N_EVENT_INDICATORS == N * (4 + DIM_P + DIM_K) && N_STATES == STATE) ? 1 : -1];
+/* The state vector is the kernel's q = (theta, theta_dot, w, w_dot), eq. (4)-(6): the outputs
+ * theta, theta_dot, w_x, w_y, w_x_dot, w_y_dot hold it (variables.py MODEL_EXCHANGE). */
+void model_get_states(const Instance *c, double *x) { memcpy(x, c->state, STATE * sizeof(double)); }
+
+void model_set_states(Instance *c, const double *x) { memcpy(c->state, x, STATE * sizeof(double)); }
+
+/* dq/dt = snake_rhs at the inputs u: the function the co-simulation integrators step */
+fmu_status model_derivatives(Instance *c, double *dx)
+{
+    Plant *p = c->model;
+    if (!snake_rhs(p->params, c->state, c->values + VR_U, dx, p->work)) {
+        char t[32];
+        fmu_error(c, "the derivatives at t=%s cannot be computed: the links' mass matrix could not be "
+                  "factorised at the states set", fmu_repr(c->time, t));
+        return FMU_ERROR;
+    }
+    return FMU_OK;
+}
+
+void model_event_indicators(Instance *c, double *z)
+{
+    Plant *p = c->model;
+    snake_event_indicators(p->params, c->state, (int)c->values[VR_PEG_COUNT], DIM_P, DIM_K, z, p->work);
+}
+
+/* the ground law holds no discrete state (its stick band is a function of the velocities):
+ * an event only restarts the importer's integrator at the kink */
+fmu_status model_event_update(Instance *c, int at_start, int *states_changed)
+{
+    (void)c; (void)at_start;
+    *states_changed = 0;
+    return FMU_OK;
+}
+
+void model_completed_step(Instance *c) { (void)c; }

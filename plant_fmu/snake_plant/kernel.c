@@ -529,16 +529,14 @@ static int hold(const model_t *s, const double *c, const double *sn, const doubl
     return 1;
 }
 
-/* SnakeModel.rhs: dq/dt at torques u; 0 if the mass matrix could not be factorised.
- * s->tp, s->tl hold T's factors (t_factor). */
-static int rhs(const model_t *s, const double *q, const double *u, double *out, double *work)
+/* the links' directions e = (c, sn), N (e theta_dot) into (ax, ay), the links' centre velocities
+ * in their own frames (vt along, vn across; eq. 1-3 take them) and, where the ground needs them
+ * (FLAG_POSITIONS), the centres z = w - N e (eq. 6); bx, by: scratch */
+static void kinematics(const model_t *s, const double *q, double *c, double *sn, double *ax, double *ay,
+                       double *vt, double *vn, double *zx, double *zy, double *bx, double *by)
 {
-    const int n = s->n, k = n - 1;
-    double *c = work + 2 * n, *sn = c + n, *ax = sn + n, *ay = ax + n, *vt = ay + n,
-           *vn = vt + n, *zx = vn + n, *zy = zx + n, *fx = zy + n, *fy = fx + n, *tau = fy + n,
-           *g = tau + n, *bx = g + n, *by = bx + n, *kf = by + n, *limit = kf + 7 * n;
+    const int n = s->n;
     const double *theta = q, *td = q + n, *w = q + 2 * n, *wd = q + 2 * n + 2;
-    const double *l = s->l, *im = s->im;
     for (int i = 0; i < n; ++i) {
         c[i] = cos(theta[i]); sn[i] = sin(theta[i]);
         ax[i] = c[i] * td[i]; ay[i] = sn[i] * td[i];        /* e theta_dot */
@@ -553,6 +551,19 @@ static int rhs(const model_t *s, const double *q, const double *u, double *out, 
         vt[i] = c[i] * zdx + sn[i] * zdy;                    /* conj(e) z_dot */
         vn[i] = c[i] * zdy - sn[i] * zdx;
     }
+}
+
+/* SnakeModel.rhs: dq/dt at torques u; 0 if the mass matrix could not be factorised.
+ * s->tp, s->tl hold T's factors (t_factor). */
+static int rhs(const model_t *s, const double *q, const double *u, double *out, double *work)
+{
+    const int n = s->n, k = n - 1;
+    double *c = work + 2 * n, *sn = c + n, *ax = sn + n, *ay = ax + n, *vt = ay + n,
+           *vn = vt + n, *zx = vn + n, *zy = zx + n, *fx = zy + n, *fy = fx + n, *tau = fy + n,
+           *g = tau + n, *bx = g + n, *by = bx + n, *kf = by + n, *limit = kf + 7 * n;
+    const double *td = q + n, *wd = q + 2 * n + 2;
+    const double *l = s->l, *im = s->im;
+    kinematics(s, q, c, sn, ax, ay, vt, vn, zx, zy, bx, by);
     ground_forces(s, c, sn, vt, vn, td, zx, zy, fx, fy, tau, limit);
     double sfx = 0.0, sfy = 0.0;
     for (int i = 0; i < k; ++i) {                            /* D M^-1 f - A L (e td^2) */
@@ -769,4 +780,52 @@ void snake_outputs(const double *params, const double *q, const double *u, const
     double factors[2 * (int)params[P_N]];
     prepare(params, factors, &s);
     outputs(&s, q, u, at, y);
+}
+
+/* The event indicators of Model Exchange: where the ground law has a kink or a jump, an
+ * indicator that changes sign there (constant 1 where the law is smooth or off). For link i
+ * (0-based) of n, with `singles` single pegs first among the P pegs and the lattice's after:
+ *   z[i], z[n + i]            |v_t| - v_stick, |v_n| - v_stick: the stick band's edges
+ *                             (Karnopp, stiction laws: the kinetic force jumps there);
+ *   z[2n + i]                 v_t: the snakeskin law's mu_f / mu_b switch (directional Coulomb);
+ *   z[3n + n j + i]           dist - reach of single peg slot j (of `slots`): contact onset;
+ *   z[(3 + slots) n + i]      the least dist - reach over the lattice's pegs: the first onset;
+ *   z[(4 + slots) n + n k + i] min(inside_x, inside_y) of patch slot k where its edge is sharp
+ *                             (transition 0; a smoothstep edge is C1 and needs none).
+ * 4n + n (slots + patch slots) in all: ModelExchange.event_indicators of variables.py. */
+void snake_event_indicators(const double *params, const double *q, int singles, int slots, int patch_slots,
+                            double *z, double *work)
+{
+    model_t s;
+    prepare(params, work, &s);
+    const int n = s.n;
+    double *c = work + 2 * n, *sn = c + n, *ax = sn + n, *ay = ax + n, *vt = ay + n,
+           *vn = vt + n, *zx = vn + n, *zy = zx + n, *bx = zy + n, *by = bx + n;
+    kinematics(&s, q, c, sn, ax, ay, vt, vn, zx, zy, bx, by);
+    const int total = n * (4 + slots + patch_slots);
+    for (int k = 0; k < total; ++k) z[k] = 1.0;
+    for (int i = 0; i < n; ++i) {
+        if (s.flags & FLAG_STICTION) {
+            z[i] = fabs(vt[i]) - s.v_stick;
+            z[n + i] = fabs(vn[i]) - s.v_stick;
+        } else if ((s.flags & FLAG_COULOMB) && (s.flags & FLAG_DIRECTIONAL)) {
+            z[2 * n + i] = vt[i];
+        }
+        double nearest = INFINITY;
+        for (int j = 0; j < s.P; ++j) {                      /* peg_contacts' distance */
+            const double cx = s.pegs[3 * j], cy = s.pegs[3 * j + 1], reach = s.pegs[3 * j + 2];
+            double sp = (cx - zx[i]) * c[i] + (cy - zy[i]) * sn[i];
+            sp = sp < -s.l[i] ? -s.l[i] : (sp > s.l[i] ? s.l[i] : sp);
+            const double gap = hypot(zx[i] + sp * c[i] - cx, zy[i] + sp * sn[i] - cy) - reach;
+            if (j < singles && j < slots) z[(3 + j) * n + i] = gap;
+            else if (gap < nearest) nearest = gap;
+        }
+        if (isfinite(nearest)) z[(3 + slots) * n + i] = nearest;
+        if (s.transition == 0.0)
+            for (int k = 0; k < s.K && k < patch_slots; ++k) {   /* ground_forces' inside test */
+                const double *pt = s.patches + PATCH_ROW * k;
+                const double ux = fmin(zx[i] - pt[0], pt[1] - zx[i]), uy = fmin(zy[i] - pt[2], pt[3] - zy[i]);
+                z[(4 + slots + k) * n + i] = fmin(ux, uy);
+            }
+    }
 }

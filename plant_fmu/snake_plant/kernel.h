@@ -11,6 +11,9 @@ void snake_outputs(const double *params, const double *q, const double *u, const
 int snake_advance(const double *params, const double *q, const double *u, double h, int substeps,
                   double *q_next, double *work, const int *at, double *y);
 
+void snake_event_indicators(const double *params, const double *q, int singles, int slots, int patch_slots,
+                            double *z, double *work);
+
 int snake_step_adaptive(const double *params, const double *q, const double *u, double h,
                         double rtol, double atol, double max_step, int max_steps, double *control,
                         double *q_next, double *work);

@@ -4,7 +4,7 @@ Index ranges, fixed at build time: ``n`` links, ``n-1`` joints, ``K`` ground pat
 pegs. Defaults come from the model (:data:`SnakeParameters.DEFAULTS`, :data:`MAX_STEP`,
 :class:`GroundSettings`).
 """
-from .fmu_table import KERNEL_CODES, Inert, Variable
+from .fmu_table import KERNEL_CODES, Inert, ModelExchange, State, Variable
 from .ground import FRICTION_LAW_TABLE, FRICTION_LAWS, MAX_COULOMB_POINTS, PATCH_COEFFICIENTS, GroundSettings
 from .model import ATOL, INTEGRATORS, MAX_STEP, RTOL, RTOL_MIN, SnakeParameters
 
@@ -236,3 +236,21 @@ INERT = (
     Inert(("slope_direction",), "slope = 0",
           _when(lambda v: v("slope", 0.0) == 0.0, "slope = 0: the plane has no downhill direction")),
 )
+
+
+#: Model Exchange (native flavour): the state vector is the kernel's q = (theta, theta_dot, w,
+#: w_dot) of eq. (4)-(6), held by the outputs of those names; the event indicators are
+#: kernel.c's snake_event_indicators: 4 per link (the stick band's two edges, the snakeskin
+#: switch, the nearest lattice peg) and one per link for each peg slot and each patch slot.
+MODEL_EXCHANGE = ModelExchange(
+    states=(State("theta", "theta_dot"), State("theta_dot", None, "rad/s2"), State("w_x", "w_x_dot"),
+            State("w_y", "w_y_dot"), State("w_x_dot", None, "m/s2"), State("w_y_dot", None, "m/s2")),
+    event_indicators=lambda sizes: sizes["n"] * (4 + sizes["P"] + sizes["K"]),
+    indicator_layout="for link i of n: [i], [n+i] |v_t| - v_stick and |v_n| - v_stick (the stick "
+                     "band's edges, stick-slip laws); [2n+i] v_t (the snakeskin law's forward/backward "
+                     "switch); [(3+j)n+i] the gap to single peg slot j (contact onset); [(3+P)n+i] the "
+                     "least gap to the lattice's pegs (its first contact onset: a second lattice peg "
+                     "touched while one is held is not an event; the contact force is continuous at "
+                     "onset, so the integrator's error control still sees it); [(4+P+k)n+i] inside "
+                     "patch slot k (only where patch edges are sharp, patch_transition = 0). Viscous "
+                     "and regularised Coulomb laws are smooth: their indicators stay 1.")

@@ -77,7 +77,7 @@ def _native_table(r) -> list[str]:
             ("project master, native pair (its C stepping loop)", m["native pair"]["per_step_us"]["total"]["median"],
              m["native pair"]),
             ("`fmpy simulate build/system.ssp`, start-up subtracted", fmpy_us, None),
-            ("C host (cosim/c_host/fmi2_host.c), stepping", nat["c_host"]["per_step_us"]["median"], None)]
+            ("C host (cosim/c_host/fmi_host.c), stepping", nat["c_host"]["per_step_us"]["median"], None)]
     if limit:
         rows.append(("the limit: both kernels in one C program (cosim/c_host/limit.c)", limit, None))
     lines = ["| route (closed loop, 20 s, n = 6) | µs per step, median | / the limit | real-time factor |",

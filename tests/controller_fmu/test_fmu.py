@@ -30,8 +30,9 @@ def test_validates_and_declares_the_interface(built):
         assert (var.causality, var.variability) == ("parameter", "tunable")
         assert float(var.start) == pytest.approx(value, rel=1e-15)
     assert by_name["outer_loop"].type == "Boolean" and by_name["outer_loop"].start in ("true", True)
-    # direct feedthrough is declared: u depends on every input
-    deps = {u.variable.name: {d.name for d in u.dependencies} for u in md.outputs}
+    # direct feedthrough is declared: u depends on every input (and, with Model Exchange, on
+    # the states: tests/fmu_framework/test_model_exchange.py)
+    deps = {u.variable.name: {d.name for d in u.dependencies if d.causality == "input"} for u in md.outputs}
     assert deps["u[1]"] == set(inputs) and deps["omega"] == {"v", "v_ref_in"}
     assert deps["gamma"] == {"xi", "xi_ref_in", "curvature_in"} and deps["gamma_ff"] == {"curvature_in"}
 

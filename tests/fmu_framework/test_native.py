@@ -11,6 +11,7 @@ import os
 import subprocess
 import sys
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -38,6 +39,10 @@ FMI2_CS_FUNCTIONS = {
     "fmi2GetDirectionalDerivative", "fmi2SetRealInputDerivatives", "fmi2GetRealOutputDerivatives",
     "fmi2DoStep", "fmi2CancelStep", "fmi2GetStatus", "fmi2GetRealStatus", "fmi2GetIntegerStatus",
     "fmi2GetBooleanStatus", "fmi2GetStringStatus"}
+FMI2_ME_FUNCTIONS = {
+    "fmi2EnterEventMode", "fmi2NewDiscreteStates", "fmi2EnterContinuousTimeMode",
+    "fmi2CompletedIntegratorStep", "fmi2SetTime", "fmi2SetContinuousStates", "fmi2GetDerivatives",
+    "fmi2GetEventIndicators", "fmi2GetContinuousStates", "fmi2GetNominalsOfContinuousStates"}
 
 
 @pytest.fixture(scope="module")
@@ -78,9 +83,25 @@ def test_each_native_fmu_passes_fmpy_validate(native, component):
 @pytest.mark.parametrize("component", COMPONENTS)
 def test_both_flavours_declare_the_same_interface_with_their_own_guid(native, component):
     """Name, value reference, causality, variability, type, unit, bounds, start and description
-    of every variable, the outputs' dependencies and the default experiment: one table."""
+    of every variable, the outputs' dependencies on the inputs and the default experiment: one
+    table. How the interfaces relate: the native flavour is co-simulation and Model Exchange,
+    the pythonfmu flavour co-simulation only; the native one's extra variables are the locals
+    Model Exchange needs (states, derivatives, event indicators), after every variable of the
+    table, so that no value reference differs, and its outputs also depend on the states."""
     a = read_model_description(str(native[component]))
     b = read_model_description(str(native[f"pythonfmu_{component}"]))
+    assert a.modelExchange is not None and b.modelExchange is None
+    assert b.coSimulation is not None and a.coSimulation is not None
+    locals_ = [v for v in a.modelVariables if v.causality == "local"]
+    assert locals_ == a.modelVariables[len(b.modelVariables):]
+    assert {d.variable.name for d in a.derivatives} <= {v.name for v in a.modelVariables}
+    a.modelVariables = a.modelVariables[:len(b.modelVariables)]
+    for unknown in a.outputs:
+        unknown.dependencies = [d for d in unknown.dependencies or [] if d.causality == "input"] \
+            if unknown.dependencies is not None else None
+    for unknown in b.outputs:
+        if unknown.dependencies is not None:
+            unknown.dependencies = [d for d in unknown.dependencies if d.causality == "input"]
     number = lambda x: None if x is None else {"true": 1.0, "false": 0.0}.get(str(x)) \
         if str(x) in ("true", "false") else float(x)
     key = lambda v: (v.name, v.valueReference, v.causality, v.variability, v.type, v.unit,
@@ -172,7 +193,8 @@ def test_the_linux64_binary_has_no_python_in_it(native):
         undefined = [s.name for s in elf.dynamic_symbols if s.is_function and s.shndx == 0]
         assert not any(name.startswith("Py") for name in undefined), undefined
         exported = {s.name for s in elf.exported_functions}
-        assert exported == FMI2_CS_FUNCTIONS, exported ^ FMI2_CS_FUNCTIONS
+        every = FMI2_CS_FUNCTIONS | FMI2_ME_FUNCTIONS        # both interfaces, one binary
+        assert exported == every, exported ^ every
 
 
 def _fmi2_binaries_are_pe32plus_and_mach_o_exporting_fmi2(fmus: dict) -> None:
@@ -184,12 +206,13 @@ def _fmi2_binaries_are_pe32plus_and_mach_o_exporting_fmi2(fmus: dict) -> None:
             dylib = lief.MachO.parse(list(zc.read(f"binaries/darwin64/{ident}.dylib"))).at(0)
         assert dll.header.machine == lief.PE.Header.MACHINE_TYPES.AMD64
         assert dll.optional_header.magic == lief.PE.PE_TYPE.PE32_PLUS
-        assert {e.name for e in dll.get_export().entries} == FMI2_CS_FUNCTIONS, component
+        every = FMI2_CS_FUNCTIONS | FMI2_ME_FUNCTIONS
+        assert {e.name for e in dll.get_export().entries} == every, component
         assert not any("python" in imp.name.lower() for imp in dll.imports)
         assert dylib.header.cpu_type == lief.MachO.Header.CPU_TYPE.X86_64
         assert dylib.header.file_type == lief.MachO.Header.FILE_TYPE.DYLIB
         linker = {"__mh_dylib_header", "___dso_handle"}      # what ld itself adds
-        assert {s.name[1:] for s in dylib.exported_symbols if s.name not in linker} == FMI2_CS_FUNCTIONS
+        assert {s.name[1:] for s in dylib.exported_symbols if s.name not in linker} == every
 
 
 def _fmi3_binaries_are_built_for_every_platform_fmi3_names(fmus: dict) -> None:
@@ -214,6 +237,7 @@ def _fmi3_binaries_are_built_for_every_platform_fmi3_names(fmus: dict) -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("cross")        # one worker builds the cross FMUs for both tests
 def test_the_cross_compiled_binaries_of_every_platform_have_its_format_and_export_the_fmi_functions(cross_builds):
     """The cross-compiles, checked in this one test (issue #30, point 8; the session's build is
     this machine's binaries only): every FMU for every platform FMI 2.0 and 3.0 name, with
@@ -232,6 +256,56 @@ def test_the_cross_compiled_binaries_of_every_platform_have_its_format_and_expor
             assert folders == set(VERSIONS[version].platforms), fmu
     _fmi2_binaries_are_pe32plus_and_mach_o_exporting_fmi2(fmus[2])
     _fmi3_binaries_are_built_for_every_platform_fmi3_names(fmus[3])
+
+
+def with_fmus(archive, fmus: dict, dest):
+    """``archive`` with its resources/<identifier>.fmu replaced by ``fmus`` ({component: path},
+    the same FMUs built for more platforms)."""
+    by_name = {f"resources/{read_model_description(str(p)).coSimulation.modelIdentifier}.fmu": p
+               for p in fmus.values()}
+    with zipfile.ZipFile(archive) as zin, zipfile.ZipFile(dest, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            data = Path(by_name[item.filename]).read_bytes() if item.filename in by_name else zin.read(item)
+            zout.writestr(item, data)
+    return dest
+
+
+#: the binaries that run here under an emulator (cosim.c_host.PLATFORMS); the darwin ones cannot
+EMULATED = ("fmi2:win64", "fmi3:x86_64-windows", "fmi3:aarch64-linux")
+LOOPS = (("ssp", "closed_loop"), ("path_following_ssp", "zigzag"))
+
+
+@pytest.mark.slow
+@pytest.mark.xdist_group("cross")
+@pytest.mark.parametrize("platform", EMULATED)
+def test_the_windows_and_aarch64_binaries_run_in_the_c_host_and_equal_linux64(native, cross_builds, platform,
+                                                                              tmp_path):
+    """The win64 / x86_64-windows DLLs under Wine and the aarch64-linux binaries under
+    qemu-user, each in the C host (cosim/c_host/fmi_host.c) cross-compiled for that platform,
+    on the closed loop and the path-following loop (10 s): every watched output equals the
+    linux64 binaries' within 1e-9 of its scale. (Seen: aarch64 bit for bit; the DLLs take
+    hypot, pow, tanh, atan from the Windows C runtime, wine's here: last bits differ, a few
+    1e-16 relative. A real Windows runtime may differ as much; 1e-9 is the bound tested.)"""
+    from cosim.c_host import PLATFORMS, emulator_missing, run_c_host
+    from fmu_framework.native_build import cross_compiler_available
+    target = PLATFORMS[platform]
+    if not cross_compiler_available():
+        pytest.skip("ziglang is not installed: nothing is cross-compiled here")
+    missing = emulator_missing(target)
+    if missing:
+        pytest.skip(f"cannot run the {target.folder} binaries here: {missing}")
+    fmus = {comp: future.result() for (v, comp), future in cross_builds.items() if v == target.fmi_version}
+    native_platform = PLATFORMS["fmi2:linux64" if target.fmi_version == 2 else "fmi3:x86_64-linux"]
+    prefix = "" if target.fmi_version == 2 else "fmi3_"
+    outputs = ["w_x", "w_y", "xi", "v", "theta[1]", "phi[3]", "power"]
+    for key, pset in LOOPS:
+        archive = with_fmus(native[prefix + key], fmus, tmp_path / f"{key}.ssp")
+        watch = {name: f"plant.{name}" for name in outputs}
+        here, _ = run_c_host(archive, pset, 0.01, 10.0, watch=watch, platform=native_platform)
+        there, _ = run_c_host(archive, pset, 0.01, 10.0, watch=watch, platform=target)
+        for name in outputs:
+            scale = max(np.max(np.abs(here[name])), 1e-300)
+            assert np.max(np.abs(there[name] - here[name])) <= 1e-9 * scale, (platform, pset, name)
 
 
 def rebuilt_from_sources(fmu, dest):

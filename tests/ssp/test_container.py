@@ -30,7 +30,7 @@ def test_model_descriptions_are_complete_and_valid(built, which):
     units = {u.name for u in md.unitDefinitions}
     for v in md.modelVariables:
         assert v.description, v.name
-        if v.type == "Real":
+        if v.type == "Real" and not v.name.startswith("event_indicator["):   # mixes m and m/s
             assert v.unit in units, v.name
     assert md.defaultExperiment is not None and float(md.defaultExperiment.stopTime) == 20.0
     assert md.version and "snake-cosim" in md.generationTool
