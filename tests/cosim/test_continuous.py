@@ -101,8 +101,8 @@ def test_omsimulator_sc_with_cvode_still_departs_from_the_continuous_loop(native
     """What docs/tools.md reports: OMSimulator's SC system with CVODE (tolerance 1e-8) lands
     2 % (2 s) to 3 % (5 s) of the distance away from the continuous loop, which its Euler,
     fmpy's CVode on each FMU and our continuous loop agree on; it does not converge as its
-    tolerance falls (1e-4: 0.28 m, 1e-8: 0.15 m, 1e-10: 0.12 m over 5 s). A failure here means OMSimulator now integrates the
-    loop right: update docs/tools.md and this test."""
+    tolerance falls (1e-4: 0.28 m, 1e-8: 0.15 m, 1e-10: 0.12 m over 5 s). A failure here
+    means OMSimulator now integrates the loop right: update docs/tools.md and this test."""
     from cosim.runners.omsimulator import run_omsimulator_sc
     omsimulator_or_skip()
     reference = continuous_run(native["ssp"], "closed_loop", stop_time=2.0)
