@@ -12,6 +12,7 @@ import numpy as np
 
 from cosim.continuous import continuous_run
 from cosim.master import simulate
+from fmu_framework.atomic import write_text
 
 from .plots import pyplot, save_figure, write_table
 
@@ -61,9 +62,8 @@ def continuous_section(ssp, out) -> tuple[list, str]:
         reference = continuous if name == "closed_loop" else continuous_run(ssp, name)
         r = simulate(ssp, name, step_size=1e-4)
         rows.append((name, 1e-4, float(deviation(r, reference, 1e-4).max()), path_length(reference)))
-    write_table(out / "data" / "sampled_vs_continuous.csv",
-                {"set": [r[0] for r in rows], "h": [r[1] for r in rows], "max_deviation": [r[2] for r in rows],
-                 "distance": [r[3] for r in rows]})
+    table = "set,h,max_deviation,distance\n" + "".join(f"{n},{h!r},{d!r},{L!r}\n" for n, h, d, L in rows)
+    write_text(out / "data" / "sampled_vs_continuous.csv", lambda f: f.write(table))
     return files, render(rows)
 
 

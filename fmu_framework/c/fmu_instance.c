@@ -378,8 +378,16 @@ fmu_status fmu_state_restore(Instance *c, const unsigned char *data, size_t size
     state_header h;
     if (fmu_state_check(c, data, size) != FMU_OK) return FMU_ERROR;
     double scalars[3];
-    model_release(c);
     data = get(data + sizeof h, scalars, sizeof scalars);
+    const fmu_mode mode = (fmu_mode)(int)scalars[1];
+    if ((mode == MODE_STEP && c->model_exchange) || ((mode == MODE_EVENT || mode == MODE_CONTINUOUS) &&
+                                                     !c->model_exchange)) {
+        fmu_error(c, "cannot restore the FMU state: it was saved by a %s instance, this one is %s",
+                  mode == MODE_STEP ? "co-simulation" : "Model Exchange",
+                  c->model_exchange ? "Model Exchange" : "co-simulation");
+        return FMU_ERROR;                 /* the instance is as it was */
+    }
+    model_release(c);
     data = get(data, c->values, sizeof c->values);
     data = get(data, c->rejected, sizeof c->rejected);
     data = get(data, c->state, c->state_size * sizeof(double));
@@ -389,7 +397,7 @@ fmu_status fmu_state_restore(Instance *c, const unsigned char *data, size_t size
     c->n_refused = 0;
     for (unsigned vr = 0; vr < N_VARIABLES; ++vr) c->n_refused += c->refused[vr] != 0;
     c->time = scalars[0];
-    c->mode = (fmu_mode)(int)scalars[1];
+    c->mode = mode;
     c->model_refused = (int)scalars[2];
     c->dirty = 1;
     if ((c->mode == MODE_STEP || c->mode == MODE_EVENT || c->mode == MODE_CONTINUOUS) && !c->model_refused) {
@@ -489,7 +497,12 @@ fmu_status fmu_check_interface(const Instance *c, int model_exchange, const char
 static fmu_status check_mode(const Instance *c, unsigned allowed, const char *call)
 {
     if (fmu_check_interface(c, 1, call) != FMU_OK) return FMU_ERROR;
-    if (allowed & (1u << c->mode)) return FMU_OK;
+    if ((allowed & (1u << c->mode)) && (c->model != NULL || c->mode == MODE_INSTANTIATED
+                                        || c->mode == MODE_INITIALIZATION)) return FMU_OK;
+    if (allowed & (1u << c->mode)) {      /* a restored state whose model was refused */
+        fmu_error(c, "%s: the model is not built (%s)", call, c->refusal[0] ? c->refusal : "initialise again");
+        return FMU_ERROR;
+    }
     char modes[160] = "";
     size_t used = 0;
     for (int m = 0; m <= MODE_CONTINUOUS; ++m)

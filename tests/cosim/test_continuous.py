@@ -42,7 +42,7 @@ def test_the_continuous_reference_is_converged_in_its_own_tolerance(native):
 def test_the_cosimulation_converges_to_the_continuous_loop_at_first_order(native, pset):
     """h = 10, 1, 0.1 ms over 10 s: the error falls 10x per decade (order 1: ratio in [7, 13])
     and at h = 0.1 ms it is within 1e-3 of the distance travelled (measured over 20 s:
-    2.2e-5, 3.2e-4, 3.1e-4; make report)."""
+    2.4e-5, 3.2e-4, 3.1e-4; make report)."""
     reference = continuous_run(native["ssp"], pset, stop_time=10.0)
     errors = [deviation(simulate(native["ssp"], pset, stop_time=10.0, step_size=h), reference, h)
               for h in (1e-2, 1e-3, 1e-4)]

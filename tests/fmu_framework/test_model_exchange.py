@@ -320,7 +320,8 @@ def raw(m, name):
     function = getattr(m.dll, name)
     if function.argtypes is None:
         function.argtypes = {"fmi2DoStep": [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int],
-                             "fmi2GetDerivatives": [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t]}[name]
+                             "fmi2GetDerivatives": [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t],
+                             "fmi2SetFMUstate": [ctypes.c_void_p, ctypes.c_void_p]}[name]
     return function
 
 
@@ -483,3 +484,36 @@ def test_fmpy_simulate_on_the_command_line_runs_the_controller_and_guidance_as_m
     for name in outputs:
         assert np.all(np.isfinite(cli[name]))
         assert np.allclose(cli[name], api[name], rtol=1e-9 if solver == "CVode" else 0, atol=1e-12), name
+
+
+# ----------------------------------------------------------------------------- FMI 3.0, states
+@pytest.mark.parametrize("component,start", [
+    ("plant", {"w_x_dot_start": 0.8, "theta_dot_start[3]": 0.5, "u[2]": 1.5}),
+    ("controller", {"v": 0.3, "phi[2]": 0.1, "xi": 0.2}),
+    ("guidance", {"w_y": 0.5, "xi": 0.1, "guidance_law": 1}),
+])
+def test_the_fmi3_me_interface_gives_the_fmi2_one_bit_for_bit(native, component, start):
+    """The same model behind fmi3.c: fmpy's CVode on both ME interfaces, every output alike."""
+    runs = [fmpy.simulate_fmu(str(fmu_of(native, component, version)), fmi_type="ModelExchange", solver="CVode",
+                              relative_tolerance=1e-8, stop_time=2.0, output_interval=0.01, start_values=start)
+            for version in (3, 2)]
+    names = [n for n in runs[1].dtype.names if n != "time"]
+    assert names
+    for name in names:
+        assert np.array_equal(runs[0][name], runs[1][name]), name
+
+
+def test_an_fmu_state_of_the_other_interface_is_refused_and_the_instance_goes_on(native, logged):
+    """A CS instance's state set into an ME instance: fmi2Error, a message naming both, and
+    the ME instance as it was (it still integrates)."""
+    cs = cs_slave(native["plant"], {})
+    state = cs.getFMUstate()
+    m = initialised_me(native["plant"], logged)
+    raw_set = raw(m, "fmi2SetFMUstate")
+    del logged[:]
+    assert raw_set(m.component, state) == 3
+    assert "saved by a co-simulation instance, this one is Model Exchange" in logged[-1]
+    m.newDiscreteStates()
+    m.enterContinuousTimeMode()
+    dx = (ctypes.c_double * m.nx)()
+    assert raw(m, "fmi2GetDerivatives")(m.component, dx, m.nx) == 0
