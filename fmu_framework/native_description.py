@@ -208,6 +208,20 @@ def _attributes(row, i: int, extra: dict, units: set) -> dict:
     return attrs
 
 
+#: what both FMI 2.0 interfaces of a native FMU declare alike
+FMI2_CAPABILITIES = {"needsExecutionTool": "false", "canBeInstantiatedOnlyOncePerProcess": "false",
+                     "canNotUseMemoryManagementFunctions": "true", "canGetAndSetFMUstate": "true",
+                     "canSerializeFMUstate": "true"}
+
+
+def _interface_2(root: ET.Element, tag: str, identifier: str, sources: tuple[str, ...], **capabilities: str) -> None:
+    """<ModelExchange> or <CoSimulation> with the shared capabilities, its own, and the sources."""
+    node = ET.SubElement(root, tag, {"modelIdentifier": identifier, **FMI2_CAPABILITIES, **capabilities})
+    files = ET.SubElement(node, "SourceFiles")
+    for name in sources:
+        ET.SubElement(files, "File", name=name)
+
+
 def _state_names(spec: FmuSpec, sizes: dict) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """The FMI names of the state vector and of its derivatives (empty without Model Exchange)."""
     table, native_sizes = native_table(spec, sizes)
@@ -227,22 +241,10 @@ def model_description(spec: FmuSpec, sizes: dict, guid: str, default_experiment:
     root = _root(spec, "2.0", ("guid", guid))
     if spec.model_exchange is not None:
         root.set("numberOfEventIndicators", str(native_sizes[INDICATOR_SIZE]))
-        me = ET.SubElement(root, "ModelExchange", {
-            "modelIdentifier": spec.identifier, "needsExecutionTool": "false",
-            "completedIntegratorStepNotNeeded": "false", "canBeInstantiatedOnlyOncePerProcess": "false",
-            "canNotUseMemoryManagementFunctions": "true", "canGetAndSetFMUstate": "true",
-            "canSerializeFMUstate": "true", "providesDirectionalDerivative": "false"})
-        files = ET.SubElement(me, "SourceFiles")
-        for name in sources:
-            ET.SubElement(files, "File", name=name)
-    cs = ET.SubElement(root, "CoSimulation", {
-        "modelIdentifier": spec.identifier, "needsExecutionTool": "false",
-        "canHandleVariableCommunicationStepSize": "true", "canInterpolateInputs": "false",
-        "canBeInstantiatedOnlyOncePerProcess": "false", "canNotUseMemoryManagementFunctions": "true",
-        "canGetAndSetFMUstate": "true", "canSerializeFMUstate": "true"})
-    files = ET.SubElement(cs, "SourceFiles")
-    for name in sources:
-        ET.SubElement(files, "File", name=name)
+        _interface_2(root, "ModelExchange", spec.identifier, sources, completedIntegratorStepNotNeeded="false",
+                     providesDirectionalDerivative="false")
+    _interface_2(root, "CoSimulation", spec.identifier, sources, canHandleVariableCommunicationStepSize="true",
+                 canInterpolateInputs="false")
     _common(root, default_experiment)
     variables = ET.SubElement(root, "ModelVariables")
     extras = model_description_extras(table, native_sizes)
