@@ -298,10 +298,24 @@ fmi2Status fmi2GetStringStatus(fmi2Component component, const fmi2StatusKind s, 
 }
 
 /* ---------------------------------------------------------------------------- Model Exchange */
+/* each call and the modes FMI 2.0 allows it in (section 3.2.3, the state machine's table) */
+#define ME_CALL(id, name, modes) static const fmu_call id = {name, modes};
+#define IN_RUN (FMU_IN(MODE_EVENT) | FMU_IN(MODE_CONTINUOUS))
+ME_CALL(ENTER_EVENT_MODE, "fmi2EnterEventMode", IN_RUN)
+ME_CALL(NEW_DISCRETE_STATES, "fmi2NewDiscreteStates", FMU_IN(MODE_EVENT))
+ME_CALL(ENTER_CONTINUOUS_TIME_MODE, "fmi2EnterContinuousTimeMode", FMU_IN(MODE_EVENT))
+ME_CALL(COMPLETED_INTEGRATOR_STEP, "fmi2CompletedIntegratorStep", FMU_IN(MODE_CONTINUOUS))
+ME_CALL(SET_TIME, "fmi2SetTime", IN_RUN)
+ME_CALL(SET_CONTINUOUS_STATES, "fmi2SetContinuousStates", FMU_IN(MODE_CONTINUOUS))
+ME_CALL(GET_DERIVATIVES, "fmi2GetDerivatives", IN_RUN | FMU_IN(MODE_TERMINATED))
+ME_CALL(GET_EVENT_INDICATORS, "fmi2GetEventIndicators", FMU_IN(MODE_INITIALIZATION) | IN_RUN | FMU_IN(MODE_TERMINATED))
+ME_CALL(GET_CONTINUOUS_STATES, "fmi2GetContinuousStates", FMU_IN(MODE_INITIALIZATION) | IN_RUN | FMU_IN(MODE_TERMINATED))
+ME_CALL(GET_NOMINALS, "fmi2GetNominalsOfContinuousStates", FMU_IN(MODE_INSTANTIATED) | IN_RUN | FMU_IN(MODE_TERMINATED))
+
 fmi2Status fmi2EnterEventMode(fmi2Component component)
 {
     COMPONENT();
-    return (fmi2Status)fmu_enter_event_mode(c, "fmi2EnterEventMode");
+    return (fmi2Status)fmu_enter_event_mode(c, &ENTER_EVENT_MODE);
 }
 
 fmi2Status fmi2NewDiscreteStates(fmi2Component component, fmi2EventInfo *info)
@@ -309,7 +323,7 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component component, fmi2EventInfo *info)
     COMPONENT();
     if (info == NULL) return fmi2Error;
     int changed = 0;
-    fmu_status status = fmu_update_discrete_states(c, &changed, "fmi2NewDiscreteStates");
+    fmu_status status = fmu_update_discrete_states(c, &changed, &NEW_DISCRETE_STATES);
     info->newDiscreteStatesNeeded = fmi2False;
     info->terminateSimulation = fmi2False;
     info->nominalsOfContinuousStatesChanged = fmi2False;
@@ -322,7 +336,7 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component component, fmi2EventInfo *info)
 fmi2Status fmi2EnterContinuousTimeMode(fmi2Component component)
 {
     COMPONENT();
-    return (fmi2Status)fmu_enter_continuous_mode(c, "fmi2EnterContinuousTimeMode");
+    return (fmi2Status)fmu_enter_continuous_mode(c, &ENTER_CONTINUOUS_TIME_MODE);
 }
 
 fmi2Status fmi2CompletedIntegratorStep(fmi2Component component, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
@@ -332,41 +346,41 @@ fmi2Status fmi2CompletedIntegratorStep(fmi2Component component, fmi2Boolean noSe
     (void)noSetFMUStatePriorToCurrentPoint;
     if (enterEventMode) *enterEventMode = fmi2False;       /* no step events: state events only */
     if (terminateSimulation) *terminateSimulation = fmi2False;
-    return (fmi2Status)fmu_completed_integrator_step(c, "fmi2CompletedIntegratorStep");
+    return (fmi2Status)fmu_completed_integrator_step(c, &COMPLETED_INTEGRATOR_STEP);
 }
 
 fmi2Status fmi2SetTime(fmi2Component component, fmi2Real time)
 {
     COMPONENT();
-    return (fmi2Status)fmu_set_time(c, time, "fmi2SetTime");
+    return (fmi2Status)fmu_set_time(c, time, &SET_TIME);
 }
 
 fmi2Status fmi2SetContinuousStates(fmi2Component component, const fmi2Real x[], size_t nx)
 {
     COMPONENT();
-    return (fmi2Status)fmu_set_states(c, x, nx, "fmi2SetContinuousStates");
+    return (fmi2Status)fmu_set_states(c, x, nx, &SET_CONTINUOUS_STATES);
 }
 
 fmi2Status fmi2GetDerivatives(fmi2Component component, fmi2Real derivatives[], size_t nx)
 {
     COMPONENT();
-    return (fmi2Status)fmu_get_derivatives(c, derivatives, nx, "fmi2GetDerivatives");
+    return (fmi2Status)fmu_get_derivatives(c, derivatives, nx, &GET_DERIVATIVES);
 }
 
 fmi2Status fmi2GetEventIndicators(fmi2Component component, fmi2Real eventIndicators[], size_t ni)
 {
     COMPONENT();
-    return (fmi2Status)fmu_get_event_indicators(c, eventIndicators, ni, "fmi2GetEventIndicators");
+    return (fmi2Status)fmu_get_event_indicators(c, eventIndicators, ni, &GET_EVENT_INDICATORS);
 }
 
 fmi2Status fmi2GetContinuousStates(fmi2Component component, fmi2Real x[], size_t nx)
 {
     COMPONENT();
-    return (fmi2Status)fmu_get_states(c, x, nx, "fmi2GetContinuousStates");
+    return (fmi2Status)fmu_get_states(c, x, nx, &GET_CONTINUOUS_STATES);
 }
 
 fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component component, fmi2Real x_nominal[], size_t nx)
 {
     COMPONENT();
-    return (fmi2Status)fmu_get_nominals(c, x_nominal, nx, "fmi2GetNominalsOfContinuousStates");
+    return (fmi2Status)fmu_get_nominals(c, x_nominal, nx, &GET_NOMINALS);
 }

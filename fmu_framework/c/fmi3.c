@@ -15,6 +15,21 @@
 
 #define VR_TIME N_VARIABLES
 
+/* each call and the modes FMI 3.0 allows it in for Model Exchange (its state machine, 3.3.1) */
+#define ME_CALL(id, name, modes) static const fmu_call id = {name, modes};
+#define IN_EVALUATION (FMU_IN(MODE_INITIALIZATION) | FMU_IN(MODE_EVENT) | FMU_IN(MODE_CONTINUOUS) | FMU_IN(MODE_TERMINATED))
+ME_CALL(ENTER_EVENT_MODE, "fmi3EnterEventMode", FMU_IN(MODE_CONTINUOUS))
+ME_CALL(UPDATE_DISCRETE_STATES, "fmi3UpdateDiscreteStates", FMU_IN(MODE_EVENT))
+ME_CALL(ENTER_CONTINUOUS_TIME_MODE, "fmi3EnterContinuousTimeMode", FMU_IN(MODE_EVENT))
+ME_CALL(COMPLETED_INTEGRATOR_STEP, "fmi3CompletedIntegratorStep", FMU_IN(MODE_CONTINUOUS))
+ME_CALL(SET_TIME, "fmi3SetTime", FMU_IN(MODE_EVENT) | FMU_IN(MODE_CONTINUOUS))
+ME_CALL(SET_CONTINUOUS_STATES, "fmi3SetContinuousStates", FMU_IN(MODE_CONTINUOUS))
+ME_CALL(GET_DERIVATIVES, "fmi3GetContinuousStateDerivatives", IN_EVALUATION)
+ME_CALL(GET_EVENT_INDICATORS, "fmi3GetEventIndicators", IN_EVALUATION)
+ME_CALL(GET_CONTINUOUS_STATES, "fmi3GetContinuousStates", IN_EVALUATION)
+ME_CALL(GET_NOMINALS, "fmi3GetNominalsOfContinuousStates", IN_EVALUATION)
+
+
 typedef struct {
     Instance *c;
     fmi3InstanceEnvironment environment;
@@ -153,7 +168,7 @@ fmi3Status fmi3ExitInitializationMode(fmi3Instance instance)
 fmi3Status fmi3EnterEventMode(fmi3Instance instance)
 {
     INSTANCE();
-    return (fmi3Status)fmu_enter_event_mode(c, "fmi3EnterEventMode");
+    return (fmi3Status)fmu_enter_event_mode(c, &ENTER_EVENT_MODE);
 }
 
 fmi3Status fmi3Terminate(fmi3Instance instance)
@@ -342,7 +357,7 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discrete
 {
     INSTANCE();
     int changed = 0;
-    fmu_status status = fmu_update_discrete_states(c, &changed, "fmi3UpdateDiscreteStates");
+    fmu_status status = fmu_update_discrete_states(c, &changed, &UPDATE_DISCRETE_STATES);
     if (discreteStatesNeedUpdate) *discreteStatesNeedUpdate = fmi3False;
     if (terminateSimulation) *terminateSimulation = fmi3False;
     if (nominalsOfContinuousStatesChanged) *nominalsOfContinuousStatesChanged = fmi3False;
@@ -355,7 +370,7 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discrete
 fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance)
 {
     INSTANCE();
-    return (fmi3Status)fmu_enter_continuous_mode(c, "fmi3EnterContinuousTimeMode");
+    return (fmi3Status)fmu_enter_continuous_mode(c, &ENTER_CONTINUOUS_TIME_MODE);
 }
 
 fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
@@ -365,46 +380,45 @@ fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetF
     (void)noSetFMUStatePriorToCurrentPoint;
     if (enterEventMode) *enterEventMode = fmi3False;       /* no step events: state events only */
     if (terminateSimulation) *terminateSimulation = fmi3False;
-    return (fmi3Status)fmu_completed_integrator_step(c, "fmi3CompletedIntegratorStep");
+    return (fmi3Status)fmu_completed_integrator_step(c, &COMPLETED_INTEGRATOR_STEP);
 }
 
 fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time)
 {
     INSTANCE();
-    return (fmi3Status)fmu_set_time(c, time, "fmi3SetTime");
+    return (fmi3Status)fmu_set_time(c, time, &SET_TIME);
 }
 
 fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[],
                                    size_t nContinuousStates)
 {
     INSTANCE();
-    return (fmi3Status)fmu_set_states(c, continuousStates, nContinuousStates, "fmi3SetContinuousStates");
+    return (fmi3Status)fmu_set_states(c, continuousStates, nContinuousStates, &SET_CONTINUOUS_STATES);
 }
 
 fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives[],
                                              size_t nContinuousStates)
 {
     INSTANCE();
-    return (fmi3Status)fmu_get_derivatives(c, derivatives, nContinuousStates,
-                                           "fmi3GetContinuousStateDerivatives");
+    return (fmi3Status)fmu_get_derivatives(c, derivatives, nContinuousStates, &GET_DERIVATIVES);
 }
 
 fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[], size_t nEventIndicators)
 {
     INSTANCE();
-    return (fmi3Status)fmu_get_event_indicators(c, eventIndicators, nEventIndicators, "fmi3GetEventIndicators");
+    return (fmi3Status)fmu_get_event_indicators(c, eventIndicators, nEventIndicators, &GET_EVENT_INDICATORS);
 }
 
 fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[], size_t nContinuousStates)
 {
     INSTANCE();
-    return (fmi3Status)fmu_get_states(c, continuousStates, nContinuousStates, "fmi3GetContinuousStates");
+    return (fmi3Status)fmu_get_states(c, continuousStates, nContinuousStates, &GET_CONTINUOUS_STATES);
 }
 
 fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[], size_t nContinuousStates)
 {
     INSTANCE();
-    return (fmi3Status)fmu_get_nominals(c, nominals, nContinuousStates, "fmi3GetNominalsOfContinuousStates");
+    return (fmi3Status)fmu_get_nominals(c, nominals, nContinuousStates, &GET_NOMINALS);
 }
 
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators)

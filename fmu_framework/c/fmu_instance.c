@@ -492,43 +492,66 @@ fmu_status fmu_check_interface(const Instance *c, int model_exchange, const char
     return FMU_ERROR;
 }
 
-/* the call is allowed in the modes of ``allowed`` (a bit per fmu_mode), else FMU_ERROR naming
- * the call and the mode the instance is in */
-static fmu_status check_mode(const Instance *c, unsigned allowed, const char *call)
+/* the call is allowed in its modes (and, past initialisation, with the model built), else
+ * FMU_ERROR naming the call and the mode the instance is in */
+static fmu_status check_mode(const Instance *c, const fmu_call *call)
 {
-    if (fmu_check_interface(c, 1, call) != FMU_OK) return FMU_ERROR;
-    if ((allowed & (1u << c->mode)) && (c->model != NULL || c->mode == MODE_INSTANTIATED
-                                        || c->mode == MODE_INITIALIZATION)) return FMU_OK;
-    if (allowed & (1u << c->mode)) {      /* a restored state whose model was refused */
-        fmu_error(c, "%s: the model is not built (%s)", call, c->refusal[0] ? c->refusal : "initialise again");
+    if (fmu_check_interface(c, 1, call->name) != FMU_OK) return FMU_ERROR;
+    const int allowed = (call->modes & FMU_IN(c->mode)) != 0;
+    if (allowed && (c->model != NULL || c->mode == MODE_INSTANTIATED || c->mode == MODE_INITIALIZATION))
+        return FMU_OK;
+    if (allowed) {                        /* a restored state whose model was refused */
+        fmu_error(c, "%s: the model is not built (%s)", call->name, c->refusal[0] ? c->refusal : "initialise again");
         return FMU_ERROR;
     }
     char modes[160] = "";
     size_t used = 0;
     for (int m = 0; m <= MODE_CONTINUOUS; ++m)
-        if (allowed & (1u << m))
+        if (call->modes & FMU_IN(m))
             used += (size_t)snprintf(modes + used, sizeof modes - used, "%s%s", used ? " or " : "",
                                      MODE_NAMES[m]);
-    fmu_error(c, "%s is not allowed in %s (only in %s)", call, MODE_NAMES[c->mode], modes);
+    fmu_error(c, "%s is not allowed in %s (only in %s)", call->name, MODE_NAMES[c->mode], modes);
     return FMU_ERROR;
 }
 
-#define IN(mode) (1u << (mode))
-#define INITIALIZED (IN(MODE_EVENT) | IN(MODE_CONTINUOUS))
-
-static fmu_status check_count(const Instance *c, size_t n, size_t expected, const char *what, const char *call)
+static fmu_status check_count(const Instance *c, size_t n, size_t expected, const char *what, const fmu_call *call)
 {
     if (n == expected) return FMU_OK;
-    fmu_error(c, "%s: %zu %s given, but %s has %zu", call, n, what, MODEL_IDENTIFIER, expected);
+    fmu_error(c, "%s: %zu %s given, but %s has %zu", call->name, n, what, MODEL_IDENTIFIER, expected);
     return FMU_ERROR;
 }
 
-fmu_status fmu_set_time(Instance *c, double t, const char *call)
+/* in Initialization Mode: the model built quietly from the values set so far, with the states
+ * exit initialisation will start from (1: built here, release it after; -1: refused) */
+static int start_model(Instance *c)
+{
+    if (c->mode != MODE_INITIALIZATION || c->model != NULL) return 0;
+    int changed = 0;
+    c->quiet = 1;
+    const int ok = model_initialize(c, 1) == FMU_OK && model_evaluate(c) == FMU_OK
+                   && model_event_update(c, 1, &changed) == FMU_OK && model_evaluate(c) == FMU_OK;
+    c->quiet = 0;
+    if (ok) return 1;
+    model_release(c);
+    fmu_error(c, "the model cannot be built from the values set so far: %s", c->refusal);
+    return -1;
+}
+
+static fmu_status done_with(Instance *c, int built, fmu_status status)
+{
+    if (built == 1) {
+        model_release(c);
+        c->dirty = 1;
+    }
+    return status;
+}
+
+fmu_status fmu_set_time(Instance *c, double t, const fmu_call *call)
 {
     char x[32];
-    if (check_mode(c, INITIALIZED, call) != FMU_OK) return FMU_ERROR;
+    if (check_mode(c, call) != FMU_OK) return FMU_ERROR;
     if (!isfinite(t)) {
-        fmu_error(c, "%s: time=%s is invalid: it must be finite", call, fmu_repr(t, x));
+        fmu_error(c, "%s: time=%s is invalid: it must be finite", call->name, fmu_repr(t, x));
         return FMU_ERROR;
     }
     c->time = t;
@@ -536,14 +559,14 @@ fmu_status fmu_set_time(Instance *c, double t, const char *call)
     return FMU_OK;
 }
 
-fmu_status fmu_set_states(Instance *c, const double *x, size_t n, const char *call)
+fmu_status fmu_set_states(Instance *c, const double *x, size_t n, const fmu_call *call)
 {
     char a[32];
-    if (check_mode(c, INITIALIZED, call) != FMU_OK) return FMU_ERROR;
+    if (check_mode(c, call) != FMU_OK) return FMU_ERROR;
     if (check_count(c, n, N_STATES, "states", call) != FMU_OK || (n && x == NULL)) return FMU_ERROR;
     for (size_t k = 0; k < n; ++k)
         if (!isfinite(x[k])) {
-            fmu_error(c, "%s: state %zu (%s) = %s is invalid: a state must be finite (none was set)", call,
+            fmu_error(c, "%s: state %zu (%s) = %s is invalid: a state must be finite (none was set)", call->name,
                       k + 1, VARIABLES[STATE_VRS[k]].name, fmu_repr(x[k], a));
             return FMU_ERROR;
         }
@@ -552,18 +575,19 @@ fmu_status fmu_set_states(Instance *c, const double *x, size_t n, const char *ca
     return FMU_OK;
 }
 
-fmu_status fmu_get_states(Instance *c, double *x, size_t n, const char *call)
+fmu_status fmu_get_states(Instance *c, double *x, size_t n, const fmu_call *call)
 {
-    if (check_mode(c, INITIALIZED | IN(MODE_TERMINATED), call) != FMU_OK) return FMU_ERROR;
+    if (check_mode(c, call) != FMU_OK) return FMU_ERROR;
     if (check_count(c, n, N_STATES, "states", call) != FMU_OK || (n && x == NULL)) return FMU_ERROR;
-    if (c->model == NULL) return FMU_ERROR;
+    const int built = start_model(c);
+    if (built < 0 || c->model == NULL) return FMU_ERROR;
     model_get_states(c, x);
-    return FMU_OK;
+    return done_with(c, built, FMU_OK);
 }
 
-fmu_status fmu_get_nominals(Instance *c, double *x, size_t n, const char *call)
+fmu_status fmu_get_nominals(Instance *c, double *x, size_t n, const fmu_call *call)
 {
-    if (fmu_check_interface(c, 1, call) != FMU_OK) return FMU_ERROR;
+    if (check_mode(c, call) != FMU_OK) return FMU_ERROR;
     if (check_count(c, n, N_STATES, "states", call) != FMU_OK || (n && x == NULL)) return FMU_ERROR;
     for (size_t k = 0; k < n; ++k) x[k] = 1.0;
     return FMU_OK;
@@ -587,28 +611,31 @@ static fmu_status derivatives(Instance *c, double *dx, const char *call)
     return status;
 }
 
-fmu_status fmu_get_derivatives(Instance *c, double *dx, size_t n, const char *call)
+fmu_status fmu_get_derivatives(Instance *c, double *dx, size_t n, const fmu_call *call)
 {
-    if (check_mode(c, INITIALIZED | IN(MODE_TERMINATED), call) != FMU_OK) return FMU_ERROR;
+    if (check_mode(c, call) != FMU_OK) return FMU_ERROR;
     if (check_count(c, n, N_STATES, "derivatives", call) != FMU_OK || (n && dx == NULL)) return FMU_ERROR;
-    fmu_status status = fmu_refresh(c);       /* the outputs' check (finite) holds here too */
-    if (status > FMU_WARNING) return status;
-    return derivatives(c, dx, call);
+    const int built = start_model(c);
+    if (built < 0) return FMU_ERROR;
+    fmu_status status = built ? FMU_OK : fmu_refresh(c);   /* the outputs' check (finite) holds here too */
+    if (status > FMU_WARNING) return done_with(c, built, status);
+    return done_with(c, built, derivatives(c, dx, call->name));
 }
 
-fmu_status fmu_get_event_indicators(Instance *c, double *z, size_t n, const char *call)
+fmu_status fmu_get_event_indicators(Instance *c, double *z, size_t n, const fmu_call *call)
 {
-    if (check_mode(c, INITIALIZED | IN(MODE_TERMINATED), call) != FMU_OK) return FMU_ERROR;
+    if (check_mode(c, call) != FMU_OK) return FMU_ERROR;
     if (check_count(c, n, N_EVENT_INDICATORS, "event indicators", call) != FMU_OK || (n && z == NULL))
         return FMU_ERROR;
-    if (c->model == NULL) return FMU_ERROR;
+    const int built = start_model(c);
+    if (built < 0 || c->model == NULL) return FMU_ERROR;
     if (n) model_event_indicators(c, z);
-    return FMU_OK;
+    return done_with(c, built, FMU_OK);
 }
 
-fmu_status fmu_enter_event_mode(Instance *c, const char *call)
+fmu_status fmu_enter_event_mode(Instance *c, const fmu_call *call)
 {
-    if (check_mode(c, INITIALIZED, call) != FMU_OK) return FMU_ERROR;
+    if (check_mode(c, call) != FMU_OK) return FMU_ERROR;
     c->mode = MODE_EVENT;
     return FMU_OK;
 }
@@ -637,11 +664,11 @@ static int changed_indicators(Instance *c, char *text, size_t size)
     return count;
 }
 
-fmu_status fmu_update_discrete_states(Instance *c, int *states_changed, const char *call)
+fmu_status fmu_update_discrete_states(Instance *c, int *states_changed, const fmu_call *call)
 {
     char t[32], which[256];
     *states_changed = 0;
-    if (check_mode(c, IN(MODE_EVENT), call) != FMU_OK) return FMU_ERROR;
+    if (check_mode(c, call) != FMU_OK) return FMU_ERROR;
     fmu_status status = fmu_refresh(c);
     if (status > FMU_WARNING) return status;
     const int crossed = changed_indicators(c, which, sizeof which);
@@ -655,16 +682,16 @@ fmu_status fmu_update_discrete_states(Instance *c, int *states_changed, const ch
     return status;
 }
 
-fmu_status fmu_enter_continuous_mode(Instance *c, const char *call)
+fmu_status fmu_enter_continuous_mode(Instance *c, const fmu_call *call)
 {
-    if (check_mode(c, IN(MODE_EVENT), call) != FMU_OK) return FMU_ERROR;
+    if (check_mode(c, call) != FMU_OK) return FMU_ERROR;
     c->mode = MODE_CONTINUOUS;
     return FMU_OK;
 }
 
-fmu_status fmu_completed_integrator_step(Instance *c, const char *call)
+fmu_status fmu_completed_integrator_step(Instance *c, const fmu_call *call)
 {
-    if (check_mode(c, IN(MODE_CONTINUOUS), call) != FMU_OK) return FMU_ERROR;
+    if (check_mode(c, call) != FMU_OK) return FMU_ERROR;
     fmu_status status = fmu_refresh(c);
     if (status > FMU_WARNING) return status;
     model_completed_step(c);

@@ -112,17 +112,21 @@ fmu_status fmu_exit_initialization(Instance *c);
 fmu_status fmu_do_step(Instance *c, double t, double h);
 fmu_status fmu_refresh(Instance *c);                  /* outputs up to date */
 int fmu_refused_settings(const Instance *c, const char *when);
-/* Model Exchange (each checks the mode and the count, naming the call): */
-fmu_status fmu_set_time(Instance *c, double t, const char *call);
-fmu_status fmu_set_states(Instance *c, const double *x, size_t n, const char *call);
-fmu_status fmu_get_states(Instance *c, double *x, size_t n, const char *call);
-fmu_status fmu_get_nominals(Instance *c, double *x, size_t n, const char *call);
-fmu_status fmu_get_derivatives(Instance *c, double *dx, size_t n, const char *call);
-fmu_status fmu_get_event_indicators(Instance *c, double *z, size_t n, const char *call);
-fmu_status fmu_enter_event_mode(Instance *c, const char *call);
-fmu_status fmu_update_discrete_states(Instance *c, int *states_changed, const char *call);
-fmu_status fmu_enter_continuous_mode(Instance *c, const char *call);
-fmu_status fmu_completed_integrator_step(Instance *c, const char *call);
+/* Model Exchange. Each takes the FMI layer's call: its name and the modes its standard allows
+ * it in (a bit per fmu_mode, FMU_IN), and checks the mode and the count, naming the call. In
+ * Initialization Mode the model is built quietly from the values set so far. */
+#define FMU_IN(mode) (1u << (mode))
+typedef struct { const char *name; unsigned modes; } fmu_call;
+fmu_status fmu_set_time(Instance *c, double t, const fmu_call *call);
+fmu_status fmu_set_states(Instance *c, const double *x, size_t n, const fmu_call *call);
+fmu_status fmu_get_states(Instance *c, double *x, size_t n, const fmu_call *call);
+fmu_status fmu_get_nominals(Instance *c, double *x, size_t n, const fmu_call *call);
+fmu_status fmu_get_derivatives(Instance *c, double *dx, size_t n, const fmu_call *call);
+fmu_status fmu_get_event_indicators(Instance *c, double *z, size_t n, const fmu_call *call);
+fmu_status fmu_enter_event_mode(Instance *c, const fmu_call *call);
+fmu_status fmu_update_discrete_states(Instance *c, int *states_changed, const fmu_call *call);
+fmu_status fmu_enter_continuous_mode(Instance *c, const fmu_call *call);
+fmu_status fmu_completed_integrator_step(Instance *c, const fmu_call *call);
 /* a co-simulation call on a Model Exchange instance or the reverse: FMU_ERROR naming both */
 fmu_status fmu_check_interface(const Instance *c, int model_exchange, const char *call);
 /* FMU state: one block of doubles (time, mode, values, refusals, model state) behind a header

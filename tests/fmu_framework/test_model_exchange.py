@@ -10,6 +10,7 @@ first order in h.
 from __future__ import annotations
 
 import ctypes
+import functools
 import re
 
 import fmpy
@@ -296,12 +297,18 @@ def logged():
     claim_logger_proxy()
 
 
+@functools.lru_cache(maxsize=16)
+def unzipped(path) -> str:
+    """The FMU extracted once per test process."""
+    return extract(str(path))
+
+
 def me_model(path, log: list | None = None):
     """An instantiated fmpy FMU2Model of ``path`` (logging on; its messages appended to ``log``)."""
     from fmpy.fmi2 import defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
     from fmpy.logging import addLoggerProxy
-    md = read_model_description(str(path))
-    m = FMU2Model(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier=md.modelExchange.modelIdentifier)
+    md = description(path)
+    m = FMU2Model(guid=md.guid, unzipDirectory=unzipped(path), modelIdentifier=md.modelExchange.modelIdentifier)
     callbacks = None
     if log is not None:
         callbacks = fmi2CallbackFunctions()
@@ -517,3 +524,90 @@ def test_an_fmu_state_of_the_other_interface_is_refused_and_the_instance_goes_on
     m.enterContinuousTimeMode()
     dx = (ctypes.c_double * m.nx)()
     assert raw(m, "fmi2GetDerivatives")(m.component, dx, m.nx) == 0
+
+
+# ----------------------------------------------------------------------------- the state machine
+I, N, E, C, T = "Instantiated", "Initialization Mode", "Event Mode", "Continuous-Time Mode", "Terminated"
+#: the modes each standard allows each Model Exchange call in (FMI 2.0.4 section 3.2.3, FMI 3.0
+#: section 3.3.1), written here from the standards' tables, not from the C code
+ALLOWED = {
+    2: {"fmi2EnterEventMode": {E, C}, "fmi2NewDiscreteStates": {E}, "fmi2EnterContinuousTimeMode": {E},
+        "fmi2CompletedIntegratorStep": {C}, "fmi2SetTime": {E, C}, "fmi2SetContinuousStates": {C},
+        "fmi2GetDerivatives": {E, C, T}, "fmi2GetEventIndicators": {N, E, C, T},
+        "fmi2GetContinuousStates": {N, E, C, T}, "fmi2GetNominalsOfContinuousStates": {I, E, C, T}},
+    3: {"fmi3EnterEventMode": {C}, "fmi3UpdateDiscreteStates": {E}, "fmi3EnterContinuousTimeMode": {E},
+        "fmi3CompletedIntegratorStep": {C}, "fmi3SetTime": {E, C}, "fmi3SetContinuousStates": {C},
+        "fmi3GetContinuousStateDerivatives": {N, E, C, T}, "fmi3GetEventIndicators": {N, E, C, T},
+        "fmi3GetContinuousStates": {N, E, C, T}, "fmi3GetNominalsOfContinuousStates": {N, E, C, T}},
+}
+
+
+@functools.lru_cache(maxsize=16)
+def description(path):
+    return read_model_description(str(path))
+
+
+def instance_in(path, version, mode, log):
+    """A fresh ME instance of ``path`` driven to ``mode`` along the standard's state machine."""
+    md = description(path)
+    if version == 2:
+        m = me_model(path, log)
+        steps = {N: [lambda: m.setupExperiment(startTime=0.0), m.enterInitializationMode],
+                 E: [m.exitInitializationMode], C: [m.newDiscreteStates, m.enterContinuousTimeMode],
+                 T: [m.terminate]}
+    else:
+        from fmpy.fmi3 import FMU3Model
+        m = FMU3Model(guid=md.guid, unzipDirectory=unzipped(path), modelIdentifier=md.modelExchange.modelIdentifier)
+        m.instantiate(loggingOn=True, logMessage=lambda env, status, category, message: log.append(message.decode()))
+        m.nx, m.nz = md.numberOfContinuousStates, md.numberOfEventIndicators
+        steps = {N: [m.enterInitializationMode], E: [m.exitInitializationMode],
+                 C: [m.updateDiscreteStates, m.enterContinuousTimeMode], T: [m.terminate]}
+    for stage in (N, E, C, T):
+        if (I, N, E, C, T).index(stage) > (I, N, E, C, T).index(mode):
+            break
+        for step in steps[stage]:
+            step()
+    return m
+
+
+def call_args(name, m):
+    """The call's arguments, with buffers of the right sizes (states: those of a straight snake
+    at rest, valid for every FMU)."""
+    x, z = (ctypes.c_double * max(m.nx, 1))(), (ctypes.c_double * max(m.nz, 1))()
+    flag = ctypes.c_int(0)
+    if name == "fmi2NewDiscreteStates":
+        from fmpy.fmi2 import fmi2EventInfo
+        return [ctypes.byref(fmi2EventInfo())]
+    if name == "fmi3UpdateDiscreteStates":
+        return [ctypes.byref(ctypes.c_bool()) for _ in range(5)] + [ctypes.byref(ctypes.c_double())]
+    if name.endswith("CompletedIntegratorStep"):
+        return [1, ctypes.byref(flag), ctypes.byref(flag)] if name.startswith("fmi2") else \
+            [True, ctypes.byref(ctypes.c_bool()), ctypes.byref(ctypes.c_bool())]
+    if name.endswith("SetTime"):
+        return [ctypes.c_double(0.0)]
+    if name.endswith("EventIndicators"):
+        return [z, m.nz]
+    if "States" in name or "Derivatives" in name:
+        return [x, m.nx]
+    return []
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("component", COMPONENTS)
+def test_every_me_call_in_every_mode_is_answered_as_the_standard_says(native, component, version, logged):
+    """Every ME call x every mode (Instantiated, Initialization, Event, Continuous-Time,
+    Terminated), each on a fresh instance: fmiOK where the standard allows the call, else
+    fmiError with one logger message naming the call and the mode (in Initialization Mode the
+    states, indicators (and FMI 3.0's derivatives) come from the values set so far)."""
+    path = fmu_of(native, component, version)
+    for call, allowed in ALLOWED[version].items():
+        for mode in (I, N, E, C, T):
+            m = instance_in(path, version, mode, logged)
+            del logged[:]
+            status = getattr(m.dll, call)(m.component, *call_args(call, m))
+            if mode in allowed:
+                assert status == 0, (call, mode, logged)
+            else:
+                assert status == 3, (call, mode)
+                assert len(logged) == 1 and f"{call} is not allowed in {mode}" in logged[0], (call, mode, logged)
+            m.freeInstance()
