@@ -25,9 +25,11 @@ from cosim.master import simulate
 DATA = Path(__file__).with_name("data")
 #: columns added since: zero on the paper's ground (issue #12), and the plant's step counters
 #: (issue #21): the paper's runs pin RK4, one step per 10 ms, none rejected; the feed-forward
-#: gamma_ff (issue #22), zero: system.ssp leaves curvature_in unconnected
+#: gamma_ff (issue #22), zero: system.ssp leaves curvature_in unconnected; the contact sensing
+#: per link (issue #33), zero without pegs
 ZERO_SINCE = {"plant.contact_force_x", "plant.contact_force_y", "plant.contact_count",
-              "controller.gamma_ff"}
+              "controller.gamma_ff"} | {f"plant.contact_{k}[{i}]" for k in ("force_t", "force_n", "position")
+                                        for i in range(1, 7)}
 ADDED_SINCE = ZERO_SINCE | {"plant.steps_taken", "plant.steps_rejected"}
 
 

@@ -507,12 +507,15 @@ class GroundContact:
         gap = z[:, None] + s * e[:, None] - self._centres[None, :]
         return s, gap, np.abs(gap)
 
-    def contacts(self, e, z_dot, theta_dot, z):
-        """(force on each link centre, torque about it, number of active contacts) of the pegs."""
+    def contacts(self, e, z_dot, theta_dot, z, where=False):
+        """(force on each link centre, torque about it, number of active contacts) of the pegs;
+        ``where``: also, per link, its contact points' positions along it weighted by the
+        forces' magnitudes (the contact sensing's position; 0 without contact)."""
         s, gap, dist = self._closest(e, z)
         active = dist < self.reach[None, :]
         if not active.any():
-            return np.zeros(len(e), dtype=complex), np.zeros(len(e)), 0
+            empty = (np.zeros(len(e), dtype=complex), np.zeros(len(e)), 0)
+            return (*empty, np.zeros(len(e))) if where else empty
         i, j = np.nonzero(active)
         nu = gap[i, j] / np.maximum(dist[i, j], 1e-12)
         q_dot = z_dot[i] + s[i, j] * theta_dot[i] * (1j * e[i])
@@ -524,7 +527,13 @@ class GroundContact:
         tau = np.zeros(len(e))
         np.add.at(f, i, force)
         np.add.at(tau, i, s[i, j] * (e[i].conj() * force).imag)
-        return f, tau, int(i.size)
+        if not where:
+            return f, tau, int(i.size)
+        size, moment = np.zeros(len(e)), np.zeros(len(e))
+        np.add.at(size, i, np.abs(force))
+        np.add.at(moment, i, s[i, j] * np.abs(force))
+        position = np.divide(moment, size, out=np.zeros(len(e)), where=size > 0.0)
+        return f, tau, int(i.size), position
 
     def penalty_energy(self, z, e):
         """Sum of k delta^2 / 2 over the active contacts (the potential of the normal force)."""

@@ -218,9 +218,11 @@ static double smooth_inside(double u, double width)
     return t * t * (3.0 - 2.0 * t);
 }
 
-/* GroundContact.contacts for link i: adds the pegs' force (fx, fy) and torque; returns count */
+/* GroundContact.contacts for link i: adds the pegs' force (fx, fy) and torque; returns count.
+ * ``where`` (NULL: not wanted) adds, per contact, s |F| and |F| (contact_sensing's position) */
 static int peg_contacts(const model_t *s, int i, double c, double sn, double px, double py,
-                        double zdx, double zdy, double td, double *fx, double *fy, double *tau)
+                        double zdx, double zdy, double td, double *fx, double *fy, double *tau,
+                        double *where)
 {
     int count = 0;
     const double li = s->l[i];
@@ -245,6 +247,11 @@ static int peg_contacts(const model_t *s, int i, double c, double sn, double px,
         const double Fx = normal * nx - ft * (-ny), Fy = normal * ny - ft * nx;
         *fx += Fx; *fy += Fy;
         *tau += sp * (c * Fy - sn * Fx);                     /* s Im(conj(e) F) */
+        if (where != NULL) {
+            const double size = hypot(Fx, Fy);
+            where[0] += sp * size;
+            where[1] += size;
+        }
     }
     return count;
 }
@@ -309,7 +316,7 @@ static void ground_forces(const model_t *s, const double *c, const double *sn, c
             double px = 0.0, py = 0.0, pt = 0.0;
             /* contacts see z_dot as e v, as GroundContact.forces passes it */
             const double zdx = c[i] * vt[i] - sn[i] * vn[i], zdy = sn[i] * vt[i] + c[i] * vn[i];
-            peg_contacts(s, i, c[i], sn[i], zx[i], zy[i], zdx, zdy, td[i], &px, &py, &pt);
+            peg_contacts(s, i, c[i], sn[i], zx[i], zy[i], zdx, zdy, td[i], &px, &py, &pt, NULL);
             fx[i] += px; fy[i] += py; tau[i] += pt;
         }
     }
@@ -605,6 +612,17 @@ int snake_rhs(const double *params, const double *q, const double *u, double *ou
     return rhs(&s, q, u, out, work);
 }
 
+/* OutputMap._sense: the pegs' force (fx, fy) on link i in its frame, f_t + i f_n = conj(e) f,
+ * and where on its axis they act: their contact points' positions weighted by the forces'
+ * magnitudes, where = (sum s |F|, sum |F|) (0 without contact) */
+static void contact_sensing(double c, double sn, double fx, double fy, const double *where, int i,
+                            const int *at, double *y)
+{
+    y[at[OUT_CONTACT_FORCE_T] + i] = (c * fx + sn * fy) + 0.0;      /* + 0.0: no -0 without contact */
+    y[at[OUT_CONTACT_FORCE_N] + i] = (c * fy - sn * fx) + 0.0;
+    y[at[OUT_CONTACT_POSITION] + i] = where[1] > 0.0 ? where[0] / where[1] : 0.0;
+}
+
 /* OutputMap.fill: every output at (q, u) into y at the offsets of the output layout */
 static void outputs(const model_t *s, const double *q, const double *u, const int *at, double *y)
 {
@@ -639,10 +657,15 @@ static void outputs(const model_t *s, const double *q, const double *u, const in
             for (int i = 0; i < n; ++i) { nx[i] = c[i] * td[i]; ny[i] = sn[i] * td[i]; }
             apply_N(s, nx, ny, nx, ny, bx, by);
         }
-        for (int i = 0; s->P > 0 && i < n; ++i) {            /* SnakeModel.contact_state */
-            const double zdx = q[2 * n + 2] + ny[i], zdy = q[2 * n + 3] - nx[i];
-            count += peg_contacts(s, i, c[i], sn[i], y[at[OUT_X] + i], y[at[OUT_Y] + i], zdx, zdy,
-                                  td[i], &fx, &fy, &tau);
+        for (int i = 0; i < n; ++i) {                        /* SnakeModel.contact_links */
+            double lx = 0.0, ly = 0.0, lt = 0.0, where[2] = {0.0, 0.0};
+            if (s->P > 0) {
+                const double zdx = q[2 * n + 2] + ny[i], zdy = q[2 * n + 3] - nx[i];
+                count += peg_contacts(s, i, c[i], sn[i], y[at[OUT_X] + i], y[at[OUT_Y] + i], zdx, zdy,
+                                      td[i], &lx, &ly, &lt, where);
+            }
+            fx += lx; fy += ly; tau += lt;
+            if (at[OUT_CONTACT_FORCE_T] >= 0) contact_sensing(c[i], sn[i], lx, ly, where, i, at, y);
         }
         y[at[OUT_CONTACT_FORCE_X]] = fx; y[at[OUT_CONTACT_FORCE_Y]] = fy; y[at[OUT_CONTACT_COUNT]] = count;
     }

@@ -26,7 +26,8 @@ SOURCE = Path(__file__).with_name("kernel.c")
 LIBRARY = library_name("snake_kernel")
 #: order of the output offsets kernel.c takes
 OUTPUT_ORDER = ("theta", "theta_dot", "phi", "phi_dot", "xi", "w_x", "w_y", "w_x_dot", "w_y_dot",
-                "v", "x", "y", "power", "contact_force_x", "contact_force_y", "contact_count")
+                "v", "x", "y", "power", "contact_force_x", "contact_force_y", "contact_count",
+                "contact_force_t", "contact_force_n", "contact_position")
 
 #: the packed parameters' scalars, in order (kernel.c reads them through the generated
 #: kernel_layout.h: P_N, P_K, ... and HEADER, their count); the per-link arrays follow them

@@ -408,15 +408,22 @@ class SnakeModel:
     # ----------------------------------------------------------------- outputs
     def contact_state(self, q):
         """(total peg contact force on the snake as f_x + i f_y, number of active contacts)."""
-        contacts = getattr(self.ground, "contacts", None)
-        if contacts is None or not len(self.ground.pegs):
-            return 0j, 0
+        f, _, count, _ = self.contact_links(q)
+        return complex(f.sum()), count
+
+    def contact_links(self, q):
+        """The pegs' force on each link centre (f_x + i f_y), the links' directions e, the
+        number of active contacts and, per link, where along it they act (GroundContact.contacts
+        with ``where``; zeros without pegs)."""
         theta, theta_dot, w, w_dot = self.split(q)
         e = np.exp(1j * theta)
+        contacts = getattr(self.ground, "contacts", None)
+        if contacts is None or not len(self.ground.pegs):
+            return np.zeros(self.n, dtype=complex), e, 0, np.zeros(self.n)
         z = complex(w[0], w[1]) - self.N @ e
         z_dot = complex(w_dot[0], w_dot[1]) - 1j * (self.N @ (e * theta_dot))
-        f, _, count = contacts(e, z_dot, theta_dot, z)
-        return complex(f.sum()), count
+        f, _, count, position = contacts(e, z_dot, theta_dot, z, where=True)
+        return f, e, count, position
 
     def kinetic_energy(self, q):
         """T = 1/2 theta_dot^T F theta_dot + 1/2 m |w_dot|^2."""
@@ -434,12 +441,15 @@ class OutputMap:
     * link centres x = e w_x - N cos(theta), y = e w_y - N sin(theta);
     * power = u . phi_dot, the motors' mechanical power (depends on u: :meth:`fill_power`);
     * contact_force_x, contact_force_y, contact_count: the pegs' total force on the snake and
-      the number of active link-peg contacts (zero on the paper's ground).
+      the number of active link-peg contacts (zero on the paper's ground);
+    * contact_force_t, contact_force_n, contact_position (per link): the contact sensing, the
+      pegs' force on each link in its frame and where on its axis it acts (:meth:`_sense`).
     """
 
     LINEAR = ("theta", "theta_dot", "phi", "phi_dot", "xi", "w_x", "w_y", "w_x_dot", "w_y_dot")
     NAMES = LINEAR + ("v", "x", "y", "power")
     CONTACT = ("contact_force_x", "contact_force_y", "contact_count")
+    SENSING = ("contact_force_t", "contact_force_n", "contact_position")
 
     def __init__(self, model: SnakeModel, layout: dict):
         missing = set(self.NAMES) - set(layout)
@@ -471,6 +481,7 @@ class OutputMap:
         self._power = layout["power"].start
         self._model = model
         self._contact = [layout[k].start for k in self.CONTACT] if self.CONTACT[0] in layout else None
+        self._sensing = tuple(layout[k] for k in self.SENSING) if self.SENSING[0] in layout else None
         self._pegs = len(getattr(model.ground, "pegs", ())) > 0    # else the contact outputs are 0
 
     def fill(self, y, q, u) -> float:
@@ -485,7 +496,17 @@ class OutputMap:
         if self._contact is not None:
             force, count = self._model.contact_state(q) if self._pegs else (0j, 0)
             y[self._contact] = force.real, force.imag, count
+        if self._sensing is not None and self._pegs:
+            self._sense(y, q)
         return self.fill_power(y, u)
+
+    def _sense(self, y, q) -> None:
+        """contact_force_t + i contact_force_n = conj(e) f per link (the link's frame), and
+        contact_position: the link's contact points along it, weighted by the forces' magnitudes."""
+        f, e, _, where = self._model.contact_links(q)
+        local = e.conj() * f
+        t, n, position = self._sensing
+        y[t], y[n], y[position] = local.real + 0.0, local.imag + 0.0, where     # + 0.0: no -0
 
     def fill_power(self, y, u) -> float:
         """power = u . phi_dot into ``y`` (after u changed); returned (may be inf on overflow)."""

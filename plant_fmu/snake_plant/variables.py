@@ -176,6 +176,14 @@ TABLE = (
            "sin(sigma) downhill on every link, Coulomb normal load m g cos(sigma))", G.slope),
     _fixed("slope_direction", "rad", "downhill direction of the sloped plane, from the x axis",
            G.slope_direction),
+    # contact sensing, per link (after every other row: no value reference moved when they came)
+    Variable("contact_force_t", "output", "N", "the pegs' force on link {k} along it: its component "
+             "on e = exp(i theta_{k}) (the link's frame)", size="n", depends_on=(), exposed=True),
+    Variable("contact_force_n", "output", "N", "the pegs' force on link {k} across it: its component "
+             "on i e (the link's frame)", size="n", depends_on=(), exposed=True),
+    Variable("contact_position", "output", "m", "where along link {k} the pegs touch it, from its "
+             "centre along e: the contact points' positions weighted by the contact forces' "
+             "magnitudes, within +-l[{k}] (0 without contact)", size="n", depends_on=(), exposed=True),
 )
 
 #: the model's parameters (SnakeParameters fields), as rows of the table

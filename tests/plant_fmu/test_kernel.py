@@ -92,6 +92,12 @@ def assert_contact_forces_agree(model, out_layout, y_kernel, y_numpy):
     for name in ("contact_force_x", "contact_force_y"):
         a, b = y_kernel[out_layout[name]][0], y_numpy[out_layout[name]][0]
         assert abs(a - b) <= TOL * abs(b) + count * k * POSITION_TOL * extent, (name, a, b)
+    for name in ("contact_force_t", "contact_force_n"):    # per link: the same bound, its contacts
+        a, b = y_kernel[out_layout[name]], y_numpy[out_layout[name]]
+        assert np.all(np.abs(a - b) <= TOL * np.abs(b) + count * k * POSITION_TOL * extent), name
+    # where the contacts are: points of the links' axes, with the links' positions' round-off
+    a, b = y_kernel[out_layout["contact_position"]], y_numpy[out_layout["contact_position"]]
+    assert np.all(np.abs(a - b) <= POSITION_TOL * extent), "contact_position"
 
 
 @pytest.mark.parametrize("n", [2, 6, 13, 48])
@@ -111,7 +117,7 @@ def test_kernel_equals_numpy_model_on_random_states(lib, n, ground):
         y_numpy, y_kernel = np.zeros(size), np.zeros(size)
         OutputMap(model, out_layout).fill(y_numpy, q, u)
         plant.fill(y_kernel, q, u)
-        smooth = [k for k in out_layout if not k.startswith("contact_force")]
+        smooth = [k for k in out_layout if not k.startswith("contact_")]
         for name in smooth:
             a, b = y_kernel[out_layout[name]], y_numpy[out_layout[name]]
             assert np.allclose(a, b, rtol=0.0, atol=POSITION_TOL * max(1.0, np.max(np.abs(b)))), name
