@@ -15,6 +15,7 @@ import os
 import numpy as np
 
 from snake_plant import fmu_runtime as rt
+from snake_plant.field import field
 from snake_plant.ground import (
     DRY_COEFFICIENTS,
     FRICTION_LAWS,
@@ -28,7 +29,7 @@ from snake_plant.ground import (
 from snake_plant.kernel import select_plant
 from snake_plant.messages import say
 from snake_plant.model import INTEGRATORS, MAX_ADAPTIVE_STEPS, ModelInputError, OutputMap, SnakeModel, SnakeParameters
-from snake_plant.stability import peg_overlap, rk4_warnings
+from snake_plant.stability import clear_of_body, peg_overlap, rk4_warnings
 from snake_plant.variables import MODEL_PARAMETERS, TABLE
 
 
@@ -86,6 +87,7 @@ class SnakePlant(rt.TableSlave):
                 for k in range(int(one["peg_count"]))]
         pegs += lattice(one["lattice_spacing"], one["lattice_x_min"], one["lattice_x_max"],
                         one["lattice_y_min"], one["lattice_y_max"], one["lattice_r"])
+        pegs += self._field(p, one)
         return GroundSettings(law=FRICTION_LAWS[int(one["friction_law"])],
                               **{key: tuple(p[key]) for key in DRY_COEFFICIENTS}, v_stick=one["v_stick"],
                               stick_time=one["stick_time"], v_eps=one["v_eps"], g=one["g"],
@@ -95,6 +97,20 @@ class SnakePlant(rt.TableSlave):
                               contact_mu=one["contact_mu"], slope=one["slope"],
                               slope_direction=one["slope_direction"],
                               coulomb_points=int(one["coulomb_points"]))
+
+    def _field(self, p, one) -> list:
+        """The seeded field's pegs (field.py) without those the body would start inside."""
+        pegs = field(int(one["field_seed"]), one["field_spacing"], one["field_x_min"], one["field_x_max"],
+                     one["field_y_min"], one["field_y_max"], one["field_r"])
+        if not pegs:
+            return []
+        start = SnakeModel(SnakeParameters(**{k: p[k].copy() for k in MODEL_PARAMETERS}))
+        theta = p["theta_start"]
+        x, y = start.link_positions(theta, (p["w_x_start"][0], p["w_y_start"][0]))
+        reach = one["field_r"] + one["body_radius"]
+        kept = clear_of_body([(px, py, reach) for px, py, _ in pegs], x.tolist(), y.tolist(), theta.tolist(),
+                             p["l"].tolist())
+        return [(px, py, one["field_r"]) for px, py, _ in kept]
 
     # ------------------------------------------------------------------ FMI calls
     @rt.never_raise

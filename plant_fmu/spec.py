@@ -8,7 +8,7 @@ from fmu_framework import cgen
 from fmu_framework.build import FmuSpec, compile_library, python_extension
 from fmu_framework.options import kernel_build
 from fmu_framework.table import KERNEL_CODES
-from plant_fmu.snake_plant import ground, kernel, messages, model, stability, stiction, variables
+from plant_fmu.snake_plant import field, ground, kernel, messages, model, stability, stiction, variables
 from plant_fmu.snake_plant.model import check_link_count
 
 HERE = Path(__file__).resolve().parent
@@ -61,9 +61,11 @@ def _bits(names) -> int:
 
 def limits() -> str:
     """The limits and codes: the adaptive step budget, the lattice bound, the most Coulomb
-    points, the kernel code the FMU reports, and the Dormand-Prince tableau."""
+    points, the kernel code the FMU reports, the Poisson-disc field's attempts and cell bound,
+    and the Dormand-Prince tableau."""
     return (cgen.defines({"MAX_ADAPTIVE_STEPS": model.MAX_ADAPTIVE_STEPS, "MAX_LATTICE_PEGS": ground.MAX_LATTICE_PEGS,
-                          "MAX_COULOMB_POINTS": ground.MAX_COULOMB_POINTS, "KERNEL_C": KERNEL_CODES["c"]})
+                          "MAX_COULOMB_POINTS": ground.MAX_COULOMB_POINTS, "KERNEL_C": KERNEL_CODES["c"],
+                          "FIELD_ATTEMPTS": field.ATTEMPTS, "MAX_FIELD_CELLS": field.MAX_FIELD_CELLS})
             + cgen.defines({"RK4_REAL_BOUND": stability.RK4_REAL_BOUND, "RK4_IMAG_BOUND": stability.RK4_IMAG_BOUND,
                             "VISCOUS_COEFFICIENTS": _bits(stability.VISCOUS),
                             "KINETIC_COEFFICIENTS": _bits(stability.KINETIC)})
@@ -93,6 +95,6 @@ SPEC = FmuSpec(identifier="SnakePlant", script=HERE / "SnakePlant.py",
                sizes=lambda n_links, patches=variables.PATCHES, pegs=variables.PEGS, **_:
                variables.sizes(n_links, patches, pegs),
                check_links=check_link_count, native=build_kernel,
-               c_sources=(kernel.SOURCE, HERE / "snake_plant" / "fmu_model.c"),
+               c_sources=(kernel.SOURCE, HERE / "snake_plant" / "field.c", HERE / "snake_plant" / "fmu_model.c"),
                native_refusal=python_extension, inert=variables.INERT, model_exchange=variables.MODEL_EXCHANGE,
                c_headers=kernel_headers)

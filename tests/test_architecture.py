@@ -243,7 +243,8 @@ def test_native_only_code_imports_no_pythonfmu(built, tmp_path):
 def test_the_three_fmus_share_one_layout():
     """Each FMU: its shell <Identifier>.py and spec.py (whose kernel_headers generates its C
     header) beside one model package holding the variable table, the message catalogue, the
-    C equations (kernel.c, kernel.h) and the native model side (fmu_model.c)."""
+    C equations (kernel.c, kernel.h) and the native model side (fmu_model.c); C helpers of the
+    native side between them (the plant's field.c)."""
     import importlib
     for folder, package, identifier in (("plant_fmu", "snake_plant", "SnakePlant"),
                                         ("controller_fmu", "snake_controller", "SnakeController"),
@@ -253,4 +254,5 @@ def test_the_three_fmus_share_one_layout():
         assert (ROOT / folder / f"{identifier}.py").exists() and (ROOT / folder / "spec.py").exists()
         spec = importlib.import_module(f"{folder}.spec")
         assert "kernel_layout.h" in spec.kernel_headers(None)
-        assert [p.name for p in spec.SPEC.c_sources] == ["kernel.c", "fmu_model.c"]
+        names = [p.name for p in spec.SPEC.c_sources]
+        assert names[0] == "kernel.c" and names[-1] == "fmu_model.c", names

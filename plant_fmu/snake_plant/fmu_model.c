@@ -12,6 +12,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "field.h"
 #include "fmu_model.h"
 #include "kernel.h"
 #include "kernel_layout.h"
@@ -183,11 +184,12 @@ static fmu_status check_stiction(Instance *c, int patches)
 }
 
 /* ---------------------------------------------------------------------------- packing */
-/* kernel.py pack: header, J, m, l, 1/m, 1/J, l^2/J, base coefficients, patches, pegs */
-static double *pack(const Instance *c, int patches, int singles, int nx, int ny)
+/* kernel.py pack: header, J, m, l, 1/m, 1/J, l^2/J, base coefficients, patches, pegs (single
+ * ones, the lattice's, then the field's ``field`` points, ``fields`` of them) */
+static double *pack(const Instance *c, int patches, int singles, int nx, int ny, const double *field, int fields)
 {
     const double *v = c->values;
-    const int pegs = singles + nx * ny;
+    const int pegs = singles + nx * ny + fields;
     const int paper = v[VR_FRICTION_LAW] == 0.0 && patches == 0 && pegs == 0 && v[VR_SLOPE] == 0.0;
     const size_t size = HEADER + (6 + N_COEFFICIENTS) * (size_t)N + PATCH_ROW * (size_t)patches + 3 * (size_t)pegs;
     double *p = calloc(size, sizeof(double));
@@ -242,7 +244,85 @@ static double *pack(const Instance *c, int patches, int singles, int nx, int ny)
             peg[3 * k + 1] = v[VR_LATTICE_Y_MIN] + j * s;
             peg[3 * k + 2] = v[VR_LATTICE_R] + reach;
         }
+    for (int f = 0, k = singles + nx * ny; f < fields; ++f, ++k) {
+        peg[3 * k] = field[2 * f];
+        peg[3 * k + 1] = field[2 * f + 1];
+        peg[3 * k + 2] = v[VR_FIELD_R] + reach;
+    }
     return p;
+}
+
+/* field.py check_field: the field's refusals, from the arithmetic */
+static fmu_status check_field(Instance *c)
+{
+    const double *v = c->values;
+    const double d = v[VR_FIELD_SPACING], r = v[VR_FIELD_R];
+    const double x0 = v[VR_FIELD_X_MIN], x1 = v[VR_FIELD_X_MAX], y0 = v[VR_FIELD_Y_MIN], y1 = v[VR_FIELD_Y_MAX];
+    char a[32], b[32], e[32], f[32];
+    if (!(r > 0.0 && isfinite(r))) return fmu_refuse(c, MSG_FIELD_RADIUS, fmu_repr(r, a));
+    if (!(d > 2.0 * r && isfinite(d))) return fmu_refuse(c, MSG_FIELD_SPACING, fmu_repr(d, a), fmu_repr(r, b));
+    if (!(x1 > x0 && y1 > y0))
+        return fmu_refuse(c, MSG_FIELD_REGION, fmu_repr(x0, a), fmu_repr(x1, b), fmu_repr(y0, e), fmu_repr(y1, f));
+    const double cell = d / sqrt(2.0);
+    if (!((x1 - x0) / cell * ((y1 - y0) / cell) <= MAX_FIELD_CELLS)) {
+        char g[32];
+        return fmu_refuse(c, MSG_FIELD_CELLS, fmu_repr(d, g), fmu_repr(x0, a), fmu_repr(x1, b), fmu_repr(y0, e),
+                          fmu_repr(y1, f), MAX_FIELD_CELLS);
+    }
+    return FMU_OK;
+}
+
+/* stability.py axis_distance: (px, py) to the segment of centre (x, y), half length l, angle theta */
+static double axis_distance(double px, double py, double x, double y, double theta, double l)
+{
+    const double ex = cos(theta), ey = sin(theta);
+    double s = (px - x) * ex + (py - y) * ey;
+    s = s > l ? l : s < -l ? -l : s;
+    const double dx = px - (x + s * ex), dy = py - (y + s * ey);
+    return sqrt(dx * dx + dy * dy);
+}
+
+/* SnakePlant._field: the seeded field's points (field.c) without those the body would start
+ * inside at its start values (stability.py clear_of_body), into *out (malloc'd); their count,
+ * -1 refused or out of memory (logged) */
+static int field_points(Instance *c, const double *params, double **out)
+{
+    const double *v = c->values;
+    *out = NULL;
+    if (v[VR_FIELD_SPACING] == 0.0) return 0;
+    if (check_field(c) != FMU_OK) return -1;
+    int gx, gy;
+    field_cells(v[VR_FIELD_SPACING], v[VR_FIELD_X_MIN], v[VR_FIELD_X_MAX], v[VR_FIELD_Y_MIN], v[VR_FIELD_Y_MAX], &gx, &gy);
+    double *xy = malloc(2 * (size_t)gx * (size_t)gy * sizeof(double)), *y = malloc(N_VARIABLES * sizeof(double));
+    const int count = xy && y ? poisson_disc((uint64_t)v[VR_FIELD_SEED], v[VR_FIELD_SPACING], v[VR_FIELD_X_MIN],
+                                             v[VR_FIELD_X_MAX], v[VR_FIELD_Y_MIN], v[VR_FIELD_Y_MAX], xy) : -1;
+    if (count < 0) {
+        free(xy);
+        free(y);
+        fmu_refuse(c, "out of memory");
+        return -1;
+    }
+    double q[STATE] = {0};                /* the start pose: SnakeModel.initial_state */
+    for (int i = 0; i < N; ++i) q[i] = v[VR_THETA_START + i];
+    q[2 * N] = v[VR_W_X_START];
+    q[2 * N + 1] = v[VR_W_Y_START];
+    const int at[OUTPUT_COUNT] = OUTPUT_VRS;
+    memcpy(y, v, N_VARIABLES * sizeof(double));
+    snake_outputs(params, q, v + VR_U, at, y);
+    const double reach = v[VR_FIELD_R] + v[VR_BODY_RADIUS];
+    int kept = 0;
+    for (int k = 0; k < count; ++k) {
+        int clear = 1;
+        for (int i = 0; i < N && clear; ++i)
+            clear = axis_distance(xy[2 * k], xy[2 * k + 1], y[VR_X + i], y[VR_Y + i], q[i], v[VR_L + i]) >= reach;
+        if (!clear) continue;
+        xy[2 * kept] = xy[2 * k];
+        xy[2 * kept + 1] = xy[2 * k + 1];
+        ++kept;
+    }
+    free(y);
+    *out = xy;
+    return kept;
 }
 
 /* ---------------------------------------------------------------------------- start checks */
@@ -291,7 +371,7 @@ static void warn_rk4_bounds(Instance *c, int patches)
                     fmu_repr(RK4_REAL_BOUND, b), fmu_repr(rate, d), name, fmu_repr(mu, e),
                     fmu_repr(v[VR_V_EPS], f), fmu_repr(rate * h, g), fmu_repr(RK4_REAL_BOUND / rate, k2));
     }
-    if (v[VR_PEG_COUNT] > 0.0 || v[VR_LATTICE_SPACING] > 0.0) {
+    if (v[VR_PEG_COUNT] > 0.0 || v[VR_LATTICE_SPACING] > 0.0 || v[VR_FIELD_SPACING] > 0.0) {
         int i_min = 0;
         for (int i = 1; i < N; ++i)
             if (v[VR_M + i] < v[VR_M + i_min]) i_min = i;
@@ -313,12 +393,7 @@ static fmu_status check_peg_overlap(Instance *c, const double *params, int patch
     for (int k = 0; k < pegs; ++k) {
         const double px = peg[3 * k], py = peg[3 * k + 1], reach = peg[3 * k + 2];
         for (int i = 0; i < N; ++i) {
-            const double ex = cos(v[VR_THETA + i]), ey = sin(v[VR_THETA + i]);
-            const double x = v[VR_X + i], y = v[VR_Y + i];
-            double s = (px - x) * ex + (py - y) * ey;
-            s = s > l[i] ? l[i] : s < -l[i] ? -l[i] : s;
-            const double dx = px - (x + s * ex), dy = py - (y + s * ey);
-            const double dist = sqrt(dx * dx + dy * dy);
+            const double dist = axis_distance(px, py, v[VR_X + i], v[VR_Y + i], v[VR_THETA + i], l[i]);
             if (dist < reach)
                 return fmu_refuse(c, MSG_PEG_OVERLAP, k + 1, fmu_repr(px, a), fmu_repr(py, b),
                                   fmu_repr(reach, d), i + 1, dist, reach - dist);
@@ -339,9 +414,18 @@ fmu_status model_initialize(Instance *c, int reset_state)
     Plant *p = calloc(1, sizeof *p);
     if (p == NULL) return fmu_refuse(c, "out of memory");
     c->model = p;
-    p->params = pack(c, patches, singles, nx, ny);
+    p->params = pack(c, patches, singles, nx, ny, NULL, 0);
     p->work = calloc((size_t)snake_work_size(N), sizeof(double));
     if (p->params == NULL || p->work == NULL) return fmu_refuse(c, "out of memory");
+    double *field = NULL;
+    const int fields = field_points(c, p->params, &field);  /* needs the links' start positions */
+    if (fields < 0) return FMU_ERROR;
+    if (fields > 0) {
+        free(p->params);
+        p->params = pack(c, patches, singles, nx, ny, field, fields);
+    }
+    free(field);
+    if (p->params == NULL) return fmu_refuse(c, "out of memory");
     const int at[OUTPUT_COUNT] = OUTPUT_VRS;
     memcpy(p->at, at, sizeof at);
     c->values[VR_KERNEL] = KERNEL_C;

@@ -18,6 +18,16 @@ MESSAGES = {
     "lattice_count": "lattice_spacing={spacing!r} over x [{x_min!r}, {x_max!r}], y [{y_min!r}, {y_max!r}] gives "
                      "{count:s} pegs: at most {limit:d}",
     "slope": "slope={slope!r} is invalid: it must lie within (-pi/2, pi/2) rad, below 90 degrees",
+    "field_radius": "field_r={radius!r} is invalid: a field's pegs need a radius > 0 (and finite)",
+    "field_spacing": "field_spacing={spacing!r} is invalid with field_r={radius!r}: the pegs' centres must "
+                     "be more than a diameter apart (field_spacing > 2 field_r, finite), else no "
+                     "Poisson-disc field of them fits",
+    "field_region": "field region x [{x_min!r}, {x_max!r}], y [{y_min!r}, {y_max!r}] is invalid: it is empty "
+                    "(each min must be < its max)",
+    "field_cells": "field_spacing={spacing!r} over x [{x_min!r}, {x_max!r}], y [{y_min!r}, {y_max!r}] is too "
+                   "dense: its grid has more than {limit:d} cells (one peg at most in each): a larger spacing "
+                   "or a smaller region",
+    "field_seed": "field_seed={seed:d} is invalid: a seed is a whole number >= 0",
     "patch_extent": "patch_{axis:s}_min[{k:d}]={lo!r} > patch_{axis:s}_max[{k:d}]={hi!r}: a patch's min must "
                     "be <= its max",
     "stiction_points": "coulomb_points={points:d} is invalid with friction law '{law:s}': the stick-slip law "

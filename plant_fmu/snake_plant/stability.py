@@ -51,8 +51,8 @@ def _largest(p: dict, names) -> tuple[str, float]:
 
 
 def has_pegs(p: dict) -> bool:
-    """Whether the ground has pegs (single ones or a lattice)."""
-    return int(p["peg_count"][0]) > 0 or float(p["lattice_spacing"][0]) > 0.0
+    """Whether the ground has pegs (single ones, a lattice or a field)."""
+    return int(p["peg_count"][0]) > 0 or float(p["lattice_spacing"][0]) > 0.0 or float(p["field_spacing"][0]) > 0.0
 
 
 def rk4_warnings(p: dict) -> list[str]:
@@ -94,10 +94,23 @@ def peg_overlap(pegs, x, y, theta, l):
     half length l and direction theta (as ground.GroundContact._closest measures it)."""
     for k, (px, py, reach) in enumerate(pegs):
         for i in range(len(x)):
-            ex, ey = math.cos(theta[i]), math.sin(theta[i])
-            s = max(-l[i], min(l[i], (px - x[i]) * ex + (py - y[i]) * ey))
-            dx, dy = px - (x[i] + s * ex), py - (y[i] + s * ey)
-            d = math.sqrt(dx * dx + dy * dy)
+            d = axis_distance(px, py, x[i], y[i], theta[i], l[i])
             if d < reach:
                 return k + 1, i + 1, (px, py, reach), d
     return None
+
+
+def axis_distance(px, py, x, y, theta, l) -> float:
+    """The distance of (px, py) to a link's axis: the segment of centre (x, y), half length l
+    and direction theta (fmu_model.c axis_distance the same)."""
+    ex, ey = math.cos(theta), math.sin(theta)
+    s = max(-l, min(l, (px - x) * ex + (py - y) * ey))
+    dx, dy = px - (x + s * ex), py - (y + s * ey)
+    return math.sqrt(dx * dx + dy * dy)
+
+
+def clear_of_body(pegs, x, y, theta, l):
+    """The pegs (x, y, reach) no link's axis starts within reach of: a field's pegs that would
+    overlap the body at t = 0 are left out (field.py)."""
+    return [(px, py, reach) for px, py, reach in pegs
+            if all(axis_distance(px, py, x[i], y[i], theta[i], l[i]) >= reach for i in range(len(x)))]

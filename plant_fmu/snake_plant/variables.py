@@ -184,6 +184,16 @@ TABLE = (
     Variable("contact_position", "output", "m", "where along link {k} the pegs touch it, from its "
              "centre along e: the contact points' positions weighted by the contact forces' "
              "magnitudes, within +-l[{k}] (0 without contact)", size="n", depends_on=(), exposed=True),
+    # a seeded Poisson-disc field of pegs (field.py; after every other row, as above)
+    _fixed("field_spacing", "m", "least distance between the centres of a seeded Poisson-disc field's "
+           "pegs (Bridson's algorithm, field.py; 0: no field); > 2 field_r", 0.0, min=0.0),
+    _fixed("field_r", "m", "radius of the field's pegs", 0.0, min=0.0),
+    _fixed("field_seed", None, "seed of the field (a whole number: the same seed, the same pegs in "
+           "both flavours)", 0, type="Integer", min=0),
+    _fixed("field_x_min", "m", "x bound of the field's region (its pegs lie within it)", 0.0),
+    _fixed("field_x_max", "m", "x bound of the field's region", 0.0),
+    _fixed("field_y_min", "m", "y bound of the field's region", 0.0),
+    _fixed("field_y_max", "m", "y bound of the field's region", 0.0),
 )
 
 #: the model's parameters (SnakeParameters fields), as rows of the table
@@ -209,7 +219,7 @@ def _unread_by_law(coefficient: str) -> Inert:
 
 
 def _pegs(value) -> bool:
-    return value("peg_count", 0) > 0 or value("lattice_spacing", 0.0) > 0.0
+    return value("peg_count", 0) > 0 or value("lattice_spacing", 0.0) > 0.0 or value("field_spacing", 0.0) > 0.0
 
 
 def _when(test, why):
@@ -218,6 +228,7 @@ def _when(test, why):
 
 PATCH_ROWS = tuple(f"patch_{key}" for key in ("x_min", "x_max", "y_min", "y_max", *PATCH_COEFFICIENTS))
 LATTICE = ("lattice_x_min", "lattice_x_max", "lattice_y_min", "lattice_y_max", "lattice_r")
+FIELD = ("field_r", "field_seed", "field_x_min", "field_x_max", "field_y_min", "field_y_max")
 CONTACT = ("body_radius", "contact_k", "contact_d", "contact_mu")
 INERT = (
     *(_unread_by_law(c) for c in PATCH_COEFFICIENTS),
@@ -239,8 +250,10 @@ INERT = (
     Inert(("peg_x", "peg_y", "peg_r"), "index > peg_count", None, beyond="peg_count"),
     Inert(LATTICE, "lattice_spacing = 0",
           _when(lambda v: v("lattice_spacing", 0.0) == 0.0, "lattice_spacing = 0: no lattice")),
-    Inert(CONTACT, "no pegs (peg_count = 0 and lattice_spacing = 0)",
-          _when(lambda v: not _pegs(v), "no pegs (peg_count = 0, lattice_spacing = 0)")),
+    Inert(FIELD, "field_spacing = 0",
+          _when(lambda v: v("field_spacing", 0.0) == 0.0, "field_spacing = 0: no field")),
+    Inert(CONTACT, "no pegs (peg_count = 0, lattice_spacing = 0 and field_spacing = 0)",
+          _when(lambda v: not _pegs(v), "no pegs (peg_count = 0, lattice_spacing = 0, field_spacing = 0)")),
     Inert(("slope_direction",), "slope = 0",
           _when(lambda v: v("slope", 0.0) == 0.0, "slope = 0: the plane has no downhill direction")),
 )

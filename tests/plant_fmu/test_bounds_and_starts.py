@@ -212,5 +212,6 @@ def test_the_coulomb_bound_is_where_rk4_stops_meaning_anything(max_step):
     p = {"integrator": one(0), "max_step": one(max_step), "friction_law": one(1), "mu_t": np.full(6, 0.1),
          "mu_n": np.full(6, 0.5), "patch_count": one(0), "patch_mu_t": np.zeros(4), "patch_mu_n": np.zeros(4),
          "g": one(G), "v_eps": one(0.01), "slope": one(0.0), "peg_count": one(0), "lattice_spacing": one(0.0),
+         "field_spacing": one(0.0),
          "m": np.ones(6)}
     assert bool(rk4_warnings(p)) == past
