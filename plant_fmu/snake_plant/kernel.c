@@ -219,10 +219,11 @@ static double smooth_inside(double u, double width)
 }
 
 /* GroundContact.contacts for link i: adds the pegs' force (fx, fy) and torque; returns count.
- * ``where`` (NULL: not wanted) adds, per contact, s |F| and |F| (contact_sensing's position) */
+ * ``link`` (NULL: not wanted) adds the link's own force (fx, fy) and, per contact, s |F| and |F|
+ * (contact_sensing; the totals keep their order of summation) */
 static int peg_contacts(const model_t *s, int i, double c, double sn, double px, double py,
                         double zdx, double zdy, double td, double *fx, double *fy, double *tau,
-                        double *where)
+                        double *link)
 {
     int count = 0;
     const double li = s->l[i];
@@ -247,10 +248,12 @@ static int peg_contacts(const model_t *s, int i, double c, double sn, double px,
         const double Fx = normal * nx - ft * (-ny), Fy = normal * ny - ft * nx;
         *fx += Fx; *fy += Fy;
         *tau += sp * (c * Fy - sn * Fx);                     /* s Im(conj(e) F) */
-        if (where != NULL) {
+        if (link != NULL) {
             const double size = hypot(Fx, Fy);
-            where[0] += sp * size;
-            where[1] += size;
+            link[0] += Fx;
+            link[1] += Fy;
+            link[2] += sp * size;
+            link[3] += size;
         }
     }
     return count;
@@ -614,13 +617,13 @@ int snake_rhs(const double *params, const double *q, const double *u, double *ou
 
 /* OutputMap._sense: the pegs' force (fx, fy) on link i in its frame, f_t + i f_n = conj(e) f,
  * and where on its axis they act: their contact points' positions weighted by the forces'
- * magnitudes, where = (sum s |F|, sum |F|) (0 without contact) */
-static void contact_sensing(double c, double sn, double fx, double fy, const double *where, int i,
-                            const int *at, double *y)
+ * magnitudes; link = (fx, fy, sum s |F|, sum |F|) from peg_contacts (0 without contact) */
+static void contact_sensing(double c, double sn, const double *link, int i, const int *at, double *y)
 {
+    const double fx = link[0], fy = link[1];
     y[at[OUT_CONTACT_FORCE_T] + i] = (c * fx + sn * fy) + 0.0;      /* + 0.0: no -0 without contact */
     y[at[OUT_CONTACT_FORCE_N] + i] = (c * fy - sn * fx) + 0.0;
-    y[at[OUT_CONTACT_POSITION] + i] = where[1] > 0.0 ? where[0] / where[1] : 0.0;
+    y[at[OUT_CONTACT_POSITION] + i] = link[3] > 0.0 ? link[2] / link[3] : 0.0;
 }
 
 /* OutputMap.fill: every output at (q, u) into y at the offsets of the output layout */
@@ -657,16 +660,13 @@ static void outputs(const model_t *s, const double *q, const double *u, const in
             for (int i = 0; i < n; ++i) { nx[i] = c[i] * td[i]; ny[i] = sn[i] * td[i]; }
             apply_N(s, nx, ny, nx, ny, bx, by);
         }
-        for (int i = 0; i < n; ++i) {                        /* SnakeModel.contact_links */
-            double lx = 0.0, ly = 0.0, lt = 0.0, where[2] = {0.0, 0.0};
-            if (s->P > 0) {
-                const double zdx = q[2 * n + 2] + ny[i], zdy = q[2 * n + 3] - nx[i];
-                count += peg_contacts(s, i, c[i], sn[i], y[at[OUT_X] + i], y[at[OUT_Y] + i], zdx, zdy,
-                                      td[i], &lx, &ly, &lt, where);
-            }
-            fx += lx; fy += ly; tau += lt;
-            if (at[OUT_CONTACT_FORCE_T] >= 0) contact_sensing(c[i], sn[i], lx, ly, where, i, at, y);
-        }
+        for (int i = 0; s->P > 0 && i < n; ++i) {            /* SnakeModel.contact_links */
+            double link[4] = {0.0, 0.0, 0.0, 0.0};
+            const double zdx = q[2 * n + 2] + ny[i], zdy = q[2 * n + 3] - nx[i];
+            count += peg_contacts(s, i, c[i], sn[i], y[at[OUT_X] + i], y[at[OUT_Y] + i], zdx, zdy,
+                                  td[i], &fx, &fy, &tau, link);
+            if (at[OUT_CONTACT_FORCE_T] >= 0) contact_sensing(c[i], sn[i], link, i, at, y);
+        }                                    /* without pegs the sensing keeps its start, 0 */
         y[at[OUT_CONTACT_FORCE_X]] = fx; y[at[OUT_CONTACT_FORCE_Y]] = fy; y[at[OUT_CONTACT_COUNT]] = count;
     }
 }

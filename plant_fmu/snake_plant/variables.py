@@ -270,8 +270,8 @@ MODEL_EXCHANGE = ModelExchange(
     indicator_layout="for link i of n: [i], [n+i] |v_t| - v_stick and |v_n| - v_stick (the stick "
                      "band's edges, stick-slip laws); [2n+i] v_t (the snakeskin law's forward/backward "
                      "switch); [(3+j)n+i] the gap to single peg slot j (contact onset); [(3+P)n+i] the "
-                     "least gap to the lattice's pegs (its first contact onset: a second lattice peg "
-                     "touched while one is held is not an event; the contact force is continuous at "
+                     "least gap to the lattice's and the field's pegs (their first contact onset: a second "
+                     "such peg touched while one is held is not an event; the contact force is continuous at "
                      "onset, so the integrator's error control still sees it); [(4+P+k)n+i] inside "
                      "patch slot k (only where patch edges are sharp, patch_transition = 0). Viscous "
                      "and regularised Coulomb laws are smooth: their indicators stay 1.")
