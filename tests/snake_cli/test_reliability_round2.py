@@ -321,13 +321,21 @@ def test_a_plot_that_cannot_be_written_is_refused_before_the_run(ssp_path, tmp_p
     assert not (tmp_path / "r.csv").exists() and time.perf_counter() - t0 < 60
 
 
+#: the CLI run in a child that reports, at exit, the peak memory of its own program: VmHWM of
+#: /proc/self/status (ru_maxrss would count the forking test worker's pages before exec)
+PEAK_AT_EXIT = ("import atexit, runpy, sys\n"
+                "atexit.register(lambda: print([l for l in open('/proc/self/status') if l.startswith('VmHWM')][0],"
+                " file=sys.stderr))\n"
+                "sys.argv = ['ssp', *sys.argv[1:]]\n"
+                "runpy.run_module('ssp', run_name='__main__')\n")
+
+
 def test_a_too_long_run_is_refused_before_allocating(ssp_path):
-    proc = subprocess.Popen([sys.executable, "-m", "ssp", "run", str(ssp_path), "--stop", "1e6"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    _, status, usage = os.wait4(proc.pid, 0)
-    stderr = proc.stderr.read()
-    assert os.waitstatus_to_exitcode(status) == 2 and "the result would take" in stderr
-    assert usage.ru_maxrss < 400 * 1024          # kB; the time grid alone took 800 MB
+    proc = subprocess.run([sys.executable, "-c", PEAK_AT_EXIT, "run", str(ssp_path), "--stop", "1e6"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2 and "the result would take" in proc.stderr
+    peak = int(proc.stderr.split("VmHWM:")[1].split()[0])
+    assert peak < 400 * 1024                     # kB; the time grid alone took 800 MB
 
 
 # ----------------------------------------------------------------------------- 18 leftovers
