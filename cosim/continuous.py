@@ -84,7 +84,8 @@ def _load(name: str, fmu: Path, offset: int, start: dict) -> MeComponent:
     if md.modelExchange is None:
         raise NoModelExchange(f"component {name!r}: {fmu.name} has no Model Exchange interface (the pythonfmu "
                               "flavour is co-simulation only): build the native FMUs (snake-cosim build)")
-    model = FMU2Model(guid=md.guid, unzipDirectory=extract(str(fmu)), modelIdentifier=md.modelExchange.modelIdentifier,
+    unzipped = extract(str(fmu), unzipdir=str(fmu.with_name(f"{name}.unzipped")))   # in the run's folder
+    model = FMU2Model(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.modelExchange.modelIdentifier,
                       instanceName=name)
     model.instantiate()
     model.setupExperiment(startTime=0.0)
@@ -121,21 +122,23 @@ class ContinuousLoop:
             self.components[name] = comp
             offset += comp.nx
         self.n = offset
-        self.stages = exchange_order(system, self.components)
-        self.sources = {(ee, ec): (se, sc) for se, sc, ee, ec in system.connections}
+        sources = {(ee, ec): (se, sc) for se, sc, ee, ec in system.connections}
+        #: the exchange, resolved once: (get?, component, value references, the sources of a set)
+        self.stages = [(kind == "get", self.components[comp], [self.components[comp].variables[n].valueReference
+                                                               for n in names],
+                        [(comp, n) for n in names] if kind == "get" else [sources[comp, n] for n in names])
+                       for kind, comp, names in exchange_order(system, self.components)]
         self.outputs = [(c, n) for c, comp in self.components.items() for n, v in comp.variables.items()
                         if v.causality == "output" and v.type == "Real"]
 
     def exchange(self) -> None:
         """Every connection's value from its output to its input, in the port graph's order."""
         values: dict = {}
-        for kind, comp, names in self.stages:
-            c = self.components[comp]
-            refs = [c.variables[n].valueReference for n in names]
-            if kind == "get":
-                values.update({(comp, n): x for n, x in zip(names, c.model.getReal(refs))})
+        for get, component, refs, ports in self.stages:
+            if get:
+                values.update(zip(ports, component.model.getReal(refs)))
             else:
-                c.model.setReal(refs, [values[self.sources[comp, n]] for n in names])
+                component.model.setReal(refs, [values[port] for port in ports])
 
     def set_state(self, t: float, x: np.ndarray) -> None:
         """Time and states of every component, then every signal exchanged."""

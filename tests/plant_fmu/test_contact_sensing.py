@@ -26,7 +26,9 @@ def test_one_peg_ahead_of_a_links_centre_is_sensed_where_it_touches(built, flavo
     turns by well under a milliradian before it touches), pushed across it towards -y, its
     tangential part within the Coulomb bound contact_mu |f_n|."""
     path = built[flavour]
-    x3 = cs_slave(path, {}).getReal([cs_slave(path, {}).vr["x[3]"]])[0]
+    straight = cs_slave(path, {})
+    x3 = straight.getReal([straight.vr["x[3]"]])[0]
+    straight.freeInstance()
     start = {"w_y_dot_start": 1.0, "peg_count": 1, "peg_x[1]": x3 + 0.3, "peg_y[1]": 0.25, "peg_r[1]": 0.1,
              "integrator": 1, **{f"c_n[{i}]": 1.0 for i in range(1, N_LINKS + 1)}}
     s = cs_slave(path, start)
