@@ -101,6 +101,7 @@ class LoadedSystem:
         self.order: list = []
         self.runs = 0
         self.warnings: list[str] = []      # the last run's fmi2Warning messages, "instance: text"
+        self._plans: dict = {}             # algorithm -> Plan, built once per load
 
     def _ready(self):
         if self.instances:
@@ -115,7 +116,14 @@ class LoadedSystem:
         except BaseException:
             self.close()
             raise
-        self.order = plan_exchange(self.system, self.instances, "gauss-seidel").order
+        self.order = self.plan("gauss-seidel").order
+
+    def plan(self, algorithm: str):
+        """The exchange plan of ``algorithm`` for the loaded instances, built once per load: the
+        system and its instances stay as they are between runs (fmi2Reset keeps them)."""
+        if algorithm not in self._plans:
+            self._plans[algorithm] = plan_exchange(self.system, self.instances, algorithm)
+        return self._plans[algorithm]
 
     def run(self, run: Run, timings: dict | None = None, time_limit: float | None = None) -> np.ndarray:
         """Run ``run`` (whose system is this one) and return the structured result; stop with
@@ -124,10 +132,10 @@ class LoadedSystem:
             self._ready()
             order, instances = self.order, self.instances
             initialise(run, instances, order)
-            plan = plan_exchange(run.system, instances, run.algorithm)
+            plan = self.plan(run.algorithm)
             # at t_0 values go along the signal flow in either order (libcosim and ecos also
             # initialise chains of direct feedthrough, e.g. guidance -> controller, so)
-            initial = plan_exchange(run.system, instances, "gauss-seidel")
+            initial = self.plan("gauss-seidel")
             check_result_size(len(run.times), 1 + len(plan.columns), run.step)
             data = np.full((len(run.times), 1 + len(plan.columns)), np.nan)
             fmus = [instances[c] for c in order]
@@ -152,6 +160,7 @@ class LoadedSystem:
         for inst in self.instances.values():
             inst.close()
         self.instances = {}
+        self._plans = {}
         if self.workdir is not None:
             shutil.rmtree(self.workdir, ignore_errors=True)
             self.workdir = None
