@@ -14,7 +14,7 @@ import numpy as np
 
 from .instance import FmuInstance, claim_logger_proxy
 from .loop import interruptible, step_loop
-from .plan import plan_exchange
+from .plan import Plan, plan_exchange
 from .results import structured
 from .run import Run, check_result_size
 from .system import SystemInfo
@@ -118,7 +118,7 @@ class LoadedSystem:
             raise
         self.order = self.plan("gauss-seidel").order
 
-    def plan(self, algorithm: str):
+    def plan(self, algorithm: str) -> Plan:
         """The exchange plan of ``algorithm`` for the loaded instances, built once per load: the
         system and its instances stay as they are between runs (fmi2Reset keeps them)."""
         if algorithm not in self._plans:
