@@ -33,6 +33,7 @@ from fmpy.fmi2 import FMU2Model
 
 from .plan import exchange_order
 from .system import as_system
+from .values import as_bool, as_int, as_real
 
 #: where bisection stops: the width of the bracket around an event, in seconds
 EVENT_TIME_TOLERANCE = 1e-12
@@ -92,10 +93,10 @@ def _load(name: str, fmu: Path, offset: int, start: dict) -> MeComponent:
     model.enterInitializationMode()
     variables = {v.name: v for v in md.modelVariables}
     setters: dict[str, Any] = {"Real": model.setReal, "Integer": model.setInteger, "Boolean": model.setBoolean}
-    convert: dict[str, Any] = {"Real": float, "Integer": int, "Boolean": lambda x: str(x).lower() in ("true", "1")}
+    convert: dict[str, Any] = {"Real": as_real, "Integer": as_int, "Boolean": as_bool}   # cosim.values' one parse
     for key, text in start.items():
         v = variables[key]
-        setters[v.type]([v.valueReference], [convert[v.type](text)])
+        setters[v.type]([v.valueReference], [convert[v.type](f"{name}.{key}", text)])
     nx, nz = md.numberOfContinuousStates, md.numberOfEventIndicators
     buffers = {"x": (ctypes.c_double * max(nx, 1))(), "dx": (ctypes.c_double * max(nx, 1))(),
                "z": (ctypes.c_double * max(nz, 1))()}

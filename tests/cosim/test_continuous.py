@@ -11,6 +11,8 @@ import pytest
 
 from cosim.continuous import NoModelExchange, continuous_run
 from cosim.master import simulate
+from studies.continuous import deviation as distance_to
+from studies.continuous import path_length
 
 
 @pytest.fixture(scope="module")
@@ -20,14 +22,9 @@ def native(built):
     return built
 
 
-def path_length(r) -> float:
-    return float(np.sum(np.hypot(np.diff(r["plant.w_x"]), np.diff(r["plant.w_y"]))))
-
-
 def deviation(cosim, reference, h) -> float:
-    at = [int(round(t / h)) for t in reference["time"]]
-    return float(np.max(np.hypot(cosim["plant.w_x"][at] - reference["plant.w_x"],
-                                 cosim["plant.w_y"][at] - reference["plant.w_y"])))
+    """The largest distance between the two centres of mass (studies.continuous.deviation)."""
+    return float(distance_to(cosim, reference, h).max())
 
 
 def test_the_continuous_reference_is_converged_in_its_own_tolerance(native):
@@ -110,3 +107,18 @@ def test_omsimulator_sc_with_cvode_still_departs_from_the_continuous_loop(native
     at = np.searchsorted(sc["time"], reference["time"] - 1e-9)
     gap = np.max(np.hypot(sc["plant.w_x"][at] - reference["plant.w_x"], sc["plant.w_y"][at] - reference["plant.w_y"]))
     assert gap > 1e-2 * path_length(reference)
+
+
+def test_a_set_value_the_fmu_type_cannot_take_is_refused_naming_it(native, tmp_path):
+    """A Boolean spelt otherwise is an error naming the file and the value (the archive reader's
+    schema check), not a silent false; what passes it, the FMUs get through cosim.values' parse."""
+    import zipfile
+    bad = tmp_path / "system.ssp"
+    with zipfile.ZipFile(native["ssp"]) as zin, zipfile.ZipFile(bad, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item)
+            if item.filename == "resources/closed_loop_controller.ssv":
+                data = data.replace(b'<ssv:Boolean value="true"', b'<ssv:Boolean value="yes"', 1)
+            zout.writestr(item, data)
+    with pytest.raises(ValueError, match="closed_loop_controller.ssv is not a valid SSP parameter set.*'yes'"):
+        continuous_run(bad, "closed_loop", stop_time=0.1)
