@@ -21,6 +21,7 @@ nav:
   - Sweeps: sweeps.md
   - Beyond the paper: beyond.md
   - Path following: path-following.md
+  - Obstacle-aided locomotion: obstacles.md
   - Reproducing the paper: paper.md
   - Controller design: design.md
   - Architecture: architecture.md

@@ -37,8 +37,9 @@ class SnakeController(rt.TableSlave):
         self._xi_ref_in, self._v_ref_in = lay_in["xi_ref_in"].start, lay_in["v_ref_in"].start
         self._kappa = lay_in["curvature_in"].start
         self._warned_curvature = False      # the unreachable curvature is logged once per run
+        contact = (self.inputs[lay_in["contact_force_t"]], self.inputs[lay_in["contact_force_n"]])
         self._step, self._kernel_reason = select_controller(
-            self.controller, self.output_layout, self.outputs, self._phi, self._phi_dot,
+            self.controller, self.output_layout, self.outputs, self._phi, self._phi_dot, contact,
             folder=os.path.join(self.resources, "snake_controller"),   # this FMU's, not the first
             why_not_built=self.build_config.get("native", {}).get("reason"))
         self.calculated["kernel"][0] = rt.KERNEL_CODES[self._step.name]

@@ -1,7 +1,7 @@
 """Build spec of SnakeController.fmu (see fmu_framework.build): n links, n-1 joints."""
 from pathlib import Path
 
-from controller_fmu.snake_controller import heading, kernel, messages, variables
+from controller_fmu.snake_controller import contact_gait, heading, kernel, messages, variables
 from fmu_framework import cgen
 from fmu_framework.build import FmuSpec, compile_library, python_extension
 from fmu_framework.options import kernel_build
@@ -30,18 +30,23 @@ def layout_header() -> str:
     """kernel_layout.h, generated from the Python declarations: the settings' enum kernel.c
     indexes them with (kernel.SETTINGS, the variable table's order) and ``SETTING_ROWS(X)``, the
     same names as an X-macro (the native FMU maps them to their value references); the state
-    layout (PHASE, SPEED, HEADING, INNER; a PID's memory INTEGRAL ... LAST_H); the outputs'
-    order (OUT_*, OUTPUT_VRS); heading.py's HEADING_SIGN and the kernel code the FMU reports."""
+    layout (PHASE, SPEED, HEADING, JAM, INNER; a PID's memory INTEGRAL ... LAST_H; the jam
+    resolution's J_*); the outputs' order (OUT_*, OUTPUT_VRS); heading.py's HEADING_SIGN,
+    contact_gait.py's CONTACT_GAIT and JAM_FILTER_TIME and the kernel code the FMU reports."""
     vr = lambda name: cgen.Expression(f"VR_{name.upper()}")
     return cgen.header("controller_fmu/snake_controller (kernel.py, heading.py)",
                        cgen.enum(kernel.SETTINGS, count="SETTINGS"),
                        cgen.x_macro("SETTING_ROWS", [name.upper() for name in kernel.SETTINGS]),
                        f"enum {{ PHASE = {kernel.PHASE}, SPEED = {kernel.SPEED.start}, "
-                       f"HEADING = {kernel.HEADING.start}, INNER = {kernel.INNER} }};\n",
+                       f"HEADING = {kernel.HEADING.start}, JAM = {kernel.JAM.start}, "
+                       f"INNER = {kernel.INNER} }};\n",
                        cgen.enum(kernel.PID_MEMORY),
+                       cgen.enum(contact_gait.JAM_STATE, "J_"),
                        cgen.enum(kernel.OUTPUTS, "OUT_", "OUTPUT_COUNT"),
                        cgen.table("OUTPUT_VRS", [vr(name) for name in kernel.OUTPUTS]),
-                       cgen.defines({"HEADING_SIGN": heading.HEADING_SIGN, "KERNEL_C": KERNEL_CODES["c"]}),
+                       cgen.defines({"HEADING_SIGN": heading.HEADING_SIGN, "KERNEL_C": KERNEL_CODES["c"],
+                                     "CONTACT_GAIT": contact_gait.CONTACT_GAIT,
+                                     "JAM_FILTER_TIME": contact_gait.JAM_FILTER_TIME}),
                        cgen.messages(messages.MESSAGES))
 
 
@@ -57,7 +62,8 @@ build_kernel = kernel_build(compile_kernel, "SnakeController.fmu runs the numpy 
 SPEC = FmuSpec(identifier="SnakeController", script=HERE / "SnakeController.py",
                package=HERE / "snake_controller", table=variables.TABLE,
                sizes=lambda n_links, **_: variables.sizes(n_links - 1), check_links=check_links,
-               inert=variables.INERT, model_exchange=variables.MODEL_EXCHANGE,
+               inert=variables.INERT, input_uses=variables.INPUT_USES,
+               model_exchange=variables.MODEL_EXCHANGE,
                native=build_kernel,
                c_sources=(kernel.SOURCE, HERE / "snake_controller" / "fmu_model.c"),
                native_refusal=python_extension,

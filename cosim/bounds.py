@@ -11,10 +11,14 @@ plant's RK4 bounds: plant_fmu/snake_plant/stability.py).
   B = lambda_max(D F(0)^-1 D^T) (the snake's joint inertia at the straight posture, eq. (5)):
   its fast mode phi_dot_{k+1} = (1 - h B K_d) phi_dot_k is stable only for h B K_d < 2
   (forward-Euler bound of the zero-order hold).
+* :func:`connection_warnings` warns where the run's settings make an FMU read an input the
+  archive leaves unconnected (the FMU's input-use table, ``FmuSpec.input_uses``: an FMU cannot
+  see its connections), e.g. the contact gait's contact forces.
 """
 from __future__ import annotations
 
 import functools
+from pathlib import Path
 
 import numpy as np
 
@@ -91,6 +95,43 @@ def stability_warnings(run: Run) -> list[str]:
             f">= {JOINT_LOOP_BOUND:g} (B = {b:.4g} 1/(kg m^2) of the snake's joint inertia, "
             f"controller.Kd_phi={kd!r}); the torques grow without bound: use --step below "
             f"{JOINT_LOOP_BOUND / (b * kd):.3g} s or a smaller Kd_phi"]
+
+
+def connection_warnings(run: Run) -> list[str]:
+    """One text per input-use rule that holds under the run's values while the archive leaves
+    some of its inputs unconnected (each rule names its inputs and what the FMU does then)."""
+    from ssp.wiring import SPECS
+    if not _readable(run):
+        return []
+    fed = {(end, connector) for _, _, end, connector in run.system.connections}
+    said = []
+    for comp, info in run.system.components.items():
+        spec = SPECS.get(Path(info.source).stem)
+        for rule in () if spec is None else spec.input_uses:
+            if not rule.applies(lambda name, default, comp=comp: run_value(run, f"{comp}.{name}", default)):
+                continue
+            loose = [name for name in run.system.variables.get(comp, {})
+                     if name.partition("[")[0] in rule.inputs and (comp, name) not in fed]
+            if loose:
+                said.append(f"{comp}.{_listed(loose)} {'is' if len(loose) == 1 else 'are'} not "
+                            f"connected, but {rule.condition} reads {'it' if len(loose) == 1 else 'them'}: "
+                            f"{rule.otherwise}")
+    return said
+
+
+def _listed(names: list[str]) -> str:
+    """The names by row, consecutive indices as a range: ``a[1..6], b[1..6]``."""
+    rows: dict[str, list[str]] = {}
+    for name in names:
+        rows.setdefault(name.partition("[")[0], []).append(name)
+    return ", ".join(_range(row, found) for row, found in rows.items())
+
+
+def _range(row: str, names: list[str]) -> str:
+    index = [int(n.partition("[")[2].rstrip("]")) for n in names if "[" in n]
+    if len(index) < 2 or len(index) != len(names) or index != list(range(index[0], index[-1] + 1)):
+        return ", ".join(names)
+    return f"{row}[{index[0]}..{index[-1]}]"
 
 
 def _values(run: Run) -> dict:

@@ -31,10 +31,10 @@ from __future__ import annotations
 
 import os
 
-from .bounds import check_budgets, stability_warnings
+from .bounds import check_budgets, connection_warnings, stability_warnings
 from .instance import SimulationError
 from .loaded import LoadedSystem
-from .notices import FmuWarning, StabilityWarning, emit
+from .notices import ConnectionWarning, FmuWarning, StabilityWarning, emit
 from .outputs import RESULT_FORMATS, check_output_paths, csv_outputs
 from .pool import keep_loaded, release_loaded, take_loaded
 from .results import SimulationResult, described
@@ -79,6 +79,7 @@ def simulate(ssp_path: SystemInfo | str | os.PathLike, parameter_set: str | None
     check_budgets(run)
     check_time_limit(time_limit)
     said = emit(stability_warnings(run), StabilityWarning)
+    said += emit(connection_warnings(run), ConnectionWarning)
     loaded = take_loaded(run.system)
     try:
         rows = loaded.run(run, timings, time_limit)

@@ -1,6 +1,7 @@
 """Warnings of a run, one channel for all of them: what an FMU logged with fmi2Warning
-(:class:`FmuWarning`, "instance: text") and the bounds the master checks before the first step
-(:class:`StabilityWarning`). Each is raised as a Python warning of its category and logged on
+(:class:`FmuWarning`, "instance: text"), the bounds the master checks before the first step
+(:class:`StabilityWarning`) and inputs a setting reads but the archive leaves unconnected
+(:class:`ConnectionWarning`). Each is raised as a Python warning of its category and logged on
 the ``cosim`` logger; the result's meta lists them (``meta["warnings"]``), the CLI prints each
 once on stderr (``warning: ...``), a sweep records them per variant."""
 from __future__ import annotations
@@ -23,6 +24,10 @@ class FmuWarning(SimulationWarning):
 
 class StabilityWarning(SimulationWarning):
     """A setting lies past a bound of the numerical method (the text names bound and setting)."""
+
+
+class ConnectionWarning(SimulationWarning):
+    """The run's settings make an FMU read an input the archive leaves unconnected."""
 
 
 def emit(texts: Iterable[str], category: type[SimulationWarning]) -> list[str]:

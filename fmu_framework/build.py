@@ -59,7 +59,9 @@ class FmuSpec:
     ``inert``: the FMU's inert-parameter table (:class:`fmu_framework.table.Inert` rules,
     declared next to its variable table): which parameters have no effect under which settings
     (e.g. the controller's v_ref while reference_source = 1). ``run`` and ``sweep`` refuse a
-    value the user gives to one of them; docs/interfaces.md prints the table.
+    value the user gives to one of them; docs/interfaces.md prints the table. ``input_uses``:
+    its input-use table (:class:`fmu_framework.table.InputUse` rules): which inputs it reads
+    under which settings; a run that leaves one of them unconnected warns.
 
     The native flavour (fmu_framework.native_build): ``c_sources``, the C files of the model
     (its kernel and its ``fmu_model.c``; a ``.h`` of the same stem goes along), None for a model
@@ -77,6 +79,7 @@ class FmuSpec:
                                                    "canSerializeFMUstate": True})
     native: Callable[..., dict] | None = None
     inert: tuple = ()
+    input_uses: tuple = ()
     c_sources: tuple[Path, ...] | None = None
     c_headers: Callable[[dict], dict] | None = None
     native_refusal: Callable[[dict], str | None] | None = None

@@ -74,6 +74,20 @@ class Inert:
     beyond: str | None = None
 
 
+@dataclass(frozen=True)
+class InputUse:
+    """A rule of an FMU's input-use table (declared next to its variable table): under
+    ``condition`` (in words) the FMU reads the ``inputs`` (table rows, every index), so an
+    archive that leaves one unconnected runs it from the input's start value. ``applies(value)``
+    says whether the rule holds under the run's values (``value`` as for :class:`Inert`);
+    ``otherwise``: what the FMU does then, for the warning. An FMU cannot see its connections:
+    the master checks the rule (cosim.bounds.connection_warnings)."""
+    inputs: tuple[str, ...]
+    condition: str
+    applies: Callable[[Callable[[str, float], float]], bool]
+    otherwise: str
+
+
 def inert_reason(rules: Sequence[Inert], value: Callable[[str, float], float], name: str) -> str | None:
     """Why the parameter ``name`` (an FMI name, ``peg_x[3]``) has no effect under ``value``
     (see :class:`Inert`), or None where it has one."""

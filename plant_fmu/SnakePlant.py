@@ -15,7 +15,7 @@ import os
 import numpy as np
 
 from snake_plant import fmu_runtime as rt
-from snake_plant.field import field
+from snake_plant.field import field_clear_of_body
 from snake_plant.ground import (
     DRY_COEFFICIENTS,
     FRICTION_LAWS,
@@ -29,7 +29,7 @@ from snake_plant.ground import (
 from snake_plant.kernel import select_plant
 from snake_plant.messages import say
 from snake_plant.model import INTEGRATORS, MAX_ADAPTIVE_STEPS, ModelInputError, OutputMap, SnakeModel, SnakeParameters
-from snake_plant.stability import clear_of_body, peg_overlap, rk4_warnings
+from snake_plant.stability import peg_overlap, rk4_warnings
 from snake_plant.variables import MODEL_PARAMETERS, TABLE
 
 
@@ -100,17 +100,15 @@ class SnakePlant(rt.TableSlave):
 
     def _field(self, p, one) -> list:
         """The seeded field's pegs (field.py) without those the body would start inside."""
-        pegs = field(int(one["field_seed"]), one["field_spacing"], one["field_x_min"], one["field_x_max"],
-                     one["field_y_min"], one["field_y_max"], one["field_r"])
-        if not pegs:
+        if one["field_spacing"] == 0:
             return []
         start = SnakeModel(SnakeParameters(**{k: p[k].copy() for k in MODEL_PARAMETERS}))
         theta = p["theta_start"]
         x, y = start.link_positions(theta, (p["w_x_start"][0], p["w_y_start"][0]))
-        reach = one["field_r"] + one["body_radius"]
-        kept = clear_of_body([(px, py, reach) for px, py, _ in pegs], x.tolist(), y.tolist(), theta.tolist(),
-                             p["l"].tolist())
-        return [(px, py, one["field_r"]) for px, py, _ in kept]
+        return field_clear_of_body(int(one["field_seed"]), one["field_spacing"], one["field_x_min"],
+                                   one["field_x_max"], one["field_y_min"], one["field_y_max"],
+                                   one["field_r"], one["body_radius"], x.tolist(), y.tolist(),
+                                   theta.tolist(), p["l"].tolist())
 
     # ------------------------------------------------------------------ FMI calls
     @rt.never_raise

@@ -11,6 +11,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from controller_fmu.spec import SPEC as CONTROLLER_SPEC
+from experiments.obstacles import OBSTACLE_DESCRIPTIONS, OBSTACLE_SETS, OBSTACLE_STOP_TIME
 from experiments.paths import PATH_DESCRIPTIONS, PATH_SETS
 from experiments.sets import PARAMETER_SETS, SCENARIO_DESCRIPTIONS
 from guidance_fmu.spec import SPEC as GUIDANCE_SPEC
@@ -83,7 +84,20 @@ class System:
         """{component: {variable: value}} of a set: the paper's plant per link, then the set's
         values (``component.variable``, or the default component's; a per-link plant parameter
         without an index, e.g. ``plant.c_n`` or ``plant.mu_n``, sets every link: any row of the
-        plant's table sized by the links)."""
+        plant's table sized by the links), then the FMU's start value of every variable another
+        set of the system names and this one does not: each set is whole, so a tool that applies
+        a set over the default set's values (fmpy's container) runs the same as one that applies
+        it over the FMUs' starts."""
+        values = self._named_values(name, n_links)
+        for other in self.parameter_sets:
+            for comp, named in self._named_values(other, n_links).items():
+                for var in named:          # in the other set's order: the same archive every build
+                    if var not in values[comp]:
+                        values[comp][var] = _start_value(self.components[comp], var)
+        return values
+
+    def _named_values(self, name: str, n_links: int) -> dict[str, dict[str, object]]:
+        """The values the set itself gives (see :meth:`parameter_set_values`)."""
         if name not in self.parameter_sets:
             raise KeyError(f"parameter set {name!r} is unknown; known: {', '.join(self.parameter_sets)}")
         links = range(1, n_links + 1)
@@ -97,6 +111,13 @@ class System:
             else:
                 values[comp][var] = value
         return values
+
+
+def _start_value(spec, var: str) -> object:
+    """The start value the FMU declares for ``var`` (``name`` or ``name[i]``: its table row's)."""
+    name, _, index = var.partition("[")
+    row = next(r for r in spec.table if r.name == name)
+    return row.start_of(int(index.rstrip("]")) - 1) if index else row.start
 
 
 SNAKE_ROBOT = System("system", SYSTEM_NAME, "Snake robot with hierarchical PID control (paper Fig. 11)",
@@ -128,8 +149,29 @@ PATH_FOLLOWING = System("path_following", "SnakePathFollowing",
                         path_following_connections, PATH_SETS,
                         PATH_DESCRIPTIONS, stop_time=80.0)
 
+
+# ---- obstacle-aided locomotion: Fig. 11 and the contact forces (issue #33)
+#: the plant's contact sensing the contact gait reads (the controller's inputs of the same names)
+CONTACT_SIGNALS = ("contact_force_t", "contact_force_n")
+
+
+def obstacle_aided_connections(n_links: int) -> list[Connection]:
+    """Fig. 11, and the pegs' force on each link from the plant to the controller's contact
+    inputs (the contact-aware gait's). Signal-flow order."""
+    plant_out = [w for w in connections(n_links) if w.start_element == "plant"]
+    contact = [Connection("plant", f"{key}[{i}]", "controller", f"{key}[{i}]")
+               for key in CONTACT_SIGNALS for i in range(1, n_links + 1)]
+    torques = [w for w in connections(n_links) if w.start_element == "controller"]
+    return plant_out + contact + torques
+
+
+OBSTACLE_AIDED = System("obstacle_aided", "SnakeObstacleAided",
+                        "Snake robot pushing off pegs: plant with contact sensing, controller with "
+                        "the contact-aware gait", COMPONENTS, obstacle_aided_connections,
+                        OBSTACLE_SETS, OBSTACLE_DESCRIPTIONS, stop_time=OBSTACLE_STOP_TIME)
+
 #: every system the build packages, by archive stem
-SYSTEMS = {s.archive: s for s in (SNAKE_ROBOT, PATH_FOLLOWING)}
+SYSTEMS = {s.archive: s for s in (SNAKE_ROBOT, PATH_FOLLOWING, OBSTACLE_AIDED)}
 
 #: every FMU's build spec, by model identifier (the archive's resources/<identifier>.fmu)
 SPECS = {spec.identifier: spec for spec in (PLANT_SPEC, CONTROLLER_SPEC, GUIDANCE_SPEC)}

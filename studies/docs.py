@@ -97,7 +97,8 @@ def project_tables(built: dict, n_links: int = 6) -> str:
     specs = {"plant": SPECS["SnakePlant"], "controller": SPECS["SnakeController"],
              "guidance": SPECS["SnakeGuidance"]}
     return "\n\n".join([*(interface_table(built[c], s.table, s.sizes(n_links)) + "\n\n" + inert_table(s)
-                            + "\n\n" + model_exchange_table(built[c], s) for c, s in specs.items()),
+                            + input_use_table(s) + "\n\n" + model_exchange_table(built[c], s)
+                            for c, s in specs.items()),
                           interface_table(built["container"])])
 
 
@@ -137,6 +138,21 @@ def inert_table(spec) -> str:
              "own values are kept).", "", "| parameters | no effect while |", "|---|---|"]
     for rule in spec.inert:
         lines.append(f"| {', '.join(f'`{p}`' for p in rule.parameters)} | {rule.condition} |")
+    return "\n".join(lines)
+
+
+def input_use_table(spec) -> str:
+    """An FMU's input-use table (FmuSpec.input_uses) as Markdown, after a blank line: which
+    inputs it reads only under some settings (a run that leaves one unconnected warns); "" for
+    an FMU without one."""
+    if not spec.input_uses:
+        return ""
+    lines = ["", "", f"Inputs {spec.identifier}.fmu reads only under some settings: a run under the "
+             "setting that leaves one of them unconnected warns (`run`, `sweep`, `simulate()`), and "
+             "the FMU runs from the input's start value.", "",
+             "| inputs | read while | left unconnected |", "|---|---|---|"]
+    for rule in spec.input_uses:
+        lines.append(f"| {', '.join(f'`{p}`' for p in rule.inputs)} | {rule.condition} | {rule.otherwise} |")
     return "\n".join(lines)
 
 

@@ -244,23 +244,34 @@ def build_report(ssp, out="build/report", frames=100, variants=True, beyond=True
             rows.append((label, closed_loop_metrics(r, closed_values["v_ref"], closed_values["xi_ref"], mass)))
     text = render(m, ol, rows, metrics.snake_parameters(system, "closed_loop"))
     if beyond:
-        from .beyond import beyond_the_paper
-        from .path_following import path_following_section
-        progress("beyond the paper: ground scenarios and the peg-spacing sweep")
-        more, section = beyond_the_paper(ssp, out, frames=frames)
-        files += more
-        text += section
-        path_ssp = Path(ssp).with_name("path_following.ssp")
-        if path_ssp.exists():
-            progress("path following: both laws on four paths, the Delta and sigma sweeps")
-            more, section = path_following_section(path_ssp, out)
-            files += more
-            text += section
-        more, section = _continuous(ssp, out)
+        more, section = _beyond(ssp, out, frames)
         files += more
         text += section
     index = write_text(out / "index.md", lambda f: f.write(text))
     return [index, *files]
+
+
+def _beyond(ssp, out, frames) -> tuple[list, str]:
+    """The sections beyond the paper: the ground scenarios, the path following, the continuous
+    loop, the obstacle-aided locomotion (each where its archive is beside ``ssp``)."""
+    from .beyond import beyond_the_paper
+    from .path_following import path_following_section
+    progress("beyond the paper: ground scenarios and the peg-spacing sweep")
+    files, text = beyond_the_paper(ssp, out, frames=frames)
+    path_ssp = Path(ssp).with_name("path_following.ssp")
+    if path_ssp.exists():
+        progress("path following: both laws on four paths, the Delta and sigma sweeps")
+        more, section = path_following_section(path_ssp, out)
+        files, text = files + more, text + section
+    more, section = _continuous(ssp, out)
+    files, text = files + more, text + section
+    obstacle_ssp = Path(ssp).with_name("obstacle_aided.ssp")
+    if obstacle_ssp.exists():
+        from .obstacles import obstacle_section
+        progress("obstacle-aided locomotion: both gaits in 10 fields and 4 lattices, on two grounds")
+        more, section = obstacle_section(obstacle_ssp, out, frames=frames)
+        files, text = files + more, text + section
+    return files, text
 
 
 def _continuous(ssp, out) -> tuple[list, str]:

@@ -111,6 +111,12 @@ def path_ssp(built):
 
 
 @pytest.fixture(scope="session")
+def obstacle_ssp(built):
+    """obstacle_aided.ssp: plant and controller, the contact forces connected."""
+    return built["obstacle_aided_ssp"]
+
+
+@pytest.fixture(scope="session")
 def numpy_built(tmp_path_factory):
     """The same build with the numpy plant and controller forced (``kernel="numpy"``)."""
     return shared_build(tmp_path_factory, "build_numpy", n_links=6, kernel="numpy")

@@ -67,7 +67,8 @@ def _cases(system):
 
 @pytest.fixture(scope="module")
 def archives(built):
-    return {"system": as_system(built["ssp"]), "path_following": as_system(built["path_following_ssp"])}
+    return {"system": as_system(built["ssp"]), "path_following": as_system(built["path_following_ssp"]),
+            "obstacle_aided": as_system(built["obstacle_aided_ssp"])}
 
 
 def test_every_inert_rule_is_true_on_every_shipped_set_where_it_holds(archives):

@@ -12,6 +12,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from .contact_gait import CONTACT_GAIT, JamResolution, phase_rate, relief
 from .gait import gait_reference
 from .heading import HEADING_SIGN, PIDHeading, curvature_feedforward, limit_gamma, wrap_angle
 from .pid import PID
@@ -51,6 +52,21 @@ class ControllerSettings:
     #: curvature of the snake's steady turn per rad of gait offset [1/(m.rad)] (heading.py):
     #: 1 / (R gamma) of the turning gait
     curvature_per_gamma: float = 1.0 / (TURNING_RADIUS_AT_10_DEG * math.radians(10.0))
+    #: the gait (contact_gait.GAIT_MODES): 0 the paper's serpenoid, 1 the contact-aware gait
+    gait_mode: int = 0
+    #: the contact-aware gait (contact_gait.py): the arc length between neighbouring joints
+    #: [m] (the plant's 2 l), the relief reflex's gain [rad/N], the force past which every
+    #: contact is relieved [N], the reflex's largest bend [rad]
+    link_length: float = 2.0
+    contact_relief: float = 0.01
+    contact_force_limit: float = 50.0
+    reflex_max: float = 1.0
+    #: its jam resolution: below jam_speed [m/s] (filtered) for jam_time [s], turn by
+    #: jam_offset [rad] for jam_turn_time [s]
+    jam_speed: float = 0.05
+    jam_time: float = 1.5
+    jam_offset: float = 0.5
+    jam_turn_time: float = 6.0
 
     @classmethod
     def names(cls):
@@ -70,14 +86,16 @@ class HierarchicalController:
         self.inner = PID(size=n_joints)
         self.speed = PID()
         self.heading = heading_law()             # heading law (heading.py)
+        self.jam = JamResolution()               # the contact gait's jam resolution
         self.reset()
 
     def reset(self):
         """Phase 0 and every PID and heading memory cleared (the initial state)."""
         self.phase = 0.0
-        for part in (self.inner, self.speed, self.heading):
+        for part in (self.inner, self.speed, self.heading, self.jam):
             part.reset()
         self._phi_ref = np.zeros(self.n_joints)
+        self._rho = np.zeros(self.n_joints)
         self._phi_dot_ref = np.zeros(self.n_joints)
 
     def _sync_gains(self):
@@ -89,19 +107,26 @@ class HierarchicalController:
 
     def outer(self, xi, v, kappa=0.0):
         """(omega, gamma, gamma_ff, e_v, heading memo) at the current sample: with the outer loop
-        on, gamma = limit(heading law's gamma + gamma_ff(kappa), gamma_max) (heading.py)."""
+        on, gamma = limit(heading law's gamma + gamma_ff(kappa), gamma_max) (heading.py). The
+        contact gait's phase follows the body (contact_gait.phase_rate) and its jam offset adds
+        to gamma (within the limit)."""
         s = self.settings
         e_v = s.v_ref - v
+        contact = s.gait_mode == CONTACT_GAIT
+        omega0 = phase_rate(s, v) if contact else s.omega0
+        jam = self.jam.offset if contact else 0.0
         if not s.outer_loop:
-            return s.omega0, s.gamma0, 0.0, e_v, None
-        omega = s.omega0 + self.speed.output(e_v)
+            return omega0, s.gamma0 + jam if contact else s.gamma0, 0.0, e_v, None
+        omega = omega0 + self.speed.output(e_v)
         gamma, memo = self.heading.gamma(xi, s)
         gamma_ff = curvature_feedforward(kappa, s)
-        return omega, limit_gamma(gamma + gamma_ff, s.gamma_max), gamma_ff, e_v, memo
+        unlimited = gamma + gamma_ff + jam if contact else gamma + gamma_ff
+        return omega, limit_gamma(unlimited, s.gamma_max), gamma_ff, e_v, memo
 
-    def evaluate(self, phi, phi_dot, xi, v, kappa=0.0):
+    def evaluate(self, phi, phi_dot, xi, v, kappa=0.0, contact=None):
         """Outputs at the current sample: (u, phi_ref, omega, gamma) and the errors used, with
-        the path's curvature ``kappa`` [1/m] for the feed-forward.
+        the path's curvature ``kappa`` [1/m] for the feed-forward and, for the contact gait,
+        ``contact`` = (f_t, f_n), the pegs' force on each link in its frame [N] (None: none).
 
         Inner loop: e = phi* - phi, e_dot = phi_dot* - phi_dot (measured joint rates).
         """
@@ -110,10 +135,12 @@ class HierarchicalController:
         omega, gamma, gamma_ff, e_v, memo = self.outer(xi, v, kappa)
         phi_ref, phi_dot_ref = gait_reference(self.phase, s.alpha, s.beta, gamma, omega,
                                               self.n_joints, self._phi_ref, self._phi_dot_ref)
+        if s.gait_mode == CONTACT_GAIT and contact is not None:
+            phi_ref += relief(s, phi, contact[0], contact[1], self._rho)
         e = phi_ref - phi
         e_dot = phi_dot_ref - phi_dot
         u = self.inner.output(e, e_dot)
-        return u, phi_ref, omega, gamma, (e, e_dot, e_v, memo, gamma_ff)
+        return u, phi_ref, omega, gamma, (e, e_dot, e_v, memo, gamma_ff, v)
 
     def advance(self, phi, phi_dot, xi, v, h, evaluated=None):
         """Move the controller state over [t, t + h] with the inputs of time t held.
@@ -126,18 +153,21 @@ class HierarchicalController:
 
     def advance_from(self, evaluated, h):
         """:meth:`advance` from the result of :meth:`evaluate` at the current state."""
-        _, _, omega, _, (e, e_dot, e_v, memo, _) = evaluated
+        _, _, omega, _, (e, e_dot, e_v, memo, _, v) = evaluated
         self.inner.advance(e, h, e_dot)
         if self.settings.outer_loop:
             self.speed.advance(e_v, h)
             self.heading.advance(memo, h)
+        if self.settings.gait_mode == CONTACT_GAIT:
+            self.jam.advance(self.settings, v, h)
         self.phase += omega * h      # dPhi/dt = omega, exact for omega held over the step
 
     # ------------------------------------------------------------------ state
     def get_state(self) -> dict:
         """Phase and loop memories, JSON-able (the FMU state)."""
         return {"phase": self.phase, "inner": self.inner.get_state(),
-                "speed": self.speed.get_state(), "heading": self.heading.get_state()}
+                "speed": self.speed.get_state(), "heading": self.heading.get_state(),
+                "jam": self.jam.get_state()}
 
     def set_state(self, state: dict):
         """Restore a state made by ``get_state``."""
@@ -145,3 +175,4 @@ class HierarchicalController:
         self.inner.set_state(state["inner"])
         self.speed.set_state(state["speed"])
         self.heading.set_state(state["heading"])
+        self.jam.set_state(state["jam"])

@@ -32,7 +32,7 @@ static const unsigned SETTING_VRS[SETTINGS] = {SETTING_ROWS(SETTING_VR)};
 
 typedef struct {
     double settings[SETTINGS];
-    double memo[2 * K + 4];               /* what advance needs of the last evaluation */
+    double memo[2 * K + 5];               /* what advance needs of the last evaluation (kernel.c) */
     int warned_curvature;                 /* the unreachable curvature is logged once per run */
 } Controller;
 
@@ -78,7 +78,7 @@ fmu_status model_evaluate(Instance *c)
     static const int at[OUTPUT_COUNT] = OUTPUT_VRS;
     const double kappa = v[VR_CURVATURE_IN];
     controller_evaluate(m->settings, c->state, K, v + VR_PHI, v + VR_PHI_DOT, v[VR_XI], v[VR_V],
-                        kappa, at, c->values, m->memo);
+                        kappa, v + VR_CONTACT_FORCE_T, v + VR_CONTACT_FORCE_N, at, c->values, m->memo);
     check_curvature(c, m, kappa);
     return FMU_OK;
 }
@@ -160,6 +160,8 @@ fmu_status model_event_update(Instance *c, int at_start, int *states_changed)
     const Controller *m = c->model;
     const double *s = m->settings;
     char a[32];
+    if (s[GAIT_MODE] == CONTACT_GAIT)
+        return fmu_refuse(c, MSG_CONTACT_GAIT_NOT_ME);
     if (s[OUTER_LOOP] != 0.0 && s[T_F] == 0.0 && (s[KD_V] != 0.0 || s[KD_XI] != 0.0))
         return fmu_refuse(c, "T_f=%s (a plain difference) has no continuous-time form: as Model "
                           "Exchange the outer loops' derivative needs a filter, T_f > 0 (or Kd_v = "

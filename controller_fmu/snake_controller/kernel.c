@@ -18,9 +18,12 @@
  * of the generated kernel_layout.h).
  * State (doubles): [0] phase; [1..5] speed PID and [6..10] heading PID, each: integral,
  *   filtered derivative, previous error, 1 if there is a previous error else 0, last step;
- *   [11 .. 11 + k) the inner loop's integrals.
+ *   [11..15] the contact gait's jam resolution (contact_gait.py JAM_STATE); [16 .. 16 + k) the
+ *   inner loop's integrals.
+ * The contact gait (gait_mode = 1, contact_gait.py): phase rate beta max(v, 0) / link_length +
+ *   omega0, the relief reflex rho_j added to phi*_j, the jam offset added to gamma.
  * Memo (doubles; what advance needs of the last evaluation): e (k), e_dot (k), e_v, e_xi, omega,
- *   and gamma before the limit (the native FMU's Model Exchange event indicators).
+ *   gamma before the limit (the native FMU's Model Exchange event indicators), v.
  * Output offsets (ints): u, phi_ref, omega, gamma, gamma_ff.
  */
 #include <math.h>
@@ -73,28 +76,55 @@ static double limit_gamma(double gamma, double gamma_max)
     return low < gamma_max ? low : gamma_max;
 }
 
-/* HierarchicalController.evaluate: u, phi_ref, omega, gamma, gamma_ff into y (offsets at);
- * memo for controller_advance */
-void controller_evaluate(const double *s, const double *state, int k, const double *phi,
-                         const double *phi_dot, double xi, double v, double kappa, const int *at,
-                         double *y, double *memo)
+/* contact_gait.py relief: rho_j (k joints) from the links' contact forces f_t, f_n (k + 1) */
+static void contact_relief(const double *s, int k, const double *phi, const double *f_t,
+                           const double *f_n, double *rho)
 {
-    double *e = memo, *e_dot = memo + k;
+    double a[k + 1], r[k + 1], total = 0.0;   /* C99 variable-length arrays: k >= 1 */
+    a[0] = 0.0;
+    for (int i = 0; i < k; ++i) a[i + 1] = a[i] - phi[i];
+    for (int i = 0; i <= k; ++i) total += a[i];
+    const double mean = total / (double)(k + 1);
+    for (int i = 0; i <= k; ++i) {
+        const double force = hypot(f_t[i], f_n[i]), delta = a[i] - mean;
+        r[i] = 0.0;
+        if (force > 0.0) {
+            const double back = -(f_t[i] * cos(delta) - f_n[i] * sin(delta)) / force;
+            const double excess = force - s[CONTACT_FORCE_LIMIT];
+            const double w = fmin(fmax(back, 0.0), 1.0) + (excess > 0.0 ? excess : 0.0) / force;
+            r[i] = s[CONTACT_RELIEF] * f_n[i] * w;
+        }
+    }
+    for (int j = 0; j < k; ++j) rho[j] = fmin(fmax(r[j] + r[j + 1], -s[REFLEX_MAX]), s[REFLEX_MAX]);
+}
+
+/* HierarchicalController.evaluate: u, phi_ref, omega, gamma, gamma_ff into y (offsets at);
+ * memo for controller_advance; f_t, f_n: the pegs' force on each link (k + 1; the contact gait) */
+void controller_evaluate(const double *s, const double *state, int k, const double *phi,
+                         const double *phi_dot, double xi, double v, double kappa,
+                         const double *f_t, const double *f_n, const int *at, double *y, double *memo)
+{
+    double *e = memo, *e_dot = memo + k, rho[k];
+    const int contact = s[GAIT_MODE] == CONTACT_GAIT;
     const double e_v = s[V_REF] - v;
-    double omega = s[OMEGA0], gamma = s[GAMMA0], e_xi = 0.0, gamma_ff = 0.0, unlimited = gamma;
+    const double omega0 = contact ? s[BETA] * (v > 0.0 ? v : 0.0) / s[LINK_LENGTH] + s[OMEGA0] : s[OMEGA0];
+    const double jam = state[JAM + J_OFFSET];
+    double omega = omega0, gamma = contact ? s[GAMMA0] + jam : s[GAMMA0], e_xi = 0.0, gamma_ff = 0.0;
+    double unlimited = gamma;
     if (s[OUTER_LOOP] != 0.0) {
-        omega = s[OMEGA0] + pid_output(state + SPEED, s[KP_V], s[KI_V], s[KD_V], s[T_F], e_v);
+        omega = omega0 + pid_output(state + SPEED, s[KP_V], s[KI_V], s[KD_V], s[T_F], e_v);
         e_xi = wrap_angle(s[XI_REF] - xi);
         gamma = s[GAMMA0] + HEADING_SIGN * pid_output(state + HEADING, s[KP_XI], s[KI_XI],
                                                       s[KD_XI], s[T_F], e_xi);
         gamma_ff = curvature_feedforward(s, kappa);
-        unlimited = gamma + gamma_ff;
+        unlimited = contact ? gamma + gamma_ff + jam : gamma + gamma_ff;
         gamma = limit_gamma(unlimited, s[GAMMA_MAX]);
     }
+    if (contact) contact_relief(s, k, phi, f_t, f_n, rho);
     const double rate = s[ALPHA] * omega;
     for (int i = 0; i < k; ++i) {
         const double arg = state[PHASE] + s[BETA] * (double)i;
-        const double ref = s[ALPHA] * sin(arg) + gamma;
+        const double ref = contact ? s[ALPHA] * sin(arg) + gamma + rho[i] : s[ALPHA] * sin(arg) + gamma;
         e[i] = ref - phi[i];
         e_dot[i] = rate * cos(arg) - phi_dot[i];
         y[at[OUT_U] + i] = s[KP_PHI] * e[i] + s[KI_PHI] * state[INNER + i] + s[KD_PHI] * e_dot[i];
@@ -107,6 +137,25 @@ void controller_evaluate(const double *s, const double *state, int k, const doub
     memo[2 * k + 1] = e_xi;
     memo[2 * k + 2] = omega;
     memo[2 * k + 3] = unlimited;
+    memo[2 * k + 4] = v;
+}
+
+/* contact_gait.py JamResolution.advance: the filtered speed, the jam clock and the turn */
+static void jam_advance(const double *s, double *q, double v, double h)
+{
+    q[J_SPEED_FILTER] = q[J_SPEED_FILTER] + (v - q[J_SPEED_FILTER]) * h / JAM_FILTER_TIME;
+    if (q[J_TURN_LEFT] > 0.0) {
+        q[J_TURN_LEFT] = q[J_TURN_LEFT] - h;
+        if (q[J_TURN_LEFT] <= 0.0) q[J_TURN_LEFT] = q[J_SLOW_TIME] = q[J_OFFSET] = 0.0;
+        return;
+    }
+    q[J_SLOW_TIME] = q[J_SPEED_FILTER] < s[JAM_SPEED] ? q[J_SLOW_TIME] + h : 0.0;
+    if (q[J_SLOW_TIME] >= s[JAM_TIME]) {
+        const double side = fmod(q[J_JAMS], 2.0) == 0.0 ? 1.0 : -1.0;
+        q[J_TURN_LEFT] = s[JAM_TURN_TIME];
+        q[J_OFFSET] = side * s[JAM_OFFSET];
+        q[J_JAMS] = q[J_JAMS] + 1.0;
+    }
 }
 
 /* HierarchicalController.advance over h with the memo of the last evaluation */
@@ -117,5 +166,6 @@ void controller_advance(const double *s, double *state, int k, const double *mem
         pid_advance(state + SPEED, s[T_F], memo[2 * k], h);
         pid_advance(state + HEADING, s[T_F], memo[2 * k + 1], h);
     }
+    if (s[GAIT_MODE] == CONTACT_GAIT) jam_advance(s, state + JAM, memo[2 * k + 4], h);
     state[PHASE] += memo[2 * k + 2] * h;
 }

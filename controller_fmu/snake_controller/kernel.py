@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .contact_gait import JAM_STATE
 from .controller import ControllerSettings, HierarchicalController
 from .fmu_loader import DOUBLE_P, INT_P, double_pointer, library_name, load_library, select_kernel
 from .heading import PIDHeading
@@ -33,19 +34,24 @@ SETTINGS = tuple(row.name for row in TABLE if row.causality == "parameter"
 
 #: a PID's memory in the state array, in order (kernel.c's INTEGRAL ... LAST_H)
 PID_MEMORY = ("integral", "derivative", "previous", "has_previous", "last_h")
-#: state array of kernel.c: phase, speed PID, heading PID (PID_MEMORY each), then the inner
-#: integrals (kernel.c's enum PHASE, SPEED, HEADING, INNER: generated)
+#: state array of kernel.c: phase, speed PID, heading PID (PID_MEMORY each), the contact gait's
+#: jam resolution (contact_gait.JAM_STATE), then the inner integrals (kernel.c's enum PHASE,
+#: SPEED, HEADING, JAM, INNER: generated)
 PHASE = 0
 SPEED = slice(1, 1 + len(PID_MEMORY))
 HEADING = slice(SPEED.stop, SPEED.stop + len(PID_MEMORY))
-INNER = HEADING.stop
+JAM = slice(HEADING.stop, HEADING.stop + len(JAM_STATE))
+INNER = JAM.stop
+#: the memo kernel.c keeps of an evaluation, beyond the 2 k joint errors: e_v, e_xi, omega,
+#: gamma before the limit, v
+MEMO_EXTRA = 5
 #: the outputs kernel.c writes, in the order of its output offsets (OUT_*: generated)
 OUTPUTS = ("u", "phi_ref", "omega", "gamma", "gamma_ff")
 
 def _declare(lib):
     lib.controller_evaluate.argtypes = [DOUBLE_P, DOUBLE_P, ctypes.c_int, DOUBLE_P, DOUBLE_P,
-                                        ctypes.c_double, ctypes.c_double, ctypes.c_double, INT_P,
-                                        DOUBLE_P, DOUBLE_P]
+                                        ctypes.c_double, ctypes.c_double, ctypes.c_double,
+                                        DOUBLE_P, DOUBLE_P, INT_P, DOUBLE_P, DOUBLE_P]
     lib.controller_evaluate.restype = None
     lib.controller_advance.argtypes = [DOUBLE_P, DOUBLE_P, ctypes.c_int, DOUBLE_P,
                                        ctypes.c_double]
@@ -82,21 +88,23 @@ def pid_memory(state: dict) -> list:
 
 class CompiledController:
     """The hierarchical controller of one FMU computed by kernel.c: ``evaluate`` writes u,
-    phi_ref, omega and gamma into ``outputs`` from the inputs ``phi``, ``phi_dot`` (arrays read
-    in place) and xi, v; ``advance(h)`` moves the state over the step from that evaluation."""
+    phi_ref, omega and gamma into ``outputs`` from the inputs ``phi``, ``phi_dot`` and the
+    contact forces ``contact`` = (f_t, f_n) (arrays read in place) and xi, v; ``advance(h)``
+    moves the state over the step from that evaluation."""
 
     name = "c"
 
     def __init__(self, lib, n_joints, settings: ControllerSettings, layout: dict,
-                 outputs: np.ndarray, phi: np.ndarray, phi_dot: np.ndarray):
+                 outputs: np.ndarray, phi: np.ndarray, phi_dot: np.ndarray, contact: tuple):
         self._lib, self.k, self.settings = lib, n_joints, settings
         self._settings = np.zeros(len(SETTINGS))
         self._state = np.zeros(INNER + n_joints)
-        self._memo = np.zeros(2 * n_joints + 4)   # kernel.c: e, e_dot, e_v, e_xi, omega, gamma unlimited
-        self._keep = (outputs, phi, phi_dot)           # the arrays behind the pointers
+        self._memo = np.zeros(2 * n_joints + MEMO_EXTRA)
+        self._keep = (outputs, phi, phi_dot, *contact)   # the arrays behind the pointers
         self._s, self._q, self._m = (double_pointer(a) for a in (self._settings, self._state,
                                                                    self._memo))
         self._y, self._phi, self._phi_dot = (double_pointer(a) for a in (outputs, phi, phi_dot))
+        self._f_t, self._f_n = (double_pointer(a) for a in contact)
         self._at = (ctypes.c_int * len(OUTPUTS))(*(layout[name].start for name in OUTPUTS))
         self.settings_changed()
 
@@ -108,7 +116,7 @@ class CompiledController:
         """Write the outputs for the heading ``xi``, speed ``v`` and path curvature ``kappa``
         into the FMU's output array (kernel.c)."""
         self._lib.controller_evaluate(self._s, self._q, self.k, self._phi, self._phi_dot, xi, v,
-                                      kappa, self._at, self._y, self._m)
+                                      kappa, self._f_t, self._f_n, self._at, self._y, self._m)
 
     def advance(self, h):
         """Commit the sample over ``h`` seconds (kernel.c)."""
@@ -124,7 +132,8 @@ class CompiledController:
         return {"phase": float(q[PHASE]),
                 "inner": {"integral": q[INNER:].tolist(), "derivative": [0.0] * self.k,
                           "previous_error": None, "last_h": None},
-                "speed": pid_state(q[SPEED]), "heading": pid_state(q[HEADING])}
+                "speed": pid_state(q[SPEED]), "heading": pid_state(q[HEADING]),
+                "jam": dict(zip(JAM_STATE, q[JAM].tolist()))}
 
     def set_state(self, state: dict):
         """Restore a state made by ``get_state`` (the numpy controller's format)."""
@@ -133,6 +142,7 @@ class CompiledController:
         q[INNER:] = np.asarray(state["inner"]["integral"], dtype=float)
         q[SPEED] = pid_memory(state["speed"])
         q[HEADING] = pid_memory(state["heading"])
+        q[JAM] = [float(state["jam"][name]) for name in JAM_STATE]
 
 
 class NumpyController:
@@ -141,9 +151,9 @@ class NumpyController:
     name = "numpy"
 
     def __init__(self, controller: HierarchicalController, layout: dict, outputs: np.ndarray,
-                 phi: np.ndarray, phi_dot: np.ndarray):
+                 phi: np.ndarray, phi_dot: np.ndarray, contact: tuple):
         self.controller = controller
-        self._outputs, self._phi, self._phi_dot = outputs, phi, phi_dot
+        self._outputs, self._phi, self._phi_dot, self._contact = outputs, phi, phi_dot, contact
         self._where = [layout[name] for name in OUTPUTS]
         self._evaluated = None
 
@@ -153,7 +163,8 @@ class NumpyController:
     def evaluate(self, xi, v, kappa=0.0):
         """Write the outputs for the heading ``xi``, speed ``v`` and path curvature ``kappa``
         into the FMU's output array (numpy)."""
-        self._evaluated = evaluated = self.controller.evaluate(self._phi, self._phi_dot, xi, v, kappa)
+        self._evaluated = evaluated = self.controller.evaluate(self._phi, self._phi_dot, xi, v, kappa,
+                                                               self._contact)
         values = (*evaluated[:4], evaluated[4][4])          # u, phi_ref, omega, gamma, gamma_ff
         for where, value in zip(self._where, values):
             self._outputs[where] = value
@@ -183,12 +194,12 @@ def uncovered(controller: HierarchicalController) -> str | None:
     return None
 
 
-def select_controller(controller: HierarchicalController, layout, outputs, phi, phi_dot,
+def select_controller(controller: HierarchicalController, layout, outputs, phi, phi_dot, contact,
                       folder=None, why_not_built=None):
     """(the controller step the FMU uses, None) — kernel.c's where LIBRARY loads and covers
     ``controller`` — else (the numpy one, the reason) (fmu_loader.select_kernel)."""
     return select_kernel(
         uncovered(controller), lambda: load_kernel(folder, why_not_built),
         lambda lib: CompiledController(lib, controller.n_joints, controller.settings, layout,
-                                       outputs, phi, phi_dot),
-        lambda: NumpyController(controller, layout, outputs, phi, phi_dot))
+                                       outputs, phi, phi_dot, contact),
+        lambda: NumpyController(controller, layout, outputs, phi, phi_dot, contact))

@@ -3,18 +3,20 @@
 Index range ``k``: the n-1 joints (fixed at build time). Parameter defaults are the fields of
 :class:`ControllerSettings` (the paper's values).
 """
+from .contact_gait import GAIT_MODES
 from .controller import ControllerSettings
-from .fmu_table import KERNEL_CODES, Inert, ModelExchange, State, Variable
+from .fmu_table import KERNEL_CODES, Inert, InputUse, ModelExchange, State, Variable
 
 S = ControllerSettings()
-ALL_INPUTS = ("phi", "phi_dot", "xi", "v", "xi_ref_in", "v_ref_in", "curvature_in")
+CONTACT_INPUTS = ("contact_force_t", "contact_force_n")
+ALL_INPUTS = ("phi", "phi_dot", "xi", "v", "xi_ref_in", "v_ref_in", "curvature_in") + CONTACT_INPUTS
 GAMMA_INPUTS = ("xi", "xi_ref_in", "curvature_in")
 REFERENCE_SOURCES = {0: "parameters xi_ref, v_ref", 1: "inputs xi_ref_in, v_ref_in"}
 
 
 def sizes(n_joints: int) -> dict:
-    """The index ranges of the table for ``n_joints`` joints."""
-    return {"k": n_joints}
+    """The index ranges of the table for ``n_joints`` joints (``n``: the links, the contact inputs)."""
+    return {"k": n_joints, "n": n_joints + 1}
 
 
 def _setting(name, unit, description, **extra):
@@ -38,7 +40,7 @@ TABLE = (
     Variable("u", "output", "N.m", "joint torque command u_{k} = C_phi(phi*_{k} - phi_{k})",
              size="k", depends_on=ALL_INPUTS, exposed=True),
     Variable("phi_ref", "output", "rad", "gait reference phi*_{k} of eq. (15)", size="k",
-             depends_on=("v", "v_ref_in") + GAMMA_INPUTS, exposed=True),
+             depends_on=("phi", "v", "v_ref_in") + GAMMA_INPUTS + CONTACT_INPUTS, exposed=True),
     Variable("omega", "output", "rad/s", "gait frequency omega (output of C_v around omega0)",
              depends_on=("v", "v_ref_in"), exposed=True),
     Variable("gamma", "output", "rad", "gait offset gamma = gamma0 - C_xi(xi* - xi) + gamma_ff, "
@@ -83,6 +85,29 @@ TABLE = (
         f"{v} = {k}" for k, v in KERNEL_CODES.items()) + " (c: the compiled kernel; numpy: the "
         "reference controller, where the kernel is not built, does not load or lacks a feature; "
         "the log says why)", type="Integer", variability="fixed"),
+    # the contact-aware gait (contact_gait.py; after every other row: no value reference moved)
+    Variable("contact_force_t", "input", "N", "the pegs' force on link {k} along it (the plant's "
+             "contact_force_t), for the contact gait", start=0.0, size="n"),
+    Variable("contact_force_n", "input", "N", "the pegs' force on link {k} across it, on i e (the "
+             "plant's contact_force_n), for the contact gait", start=0.0, size="n"),
+    Variable("gait_mode", "parameter", None, "the gait: " + ", ".join(
+        f"{k} = {v}" for k, v in GAIT_MODES.items()), start=S.gait_mode, type="Integer", min=0,
+        max=max(GAIT_MODES), variability="fixed", exposed=True),
+    _setting("link_length", "m", "contact gait: arc length between neighbouring joints (the plant's "
+             "2 l); the wave moves back one joint per beta of phase as the body advances one "
+             "link_length", min=0.0, min_exclusive=True),
+    _setting("contact_relief", "rad/N", "contact gait: bend of a link away from a peg per N of its "
+             "force (contact_gait.py rule 2)", min=0.0),
+    _setting("contact_force_limit", "N", "contact gait: contact force past which every contact is "
+             "relieved, propelling or not", min=0.0),
+    _setting("reflex_max", "rad", "contact gait: largest bend of a joint by the relief reflex", min=0.0),
+    _setting("jam_speed", "m/s", "contact gait: filtered forward speed below which the snake is "
+             "jammed", min=0.0),
+    _setting("jam_time", "s", "contact gait: time below jam_speed that is a jam", min=0.0,
+             min_exclusive=True),
+    _setting("jam_offset", "rad", "contact gait: turning offset added to gamma during a jam's turn "
+             "(alternately + and -)"),
+    _setting("jam_turn_time", "s", "contact gait: how long a jam's turn lasts", min=0.0),
 )
 
 
@@ -91,6 +116,8 @@ def _flag(value, name, default) -> bool:
 
 
 #: the inert-parameter table (docs/interfaces.md; tests/test_inert_parameters.py checks it)
+CONTACT_GAIT_SETTINGS = ("link_length", "contact_relief", "contact_force_limit", "reflex_max",
+                         "jam_speed", "jam_time", "jam_offset", "jam_turn_time")
 OUTER_LOOP = ("v_ref", "xi_ref", "Kp_v", "Ki_v", "Kd_v", "Kp_xi", "Ki_xi", "Kd_xi", "T_f", "gamma_max",
               "curvature_feedforward", "curvature_per_gamma", "reference_source")
 INERT = (
@@ -104,6 +131,23 @@ INERT = (
     Inert(("curvature_per_gamma",), "curvature_feedforward = false",
           lambda v: None if _flag(v, "curvature_feedforward", 1) else
           "curvature_feedforward = false does not use it"),
+    Inert(CONTACT_GAIT_SETTINGS, "gait_mode = 0",
+          lambda v: None if v("gait_mode", 0) == 1 else
+          "gait_mode = 0 runs the paper's serpenoid, which has no contact reflex, jam resolution or "
+          "body-locked phase"),
+)
+
+
+#: the input-use table (docs/interfaces.md): inputs the controller reads only under some
+#: settings; a run that leaves them unconnected warns (cosim.bounds.connection_warnings)
+INPUT_USES = (
+    InputUse(CONTACT_INPUTS, "gait_mode = 1", lambda v: v("gait_mode", 0) == 1,
+             "the contact gait works from zero contact force: connect the plant's contact_force_t "
+             "and contact_force_n, as obstacle_aided.ssp does"),
+    InputUse(("xi_ref_in", "v_ref_in"), "reference_source = 1 with the outer loop on",
+             lambda v: v("reference_source", 0) == 1 and _flag(v, "outer_loop", 1),
+             "the set-points are these inputs' start values: connect a guidance, as "
+             "path_following.ssp does"),
 )
 
 

@@ -40,15 +40,17 @@ int main(int argc, char **argv)
     double *y = calloc((size_t)n_out, sizeof(double)), *next = calloc((size_t)(2 * n + 4), sizeof(double));
     double *work = calloc((size_t)snake_work_size(n), sizeof(double));
     double *state = calloc((size_t)(CONTROLLER_STATE_FIXED + k), sizeof(double));
-    double *memo = calloc((size_t)(2 * k + 3), sizeof(double)), *cy = calloc((size_t)(2 * k + 3), sizeof(double));
+    /* the controller's memo (kernel.py: 2 k + MEMO_EXTRA) and outputs; no pegs: zero contact forces */
+    double *memo = calloc((size_t)(2 * k + 5), sizeof(double)), *cy = calloc((size_t)(2 * k + 3), sizeof(double));
+    double *no_contact = calloc((size_t)n, sizeof(double));
     double *u = calloc((size_t)k, sizeof(double));
     const int c_at[5] = {0, k, 2 * k, 2 * k + 1, 2 * k + 2};   /* u, phi_ref, omega, gamma, gamma_ff */
     struct timespec t0, t1;
     clock_gettime(CLOCK_MONOTONIC, &t0);
     for (int step = 0; step < steps; ++step) {
         snake_outputs(params, q, u, at, y);
-        controller_evaluate(settings, state, k, y + at[2], y + at[3], y[at[4]], y[at[9]], 0.0, c_at, cy,
-                            memo);                /* kappa 0: the paper's closed loop has no path */
+        controller_evaluate(settings, state, k, y + at[2], y + at[3], y[at[4]], y[at[9]], 0.0,
+                            no_contact, no_contact, c_at, cy, memo);   /* kappa 0: no path */
         for (int i = 0; i < k; ++i) u[i] = cy[i];
         if (!snake_step(params, q, u, *h, 1, next, work)) { fprintf(stderr, "limit: blow-up\n"); return 1; }
         double *swap = q; q = next; next = swap;

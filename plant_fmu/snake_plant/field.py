@@ -122,3 +122,15 @@ def field(seed: int, spacing: float, x_min: float, x_max: float, y_min: float, y
         return []
     check_field(seed, spacing, x_min, x_max, y_min, y_max, radius)
     return [(x, y, radius) for x, y in poisson_disc(int(seed), spacing, x_min, x_max, y_min, y_max)]
+
+
+def field_clear_of_body(seed: int, spacing: float, x_min: float, x_max: float, y_min: float, y_max: float,
+                        radius: float, body_radius: float, x, y, theta, l) -> list[tuple[float, float, float]]:
+    """The field's pegs (x, y, r) without those the body (link centres ``x``, ``y``, angles
+    ``theta``, half lengths ``l`` at the start) would start inside: what the plant puts on the
+    ground (the native FMU's field_points the same)."""
+    from .stability import clear_of_body
+    pegs = field(seed, spacing, x_min, x_max, y_min, y_max, radius)
+    reach = radius + body_radius
+    kept = clear_of_body([(px, py, reach) for px, py, _ in pegs], list(x), list(y), list(theta), list(l))
+    return [(px, py, radius) for px, py, _ in kept]

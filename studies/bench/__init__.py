@@ -17,7 +17,9 @@ What is measured, in one run (closed loop, 20 s, default step unless said):
 * sweeps: variants per minute with 1 and 2 workers, and the per-variant overhead outside
   stepping;
 * scaling with the number of links n; the ground laws' costs in numpy and in the kernel;
-* peak resident memory of one run (a fresh process), accuracy against a 1 ms step.
+* peak resident memory of one run (a fresh process), accuracy against a 1 ms step;
+* the contact-aware loop among pegs (obstacle_aided.ssp), and the paper's closed loop of this
+  build against the build before the contact sensing (``obstacles``).
 
 No timing is asserted anywhere in the tests: machines here are shared and noisy, so this
 script reports medians and min/max, and ratios measured in the same session.
@@ -31,6 +33,7 @@ from ssp import wiring
 
 from .common import in_subprocess, light_build, machine, shipped_kernels, stats, write_json
 from .grounds import ground_costs, integrator_costs, model_costs, scaling
+from .obstacles import contact_loop, sensing_cost
 from .report import derived, format_report
 from .routes import (
     accuracy,
@@ -90,6 +93,10 @@ def run_all(ssp, quick=False, python_ssp=None):
     if python_ssp is not None:
         result["native"] = native_routes(ssp, python_ssp, rounds=2 if quick else 3, quick=quick)
     result["integrators"] = integrator_costs(ssp, repeats=2 if quick else 3)
+    obstacle_ssp = Path(ssp).with_name("obstacle_aided.ssp")
+    if obstacle_ssp.exists():
+        result["contact_loop"] = contact_loop(obstacle_ssp, rounds=2 if quick else 3)
+    result["sensing_cost"] = sensing_cost(ssp, rounds=2 if quick else 4)
     result["derived"] = derived(result)
     return result
 

@@ -59,6 +59,9 @@ def format_report(r) -> str:
         lines += [""] + _native_table(r)
     if "integrators" in r:
         lines += [""] + format_integrators(r["integrators"])
+    if "contact_loop" in r and "sensing_cost" in r:
+        from .obstacles import format_obstacles
+        lines += [""] + format_obstacles(r)
     return "\n".join(lines)
 
 

@@ -21,23 +21,24 @@ from .common import in_subprocess, per_call_us, repeat, stats
 from .sweeps import sweep_rates
 
 
-def master_run(ssp, repeats=5, warmup=1):
-    """Wall time and per-step split of the closed loop through the project master."""
+def master_run(ssp, repeats=5, warmup=1, parameter_set="closed_loop"):
+    """Wall time and per-step split of a set (the closed loop) through the project master."""
     from cosim.master import simulate
     walls, splits = [], []
     for _ in range(warmup):
-        simulate(ssp, "closed_loop")
+        simulate(ssp, parameter_set)
     for _ in range(repeats):
         timings = {}
         t0 = time.perf_counter()
-        simulate(ssp, "closed_loop", timings=timings)
+        result = simulate(ssp, parameter_set, timings=timings)
         walls.append(time.perf_counter() - t0)
         splits.append(timings)
-    return summarise_master(walls, splits)
+    return summarise_master(walls, splits, float(result["time"][-1] - result["time"][0]))
 
 
-def summarise_master(walls, splits) -> dict:
-    """Statistics of master runs (wall seconds, and the ``timings`` of each)."""
+def summarise_master(walls, splits, run_time: float = wiring.STOP_TIME) -> dict:
+    """Statistics of master runs (wall seconds, and the ``timings`` of each) of ``run_time``
+    simulated seconds."""
     steps = splits[0]["steps"]
     per_step = {key: stats([1e6 * s[key] / steps for s in splits])
                 for key in ("plant", "controller", "exchange")}
@@ -46,14 +47,14 @@ def summarise_master(walls, splits) -> dict:
                                  / steps for s in splits])
     per_step["setup_and_teardown"] = stats([1e6 * (w - s["loop"]) / steps
                                              for w, s in zip(walls, splits)])
-    return {"wall_s": stats(walls), "rtf": stats([wiring.STOP_TIME / w for w in walls]),
+    return {"wall_s": stats(walls), "rtf": stats([run_time / w for w in walls]), "run_time": run_time,
             "steps": steps, "per_step_us": per_step, "walls": walls, "splits": splits}
 
 
 def merged(runs: list) -> dict:
     """One summary of several master_run results (their samples pooled)."""
     return summarise_master([w for r in runs for w in r["walls"]],
-                            [s for r in runs for s in r["splits"]])
+                            [s for r in runs for s in r["splits"]], runs[0].get("run_time", wiring.STOP_TIME))
 
 
 def fmpy_cli_run(ssp, repeats=7, warmup=1):
@@ -194,7 +195,7 @@ def c_host_run(ssp, repeats=5) -> dict:
                                    watch={"x": "plant.w_x", "y": "plant.w_y"})
         samples.append(1e6 * seconds / (len(cols["time"]) - 1))
         final = [float(cols["x"][-1]), float(cols["y"][-1])]
-    return {"per_step_us": stats(samples), "final_com": final}
+    return {"per_step_us": stats(samples), "samples": samples, "final_com": final}
 
 
 def _compile_limit() -> Path:

@@ -17,7 +17,8 @@ def test_validates_and_declares_the_interface(built):
     by_name = {v.name: v for v in md.modelVariables}
     inputs = [v.name for v in md.modelVariables if v.causality == "input"]
     assert inputs == ([f"phi[{i}]" for i in range(1, 6)] + [f"phi_dot[{i}]" for i in range(1, 6)]
-                      + ["xi", "v", "xi_ref_in", "v_ref_in", "curvature_in"])
+                      + ["xi", "v", "xi_ref_in", "v_ref_in", "curvature_in"]
+                      + [f"contact_force_{d}[{i}]" for d in "tn" for i in range(1, 7)])
     outputs = [v.name for v in md.modelVariables if v.causality == "output"]
     assert outputs == ([f"u[{i}]" for i in range(1, 6)] + [f"phi_ref[{i}]" for i in range(1, 6)]
                        + ["omega", "gamma", "gamma_ff"])

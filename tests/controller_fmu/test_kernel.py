@@ -31,31 +31,37 @@ def lib(tmp_path_factory):
     return compiled_kernel(tmp_path_factory, kernel, spec)
 
 
-def random_settings(rng, outer_loop) -> ControllerSettings:
+def random_settings(rng, outer_loop, gait_mode=0) -> ControllerSettings:
+    """Random gains, gait and set-points; with ``gait_mode`` 1 the contact gait with random
+    reflex and jam settings (jams short enough to start and end within a test's 40 steps)."""
     gains = {name: float(rng.uniform(0, 40)) for name in ControllerSettings.names()
              if name[:2] in ("Kp", "Ki", "Kd")}
+    contact = dict(link_length=rng.uniform(0.5, 3), contact_relief=rng.uniform(0, 0.05),
+                   contact_force_limit=rng.uniform(0, 60), reflex_max=rng.uniform(0, 1.5),
+                   jam_speed=rng.uniform(0, 1), jam_time=rng.uniform(0.01, 0.2),
+                   jam_offset=rng.uniform(-0.5, 0.5), jam_turn_time=rng.uniform(0, 0.3))
     return ControllerSettings(alpha=rng.uniform(0, 1), beta=rng.uniform(0, 2), omega0=rng.uniform(0, 5),
                               gamma0=rng.uniform(-0.3, 0.3), v_ref=rng.uniform(0, 2),
                               xi_ref=rng.uniform(-4, 4), T_f=float(rng.choice([0.0, 0.01, 0.3])),
-                              outer_loop=outer_loop, **gains)
+                              outer_loop=outer_loop, gait_mode=gait_mode, **gains, **contact)
 
 
 def pair(lib, k, settings):
     """(numpy step, compiled step, their output arrays, the shared input arrays)."""
     out_layout = layout(TABLE, sizes(k), "output")
     size = max(s.stop for s in out_layout.values())
-    phi, phi_dot = np.zeros(k), np.zeros(k)
+    phi, phi_dot, contact = np.zeros(k), np.zeros(k), (np.zeros(k + 1), np.zeros(k + 1))
     y_numpy, y_kernel = np.zeros(size), np.zeros(size)
     numpy_step = kernel.NumpyController(HierarchicalController(k, settings), out_layout, y_numpy,
-                                        phi, phi_dot)
+                                        phi, phi_dot, contact)
     compiled = kernel.CompiledController(lib, k, dataclasses.replace(settings), out_layout,
-                                         y_kernel, phi, phi_dot)
-    return numpy_step, compiled, y_numpy, y_kernel, phi, phi_dot
+                                         y_kernel, phi, phi_dot, contact)
+    return numpy_step, compiled, y_numpy, y_kernel, phi, phi_dot, contact
 
 
 def flat(state) -> np.ndarray:
     """Every number of a controller state (None as NaN), in a fixed order."""
-    values = [state["phase"], *state["inner"]["integral"]]
+    values = [state["phase"], *state["inner"]["integral"], *state["jam"].values()]
     for loop in ("speed", "heading"):
         values += [np.nan if state[loop][key] is None else state[loop][key]
                    for key in ("integral", "derivative", "previous_error", "last_h")]
@@ -70,15 +76,21 @@ def assert_close(a, b):
 
 @pytest.mark.parametrize("k", [1, 5, 47])
 @pytest.mark.parametrize("outer_loop", [True, False])
-def test_kernel_equals_numpy_controller_over_random_samples(lib, k, outer_loop):
-    """40 samples of random inputs (headings over several turns, so the wrap is exercised) and
-    steps: the outputs at each sample and the state after each step."""
-    rng = np.random.default_rng(10 * k + outer_loop)
-    settings = random_settings(rng, outer_loop)
-    numpy_step, compiled, y_numpy, y_kernel, phi, phi_dot = pair(lib, k, settings)
+@pytest.mark.parametrize("gait_mode", [0, 1])
+def test_kernel_equals_numpy_controller_over_random_samples(lib, k, outer_loop, gait_mode):
+    """40 samples of random inputs (headings over several turns, so the wrap is exercised; for
+    the contact gait contact forces on a random half of the links, none on the others, and
+    speeds around its jam speed, so that jams start and end) and steps: the outputs at each
+    sample and the state after each step."""
+    rng = np.random.default_rng(10 * k + outer_loop + 1000 * gait_mode)
+    settings = random_settings(rng, outer_loop, gait_mode)
+    numpy_step, compiled, y_numpy, y_kernel, phi, phi_dot, contact = pair(lib, k, settings)
+    jams = 0.0
     for _ in range(40):
         phi[:] = rng.uniform(-1, 1, k)
         phi_dot[:] = rng.uniform(-3, 3, k)
+        for force in contact:
+            force[:] = rng.uniform(-80, 80, k + 1) * (rng.uniform(size=k + 1) < 0.5)
         xi, v, h = rng.uniform(-20, 20), rng.uniform(-1, 2), rng.uniform(1e-3, 0.05)
         for step in (numpy_step, compiled):
             step.evaluate(xi, v)
@@ -86,12 +98,14 @@ def test_kernel_equals_numpy_controller_over_random_samples(lib, k, outer_loop):
         for step in (numpy_step, compiled):
             step.advance(h)
         assert_close(flat(compiled.get_state()), flat(numpy_step.get_state()))
+        jams = compiled.get_state()["jam"]["jams"]
+    assert (jams > 0) == (gait_mode == 1)       # the jam resolution was exercised
 
 
 def test_states_carry_over_between_the_two(lib):
     """A state taken from one continues in the other as in itself (one state format)."""
     rng = np.random.default_rng(3)
-    numpy_step, compiled, y_numpy, y_kernel, phi, phi_dot = pair(lib, 5, random_settings(rng, True))
+    numpy_step, compiled, y_numpy, y_kernel, phi, phi_dot, _ = pair(lib, 5, random_settings(rng, True, 1))
     for step in (numpy_step, compiled):
         for _ in range(3):
             step.evaluate(0.4, 0.7)
@@ -115,7 +129,7 @@ def test_without_the_library_or_with_another_heading_law_the_numpy_controller_ru
             (HierarchicalController(3), tmp_path, kernel.LIBRARY + " is not in the FMU"),
             (HierarchicalController(3, heading_law=OtherHeading), None, "OtherHeading has no C version")):
         step, reason = kernel.select_controller(controller, out_layout, y, np.zeros(3), np.zeros(3),
-                                                folder=folder)
+                                                (np.zeros(4), np.zeros(4)), folder=folder)
         assert step.name == "numpy" and expected in reason
 
 
@@ -152,5 +166,6 @@ def test_the_settings_layout_comes_from_the_variable_table():
     assert list(kernel.SETTINGS) == [n for n in table_order if n in kernel.SETTINGS]
     assert '#include "kernel_layout.h"' in kernel.SOURCE.read_text()
     assert "enum { ALPHA, BETA" in layout_header()
-    assert ("OUTER_LOOP, GAMMA_MAX, CURVATURE_FEEDFORWARD, CURVATURE_PER_GAMMA, SETTINGS };\n"
+    assert ("CURVATURE_PER_GAMMA, GAIT_MODE, LINK_LENGTH, CONTACT_RELIEF, CONTACT_FORCE_LIMIT, "
+            "REFLEX_MAX, JAM_SPEED, JAM_TIME, JAM_OFFSET, JAM_TURN_TIME, SETTINGS };\n"
             "#define SETTING_ROWS(X) X(ALPHA) X(BETA)") in layout_header()

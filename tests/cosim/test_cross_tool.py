@@ -24,6 +24,7 @@ import pytest
 
 from cosim import runners
 from cosim.master import simulate
+from experiments.obstacles import OBSTACLE_SETS
 from experiments.paths import PATH_SETS
 from experiments.sets import PARAMETER_SETS
 
@@ -103,6 +104,9 @@ MATRIX_STOP = 2.0       # s: every set of both archives in every tool, kept shor
 MATRIX_TOOLS = sorted(set(runners.RUNNERS) - {"master", "master-jacobi", "omsimulator-cli"})
 SYSTEM_SETS = list(PARAMETER_SETS)
 PATH_SETS = list(PATH_SETS)
+OBSTACLE_SETS = list(OBSTACLE_SETS)
+#: the sets among pegs
+PEG_SETS = ["peg_field", *OBSTACLE_SETS]
 
 
 def same_order_tolerance(tool, pset):
@@ -111,11 +115,17 @@ def same_order_tolerance(tool, pset):
     17 digits: to round-off); libcosim and
     ecos to their CSV's 6 digits; fmpy's runner, whose own order (set, step, get per component
     in turn) differs from both, 2 % (measured up to 1.4 % in these 2 s runs, where the start-up
-    dominates; 0.5 % over the paper's 20 s, test above); 25 % of the path among pegs, and with
+    dominates; 0.5 % over the paper's 20 s, test above); 50 % where the gaits push off pegs
+    (measured 34 %: a step's lag changes which peg is hit first), 25 % of the path among pegs, and with
     the guidance in the loop, whose set-point it does not pass on before the first step (the
     controller starts on its inputs' start values: 0.2-0.3 m after 2 s, 1.1 % after 20 s)."""
     if tool == "fmpy-ssp":
-        return 0.25 if pset == "peg_field" or pset in PATH_SETS else 0.02
+        return 0.5 if pset in OBSTACLE_SETS else 0.25 if pset in PEG_SETS or pset in PATH_SETS else 0.02
+    if pset in OBSTACLE_SETS:
+        # among the pegs that the gaits push on, round-off grows: the C host steps by h, the
+        # master by t_{k+1} - t_k (an ulp apart; the plant's adaptive steps follow), 3e-12 after
+        # 2 s; ecos and libcosim's 6 CSV digits: 1.1e-5
+        return {"fmpy-container": 1e-9, "omsimulator": 1e-9, "c-host": 1e-9}.get(tool, 1e-4)
     # adaptive sets too: every set names its integrator (ssp/wiring.py), so a tool that applies
     # a set over the default set's values (fmpy's container) runs the set's integrator; before
     # that, the container ran the adaptive sets with the default set's RK4, 1e-7..3e-4 away
@@ -123,18 +133,19 @@ def same_order_tolerance(tool, pset):
 
 
 @pytest.fixture(scope="module")
-def masters(ssp_path, path_ssp):
+def masters(ssp_path, path_ssp, obstacle_ssp):
     return {(pset, order): master(package, pset, stop_time=MATRIX_STOP, algorithm=order)
-            for package, sets in ((ssp_path, SYSTEM_SETS), (path_ssp, PATH_SETS))
+            for package, sets in ((ssp_path, SYSTEM_SETS), (path_ssp, PATH_SETS), (obstacle_ssp, OBSTACLE_SETS))
             for pset in sets for order in ("gauss-seidel", "jacobi")}
 
 
-@pytest.mark.parametrize("pset", SYSTEM_SETS + PATH_SETS)
+@pytest.mark.parametrize("pset", SYSTEM_SETS + PATH_SETS + OBSTACLE_SETS)
 @pytest.mark.parametrize("tool", MATRIX_TOOLS)
-def test_every_tool_runs_every_set(ssp_path, path_ssp, masters, pset, tool):
-    """Every parameter set of system.ssp and path_following.ssp in every tool, each choosing the
-    set its own way (docs/running.md, the table), against the project master of the tool's step order."""
-    package = path_ssp if pset in PATH_SETS else ssp_path
+def test_every_tool_runs_every_set(ssp_path, path_ssp, obstacle_ssp, masters, pset, tool):
+    """Every parameter set of system.ssp, path_following.ssp and obstacle_aided.ssp in every
+    tool, each choosing the set its own way (docs/running.md, the table), against the project
+    master of the tool's step order."""
+    package = path_ssp if pset in PATH_SETS else obstacle_ssp if pset in OBSTACLE_SETS else ssp_path
     runner = runners.RUNNERS[tool]
     r = tool_or_skip(lambda: runner.run(package, pset, stop_time=MATRIX_STOP))
     assert r["time"][-1] == pytest.approx(MATRIX_STOP, abs=1e-9)

@@ -21,6 +21,7 @@ from fmpy.validation import validate_fmu
 
 from cosim.master import SimulationError, simulate
 from cosim.system import as_system
+from experiments.obstacles import OBSTACLE_SETS
 from experiments.paths import PATH_SETS
 from experiments.sets import PARAMETER_SETS
 from fmu_framework.native_build import PLATFORMS, build_native_fmu
@@ -152,8 +153,10 @@ def assert_same_trajectories(native_ssp, python_ssp, sets, stop_time=None):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("archive", ["ssp", "path_following_ssp"])
+@pytest.mark.parametrize("archive", ["ssp", "path_following_ssp", "obstacle_aided_ssp"])
 def test_every_output_of_every_set_is_the_pythonfmu_flavours_at_n6(native, archive):
+    """Every set over its whole run (obstacle_aided's: 60 s among pegs, where any difference
+    would grow: the flavours agree bit for bit there, 0 against the bound 1e-12)."""
     sets = as_system(native[archive]).parameter_set_names
     assert_same_trajectories(native[archive], native[f"pythonfmu_{archive}"], sets)
 
@@ -572,14 +575,14 @@ def test_ctypes_sees_the_fmi_functions_only(native):
 @pytest.mark.slow
 def test_every_set_runs_clean_under_address_and_undefined_behaviour_sanitizers(native):
     """scripts/sanitize_native.py: the native FMUs and the C host built with -fsanitize=address,
-    undefined; every set of both archives (5 s each) and a refused value; a probe first shows
+    undefined; every set of the three archives (5 s each) and a refused value; a probe first shows
     that the sanitizers report known bugs on this machine."""
     proc = subprocess.run([sys.executable, "scripts/sanitize_native.py", "--stop", "5"],
                           capture_output=True, text=True, timeout=900,
                           cwd=os.path.dirname(os.path.dirname(os.path.dirname(__file__))))
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-1000:]
     assert "probe: the sanitizers report" in proc.stdout
-    runs = len(PARAMETER_SETS) + len(PATH_SETS) + 1     # every set, and the refusal
+    runs = len(PARAMETER_SETS) + len(PATH_SETS) + len(OBSTACLE_SETS) + 1     # every set, and the refusal
     assert proc.stdout.count(", 0 sanitizer reports") == runs, proc.stdout
 
 

@@ -61,7 +61,7 @@ def test_every_parameter_set_is_bound_the_papers_first(ssp_path):
     plant = {p: float(v) for p, _, v in system.components["plant"].parameter_sets["closed_loop"]}
     assert plant["m[6]"] == 1.0 and plant["l[1]"] == 1.0 and plant["c_t[2]"] == 0.1 and plant["c_n[4]"] == 10.0
     pegs = {p: v for p, _, v in system.components["plant"].parameter_sets["peg_field"]}
-    assert "friction_law" not in pegs and pegs["c_t[3]"] == pegs["c_n[3]"] == "1.0"
+    assert pegs["friction_law"] == "0" and pegs["c_t[3]"] == pegs["c_n[3]"] == "1.0"   # bound: the start
     assert float(pegs["lattice_spacing"]) == 2.0
     coulomb = {p: v for p, t, v in system.components["plant"].parameter_sets["coulomb_gait"]}
     assert coulomb["friction_law"] == "1"
@@ -92,3 +92,27 @@ def test_the_default_ssd_binds_one_set_and_each_other_set_is_a_variant(ssp_path,
                 assert sources == [f"resources/{wanted}_{comp.get('name')}.ssv"]
         assert len({root.get("name") for root in ssds.values()}) == len(ssds)   # variants named apart
         assert read_system(package).parameter_set_names == sets
+
+
+@pytest.mark.parametrize("archive", ["ssp_path", "path_ssp", "obstacle_ssp"])
+def test_every_set_of_an_archive_binds_the_same_variables(archive, request):
+    """Each set is whole: a variable one set binds, every set binds (at the FMU's start where
+    the set says nothing), so a tool that applies a set over the default set's values (fmpy's
+    container) runs what a tool that applies it over the FMUs' starts runs."""
+    system = read_system(request.getfixturevalue(archive))
+    for comp, info in system.components.items():
+        bound = {name: {p for p, _, _ in values} for name, values in info.parameter_sets.items()}
+        first = next(iter(bound.values()))
+        assert all(names == first for names in bound.values()), comp
+    ctrl = {p: v for p, _, v in system.components["controller"].parameter_sets[system.parameter_set_names[-1]]}
+    start = {v.name: v.start for v in system.variables["controller"].values()}
+    unnamed = [p for p in ctrl if f"controller.{p}" not in _named(system, system.parameter_set_names[-1])]
+    assert all(ctrl[p] in (str(start[p]), start[p]) or float(ctrl[p]) == float(start[p]) for p in unnamed
+               if start[p] not in ("true", "false")), unnamed
+
+
+def _named(system, name) -> set:
+    """What the catalogue's set itself names (system.ssp's, path_following's or obstacle_aided's)."""
+    stem = system.path.stem
+    s = wiring.SYSTEMS[stem]
+    return {f"{comp}.{var}" for comp, values in s._named_values(name, 6).items() for var in values}
