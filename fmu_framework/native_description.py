@@ -131,9 +131,12 @@ def variables_header(spec: FmuSpec, sizes: dict, guid: str) -> str:
                     f"{row.count(sizes)},")
         vr += row.count(sizes)
     lines += ["", "enum {", *rows, f"    N_VARIABLES = {vr}", "};", "",
+              f"#define N_OUTPUTS {len(output_references(table, sizes))}",
               "extern const fmu_variable VARIABLES[N_VARIABLES];",
               "/* the state vector's value references and its derivatives' (Model Exchange) */",
               "extern const unsigned STATE_VRS[N_STATES + 1], DERIVATIVE_VRS[N_STATES + 1];",
+              "/* the outputs' value references (each refresh checks them: not the whole table) */",
+              "extern const unsigned OUTPUT_REFERENCES[N_OUTPUTS + 1];",
               "", "#endif", ""]
     return "\n".join(lines)
 
@@ -160,7 +163,14 @@ def variables_source(spec: FmuSpec, sizes: dict) -> str:
                       "#include <math.h>", "", '#include "fmu_variables.h"', "",
                       "const fmu_variable VARIABLES[N_VARIABLES] = {", *entries, "};",
                       f"const unsigned STATE_VRS[N_STATES + 1] = {vrs(states)};",
-                      f"const unsigned DERIVATIVE_VRS[N_STATES + 1] = {vrs(derivatives)};", ""])
+                      f"const unsigned DERIVATIVE_VRS[N_STATES + 1] = {vrs(derivatives)};",
+                      f"const unsigned OUTPUT_REFERENCES[N_OUTPUTS + 1] = {vrs(output_references(table, sizes))};",
+                      ""])
+
+
+def output_references(table, sizes: dict) -> list[int]:
+    """The value references of the outputs, in order."""
+    return [vr for vr, (_, row, _) in enumerate(expand(table, sizes)) if row.causality == "output"]
 
 
 def slave_description(script: Path) -> str:

@@ -222,9 +222,11 @@ fmu_status fmu_set_value(Instance *c, unsigned vr, double value, int type)
 static fmu_status check_outputs(Instance *c)
 {
     char x[32];
-    for (unsigned vr = 0; vr < N_VARIABLES; ++vr)
-        if (VARIABLES[vr].causality == C_OUTPUT && !isfinite(c->values[vr]))
+    for (int i = 0; i < N_OUTPUTS; ++i) {
+        const unsigned vr = OUTPUT_REFERENCES[i];
+        if (!isfinite(c->values[vr]))
             return fmu_refuse(c, MSG_OUTPUT_NOT_FINITE, VARIABLES[vr].name, fmu_repr(c->values[vr], x));
+    }
     return FMU_OK;
 }
 
