@@ -21,6 +21,7 @@ COMMANDS = {
     "run": ("studies.run", "simulate an SSP with the project master, write CSV"),
     "paper": ("studies.paper", "build everything and run the paper's closed loop (main job)"),
     "sweep": ("studies.sweep", "run many variants of an SSP (processes or Dask)"),
+    "fit": ("studies.fit", "estimate parameters from a recorded run (least squares)"),
     "sweep-example": ("studies.sweep_examples", "the shipped sweeps, with their plots"),
     "report": ("studies.report", "reproduce the paper's figures and metrics (build/report/)"),
     "design": ("studies.design_report", "controller analysis and design report (build/design/)"),

@@ -19,7 +19,8 @@ What is measured, in one run (closed loop, 20 s, default step unless said):
 * scaling with the number of links n; the ground laws' costs in numpy and in the kernel;
 * peak resident memory of one run (a fresh process), accuracy against a 1 ms step;
 * the contact-aware loop among pegs (obstacle_aided.ssp), and the paper's closed loop of this
-  build against the build before the contact sensing (``obstacles``).
+  build against the build before the contact sensing (``obstacles``);
+* a fit of three parameters from a 20 s record, on one core and with two workers (``fit``).
 
 No timing is asserted anywhere in the tests: machines here are shared and noisy, so this
 script reports medians and min/max, and ratios measured in the same session.
@@ -32,6 +33,7 @@ from pathlib import Path
 from ssp import wiring
 
 from .common import in_subprocess, light_build, machine, shipped_kernels, stats, write_json
+from .fit import fit_times
 from .grounds import ground_costs, integrator_costs, model_costs, scaling
 from .obstacles import contact_loop, sensing_cost
 from .report import derived, format_report
@@ -97,6 +99,7 @@ def run_all(ssp, quick=False, python_ssp=None):
     if obstacle_ssp.exists():
         result["contact_loop"] = contact_loop(obstacle_ssp, rounds=2 if quick else 3)
     result["sensing_cost"] = sensing_cost(ssp, rounds=2 if quick else 4)
+    result["fit"] = fit_times(ssp, repeats=1 if quick else 3)
     result["derived"] = derived(result)
     return result
 

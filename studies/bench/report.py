@@ -62,6 +62,9 @@ def format_report(r) -> str:
     if "contact_loop" in r and "sensing_cost" in r:
         from .obstacles import format_obstacles
         lines += [""] + format_obstacles(r)
+    if "fit" in r:
+        from .fit import format_fit
+        lines += [""] + format_fit(r["fit"])
     return "\n".join(lines)
 
 

@@ -1,0 +1,494 @@
+"""Fit a model to a recorded run (``snake-cosim fit``, :func:`fit`): weighted least squares on
+the archive's FMUs, with the identifiability of the parameters checked first.
+
+The model is the archive's set with the fitted parameters changed (a bare per-link name ties
+every link, as ``-v`` does: ``plant.c_t``; ``plant.m[3]`` is one link). Its residual is
+
+    r = (y_model(t_k) - y_k) / sigma_j      for every record sample k and recorded column j,
+
+y_model interpolated linearly at the record's times (the model is sampled at its step, the
+record wherever it was: the model's output is interpolated, never the record). sigma_j is the
+column's noise: given (``sigmas``), else estimated from the residuals at the solution (the
+root mean square of the column's residuals, one re-weighting: so columns of different units
+weigh by their own noise). scipy.optimize.least_squares (trust region reflective, within the
+bounds) minimises sum r^2; its Jacobian by finite differences, the perturbed runs in parallel.
+
+At the solution, with J the Jacobian of the weighted residuals: covariance C = (J^T J)^-1
+(sigma_j known or estimated: the residuals are unit-variance), standard errors sqrt(diag C),
+correlations C_ij / (se_i se_j), 95 % intervals estimate +- 1.96 se.
+
+Identifiability (before any iteration): S = J(x0) diag(x0), the sensitivity to relative changes.
+Its singular values s_1 >= ... >= s_p: rank (s_i > s_1 p eps_fd) and the scaled condition number
+s_1 / s_p. Past IDENTIFIABILITY_LIMIT (1e8) or rank-deficient, the right singular vector of s_p
+names the combination of parameters the record cannot determine (e.g. c_t + c_n on isotropic
+ground seen only through the centre of mass), and the fit is refused (``force`` fits anyway).
+"""
+from __future__ import annotations
+
+import json
+import math
+import warnings
+from concurrent.futures import Executor, ProcessPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from cosim.instance import SimulationError
+from cosim.system import as_system
+
+#: the scaled condition number past which a combination is called undeterminable
+IDENTIFIABILITY_LIMIT = 1e8
+#: relative step of the finite differences (central): 1e-4, far above the runs' round-off (1e-16
+#: of a signal), so a direction the record does not see gives a singular value near 0, not noise
+FD_STEP = 1e-4
+#: the least weight scale of a column [its unit]: a column that hardly moves (the centre of mass
+#: on isotropic ground, 1e-16 m of round-off) is not weighed by its round-off
+QUIET = 1e-6
+#: the residual of a model that failed at a trial point: large and finite (the optimiser backs off)
+FAILED_RESIDUAL = 1e6
+
+
+class FitError(ValueError):
+    """A record, parameter or bound the fit cannot use (the text names it)."""
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """A fitted parameter: its name as given, the FMU variables it sets, bounds and start."""
+    name: str
+    variables: tuple[str, ...]
+    lower: float
+    upper: float
+    start: float
+
+
+@dataclass
+class Record:
+    """The recorded run: sample times, columns (``component.variable``), and what was assumed."""
+    path: Path
+    time: np.ndarray
+    columns: dict[str, np.ndarray]
+    notes: list[str] = field(default_factory=list)
+
+
+def read_record(path, system, stop_time: float) -> Record:
+    """The record's CSV (time first, any subset of the archive's outputs, any sample times),
+    checked: a time column, increasing times within [start, ``stop_time``], no NaN, only the
+    archive's outputs, units (from a ``.meta.json`` beside it) the archive's."""
+    path = Path(path)
+    try:
+        with open(path, encoding="utf-8-sig") as f:
+            names = [n.strip() for n in f.readline().strip().split(",")]
+        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    except (OSError, ValueError) as exc:
+        raise FitError(f"{path}: cannot be read as a CSV of numbers: {exc}") from None
+    if not names or names[0] != "time":
+        raise FitError(f"{path}: the first column must be 'time' (it is {names[0]!r})")
+    t = data[:, 0]
+    if len(t) < 2 or not np.all(np.diff(t) > 0):
+        bad = int(np.argmax(np.diff(t) <= 0)) + 2 if len(t) > 1 else 1
+        raise FitError(f"{path}: time must increase from row to row (row {bad}: {t[bad - 1] if len(t) else ''})")
+    if t[0] < system.experiment.start_time or t[-1] > stop_time + 1e-9:
+        raise FitError(f"{path}: time spans {t[0]:g}..{t[-1]:g} s, beyond the run's "
+                       f"{system.experiment.start_time:g}..{stop_time:g} s")
+    outputs = _outputs(system)
+    columns = {}
+    for j, name in enumerate(names[1:], start=1):
+        if name not in outputs:
+            raise FitError(f"{path}: column {name!r} is not an output of the archive's FMUs")
+        if not np.all(np.isfinite(data[:, j])):
+            row = int(np.argmax(~np.isfinite(data[:, j]))) + 2
+            raise FitError(f"{path}: column {name!r} has a NaN or infinite cell (row {row})")
+        columns[name] = data[:, j]
+    if not columns:
+        raise FitError(f"{path}: no column besides time")
+    return Record(path, t, columns, _check_units(path, columns, system))
+
+
+def _outputs(system) -> set[str]:
+    return {f"{c}.{n}" for c, vs in system.variables.items() for n, v in vs.items() if v.causality == "output"}
+
+
+def _check_units(path: Path, columns: dict, system) -> list[str]:
+    meta = path.with_suffix(".meta.json")
+    if not meta.exists():
+        return [f"{path.name} has no .meta.json: the archive's units assumed"]
+    units = json.loads(meta.read_text()).get("units", {})
+    ours = system.units()
+    for name in columns:
+        if name in units and units[name] != ours.get(name, units[name]):
+            raise FitError(f"{path}: column {name!r} is in {units[name]!r}, the archive's in {ours[name]!r}")
+    return []
+
+
+def parse_parameters(system, parameter_set: str, specs: list[str]) -> list[Parameter]:
+    """``NAME=LOW:HIGH`` or ``NAME=LOW:HIGH:START`` (START default: the set's value), each a
+    parameter of the archive's FMUs (not an input or output), not inert under the set, with
+    lower < upper and the start within."""
+    from .parameters import check_variant
+    out = []
+    for spec in specs:
+        name, _, bounds = spec.partition("=")
+        parts = bounds.split(":")
+        try:
+            numbers = [float(x) for x in parts]
+        except ValueError:
+            numbers = []
+        if len(numbers) not in (2, 3):
+            raise FitError(f"parameter {spec!r}: give NAME=LOW:HIGH or NAME=LOW:HIGH:START")
+        try:
+            variables = tuple(system.resolve({name: numbers[0]}))
+        except ValueError as exc:
+            raise FitError(str(exc)) from None
+        lower, upper = numbers[0], numbers[1]
+        start = numbers[2] if len(numbers) == 3 else system.value_of(parameter_set, {}, variables[0])
+        if not lower < upper:
+            raise FitError(f"parameter {name}: lower bound {lower!r} must be below the upper {upper!r}")
+        if start is None or not lower <= start <= upper:
+            raise FitError(f"parameter {name}: start {start!r} is outside its bounds [{lower!r}, {upper!r}]")
+        for value in (start, lower, upper):      # run's checks: type, declared bounds, inert
+            try:
+                check_variant(system, parameter_set, dict.fromkeys(variables, value))
+            except ValueError as exc:
+                raise FitError(f"parameter {name}: {exc}") from None
+        out.append(Parameter(name, variables, lower, upper, float(start)))
+    return out
+
+
+# ----------------------------------------------------------------------------- the model
+@dataclass(frozen=True)
+class Problem:
+    """What one evaluation needs (picklable: the workers rebuild nothing else)."""
+    ssp: str
+    parameter_set: str
+    parameters: tuple[Parameter, ...]
+    times: np.ndarray
+    columns: tuple[str, ...]
+    stop_time: float
+
+
+def model_outputs(problem: Problem, x: np.ndarray) -> np.ndarray | None:
+    """The model's recorded columns at the record's times for parameters ``x`` (None where the
+    model fails there: a blow-up is a failed evaluation, not a crash)."""
+    from cosim.master import simulate
+    from cosim.notices import SimulationWarning
+    values = {v: float(xi) for p, xi in zip(problem.parameters, x) for v in p.variables}
+    try:
+        with warnings.catch_warnings():          # a trial point's warnings are the optimiser's
+            warnings.simplefilter("ignore", SimulationWarning)
+            r = simulate(problem.ssp, problem.parameter_set, start_values=values, stop_time=problem.stop_time)
+    except SimulationError:
+        return None
+    t = r["time"]
+    return np.column_stack([np.interp(problem.times, t, r[c]) for c in problem.columns])
+
+
+def _evaluate(args) -> np.ndarray | None:
+    problem, x = args
+    return model_outputs(problem, x)
+
+
+class Evaluator:
+    """Model outputs for many parameter vectors: in this process, or in a pool of workers."""
+
+    def __init__(self, problem: Problem, workers: int = 1):
+        self.problem, self.count, self._parent = problem, 0, None
+        self._pool: Executor | None = ProcessPoolExecutor(workers) if workers > 1 else None
+
+    def on(self, problem: Problem) -> Evaluator:
+        """The same workers on another problem (a stage of the fit)."""
+        other = Evaluator.__new__(Evaluator)
+        other.problem, other._pool, other.count, other._parent = problem, self._pool, 0, self
+        return other
+
+    def __call__(self, xs: list[np.ndarray]) -> list[np.ndarray | None]:
+        self.count += len(xs)
+        if self._parent is not None:
+            self._parent.count += len(xs)
+        if self._pool is None:
+            return [model_outputs(self.problem, x) for x in xs]
+        return list(self._pool.map(_evaluate, [(self.problem, x) for x in xs]))
+
+    def close(self):
+        """Stop the workers."""
+        if self._pool is not None and self._parent is None:
+            self._pool.shutdown()
+
+
+def weighted(y: np.ndarray | None, record: np.ndarray, sigma: np.ndarray) -> np.ndarray:
+    """The residual vector (y - record) / sigma, flattened; FAILED_RESIDUAL where y is None."""
+    if y is None:
+        return np.full(record.size, FAILED_RESIDUAL)
+    return ((y - record) / sigma).ravel()
+
+
+def jacobian(evaluate: Evaluator, x: np.ndarray, record: np.ndarray, sigma: np.ndarray,
+             lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """Central differences (error O(step^2): at a point of symmetry, c_t = c_n, one-sided
+    differences leave O(step) of the second-order terms in a direction the record does not
+    see), two runs per parameter, all at once (in parallel where there are workers); a
+    parameter at a bound takes the one-sided difference inside."""
+    steps = FD_STEP * np.maximum(np.abs(x), 1e-8)
+    up = np.minimum(x + steps, upper)
+    down = np.maximum(x - steps, lower)
+    p, eye = len(x), np.eye(len(x))
+    runs = evaluate([x + eye[j] * (up[j] - x[j]) for j in range(p)] + [x + eye[j] * (down[j] - x[j]) for j in range(p)])
+    r = [weighted(y, record, sigma) for y in runs]
+    return np.column_stack([(r[j] - r[p + j]) / (up[j] - down[j]) for j in range(p)])
+
+
+def identifiability(J: np.ndarray, x: np.ndarray, names: list[str]) -> dict:
+    """Rank, scaled condition number and, past the limit, the undeterminable combination."""
+    S = J * x[np.newaxis, :]
+    s, vt = np.linalg.svd(S, full_matrices=False)[1:]
+    tol = s[0] * len(x) * 1e-10 if s[0] > 0 else 0.0
+    rank = int(np.sum(s > tol))
+    condition = float(s[0] / s[-1]) if s[-1] > 0 else math.inf
+    v = vt[-1] / vt[-1][np.argmax(np.abs(vt[-1]))]          # the largest coefficient 1
+    terms = [(c, n) for c, n in zip(v, names) if abs(c) > 0.05]
+    combination = " ".join(f"{'+' if c >= 0 else '-'} {'' if abs(abs(c) - 1) < 5e-4 else f'{abs(c):.3g} '}{n}"
+                           for c, n in terms).lstrip("+ ")
+    return {"rank": rank, "parameters": len(x), "condition": condition, "singular_values": s.tolist(),
+            "ok": rank == len(x) and condition <= IDENTIFIABILITY_LIMIT,
+            "combination": f"{combination} (relative changes)"}
+
+
+# ----------------------------------------------------------------------------- the fit
+@dataclass
+class FitResult:
+    """The estimates and what they rest on."""
+    names: list[str]
+    estimates: np.ndarray
+    standard_errors: np.ndarray
+    correlations: np.ndarray
+    sigma: dict[str, float]             # each column's noise: given or estimated
+    residual_rms: dict[str, float]      # each column's residual at the solution, in its unit
+    identifiability: dict
+    converged: bool
+    message: str
+    evaluations: int
+    record: Record
+    problem: Problem
+    fitted: np.ndarray                  # the model's columns at the record's times
+
+    def interval(self, level: float = 1.96) -> np.ndarray:
+        """The 95 % intervals (estimate -+ 1.96 standard errors), one row per parameter."""
+        return np.column_stack([self.estimates - level * self.standard_errors,
+                                self.estimates + level * self.standard_errors])
+
+
+def _stop_time(system, record: Record) -> float:
+    """The run's stop: the record's last time, up to the archive's next communication point."""
+    h, t0 = system.experiment.step_size, system.experiment.start_time
+    return t0 + math.ceil((record.time[-1] - t0) / h - 1e-9) * h
+
+
+class _Residuals:
+    """least_squares' fun and jac, sharing the evaluation at the current point."""
+
+    def __init__(self, evaluate: Evaluator, data: np.ndarray, sigma: np.ndarray, bounds):
+        self.evaluate, self.data, self.sigma, self.bounds = evaluate, data, sigma, bounds
+        self._x: np.ndarray | None = None
+        self._r = np.zeros(0)
+
+    def fun(self, x: np.ndarray) -> np.ndarray:
+        if self._x is None or not np.array_equal(x, self._x):
+            self._x, self._r = x.copy(), weighted(self.evaluate([x])[0], self.data, self.sigma)
+        return self._r
+
+    def jac(self, x: np.ndarray) -> np.ndarray:
+        return jacobian(self.evaluate, x, self.data, self.sigma, *self.bounds)
+
+
+def fit(ssp, record_path, specs: list[str], parameter_set: str | None = None, sigmas: dict | None = None,
+        workers: int = 1, force: bool = False, max_evaluations: int = 400) -> FitResult:
+    """Estimate the parameters ``specs`` (``NAME=LOW:HIGH[:START]``) from the record (see the
+    module docstring). FitError for a record or parameter that cannot be used, or for
+    parameters the record cannot determine (unless ``force``)."""
+    from scipy.optimize import least_squares
+    system = as_system(ssp)
+    parameter_set = parameter_set or system.default_set
+    record = read_record(record_path, system, system.experiment.stop_time)
+    stop = _stop_time(system, record)
+    params = parse_parameters(system, parameter_set, specs)
+    problem = Problem(str(system.path), parameter_set, tuple(params), record.time, tuple(record.columns), stop)
+    data = np.column_stack(list(record.columns.values()))
+    given = sigmas or {}
+    scale = np.array([given.get(c, max(float(np.std(v)), QUIET)) for c, v in record.columns.items()])
+    lower, upper = np.array([p.lower for p in params]), np.array([p.upper for p in params])
+    x0 = np.array([p.start for p in params])
+    names = [p.name for p in params]
+    evaluate = Evaluator(problem, workers)
+    try:
+        residuals = _Residuals(evaluate, data, scale, (lower, upper))
+        ident = identifiability(residuals.jac(x0), x0, names)
+        if not ident["ok"] and not force:
+            raise FitError(f"the record cannot determine {ident['combination']}: scaled condition number "
+                           f"{ident['condition']:.3g} (limit {IDENTIFIABILITY_LIMIT:g}), rank {ident['rank']} of "
+                           f"{ident['parameters']}; record other signals, fix a parameter, or force the fit")
+        x = x0
+        for horizon in horizons(record.time):
+            stage = _stage(problem, horizon, system)
+            staged = _Residuals(evaluate.on(stage), data[record.time <= horizon + 1e-12], scale, (lower, upper))
+            res = least_squares(staged.fun, x, jac=staged.jac, bounds=(lower, upper), method="trf",
+                                x_scale=np.where(x0 != 0, np.abs(x0), 1.0), xtol=1e-14, ftol=1e-14,
+                                gtol=1e-14, max_nfev=max_evaluations)
+            x = res.x
+        return _result(res, residuals, evaluate.on(problem), problem, record, names, given, ident)
+    finally:
+        evaluate.close()
+
+
+#: the first horizon of the continuation [s]: short enough that the gait's phase cannot drift
+#: far from the record's at a start 30 % off
+FIRST_HORIZON = 2.0
+
+
+def horizons(t: np.ndarray) -> list[float]:
+    """The fit's horizons: FIRST_HORIZON, doubling, up to the record's end (continuation: over
+    a short horizon the residual is near its linearisation; each stage starts at the previous
+    stage's estimate, so the long record's many local minima - a gait a cycle out of phase - are
+    not reached from a start far off)."""
+    out, h = [], FIRST_HORIZON
+    while t[0] + h < t[-1]:
+        out.append(t[0] + h)
+        h *= 2.0
+    return [*out, float(t[-1])]
+
+
+def _stage(problem: Problem, horizon: float, system) -> Problem:
+    """The problem up to ``horizon``: the record's samples until then, the run to the next point."""
+    keep = problem.times <= horizon + 1e-12
+    h, t0 = system.experiment.step_size, system.experiment.start_time
+    stop = t0 + math.ceil((horizon - t0) / h - 1e-9) * h
+    return Problem(problem.ssp, problem.parameter_set, problem.parameters, problem.times[keep],
+                   problem.columns, stop)
+
+
+def _warnings_at(problem: Problem, x: np.ndarray) -> list[str]:
+    """What the run at the estimate warns of (cosim.notices), for the report."""
+    from cosim.master import simulate
+    from cosim.notices import SimulationWarning
+    values = {v: float(xi) for p, xi in zip(problem.parameters, x) for v in p.variables}
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", SimulationWarning)
+        try:
+            simulate(problem.ssp, problem.parameter_set, start_values=values, stop_time=problem.stop_time)
+        except SimulationError as exc:
+            return [f"the run at the estimate fails: {exc}"]
+    return [f"the run at the estimate warns: {w.message}" for w in caught if issubclass(w.category, SimulationWarning)]
+
+
+def _result(res, residuals, evaluate, problem, record, names, given, ident) -> FitResult:
+    """Re-weight by the estimated noise, and the covariance at the solution."""
+    y = evaluate([res.x])[0]
+    record.notes += _warnings_at(problem, res.x)
+    data = residuals.data
+    if y is None:
+        raise FitError(f"the model fails at the last estimate {dict(zip(names, res.x.tolist()))}")
+    rms = np.sqrt(np.mean((y - data) ** 2, axis=0))
+    sigma = np.array([given.get(c, max(r, 1e-300)) for c, r in zip(record.columns, rms)])
+    J = jacobian(evaluate, res.x, data, sigma, *residuals.bounds)
+    cov = np.linalg.pinv(J.T @ J)
+    se = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    corr = cov / np.outer(np.where(se > 0, se, 1.0), np.where(se > 0, se, 1.0))
+    return FitResult(names, res.x, se, corr, dict(zip(record.columns, sigma.tolist())),
+                     dict(zip(record.columns, rms.tolist())), ident, bool(res.status > 0), str(res.message),
+                     (evaluate._parent or evaluate).count, record, problem, y)
+
+
+# ----------------------------------------------------------------------------- outputs
+def summary_lines(result: FitResult) -> list[str]:
+    """The estimates, intervals, correlations and residuals as Markdown."""
+    lines = ["| parameter | estimate | standard error | 95 % interval |", "|---|---|---|---|"]
+    for name, x, se, (lo, hi) in zip(result.names, result.estimates, result.standard_errors, result.interval()):
+        lines.append(f"| `{name}` | {x:.9g} | {se:.3g} | {lo:.6g} .. {hi:.6g} |")
+    lines += ["", "Correlations: " + "; ".join(
+        f"{a} ~ {b}: {result.correlations[i, j]:+.3f}" for i, a in enumerate(result.names)
+        for j, b in enumerate(result.names) if j > i) if len(result.names) > 1 else "", "",
+        "| column | residual rms | noise sigma used |", "|---|---|---|"]
+    lines += [f"| `{c}` | {result.residual_rms[c]:.3g} | {result.sigma[c]:.3g} |" for c in result.residual_rms]
+    ident = result.identifiability
+    lines += ["", f"Identifiability at the start: rank {ident['rank']} of {ident['parameters']}, scaled "
+              f"condition number {ident['condition']:.3g}; {result.evaluations} model runs; "
+              f"{'converged' if result.converged else 'did not converge'}: {result.message}."]
+    return lines + [f"Note: {n}" for n in result.record.notes]
+
+
+def figure(result: FitResult, path: Path) -> Path:
+    """Each recorded column and the fitted model's, against time."""
+    from .plots import pyplot, save_figure
+    plt = pyplot()
+    n = len(result.record.columns)
+    fig, axes = plt.subplots(n, 1, figsize=(8, 1.9 * n + 0.6), sharex=True, squeeze=False, layout="constrained")
+    for j, (ax, (name, values)) in enumerate(zip(axes[:, 0], result.record.columns.items())):
+        ax.plot(result.record.time, values, ".", ms=2, color="0.4", label="recorded")
+        ax.plot(result.record.time, result.fitted[:, j], "-", lw=1, color="tab:red", label="fitted")
+        ax.set_ylabel(name, fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    axes[-1, 0].set_xlabel("t [s]")
+    return save_figure(fig, path)
+
+
+def write_outputs(result: FitResult, out: Path) -> list[Path]:
+    """fit.md, fit.json, fit.png and fit.ssv (the set with the estimates: a ParameterSet the
+    archives accept) in ``out``, each written atomically."""
+    from fmu_framework.atomic import write_text
+
+    from .sweep.resolve import variant_ssv
+    out.mkdir(parents=True, exist_ok=True)
+    system = as_system(result.problem.ssp)
+    values = {v: float(x) for p, x in zip(result.problem.parameters, result.estimates) for v in p.variables}
+    ssv = variant_ssv("fit", system.set_values(result.problem.parameter_set), values, system.parameter_types())
+    data = {"parameters": result.names, "estimates": result.estimates.tolist(),
+            "standard_errors": result.standard_errors.tolist(), "correlations": result.correlations.tolist(),
+            "sigma": result.sigma, "residual_rms": result.residual_rms, "identifiability": result.identifiability,
+            "converged": result.converged, "message": result.message, "evaluations": result.evaluations}
+    text = "\n".join(summary_lines(result)) + "\n"
+    return [write_text(out / "fit.md", lambda f: f.write(text)),
+            write_text(out / "fit.json", lambda f: json.dump(data, f, indent=1)),
+            write_text(out / "fit.ssv", lambda f: f.write(ssv), binary=True),
+            figure(result, out / "fit.png")]
+
+
+def create_command_parser(parser):
+    """``fit``: estimate parameters from a recorded CSV (see :mod:`studies.fit`)."""
+    parser.add_argument("ssp", help="the archive whose set produced the record (build/system.ssp)")
+    parser.add_argument("--record", required=True, help="the recorded CSV: time, then any of the archive's outputs")
+    parser.add_argument("--set", dest="parameter_set", default=None, help="the archive's set (default: its default)")
+    parser.add_argument("--param", action="append", required=True, metavar="NAME=LOW:HIGH[:START]",
+                        help="a parameter to estimate, its bounds and start (default start: the set's value); "
+                             "a bare per-link name ties every link (plant.c_t), plant.m[3] is one link")
+    parser.add_argument("--sigma", action="append", default=[], metavar="COLUMN=VALUE",
+                        help="a column's noise (its unit; default: estimated from the residuals)")
+    parser.add_argument("--workers", type=int, default=1, help="processes for the finite differences (default 1)")
+    parser.add_argument("--force", action="store_true", help="fit even what the record cannot determine")
+    parser.add_argument("--max-evaluations", type=int, default=400,
+                        help="model runs the optimiser may take per horizon (default 400)")
+    parser.add_argument("--out", default="build/fit", help="folder of fit.md, fit.json, fit.png, fit.ssv")
+    parser.set_defaults(execute=_execute)
+
+
+def _execute(args):
+    sigmas = {}
+    for item in args.sigma:
+        name, _, value = item.partition("=")
+        try:
+            sigmas[name] = float(value)
+        except ValueError:
+            raise FitError(f"--sigma {item!r}: give COLUMN=VALUE") from None
+    for option, value in (("--workers", args.workers), ("--max-evaluations", args.max_evaluations)):
+        if value < 1:
+            raise FitError(f"{option} {value}: it must be a whole number >= 1")
+    result = fit(args.ssp, args.record, args.param, args.parameter_set, sigmas, args.workers, args.force,
+                 args.max_evaluations)
+    print("\n".join(summary_lines(result)))
+    if not result.converged:
+        raise FitError(f"the fit did not converge: {result.message}; last estimate "
+                       + ", ".join(f"{n}={x:.9g}" for n, x in zip(result.names, result.estimates)))
+    files = write_outputs(result, Path(args.out))
+    print("written: " + ", ".join(str(f) for f in files))
+    return 0
+

@@ -1,0 +1,181 @@
+"""Fitting the model to a recorded run (studies/fit.py, ``snake-cosim fit``), on synthetic records
+the FMUs make with known parameters other than the defaults.
+
+* noise-free: the parameters come back to 1e-6 relative from a start 30 % off;
+* with Gaussian noise (1 cm on positions, 0.01 rad on angles), over 20 seeds, the true value
+  lies within the reported 95 % interval at least 17 times (a check of the intervals);
+* a record that cannot determine a combination is refused naming it, before the fit;
+* a record sampled at other times than the archive's step: the model's output is interpolated;
+* the pythonfmu flavour gives the same estimates to 1e-9;
+* bad input: one line naming the file, column or parameter, exit 2, no result files.
+"""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from cosim.master import simulate
+from cosim.results import write_csv
+from cosim.system import as_system
+from studies.fit import FitError, fit
+
+COM = ["plant.w_x", "plant.w_y"]
+JOINTS = [f"plant.phi[{i}]" for i in range(1, 6)]
+VISCOUS = {"plant.c_t": 0.13, "plant.c_n": 7.0, "plant.m": 1.2}
+#: starts 30 % off the truth, each within generous bounds
+VISCOUS_SPECS = ["plant.c_t=0.01:1:0.169", "plant.c_n=1:30:4.9", "plant.m=0.2:5:0.84"]
+
+
+def make_record(ssp, pset, truth, columns, path, stop=None, times=None, noise=None, seed=0):
+    """The run of ``pset`` with ``truth`` as a CSV of ``columns`` (at ``times`` by linear
+    interpolation of the run where given; with Gaussian ``noise`` {column: sigma})."""
+    r = simulate(ssp, pset, start_values=as_system(ssp).resolve(truth), stop_time=stop)
+    t = r["time"] if times is None else times
+    rec = np.zeros(len(t), dtype=[(c, "f8") for c in ["time", *columns]])
+    rec["time"] = t
+    rng = np.random.default_rng(seed)
+    for c in columns:
+        rec[c] = np.interp(t, r["time"], r[c]) + (rng.normal(0.0, noise[c], len(t)) if noise else 0.0)
+    write_csv(rec, path)
+    return path
+
+
+def relative_errors(result, truth):
+    return np.abs(result.estimates / np.array([truth[n] for n in result.names]) - 1.0)
+
+
+def test_viscous_friction_and_mass_come_back_from_a_closed_loop_record(ssp_path, tmp_path):
+    rec = make_record(ssp_path, "closed_loop", VISCOUS, COM + JOINTS, tmp_path / "r.csv")
+    result = fit(ssp_path, rec, VISCOUS_SPECS, "closed_loop")
+    assert result.converged
+    assert np.max(relative_errors(result, VISCOUS)) < 1e-6
+    assert result.identifiability["ok"] and result.identifiability["rank"] == 3
+
+
+def test_coulomb_friction_and_one_links_mass_come_back(ssp_path, tmp_path):
+    truth = {"plant.mu_t": 0.13, "plant.mu_n": 0.4, "plant.m[3]": 1.3}
+    rec = make_record(ssp_path, "coulomb_gait", truth, COM + JOINTS, tmp_path / "r.csv", stop=10.0)
+    result = fit(ssp_path, rec, ["plant.mu_t=0.01:1:0.169", "plant.mu_n=0.05:3:0.28", "plant.m[3]=0.2:5:0.91"],
+                 "coulomb_gait")
+    assert np.max(relative_errors(result, truth)) < 1e-6
+
+
+def test_a_record_at_other_times_is_met_by_the_interpolated_model(ssp_path, tmp_path):
+    """Samples every 37 ms from 0.013 s (never on the archive's 10 ms grid): the record is used
+    as it is, the model interpolated at its times (linearly: 2nd-order error in the step,
+    so the estimates land within 1e-3, not exactly)."""
+    times = np.arange(0.013, 20.0, 0.037)
+    rec = make_record(ssp_path, "closed_loop", VISCOUS, COM + JOINTS, tmp_path / "r.csv", times=times)
+    result = fit(ssp_path, rec, VISCOUS_SPECS, "closed_loop")
+    assert np.max(relative_errors(result, VISCOUS)) < 1e-3
+    assert len(result.record.time) == len(times)
+
+
+@pytest.mark.slow
+def test_the_95_percent_intervals_hold_the_truth_in_at_least_17_of_20_noisy_records(ssp_path, tmp_path):
+    noise = {**dict.fromkeys(COM, 0.01), **dict.fromkeys(JOINTS, 0.01)}
+    covered = np.zeros(3, int)
+    for seed in range(20):
+        rec = make_record(ssp_path, "closed_loop", VISCOUS, COM + JOINTS, tmp_path / f"r{seed}.csv",
+                          noise=noise, seed=seed)
+        result = fit(ssp_path, rec, VISCOUS_SPECS, "closed_loop")
+        truth = np.array([VISCOUS[n] for n in result.names])
+        lo, hi = result.interval().T
+        covered += (lo <= truth) & (truth <= hi)
+        assert all(result.sigma[c] == pytest.approx(0.01, rel=0.15) for c in noise)   # the noise, estimated
+    assert np.all(covered >= 17), covered
+
+
+def test_what_the_record_cannot_determine_is_named_before_the_fit(ssp_path, tmp_path):
+    """Isotropic ground, no pegs, only the centre of mass: it stays put whatever the common
+    value of c_t = c_n (eq. 5), while their difference would move it; the check names c_t + c_n."""
+    rec = make_record(ssp_path, "straight_gait", {"plant.c_t": 1.0, "plant.c_n": 1.0}, COM, tmp_path / "r.csv",
+                      stop=5.0)
+    with pytest.raises(FitError, match=r"cannot determine plant\.c_t \+ plant\.c_n .*condition number"):
+        fit(ssp_path, rec, ["plant.c_t=0.1:5:1.3", "plant.c_n=0.1:5:1.3"], "straight_gait")
+
+
+@pytest.mark.slow
+def test_the_pythonfmu_flavour_gives_the_same_estimates(built, tmp_path):
+    if built["flavour"] != "native":
+        pytest.skip("no native build here")
+    rec = make_record(built["ssp"], "closed_loop", VISCOUS, COM + JOINTS, tmp_path / "r.csv", stop=5.0)
+    native = fit(built["ssp"], rec, VISCOUS_SPECS, "closed_loop")
+    python = fit(built["pythonfmu_ssp"], rec, VISCOUS_SPECS, "closed_loop")
+    assert np.max(np.abs(python.estimates / native.estimates - 1.0)) < 1e-9
+
+
+def test_the_cli_writes_the_estimates_the_figure_and_a_set_the_archive_takes(ssp_path, tmp_path):
+    rec = make_record(ssp_path, "closed_loop", VISCOUS, COM + JOINTS, tmp_path / "r.csv", stop=5.0)
+    out = tmp_path / "fit"
+    done = subprocess.run([sys.executable, "-m", "snake_cli", "fit", str(ssp_path), "--record", str(rec),
+                           "--set", "closed_loop", *sum((["--param", s] for s in VISCOUS_SPECS), []),
+                           "--out", str(out), "--workers", "2"], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    data = json.loads((out / "fit.json").read_text())
+    assert np.allclose(data["estimates"], [VISCOUS[n] for n in data["parameters"]], rtol=1e-6)
+    assert (out / "fit.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "no .meta.json: the archive's units assumed" in (out / "fit.md").read_text()
+    from lxml import etree
+    ssv = etree.parse(str(out / "fit.ssv"))
+    values = {p.get("name"): p[0].get("value") for p in ssv.getroot().iter("{*}Parameter")}
+    assert float(values["plant.c_n[4]"]) == pytest.approx(7.0, rel=1e-6)
+
+
+def _cli(args):
+    return subprocess.run([sys.executable, "-m", "snake_cli", "fit", *args], capture_output=True, text=True)
+
+
+@pytest.mark.parametrize("case,said", [
+    ("no_time", "the first column must be 'time'"),
+    ("decreasing", "time must increase from row to row"),
+    ("nan", "column 'plant.w_x' has a NaN or infinite cell"),
+    ("units", "column 'plant.w_x' is in 'mm', the archive's in 'm'"),
+    ("beyond", "beyond the run's 0..20 s"),
+    ("input", "parameter 'plant.u': no such parameter"),
+    ("output", "column 'controller.Kp_phi' is not an output"),
+    ("inert", "plant.mu_t[1]=0.1 would have no effect"),
+    ("bounds", "lower bound 1.0 must be below the upper 0.5"),
+    ("start", "start 3.0 is outside its bounds"),
+    ("unconverged", "the fit did not converge"),
+])
+def test_bad_input_is_one_line_naming_it_exit_2_and_no_result_files(ssp_path, tmp_path, case, said):
+    rec = make_record(ssp_path, "closed_loop", VISCOUS, COM, tmp_path / "r.csv", stop=3.0)
+    text = rec.read_text().splitlines()
+    param = ["--param", "plant.c_t=0.01:1:0.169"]
+    if case == "no_time":
+        rec.write_text("\n".join([text[0].replace("time", "t")] + text[1:]) + "\n")
+    elif case == "decreasing":
+        rec.write_text("\n".join([text[0], text[2], text[1]] + text[3:]) + "\n")
+    elif case == "nan":
+        rec.write_text("\n".join([text[0], text[1].split(",")[0] + ",nan," + text[1].split(",")[2]] + text[2:]) + "\n")
+    elif case == "units":
+        rec.with_suffix(".meta.json").write_text(json.dumps({"units": {"plant.w_x": "mm"}}))
+    elif case == "beyond":
+        rec.write_text("\n".join(text + ["25.0,0,0"]) + "\n")
+    elif case == "output":
+        rec.write_text("\n".join([text[0] + ",controller.Kp_phi"] + [t + ",1" for t in text[1:]]) + "\n")
+    param = {"input": ["--param", "plant.u=0:1"], "inert": ["--param", "plant.mu_t=0.01:1:0.1"],
+             "bounds": ["--param", "plant.c_t=1:0.5"], "start": ["--param", "plant.c_t=0.01:1:3"]}.get(case, param)
+    out = tmp_path / "fit"
+    args = [str(ssp_path), "--record", str(rec), "--set", "closed_loop", *param, "--out", str(out)]
+    done = _cli(args + (["--max-evaluations", "2"] if case == "unconverged" else []))
+    assert done.returncode == 2, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and said in lines[0], lines
+    assert not out.exists()
+
+
+def test_a_model_that_blows_up_at_a_trial_point_is_a_failed_evaluation(ssp_path, tmp_path):
+    """Bounds that reach a joint gain past the sampled loop's stability: the optimiser meets
+    runs that fail (SimulationError) and backs off; the fit ends at the truth."""
+    from studies.fit import Problem, model_outputs, parse_parameters
+    system = as_system(ssp_path)
+    params = parse_parameters(system, "closed_loop", ["controller.Kd_phi=1:1e9:9.1405"])
+    problem = Problem(str(system.path), "closed_loop", tuple(params), np.array([0.0, 1.0]), ("plant.w_x",), 1.0)
+    assert model_outputs(problem, np.array([1e9])) is None           # blows up: no crash, None
+    assert model_outputs(problem, np.array([9.1405])) is not None
