@@ -22,6 +22,7 @@ nav:
   - Beyond the paper: beyond.md
   - Path following: path-following.md
   - Obstacle-aided locomotion: obstacles.md
+  - Fitting to a record: fitting.md
   - Reproducing the paper: paper.md
   - Controller design: design.md
   - Architecture: architecture.md

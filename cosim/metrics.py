@@ -116,8 +116,19 @@ def tracking_error(phi_ref: ArrayLike, phi: ArrayLike) -> float:
 
 
 def link_count(system: SystemInfo) -> int:
-    """Links of the snake: the ``theta[i]`` outputs of the component that has them (0: none)."""
-    return max((sum(1 for n in v if n.startswith("theta[")) for v in system.variables.values()), default=0)
+    """Links of the snake: the ``theta[i]`` outputs of the component that has them (0: none);
+    counted once per system (a run asks three times)."""
+    found = _link_counts.get(id(system))
+    if found is None or found[0] is not system:
+        found = (system, max((sum(1 for n in v if n.startswith("theta[")) for v in system.variables.values()),
+                             default=0))
+        if len(_link_counts) > 64:
+            _link_counts.clear()
+        _link_counts[id(system)] = found
+    return found[1]
+
+
+_link_counts: dict = {}
 
 
 def body_meta(system: SystemInfo, parameter_set: str | None, start_values: dict | None = None) -> dict:
@@ -138,11 +149,23 @@ def snake_parameters(system: SystemInfo, parameter_set: str | None,
     (cosim.system.SystemInfo) binds them and ``start_values`` ({"plant.l[2]": ...}) change
     them, the model's defaults where neither gives one; the number of links n is the system's."""
     from plant_fmu.snake_plant.model import SnakeParameters
+    given = tuple((k.split(".", 1)[1], float(v)) for k, v in (start_values or {}).items()
+                  if k.startswith("plant.") and k.split(".", 1)[1].split("[")[0] in SnakeParameters.DEFAULTS)
+    key = (id(system), parameter_set, given)
+    found = _snakes.get(key)
+    if found is not None and found[0] is system:
+        return found[1]
     plant = system.components["plant"]
     n = link_count(system)
     values = {name: float(value) for name, _, value in plant.parameter_sets.get(parameter_set, [])}
-    values.update({k.split(".", 1)[1]: float(v) for k, v in (start_values or {}).items()
-                   if k.split(".", 1)[-1].split("[")[0] in SnakeParameters.DEFAULTS and k.startswith("plant.")})
-    per_link = {key: np.array([values.get(f"{key}[{i}]", default) for i in range(1, n + 1)])
-                for key, default in SnakeParameters.DEFAULTS.items()}
-    return SnakeParameters(**per_link)
+    values.update(given)
+    per_link = {name: np.array([values.get(f"{name}[{i}]", default) for i in range(1, n + 1)])
+                for name, default in SnakeParameters.DEFAULTS.items()}
+    params = SnakeParameters(**per_link)
+    if len(_snakes) > 256:
+        _snakes.clear()
+    _snakes[key] = (system, params)                # read it, do not modify it (its arrays are shared)
+    return params
+
+
+_snakes: dict = {}

@@ -22,6 +22,7 @@ import ast
 import math
 import re
 import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -168,7 +169,7 @@ def variables_source(spec: FmuSpec, sizes: dict) -> str:
                       ""])
 
 
-def output_references(table, sizes: dict) -> list[int]:
+def output_references(table: Sequence[Variable], sizes: dict) -> list[int]:
     """The value references of the outputs, in order."""
     return [vr for vr, (_, row, _) in enumerate(expand(table, sizes)) if row.causality == "output"]
 

@@ -72,10 +72,11 @@ class Record:
     notes: list[str] = field(default_factory=list)
 
 
-def read_record(path, system, stop_time: float) -> Record:
+def read_record(path, system, stop_time: float, only: list[str] | None = None) -> Record:
     """The record's CSV (time first, any subset of the archive's outputs, any sample times),
     checked: a time column, increasing times within [start, ``stop_time``], no NaN, only the
-    archive's outputs, units (from a ``.meta.json`` beside it) the archive's."""
+    archive's outputs, units (from a ``.meta.json`` beside it) the archive's; ``only``: the
+    columns fitted (default: every one)."""
     path = Path(path)
     try:
         with open(path, encoding="utf-8-sig") as f:
@@ -93,8 +94,13 @@ def read_record(path, system, stop_time: float) -> Record:
         raise FitError(f"{path}: time spans {t[0]:g}..{t[-1]:g} s, beyond the run's "
                        f"{system.experiment.start_time:g}..{stop_time:g} s")
     outputs = _outputs(system)
+    missing = [c for c in only or () if c not in names]
+    if missing:
+        raise FitError(f"{path}: has no column {missing[0]!r}")
     columns = {}
     for j, name in enumerate(names[1:], start=1):
+        if only and name not in only:
+            continue
         if name not in outputs:
             raise FitError(f"{path}: column {name!r} is not an output of the archive's FMUs")
         if not np.all(np.isfinite(data[:, j])):
@@ -171,17 +177,13 @@ class Problem:
 def model_outputs(problem: Problem, x: np.ndarray) -> np.ndarray | None:
     """The model's recorded columns at the record's times for parameters ``x`` (None where the
     model fails there: a blow-up is a failed evaluation, not a crash)."""
-    from cosim.master import simulate
-    from cosim.notices import SimulationWarning
+    from cosim.batch import run_batch
     values = {v: float(xi) for p, xi in zip(problem.parameters, x) for v in p.variables}
-    try:
-        with warnings.catch_warnings():          # a trial point's warnings are the optimiser's
-            warnings.simplefilter("ignore", SimulationWarning)
-            r = simulate(problem.ssp, problem.parameter_set, start_values=values, stop_time=problem.stop_time)
-    except SimulationError:
+    run = run_batch(problem.ssp, [values], problem.parameter_set, problem.columns, problem.stop_time)[0]
+    if run.status != "ok":                   # a trial point's warnings are the optimiser's
         return None
-    t = r["time"]
-    return np.column_stack([np.interp(problem.times, t, r[c]) for c in problem.columns])
+    t = run.signals["time"]
+    return np.column_stack([np.interp(problem.times, t, run.signals[c]) for c in problem.columns])
 
 
 def _evaluate(args) -> np.ndarray | None:
@@ -302,14 +304,15 @@ class _Residuals:
 
 
 def fit(ssp, record_path, specs: list[str], parameter_set: str | None = None, sigmas: dict | None = None,
-        workers: int = 1, force: bool = False, max_evaluations: int = 400) -> FitResult:
+        workers: int = 1, force: bool = False, max_evaluations: int = 400,
+        columns: list[str] | None = None) -> FitResult:
     """Estimate the parameters ``specs`` (``NAME=LOW:HIGH[:START]``) from the record (see the
     module docstring). FitError for a record or parameter that cannot be used, or for
     parameters the record cannot determine (unless ``force``)."""
     from scipy.optimize import least_squares
     system = as_system(ssp)
     parameter_set = parameter_set or system.default_set
-    record = read_record(record_path, system, system.experiment.stop_time)
+    record = read_record(record_path, system, system.experiment.stop_time, columns)
     stop = _stop_time(system, record)
     params = parse_parameters(system, parameter_set, specs)
     problem = Problem(str(system.path), parameter_set, tuple(params), record.time, tuple(record.columns), stop)
@@ -340,9 +343,10 @@ def fit(ssp, record_path, specs: list[str], parameter_set: str | None = None, si
         evaluate.close()
 
 
-#: the first horizon of the continuation [s]: short enough that the gait's phase cannot drift
-#: far from the record's at a start 30 % off
-FIRST_HORIZON = 2.0
+#: the first horizon of the continuation [s]: a quarter of the paper's gait cycle (2.1 s), short
+#: enough that the gait's phase cannot drift far from the record's at a start 50 % off (2 s
+#: did not: docs/fitting.md's example ended in another minimum)
+FIRST_HORIZON = 0.5
 
 
 def horizons(t: np.ndarray) -> list[float]:
@@ -412,7 +416,7 @@ def summary_lines(result: FitResult) -> list[str]:
     ident = result.identifiability
     lines += ["", f"Identifiability at the start: rank {ident['rank']} of {ident['parameters']}, scaled "
               f"condition number {ident['condition']:.3g}; {result.evaluations} model runs; "
-              f"{'converged' if result.converged else 'did not converge'}: {result.message}."]
+              f"{'converged' if result.converged else 'did not converge'}: {result.message.rstrip('.')}."]
     return lines + [f"Note: {n}" for n in result.record.notes]
 
 
@@ -461,6 +465,8 @@ def create_command_parser(parser):
     parser.add_argument("--param", action="append", required=True, metavar="NAME=LOW:HIGH[:START]",
                         help="a parameter to estimate, its bounds and start (default start: the set's value); "
                              "a bare per-link name ties every link (plant.c_t), plant.m[3] is one link")
+    parser.add_argument("--column", action="append", default=None, metavar="COLUMN",
+                        help="a record column to fit (default: every column of the record)")
     parser.add_argument("--sigma", action="append", default=[], metavar="COLUMN=VALUE",
                         help="a column's noise (its unit; default: estimated from the residuals)")
     parser.add_argument("--workers", type=int, default=1, help="processes for the finite differences (default 1)")
@@ -483,7 +489,7 @@ def _execute(args):
         if value < 1:
             raise FitError(f"{option} {value}: it must be a whole number >= 1")
     result = fit(args.ssp, args.record, args.param, args.parameter_set, sigmas, args.workers, args.force,
-                 args.max_evaluations)
+                 args.max_evaluations, args.column)
     print("\n".join(summary_lines(result)))
     if not result.converged:
         raise FitError(f"the fit did not converge: {result.message}; last estimate "

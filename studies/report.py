@@ -265,6 +265,10 @@ def _beyond(ssp, out, frames) -> tuple[list, str]:
         files, text = files + more, text + section
     more, section = _continuous(ssp, out)
     files, text = files + more, text + section
+    from .fit_study import fit_section
+    progress("fitting the model to a recorded run")
+    more, section = fit_section(ssp, out)
+    files, text = files + more, text + section
     obstacle_ssp = Path(ssp).with_name("obstacle_aided.ssp")
     if obstacle_ssp.exists():
         from .obstacles import obstacle_section

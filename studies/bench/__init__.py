@@ -20,7 +20,8 @@ What is measured, in one run (closed loop, 20 s, default step unless said):
 * peak resident memory of one run (a fresh process), accuracy against a 1 ms step;
 * the contact-aware loop among pegs (obstacle_aided.ssp), and the paper's closed loop of this
   build against the build before the contact sensing (``obstacles``);
-* a fit of three parameters from a 20 s record, on one core and with two workers (``fit``).
+* a fit of three parameters from a 20 s record, on one core and with two workers (``fit``);
+* the batch runner and a 500-variant sweep against the stepping of one variant (``batch``).
 
 No timing is asserted anywhere in the tests: machines here are shared and noisy, so this
 script reports medians and min/max, and ratios measured in the same session.
@@ -32,6 +33,7 @@ from pathlib import Path
 
 from ssp import wiring
 
+from .batch import batch_rows
 from .common import in_subprocess, light_build, machine, shipped_kernels, stats, write_json
 from .fit import fit_times
 from .grounds import ground_costs, integrator_costs, model_costs, scaling
@@ -100,6 +102,7 @@ def run_all(ssp, quick=False, python_ssp=None):
         result["contact_loop"] = contact_loop(obstacle_ssp, rounds=2 if quick else 3)
     result["sensing_cost"] = sensing_cost(ssp, rounds=2 if quick else 4)
     result["fit"] = fit_times(ssp, repeats=1 if quick else 3)
+    result["batch"] = batch_rows(ssp, rounds=1 if quick else 2)
     result["derived"] = derived(result)
     return result
 

@@ -65,6 +65,9 @@ def format_report(r) -> str:
     if "fit" in r:
         from .fit import format_fit
         lines += [""] + format_fit(r["fit"])
+    if "batch" in r:
+        from .batch import format_batch
+        lines += [""] + format_batch(r["batch"])
     return "\n".join(lines)
 
 

@@ -9,14 +9,13 @@ import os
 import sys
 import tempfile
 import time
-import warnings
 
 import numpy as np
 
 from controller_fmu.snake_controller.heading import wrap_angle
 from cosim import metrics
-from cosim.master import SimulationError, simulate
-from cosim.notices import SimulationWarning
+from cosim.batch import run_batch
+from cosim.master import SimulationError
 from cosim.results import write_result
 from cosim.system import RUN_KEYS, cached_system
 from fmu_framework import __version__
@@ -98,15 +97,14 @@ def run_variant(ssp, base_set: str, values: dict,
                            "pythonfmu": pythonfmu.__version__, "numpy": np.__version__,
                            "python": sys.version.split()[0]}}
     result = None
-    caught: list = []
     try:
         path = _local_ssp(ssp)
         start = {k: v for k, v in values.items() if k not in RUN_KEYS}
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", SimulationWarning)
-            result = simulate(path, base_set, start_values=start,
-                              step_size=values.get("step_size"), stop_time=values.get("stop_time"),
-                              time_limit=time_limit)
+        run = run_batch(path, [start], base_set, None, values.get("stop_time"), values.get("step_size"),
+                        time_limit)[0]
+        record["warnings"], result = run.warnings, run.result
+        if run.exception is not None:
+            raise run.exception
         xi_ref = received_references(result, cached_system(path), base_set, start)["xi_ref"]
         record.update(summary_metrics(result, xi_ref, result.meta["mass"]))
     except SimulationError as exc:
@@ -116,8 +114,7 @@ def run_variant(ssp, base_set: str, values: dict,
         result = exc.partial
     except Exception as exc:  # a bad variant must not stop the sweep
         record.update(status="error", reason=f"{type(exc).__name__}: {exc}")
-    record["warnings"] = list(dict.fromkeys(str(w.message) for w in caught
-                                            if issubclass(w.category, SimulationWarning)))
+    record.setdefault("warnings", [])
     record["wall_s"] = time.perf_counter() - t0
     return record, result
 
