@@ -467,7 +467,7 @@ def create_command_parser(parser):
                              "a bare per-link name ties every link (plant.c_t), plant.m[3] is one link")
     parser.add_argument("--column", action="append", default=None, metavar="COLUMN",
                         help="a record column to fit (default: every column of the record)")
-    parser.add_argument("--sigma", action="append", default=[], metavar="COLUMN=VALUE",
+    parser.add_argument("--sigma", action="append", default=None, metavar="COLUMN=VALUE",
                         help="a column's noise (its unit; default: estimated from the residuals)")
     parser.add_argument("--workers", type=int, default=1, help="processes for the finite differences (default 1)")
     parser.add_argument("--force", action="store_true", help="fit even what the record cannot determine")
@@ -479,7 +479,7 @@ def create_command_parser(parser):
 
 def _execute(args):
     sigmas = {}
-    for item in args.sigma:
+    for item in args.sigma or []:
         name, _, value = item.partition("=")
         try:
             sigmas[name] = float(value)
