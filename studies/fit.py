@@ -192,29 +192,34 @@ def _evaluate(args) -> np.ndarray | None:
 
 
 class Evaluator:
-    """Model outputs for many parameter vectors: in this process, or in a pool of workers."""
+    """Model outputs for many parameter vectors: in this process, or in a pool of workers;
+    :meth:`on` gives the same workers another problem (a stage of the fit), counted together."""
 
-    def __init__(self, problem: Problem, workers: int = 1):
-        self.problem, self.count, self._parent = problem, 0, None
-        self._pool: Executor | None = ProcessPoolExecutor(workers) if workers > 1 else None
+    def __init__(self, problem: Problem, workers: int = 1, pool: Executor | None = None,
+                 counter: list | None = None):
+        self.problem = problem
+        self._owned = pool is None and workers > 1
+        self._pool: Executor | None = ProcessPoolExecutor(workers) if self._owned else pool
+        self._counter = counter if counter is not None else [0]
+
+    @property
+    def count(self) -> int:
+        """Model runs so far, of every stage."""
+        return self._counter[0]
 
     def on(self, problem: Problem) -> Evaluator:
-        """The same workers on another problem (a stage of the fit)."""
-        other = Evaluator.__new__(Evaluator)
-        other.problem, other._pool, other.count, other._parent = problem, self._pool, 0, self
-        return other
+        """The same workers and count on another problem."""
+        return Evaluator(problem, pool=self._pool, counter=self._counter)
 
     def __call__(self, xs: list[np.ndarray]) -> list[np.ndarray | None]:
-        self.count += len(xs)
-        if self._parent is not None:
-            self._parent.count += len(xs)
+        self._counter[0] += len(xs)
         if self._pool is None:
             return [model_outputs(self.problem, x) for x in xs]
         return list(self._pool.map(_evaluate, [(self.problem, x) for x in xs]))
 
     def close(self):
-        """Stop the workers."""
-        if self._pool is not None and self._parent is None:
+        """Stop the workers (of the evaluator that started them)."""
+        if self._owned and self._pool is not None:
             self._pool.shutdown()
 
 
@@ -399,7 +404,7 @@ def _result(res, residuals, evaluate, problem, record, names, given, ident) -> F
     corr = cov / np.outer(np.where(se > 0, se, 1.0), np.where(se > 0, se, 1.0))
     return FitResult(names, res.x, se, corr, dict(zip(record.columns, sigma.tolist())),
                      dict(zip(record.columns, rms.tolist())), ident, bool(res.status > 0), str(res.message),
-                     (evaluate._parent or evaluate).count, record, problem, y)
+                     evaluate.count, record, problem, y)
 
 
 # ----------------------------------------------------------------------------- outputs

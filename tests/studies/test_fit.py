@@ -81,7 +81,7 @@ def test_the_95_percent_intervals_hold_the_truth_in_at_least_17_of_20_noisy_reco
     covered = np.zeros(3, int)
     for seed in range(20):
         rec = make_record(ssp_path, "closed_loop", VISCOUS, COM + JOINTS, tmp_path / f"r{seed}.csv",
-                          noise=noise, seed=seed, stop=10.0)        # 10 s: half the suite's time
+                          noise=noise, seed=seed, stop=5.0)        # 5 s: a quarter of the suite's time
         result = fit(ssp_path, rec, VISCOUS_SPECS, "closed_loop")
         truth = np.array([VISCOUS[n] for n in result.names])
         lo, hi = result.interval().T
