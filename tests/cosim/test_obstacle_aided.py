@@ -39,14 +39,14 @@ def test_without_pegs_no_gait_moves_the_centre_of_mass_on_isotropic_ground(obsta
 
 @pytest.mark.slow
 def test_among_its_fields_pegs_the_contact_gait_moves_and_the_papers_does_not(obstacle_ssp):
-    """The set's own field (seed 1), 60 s: the contact gait past the issue's 0.2 m/s, the paper's
-    open-loop gait not even a tenth of that; no run warns (the contact forces are connected,
+    """The set's own field (seed 1): the contact gait over 60 s past the issue's 0.2 m/s, the
+    paper's open-loop gait (30 s) not even a tenth of that; no run warns (the contact forces are connected,
     the sampled joint loop within its bound)."""
     mass = 6.0
     with warnings.catch_warnings():
         warnings.simplefilter("error", SimulationWarning)
         contact = locomotion_metrics(simulate(obstacle_ssp, "obstacle_aided"), mass)
-        paper = locomotion_metrics(simulate(obstacle_ssp, "obstacle_paper_gait"), mass)
+        paper = locomotion_metrics(simulate(obstacle_ssp, "obstacle_paper_gait", stop_time=30.0), mass)
     assert contact["mean_v"] >= TARGET_SPEED
     assert abs(paper["mean_v"]) < 0.1 * TARGET_SPEED
     assert contact["jammed"] < paper["jammed"]

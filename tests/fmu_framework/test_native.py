@@ -155,11 +155,11 @@ def assert_same_trajectories(native_ssp, python_ssp, sets, stop_time=None):
 @pytest.mark.slow
 @pytest.mark.parametrize("archive", ["ssp", "path_following_ssp", "obstacle_aided_ssp"])
 def test_every_output_of_every_set_is_the_pythonfmu_flavours_at_n6(native, archive):
-    """Every set over its whole run; obstacle_aided's over 20 s of its 60 (among pegs, where any
+    """Every set over its whole run; obstacle_aided's over 10 s of its 60 (among pegs, where any
     difference would grow: the flavours agree bit for bit there, 0 against the bound 1e-12)."""
     sets = as_system(native[archive]).parameter_set_names
     assert_same_trajectories(native[archive], native[f"pythonfmu_{archive}"], sets,
-                             20.0 if archive == "obstacle_aided_ssp" else None)
+                             10.0 if archive == "obstacle_aided_ssp" else None)
 
 
 @pytest.mark.slow

@@ -78,7 +78,7 @@ def test_the_targets_say_what_was_met_and_where_not():
 
 @pytest.mark.slow
 def test_the_report_section_writes_its_figures_and_its_table_from_the_runs(obstacle_ssp, tmp_path):
-    """One field and one lattice on both grounds, 12 s: the files, and every number of the
+    """One field and one lattice on both grounds, 12 s (the metrics start at 10 s): the files, and every number of the
     table recomputed here from runs of the same variants."""
     (tmp_path / "data").mkdir()
     files, text = obstacles.obstacle_section(obstacle_ssp, tmp_path, frames=4, seeds=(1,), lattices=(2.0,),
