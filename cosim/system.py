@@ -65,6 +65,7 @@ class SystemInfo:
     parameter_set_names: list = field(default_factory=list)
     _variables: dict | None = field(default=None, repr=False, compare=False)
     _set_values: dict = field(default_factory=dict, repr=False, compare=False)
+    _units: dict | None = field(default=None, repr=False, compare=False)
 
     @property
     def default_set(self) -> str | None:
@@ -84,10 +85,13 @@ class SystemInfo:
                 for c, vs in self.variables.items()}
 
     def units(self) -> dict[str, str]:
-        """{"component.connector": unit} of every connector with a unit."""
-        found = {f"{c}.{name}": self.variables[c][name].unit for c, info in self.components.items()
-                 for name, _ in info.connectors if name in self.variables[c]}
-        return {name: unit for name, unit in found.items() if unit}
+        """{"component.connector": unit} of every connector with a unit (built once: every run's
+        metadata asks; a copy, so the caller may change it)."""
+        if self._units is None:
+            found = {f"{c}.{name}": self.variables[c][name].unit for c, info in self.components.items()
+                     for name, _ in info.connectors if name in self.variables[c]}
+            self._units = {name: unit for name, unit in found.items() if unit}
+        return dict(self._units)
 
     def set_values(self, parameter_set: str) -> dict[str, str]:
         """{"component.variable": value text} of a parameter set (built once per set: a sweep
