@@ -27,14 +27,12 @@ from __future__ import annotations
 
 import json
 import math
-import warnings
 from concurrent.futures import Executor, ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from cosim.instance import SimulationError
 from cosim.system import as_system
 
 #: the scaled condition number past which a combination is called undeterminable
@@ -162,6 +160,23 @@ def parse_parameters(system, parameter_set: str, specs: list[str]) -> list[Param
     return out
 
 
+def record_run(ssp, parameter_set: str, values: dict, columns: list[str], path, stop_time: float | None = None,
+               times: np.ndarray | None = None, noise: dict | None = None, seed: int = 0) -> Path:
+    """A record made by the FMUs: the run of ``parameter_set`` with ``values`` (names as ``-v``),
+    the ``columns`` at ``times`` (default the run's; linear interpolation), with Gaussian ``noise``
+    {column: sigma}, as a CSV at ``path`` (synthetic records: tests, the bench, the report)."""
+    from cosim.master import simulate
+    from cosim.results import write_csv
+    r = simulate(ssp, parameter_set, start_values=as_system(ssp).resolve(values), stop_time=stop_time)
+    t = r["time"] if times is None else np.asarray(times, float)
+    rec = np.zeros(len(t), dtype=[(c, "f8") for c in ["time", *columns]])
+    rec["time"] = t
+    rng = np.random.default_rng(seed)
+    for c in columns:
+        rec[c] = np.interp(t, r["time"], r[c]) + (rng.normal(0.0, noise[c], len(t)) if noise else 0.0)
+    return write_csv(rec, path)
+
+
 # ----------------------------------------------------------------------------- the model
 @dataclass(frozen=True)
 class Problem:
@@ -177,13 +192,18 @@ class Problem:
 def model_outputs(problem: Problem, x: np.ndarray) -> np.ndarray | None:
     """The model's recorded columns at the record's times for parameters ``x`` (None where the
     model fails there: a blow-up is a failed evaluation, not a crash)."""
+    return _outputs_and_warnings(problem, x)[0]
+
+
+def _outputs_and_warnings(problem: Problem, x: np.ndarray) -> tuple[np.ndarray | None, list[str]]:
+    """model_outputs, and what the run warned of (cosim.batch keeps both)."""
     from cosim.batch import run_batch
     values = {v: float(xi) for p, xi in zip(problem.parameters, x) for v in p.variables}
     run = run_batch(problem.ssp, [values], problem.parameter_set, problem.columns, problem.stop_time)[0]
-    if run.status != "ok":                   # a trial point's warnings are the optimiser's
-        return None
+    if run.status != "ok":
+        return None, [f"the run fails: {run.error}"]
     t = run.signals["time"]
-    return np.column_stack([np.interp(problem.times, t, run.signals[c]) for c in problem.columns])
+    return np.column_stack([np.interp(problem.times, t, run.signals[c]) for c in problem.columns]), run.warnings
 
 
 def _evaluate(args) -> np.ndarray | None:
@@ -375,24 +395,10 @@ def _stage(problem: Problem, horizon: float, system) -> Problem:
                    problem.columns, stop)
 
 
-def _warnings_at(problem: Problem, x: np.ndarray) -> list[str]:
-    """What the run at the estimate warns of (cosim.notices), for the report."""
-    from cosim.master import simulate
-    from cosim.notices import SimulationWarning
-    values = {v: float(xi) for p, xi in zip(problem.parameters, x) for v in p.variables}
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", SimulationWarning)
-        try:
-            simulate(problem.ssp, problem.parameter_set, start_values=values, stop_time=problem.stop_time)
-        except SimulationError as exc:
-            return [f"the run at the estimate fails: {exc}"]
-    return [f"the run at the estimate warns: {w.message}" for w in caught if issubclass(w.category, SimulationWarning)]
-
-
 def _result(res, residuals, evaluate, problem, record, names, given, ident) -> FitResult:
     """Re-weight by the estimated noise, and the covariance at the solution."""
-    y = evaluate([res.x])[0]
-    record.notes += _warnings_at(problem, res.x)
+    y, said = _outputs_and_warnings(problem, res.x)         # the estimate's own run, in this process
+    record.notes += [f"the run at the estimate warns: {w}" for w in said]
     data = residuals.data
     if y is None:
         raise FitError(f"the model fails at the last estimate {dict(zip(names, res.x.tolist()))}")

@@ -9,11 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.master import simulate
-from cosim.results import write_csv
-from cosim.system import as_system
-
-from .fit import figure, fit, summary_lines
+from .fit import figure, fit, record_run, summary_lines
 
 UNKNOWN = {"plant.c_t": 0.15, "plant.c_n": 6.5, "plant.m": 1.0}
 SPECS = ["plant.c_t=0.01:1:0.1", "plant.c_n=1:30:10", "plant.m=0.2:5:1.2"]
@@ -22,14 +18,8 @@ NOISE = {"plant.w_x": 0.01, "plant.w_y": 0.01, **{f"plant.phi[{i}]": 0.01 for i 
 
 def recorded_run(ssp, path: Path, seed: int = 1) -> Path:
     """The "real robot": closed_loop on the unknown ground, sampled every 0.05 s, with noise."""
-    r = simulate(ssp, "closed_loop", start_values=as_system(ssp).resolve(UNKNOWN))
-    t = np.arange(0.0, 20.0 + 1e-9, 0.05)
-    rec = np.zeros(len(t), dtype=[(c, "f8") for c in ["time", *NOISE]])
-    rec["time"] = t
-    rng = np.random.default_rng(seed)
-    for c, sigma in NOISE.items():
-        rec[c] = np.interp(t, r["time"], r[c]) + rng.normal(0.0, sigma, len(t))
-    return write_csv(rec, path)
+    return record_run(ssp, "closed_loop", UNKNOWN, list(NOISE), path, times=np.arange(0.0, 20.0 + 1e-9, 0.05),
+                      noise=NOISE, seed=seed)
 
 
 def fit_section(ssp, out) -> tuple[list, str]:

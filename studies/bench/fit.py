@@ -18,17 +18,10 @@ COLUMNS = ["plant.w_x", "plant.w_y"] + [f"plant.phi[{i}]" for i in range(1, 6)]
 
 def fit_times(ssp, repeats=3) -> dict:
     """Wall seconds of the fit with 1 and 2 workers, its largest relative error and runs."""
-    from cosim.master import simulate
-    from cosim.results import write_csv
-    from cosim.system import as_system
-    from studies.fit import fit
-    r = simulate(ssp, "closed_loop", start_values=as_system(ssp).resolve(TRUTH))
-    rec = np.zeros(len(r), dtype=[(c, "f8") for c in ["time", *COLUMNS]])
-    for c in ["time", *COLUMNS]:
-        rec[c] = r[c]
+    from studies.fit import fit, record_run
     walls: dict = {1: [], 2: []}
     with tempfile.TemporaryDirectory() as tmp:
-        path = write_csv(rec, Path(tmp) / "record.csv")
+        path = record_run(ssp, "closed_loop", TRUTH, COLUMNS, Path(tmp) / "record.csv")
         for _ in range(repeats):
             for workers in walls:
                 t0 = time.perf_counter()

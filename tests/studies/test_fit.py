@@ -18,10 +18,8 @@ import sys
 import numpy as np
 import pytest
 
-from cosim.master import simulate
-from cosim.results import write_csv
 from cosim.system import as_system
-from studies.fit import FitError, fit
+from studies.fit import FitError, fit, record_run
 
 COM = ["plant.w_x", "plant.w_y"]
 JOINTS = [f"plant.phi[{i}]" for i in range(1, 6)]
@@ -31,17 +29,8 @@ VISCOUS_SPECS = ["plant.c_t=0.01:1:0.169", "plant.c_n=1:30:4.9", "plant.m=0.2:5:
 
 
 def make_record(ssp, pset, truth, columns, path, stop=None, times=None, noise=None, seed=0):
-    """The run of ``pset`` with ``truth`` as a CSV of ``columns`` (at ``times`` by linear
-    interpolation of the run where given; with Gaussian ``noise`` {column: sigma})."""
-    r = simulate(ssp, pset, start_values=as_system(ssp).resolve(truth), stop_time=stop)
-    t = r["time"] if times is None else times
-    rec = np.zeros(len(t), dtype=[(c, "f8") for c in ["time", *columns]])
-    rec["time"] = t
-    rng = np.random.default_rng(seed)
-    for c in columns:
-        rec[c] = np.interp(t, r["time"], r[c]) + (rng.normal(0.0, noise[c], len(t)) if noise else 0.0)
-    write_csv(rec, path)
-    return path
+    """studies.fit.record_run: the run of ``pset`` with ``truth`` as a CSV of ``columns``."""
+    return record_run(ssp, pset, truth, columns, path, stop, times, noise, seed)
 
 
 def relative_errors(result, truth):
