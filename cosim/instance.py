@@ -139,6 +139,7 @@ class FmuInstance:
                                   self.md.coSimulation.modelIdentifier + sharedLibraryExtension))
         self.messages: list[tuple[int, str]] = []
         self._errors: list[str] = []
+        self._one_vr, self._one_real = (fmi2ValueReference * 1)(), (fmi2Real * 1)()
         if fmi3:
             self._instantiate_fmi3(name)
             return
@@ -232,8 +233,7 @@ class FmuInstance:
             if check_bounds and var.type in ("Real", "Integer"):
                 _check_declared_bounds(name, var, value)
             if var.type == "Real":
-                self.call(f"setting {name}={value!r}", self.fmu.setReal, [var.valueReference],
-                          [_as_real(name, value)])
+                self._set_one_real(name, var.valueReference, _as_real(name, value), value)
             elif var.type == "Boolean":
                 self.call(f"setting {name}={value!r}", self.fmu.setBoolean, [var.valueReference],
                           [_as_bool(name, value)])
@@ -244,6 +244,15 @@ class FmuInstance:
                 raise SimulationError(f"{self.name}.{name}: type {var.type} not supported")
         except ValueError as exc:
             raise SimulationError(f"{self.name}.{exc}", self.name, time) from None
+
+    def _set_one_real(self, name: str, vr: int, number: float, given: Any) -> None:
+        """fmi2SetReal of one value through the raw function and a kept one-element buffer (a
+        run sets its whole parameter set so; fmpy's wrapper builds two ctypes arrays a call),
+        checked as :meth:`call` checks."""
+        self._one_vr[0], self._one_real[0] = vr, number
+        status = self.set_real_raw(self.fmu.component, self._one_vr, 1, self._one_real)
+        if status > 1 or self._errors:
+            self.check_status(status, f"setting {name}={given!r}")
 
     def close(self) -> None:
         """Terminate and free the instance (once; its unpacked folder is the caller's)."""

@@ -1,6 +1,6 @@
 """The stepping loop of the project master: exchange at t_0, then at each step every FMU's doStep
 and the exchange at t_k (:func:`step_loop`), in Python or, for native FMUs, in C
-(:mod:`cosim.stepper`, the same plan CHUNK steps at a time). Both loops stop the same way on a
+(:mod:`cosim.stepper`, the same plan some steps a call: :func:`next_chunk`). Both loops stop the same way on a
 signal, past a deadline or on an FMU's failure, with the words of :func:`stopped` and the
 FMU's (:meth:`FmuInstance.check_status`)."""
 from __future__ import annotations
@@ -17,8 +17,8 @@ import numpy as np
 from .instance import SimulationError
 from .plan import Plan, check_finite, exchange
 from .results import structured
+from .stepper import CALL_SECONDS, native_loop
 from .stepper import CHUNK as STEP_CHUNK
-from .stepper import native_loop
 
 
 def stopped(stop: list | None, t: float) -> SimulationError:
@@ -95,13 +95,24 @@ class _Failed(Exception):
         self.error, self.step = error, step
 
 
+def next_chunk(size: int, seconds: float) -> int:
+    """Steps of the C loop's next call after ``size`` steps took ``seconds``: about CALL_SECONDS
+    of stepping (at most ten times the last size), so that a signal or the deadline is seen
+    within that, and the loop returns to Python (and takes the GIL, which another thread of the
+    process may hold, e.g. a sweep worker's file writer) only as often."""
+    return max(1, min(int(size * CALL_SECONDS / max(seconds, 1e-9)), 10 * size))
+
+
 def _native_steps(native, times: np.ndarray, spent: dict, stop: list | None, deadline: float) -> int:
-    """step_loop's steps by the C loop, CHUNK at a time, the signals and the deadline checked
-    between chunks; a failure is raised as the Python loop raises it."""
+    """step_loop's steps by the C loop, STEP_CHUNK in the first call and then next_chunk's,
+    the signals and the deadline checked between calls; a failure is raised as the Python loop
+    raises it."""
     n = len(times) - 1
+    k0, size = 0, STEP_CHUNK
     try:
-        for k0 in range(0, n, STEP_CHUNK):
-            k1 = min(k0 + STEP_CHUNK, n)
+        while k0 < n:
+            k1 = min(k0 + size, n)
+            t0 = time.perf_counter()
             failed = native.steps(k0, k1)
             if failed is not None:
                 try:
@@ -112,8 +123,10 @@ def _native_steps(native, times: np.ndarray, spent: dict, stop: list | None, dea
                 native.check_logged(times[k1])
             except SimulationError as exc:
                 raise _Failed(exc, k1) from None
-            if k1 < n and ((stop and stop[0]) or time.perf_counter() > deadline):
+            now = time.perf_counter()
+            if k1 < n and ((stop and stop[0]) or now > deadline):
                 raise _Failed(stopped(stop, times[k1]), k1)
+            size, k0 = next_chunk(k1 - k0, now - t0), k1
     finally:
         for key, seconds in native.spent().items():
             spent[key] += seconds

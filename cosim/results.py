@@ -5,8 +5,11 @@ start values, step, the snake's link half lengths - in the manner of python-cont
 plots itself (:mod:`cosim.plots`) and gives its figures of merit (:mod:`cosim.metrics`)."""
 from __future__ import annotations
 
+import functools
+import io
 import json
 import os
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -146,9 +149,35 @@ def write_npz(result: np.ndarray, path: str | os.PathLike, meta: dict | None = N
     are: no text formatting or parsing, about 10x faster than CSV both ways) and
     ``<stem>.meta.json``, each atomically. :func:`read_result` reads it back."""
     path = Path(path)
-    write_text(path, lambda f: np.savez(f, result=np.asarray(result)), binary=True)
+    write_text(path, lambda f: _write_npz_rows(f, np.asarray(result)), binary=True)
     _write_meta(path, meta)
     return path
+
+
+def _write_npz_rows(f, rows: np.ndarray) -> None:
+    """What ``np.savez(f, result=rows)`` writes (a stored zip of one ``result.npy``), from the
+    rows' memory as it is (savez copies them through tobytes first) with the .npy header made
+    once per dtype and shape (savez builds the dtype's description, a field at a time, at
+    every call): a sweep writes one a variant."""
+    rows = np.ascontiguousarray(rows)
+    with zipfile.ZipFile(f, "w", zipfile.ZIP_STORED, allowZip64=True) as z:
+        with z.open("result.npy", "w", force_zip64=True) as member:
+            member.write(_npy_header(rows.dtype, rows.shape))
+            member.write(rows.reshape(-1).view(np.uint8).data if rows.size else b"")
+
+
+@functools.lru_cache(maxsize=64)
+def _npy_header(dtype: np.dtype, shape: tuple) -> bytes:
+    """The .npy header np.save writes for an array of ``dtype`` and ``shape`` (format 1.0,
+    2.0 where the header is too long for 1.0, as np.save chooses)."""
+    header = {"descr": np.lib.format.dtype_to_descr(dtype), "fortran_order": False, "shape": shape}
+    out = io.BytesIO()
+    try:
+        np.lib.format.write_array_header_1_0(out, header)
+    except ValueError:
+        out = io.BytesIO()
+        np.lib.format.write_array_header_2_0(out, header)
+    return out.getvalue()
 
 
 #: the result formats by file suffix: CSV (the default everywhere) and npz

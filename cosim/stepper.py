@@ -21,7 +21,8 @@ from .compiled import compile_helper
 from .fmpy_adapter import raw_function
 
 SOURCE = Path(__file__).with_name("c_host") / "stepper.c"
-CHUNK = 100          # steps per call: signals and the deadline are checked between chunks
+CHUNK = 100          # steps of the first call: signals and the deadline are checked between calls
+CALL_SECONDS = 0.02  # later calls step about this long (cosim.loop.next_chunk)
 FAILED_STATUS, FAILED_NONFINITE = 1, 2
 CALLS = {0: ("fmi2DoStep", 0), 1: ("fmi2GetReal", 1), 2: ("setting inputs", 1)}   # name, row offset
 

@@ -66,6 +66,7 @@ class SystemInfo:
     _variables: dict | None = field(default=None, repr=False, compare=False)
     _set_values: dict = field(default_factory=dict, repr=False, compare=False)
     _units: dict | None = field(default=None, repr=False, compare=False)
+    _parameter_types: dict | None = field(default=None, repr=False, compare=False)
 
     @property
     def default_set(self) -> str | None:
@@ -80,9 +81,12 @@ class SystemInfo:
         return self._variables
 
     def parameter_types(self) -> dict[str, dict[str, str]]:
-        """{component: {parameter: FMI type}}."""
-        return {c: {n: v.type for n, v in vs.items() if v.causality == "parameter"}
-                for c, vs in self.variables.items()}
+        """{component: {parameter: FMI type}} (built once: every variant's names are resolved
+        against it; read it, do not modify it)."""
+        if self._parameter_types is None:
+            self._parameter_types = {c: {n: v.type for n, v in vs.items() if v.causality == "parameter"}
+                                     for c, vs in self.variables.items()}
+        return self._parameter_types
 
     def units(self) -> dict[str, str]:
         """{"component.connector": unit} of every connector with a unit (built once: every run's
@@ -214,18 +218,23 @@ def cached_system(path: str | os.PathLike) -> SystemInfo:
 def archive_key(path: str | os.PathLike) -> tuple:
     """(resolved path, content digest): what tells one archive from another. A rebuilt archive
     gets a new key even with the same size and modification time."""
-    return str(Path(path).resolve()), archive_digest(path)
+    real = os.path.realpath(path)
+    return real, _digest_of(real)
 
 
 def archive_digest(path: str | os.PathLike) -> str:
     """SHA-256 of the archive's bytes (hex). Computed again only when the file's inode, size or
     modification time changed since the last call for that path."""
-    st = Path(path).stat()
-    stamp = (str(Path(path).resolve()), st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
+    return _digest_of(os.path.realpath(path))
+
+
+def _digest_of(real: str) -> str:
+    st = os.stat(real)
+    stamp = (real, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
     digest = _digests.get(stamp)
     if digest is None:
         h = hashlib.sha256()
-        with open(path, "rb") as f:
+        with open(real, "rb") as f:
             for block in iter(lambda: f.read(1 << 20), b""):
                 h.update(block)
         digest = h.hexdigest()

@@ -101,7 +101,7 @@ def atomic_output(dest: PathLike, suffix: str | None = None) -> Iterator[str]:
     target = output_target(dest)
     folder = None if target.stream else target.path.parent
     try:
-        if folder is not None:
+        if folder is not None and not folder.is_dir():
             blocking = next((p for p in (folder, *folder.parents) if p.exists() and not p.is_dir()), None)
             if blocking is not None:
                 raise ValueError(f"{target.given!r} cannot be written: {str(blocking)!r} is not a folder")

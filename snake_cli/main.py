@@ -78,11 +78,10 @@ def main(argv=None) -> int:
     SIGTERM end it at once, the atomic writes leaving no half-written file."""
     argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser([command_named(argv)]).parse_args(argv)
-    from cosim.master import SimulationError
     main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _terminate) if main_thread else None
     try:
-        return _run(args, SimulationError)
+        return _run(args)
     finally:
         if main_thread:
             signal.signal(signal.SIGTERM, previous)
@@ -99,15 +98,18 @@ def _show_warning(message, category, _filename, _lineno, _file=None, _line=None)
               file=sys.stderr)
 
 
-def _run(args, SimulationError) -> int:
+def _run(args) -> int:
     from cosim.notices import SimulationWarning
     with warnings.catch_warnings():
         warnings.simplefilter("once", SimulationWarning)     # each text once, whatever the run
         warnings.showwarning = _show_warning
-        return _execute(args, SimulationError)
+        return _execute(args)
 
 
-def _execute(args, SimulationError) -> int:
+def _execute(args) -> int:
+    """The command; the master's errors (cosim's SimulationError, imported only once something
+    failed: a command may start work before it imports the project, as ``sweep`` starts its
+    workers) and bad input as one line."""
     try:
         args.execute(args)
     except KeyboardInterrupt:
@@ -116,10 +118,13 @@ def _execute(args, SimulationError) -> int:
     except Terminated:
         print("error: interrupted (SIGTERM)", file=sys.stderr)
         return 143
-    except SimulationError as exc:
-        print(f"error: {_one_line(exc)}", file=sys.stderr)
-        return {"SIGINT": 130, "SIGTERM": 143}.get(exc.interrupted, 2)
-    except (ValueError, KeyError, FileNotFoundError, zipfile.BadZipFile, OSError) as exc:
+    except Exception as exc:
+        from cosim.instance import SimulationError
+        if isinstance(exc, SimulationError):
+            print(f"error: {_one_line(exc)}", file=sys.stderr)
+            return {"SIGINT": 130, "SIGTERM": 143}.get(exc.interrupted, 2)
+        if not isinstance(exc, (ValueError, KeyError, FileNotFoundError, zipfile.BadZipFile, OSError)):
+            raise
         message = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         print(f"error: {_one_line(message)}", file=sys.stderr)
         return 2

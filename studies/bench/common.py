@@ -24,6 +24,25 @@ def stats(samples):
             "n": len(samples)}
 
 
+def cpu_ticks() -> tuple[int, int] | None:
+    """(all, stolen) clock ticks of the machine's CPUs so far (Linux /proc/stat: ``steal`` is
+    the time a hypervisor gave this virtual machine's CPUs to others); None elsewhere."""
+    try:
+        with open("/proc/stat") as f:
+            fields = [int(x) for x in f.readline().split()[1:]]
+    except (OSError, ValueError):
+        return None
+    return sum(fields[:8]), (fields[7] if len(fields) > 7 else 0)
+
+
+def stolen_share(before: tuple[int, int] | None, after: tuple[int, int] | None) -> float | None:
+    """The share of CPU time stolen by the hypervisor between two :func:`cpu_ticks` (None where
+    unknown): a row measured at 30 % stolen says the machine was shared, not the code slow."""
+    if before is None or after is None or after[0] <= before[0]:
+        return None
+    return (after[1] - before[1]) / (after[0] - before[0])
+
+
 def repeat(fn, repeats, warmup):
     """Wall seconds of ``repeats`` calls of ``fn`` after ``warmup`` unmeasured ones."""
     for _ in range(warmup):

@@ -28,24 +28,38 @@ failed ones again); every file is written atomically, and the temporary files of
 are removed on resume. One sweep at a time holds a folder (``.sweep.lock``). Workers get the SSP
 as bytes, so a Dask cluster needs no shared file system (their copies are removed when the sweep
 ends); its results come back to the caller, which writes the files. The sweep's own local
-worker processes write their variants' CSVs themselves (in parallel); the caller writes the
-rest.
+workers (:mod:`.pool`, started first and loading the archive while the sweep plans) run chunks
+of variants, about CHUNK_SECONDS of them each (:func:`.backends.chunk_size`), and write each
+variant's files themselves, by a thread while the next variant steps: SSV, result, then the
+record, which marks the variant finished (:class:`.outputs.VariantFiles`).
 
 The package, one job a module: :mod:`.spec` (grids and sweep files), :mod:`.resolve` (names,
-ids, parameter sets), :mod:`.variant` (one variant, the worker's entry point), :mod:`.backends`
-(process pool, Dask), :mod:`.outputs` (folder, lock, progress, summary), :mod:`.runs`
+ids, parameter sets), :mod:`.variant` (one variant, the worker's entry point), :mod:`.pool` (the
+sweep's own worker processes), :mod:`.backends` (chunks on them, a given executor, Dask),
+:mod:`.outputs` (folder, lock, a variant's files and their writer thread, progress, summary), :mod:`.runs`
 (:func:`run_sweep`) and :mod:`.cli` (the ``sweep`` command).
 """
-from .backends import SCHEDULER_TIMEOUT, SweepStopped, connect_scheduler, probe_scheduler
-from .cli import create_command_parser
-from .outputs import RETRIED, Progress, locked_folder, remove_partial_files, write_summary
-from .resolve import plan_variants, variant_id, variant_ssv
-from .runs import run_sweep
-from .spec import MAX_VARIANTS, check_count, grid, parse_grid, read_text_file, read_variants_file
-from .variant import SUMMARY_METRICS, VARIANT_TIME_LIMIT, forget_local_archives, run_variant, summary_metrics
+import importlib
 
-__all__ = ["MAX_VARIANTS", "RETRIED", "SCHEDULER_TIMEOUT", "SUMMARY_METRICS", "VARIANT_TIME_LIMIT",
-           "Progress", "SweepStopped", "check_count", "connect_scheduler", "create_command_parser",
-           "forget_local_archives", "grid", "locked_folder", "parse_grid", "plan_variants",
-           "probe_scheduler", "read_text_file", "read_variants_file", "remove_partial_files",
-           "run_sweep", "run_variant", "summary_metrics", "variant_id", "variant_ssv", "write_summary"]
+#: what the package exports, by the module that defines it (imported when first asked for: the
+#: ``sweep`` command starts its worker processes before it imports the rest)
+_EXPORTS = {
+    "backends": ("SCHEDULER_TIMEOUT", "SweepStopped", "connect_scheduler", "probe_scheduler"),
+    "cli": ("create_command_parser",),
+    "outputs": ("Progress", "locked_folder", "remove_partial_files", "write_summary"),
+    "pool": ("LocalPool",),
+    "resolve": ("plan_variants", "variant_id", "variant_ssv"),
+    "runs": ("run_sweep",),
+    "spec": ("MAX_VARIANTS", "RETRIED", "VARIANT_TIME_LIMIT", "check_count", "grid", "parse_grid",
+             "read_text_file", "read_variants_file"),
+    "variant": ("SUMMARY_METRICS", "forget_local_archives", "run_variant", "summary_metrics"),
+}
+_MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
+__all__ = sorted(_MODULE_OF)
+
+
+def __getattr__(name: str):
+    module = _MODULE_OF.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f"{__name__}.{module}"), name)

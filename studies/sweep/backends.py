@@ -1,69 +1,126 @@
-"""Where variants run: a local process pool (workers that die with the sweep, Ctrl-C and
-SIGTERM stop it) or a Dask cluster (its address probed first)."""
+"""Where variants run: the sweep's own process pool (:mod:`.pool`; chunks of variants whose
+files the workers write, Ctrl-C and SIGTERM stop it), a given executor, or a Dask cluster (its
+address probed first)."""
 from __future__ import annotations
 
+import collections
 import contextlib
-import os
-import shutil
 import signal
-import sys
-import tempfile
 import threading
 
 from cosim.master import SimulationError
 
-from .variant import _task, forget_local_archives
-
-
-def _worker_init(temp_folder=None):
-    """In each local worker process: die with the sweep process (Linux: the kernel sends
-    SIGKILL when the parent exits, however it exits, SIGKILL included); unpack FMUs into the
-    sweep's ``temp_folder`` (the sweep removes it, also after killing its workers)."""
-    if temp_folder is not None:
-        os.environ["TMPDIR"] = tempfile.tempdir = temp_folder
-    signal.signal(signal.SIGINT, signal.SIG_IGN)   # Ctrl-C is the sweep process's to handle
-    if sys.platform.startswith("linux"):
-        import ctypes
-        PR_SET_PDEATHSIG = 1
-        ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
-    if os.getppid() == 1:             # the parent died before the line above ran
-        os._exit(1)
+from .variant import _task, forget_local_archives, run_variant
 
 
 class SweepStopped(SimulationError):
     """A sweep stopped by SIGINT or SIGTERM; finished variants are kept (resume reruns the rest)."""
 
 
-def _run_local(payload, base_set, todo, finish, executor, workers, time_limit, csv_for):
-    """``executor`` as given, or a spawned process pool of ``workers`` (default: cores), whose
-    workers write each variant's CSV at ``csv_for(id)`` themselves."""
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-    own = executor is None
-    if own:
-        temp_folder = tempfile.mkdtemp(prefix="snake_sweep_workers_")
-        executor = ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1,
-                                       mp_context=multiprocessing.get_context("spawn"),
-                                       initializer=_worker_init, initargs=(temp_folder,))
-    done = 0
+#: a chunk of variants that one of the sweep's own workers runs in one task takes about this
+#: long (once the variants' wall time is known; the first chunks hold one variant): long enough
+#: that the cost of a task is spread thin, short enough for the progress line and the balance
+#: of the last chunks; MAX_CHUNK variants at most
+CHUNK_SECONDS, MAX_CHUNK = 0.25, 64
+
+
+def chunk_size(walls: list, waiting: int, workers: int) -> int:
+    """Variants in the next chunk: CHUNK_SECONDS over the median wall time of the last variants
+    (``walls``; none yet: 1), at most MAX_CHUNK and at most a share of what is ``waiting`` that
+    leaves every worker two more chunks."""
+    if not walls:
+        return 1
+    recent = sorted(walls[-32:])
+    per_variant = max(recent[len(recent) // 2], 1e-6)
+    return max(1, min(int(CHUNK_SECONDS / per_variant), MAX_CHUNK, waiting // (2 * workers)))
+
+
+def _chunk(payload, base_set, chunk, time_limit, files):
+    """Worker entry point of the sweep's own pool: the variants of ``chunk`` [(id, values)] one
+    after the other, each finished one's files written by a thread (files.write, the record
+    last) while the next one steps; [(id, record)] once every file of the chunk is written."""
+    from .outputs import BackgroundWriter
+    records = []
+    with BackgroundWriter(files.write) as writer:
+        for vid, values in chunk:
+            record, result = run_variant(payload, base_set, values, time_limit)
+            if record["status"] != "interrupted":     # not finished: a resumed sweep runs it again
+                writer.put(vid, record, result, nbytes=0 if result is None else result.nbytes)
+            records.append((vid, record))
+    return records
+
+
+def warm_up(ssp: str) -> None:
+    """In a worker of the sweep's own pool, before its first variant: the project imported
+    and ``ssp``'s FMUs loaded and kept (cosim.pool), so that the first variant costs what the
+    others do. A failure here is left for the first variant to report."""
+    from cosim.pool import preload
+    from cosim.system import cached_system
+    with contextlib.suppress(Exception):
+        preload(cached_system(ssp))
+
+
+def _run_local(payload, base_set, todo, finish, executor, pool, time_limit, files):
+    """``executor`` as given (one task a variant, the caller writes its files), or the sweep's
+    own ``pool`` (a LocalPool) running chunks whose files the workers write (``files``: a
+    VariantFiles); ``finish(id, record, result, written)`` for every variant."""
+    done = [0]
     try:
         with _signals_stop():
-            futures = {executor.submit(_task, payload, base_set, values, time_limit,
-                                       csv_for(vid) if own else None): vid
-                       for vid, values in todo}
-            for fut in as_completed(futures):
-                finish(futures[fut], *fut.result())
-                done += 1
+            if executor is None:
+                _run_chunks(pool, payload, base_set, todo, finish, time_limit, files, done)
+            else:
+                _run_each(executor, payload, base_set, todo, finish, time_limit, done)
     except _Stop as stop:
-        if own:
-            _terminate(executor)
-        raise SweepStopped(f"sweep interrupted ({stop.args[0]}) after {done} of {len(todo)} "
+        if executor is None:
+            pool.terminate()
+        raise SweepStopped(f"sweep interrupted ({stop.args[0]}) after {done[0]} of {len(todo)} "
                            "variants; finished ones are kept: run it again to resume",
                            interrupted=stop.args[0]) from None
-    finally:
-        if own:
-            executor.shutdown(cancel_futures=True)
-            shutil.rmtree(temp_folder, ignore_errors=True)   # what killed workers left
+
+
+def _run_each(executor, payload, base_set, todo, finish, time_limit, done):
+    """One task a variant on a given executor; the results come back and ``finish`` writes them."""
+    from concurrent.futures import as_completed
+    futures = {executor.submit(_task, payload, base_set, values, time_limit): vid for vid, values in todo}
+    for fut in as_completed(futures):
+        finish(futures[fut], *fut.result(), written=False)
+        done[0] += 1
+
+
+def _run_chunks(pool, payload, base_set, todo, finish, time_limit, files, done):
+    """Chunks (chunk_size) on the sweep's own pool, two in flight a worker so that none waits
+    for this process; each chunk's records come back once its files are written."""
+    from concurrent.futures import FIRST_COMPLETED, wait
+    from concurrent.futures.process import BrokenProcessPool
+    waiting, running, walls = collections.deque(todo), {}, []
+    while waiting or running:
+        while waiting and len(running) < 2 * pool.workers:
+            size = min(chunk_size(walls, len(waiting), pool.workers), len(waiting))
+            chunk = [waiting.popleft() for _ in range(size)]
+            running[pool.submit("studies.sweep.backends", "_chunk", payload, base_set, chunk, time_limit,
+                                files)] = chunk
+        finished, _ = wait(running, return_when=FIRST_COMPLETED)
+        for fut in finished:
+            chunk = running.pop(fut)
+            try:
+                records = fut.result()
+            except BrokenProcessPool:
+                raise _died(chunk, running, done[0], len(todo)) from None
+            for vid, record in records:
+                finish(vid, record, None, written=True)
+                walls.append(record["wall_s"])
+                done[0] += 1
+
+
+def _died(chunk, running, done, total) -> SimulationError:
+    """The error of a worker process that died (killed by the system, or by an FMU that
+    crashed it): which variants were running, and what is kept."""
+    ids = [vid for vid, _ in chunk] + [vid for c in running.values() for vid, _ in c]
+    shown = ", ".join(ids[:4]) + (f" and {len(ids) - 4} more" if len(ids) > 4 else "")
+    return SimulationError(f"a sweep worker process died (an FMU crashed it, or the system killed it, e.g. out of "
+                           f"memory) while one of the variants {shown} ran; {done} of {total} variants finished "
+                           "and are kept: run the sweep again to resume, with --workers 1 to find the variant")
 
 
 class _Stop(BaseException):
@@ -84,25 +141,6 @@ def _signals_stop():
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)
-
-
-def _terminate(executor):
-    """Kill a process pool's workers now (they may be deep in a variant, or half-way through
-    sending a result), then close this process's end of the pool's result pipe: a result cut
-    short by the kill would leave the pool's manager thread waiting for the rest of it forever,
-    and this process hanging at exit (concurrent.futures joins that thread then); with every
-    writer closed it reads end-of-file and gives up instead."""
-    processes = list((getattr(executor, "_processes", None) or {}).values())
-    results = getattr(executor, "_result_queue", None)
-    executor.shutdown(wait=False, cancel_futures=True)
-    for p in processes:
-        with contextlib.suppress(Exception):
-            p.kill()
-    for p in processes:
-        with contextlib.suppress(Exception):
-            p.join(timeout=5)
-    with contextlib.suppress(Exception):
-        results._writer.close()
 
 
 SCHEDULER_TIMEOUT = 10.0   # s to reach a Dask scheduler
@@ -156,7 +194,7 @@ def _run_dask(payload, base_set, todo, finish, client, scheduler, time_limit):
         futures = {client.submit(_task, data, base_set, values, time_limit, pure=False): vid
                    for vid, values in todo}
         for fut in as_completed(futures):
-            finish(futures[fut], *fut.result())
+            finish(futures[fut], *fut.result(), written=False)
     finally:
         with contextlib.suppress(Exception):   # the workers' copies of the archive
             client.run(forget_local_archives)

@@ -1,13 +1,12 @@
 """``sweep``: the command line over :func:`~studies.sweep.runs.run_sweep`."""
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 
 from ..options import positive_int, positive_number
-from .outputs import RETRIED
-from .runs import run_sweep
-from .spec import MAX_VARIANTS, grid, parse_grid, read_variants_file
-from .variant import VARIANT_TIME_LIMIT
+from .pool import LocalPool
+from .spec import MAX_VARIANTS, RETRIED, VARIANT_TIME_LIMIT, grid, parse_grid, read_variants_file
 
 
 def create_command_parser(parser):
@@ -48,7 +47,29 @@ def create_command_parser(parser):
     parser.set_defaults(execute=_execute)
 
 
+def _sweep(args, variants) -> list[dict]:
+    """run_sweep, with a local sweep's pool started and warmed up (studies.sweep.pool)."""
+    from .runs import run_sweep
+    return run_sweep(args.ssp, variants, args.out, base_set=args.base_set, workers=args.workers,
+                     scheduler=args.scheduler, progress=not args.no_progress,
+                     time_limit=args.time_limit, max_variants=args.max_variants,
+                     retry_failed=args.retry_failed, result_format=args.result_format, pool=args.pool)
+
+
 def _execute(args):
+    """The sweep; a local one's worker processes started first thing, loading the archive
+    while this process imports the rest of the project (studies.sweep.runs and what it needs:
+    a few tenths of a second), reads the variants and plans them."""
+    with contextlib.ExitStack() as stack:
+        args.pool = None
+        if args.scheduler is None:
+            args.pool = stack.enter_context(LocalPool(args.workers))
+            args.pool.warm(args.ssp)
+        _report(args, _sweep(args, _variants(args)))
+
+
+def _variants(args) -> list[dict]:
+    """The variants of --grid and --file, with --stop and --step where they set none."""
     variants = grid([parse_grid(g, args.max_variants) for g in args.grid], args.max_variants) \
         if args.grid else []
     if args.file:
@@ -60,10 +81,10 @@ def _execute(args):
             v.setdefault("stop_time", args.stop)
         if args.step is not None:
             v.setdefault("step_size", args.step)
-    rows = run_sweep(args.ssp, variants, args.out, base_set=args.base_set, workers=args.workers,
-                     scheduler=args.scheduler, progress=not args.no_progress,
-                     time_limit=args.time_limit, max_variants=args.max_variants,
-                     retry_failed=args.retry_failed, result_format=args.result_format)
+    return variants
+
+
+def _report(args, rows) -> None:
     bad = sum(r["status"] != "ok" for r in rows)
     kept = sum(r["status"] in RETRIED for r in rows) if not args.retry_failed else 0
     print(f"{len(rows)} variants, {bad} failed; summary: {Path(args.out) / 'summary.csv'}"

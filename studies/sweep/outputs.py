@@ -1,19 +1,112 @@
-"""A sweep's folder: the lock that keeps one sweep in it, the progress line, resuming from
-the records there, and ``summary.csv`` over every variant in it."""
+"""A sweep's folder: the lock that keeps one sweep in it, a variant's files (and the thread
+that writes them while the next variant steps), the progress line, resuming from the records
+there, and ``summary.csv`` over every variant in it."""
 from __future__ import annotations
 
+import collections
 import contextlib
 import csv
 import json
 import math
 import os
 import sys
+import threading
 import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
 
-from fmu_framework.atomic import write_text
+from cosim.results import write_result
+from fmu_framework.atomic import write_bytes, write_text
 
+from .resolve import variant_ssv
 from .variant import SUMMARY_METRICS
+
+
+@dataclass(frozen=True)
+class VariantFiles:
+    """How a sweep writes a finished variant into its ``folder``: ``<id>.ssv`` (``base``, the
+    base set's values, merged with the variant's; ``types``: {component: {variable: SSV
+    type}}), ``<id>.csv`` or ``.npz`` by ``suffix`` (its signals) and ``<id>.meta.json`` (its
+    record, with ``id`` and, for a variant run again by ``retry_failed``, ``retried_after``:
+    the status ``retried`` gives it). Each file by the output policy (atomic, fsync'd); the
+    record last, since it is what marks the variant finished (resume trusts it). Small and
+    picklable: the sweep's own workers get it and write their variants themselves."""
+    folder: str
+    suffix: str
+    base: dict
+    types: dict
+    retried: dict = field(default_factory=dict)
+
+    def write(self, vid: str, record: dict, result) -> None:
+        """The files of variant ``vid``; ``record`` gets its ``id`` (and ``retried_after``)."""
+        folder = Path(self.folder)
+        record["id"] = vid
+        if vid in self.retried:
+            record["retried_after"] = self.retried[vid]
+        write_bytes(folder / f"{vid}.ssv", variant_ssv(f"variant_{vid}", self.base, record["values"], self.types))
+        if result is not None and len(result):
+            write_result(result, folder / f"{vid}{self.suffix}")
+        write_text(folder / f"{vid}.meta.json", lambda f: json.dump(record, f, indent=1, default=float))
+
+
+#: bytes of results a worker's writer thread may hold unwritten: slow spells of the disk (fsync
+#: waits of a shared machine) are absorbed while the stepping goes on, and memory stays bounded
+WRITER_BUDGET = 64 * 2**20
+
+
+class BackgroundWriter:
+    """Runs ``write(*job)`` for each :meth:`put` job in one thread, in order, while the caller
+    computes the next (the master's C loop releases the GIL while it steps, and so do file
+    writes and fsync). Jobs wait while the ``nbytes`` of those waiting would pass ``budget``
+    (one job always may). Leaving the ``with`` block waits for every job and raises the first
+    write error."""
+
+    def __init__(self, write: Callable, budget: int = WRITER_BUDGET):
+        self._write, self._error, self._budget = write, None, budget
+        self._jobs: collections.deque = collections.deque()
+        self._held = 0
+        self._changed = threading.Condition()
+        self._thread = threading.Thread(target=self._work, name="sweep-writer", daemon=True)
+        self._thread.start()
+
+    def _work(self) -> None:
+        while True:
+            with self._changed:
+                self._changed.wait_for(lambda: self._jobs)
+                job, nbytes = self._jobs[0]
+            if job is None:
+                return
+            if self._error is None:
+                try:
+                    self._write(*job)
+                except BaseException as exc:   # kept for the caller: a thread cannot raise to it
+                    self._error = exc
+            with self._changed:
+                self._jobs.popleft()
+                self._held -= nbytes
+                self._changed.notify_all()
+
+    def put(self, *job, nbytes: int = 0) -> None:
+        """Queue a job holding ``nbytes`` (waits for room); raises an earlier job's write error."""
+        if self._error is not None:
+            raise self._error
+        with self._changed:
+            self._changed.wait_for(lambda: not self._jobs or self._held + nbytes <= self._budget)
+            self._jobs.append((job, nbytes))
+            self._held += nbytes
+            self._changed.notify_all()
+
+    def __enter__(self) -> BackgroundWriter:
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        with self._changed:
+            self._jobs.append((None, 0))
+            self._changed.notify_all()
+        self._thread.join()
+        if self._error is not None and exc_info[0] is None:
+            raise self._error
 
 
 class Progress:
@@ -85,8 +178,6 @@ def remove_partial_files(vdir: Path) -> int:
     return count
 
 
-#: statuses ``retry_failed`` runs again on resume
-RETRIED = ("timeout", "error", "failed")
 
 
 def _earlier(meta: Path) -> dict | None:

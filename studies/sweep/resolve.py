@@ -3,11 +3,12 @@
 (archive content, base set, values) and each variant as an SSP parameter set."""
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 
 from cosim.system import RUN_KEYS, archive_digest
-from ssp.package import NS, SSV, value_text
+from ssp.package import NS, value_text
 
 from ..parameters import check_variant
 from .spec import MAX_VARIANTS, check_count
@@ -22,17 +23,36 @@ def variant_id(base_set: str, values: dict, archive: str = "") -> str:
 
 
 def variant_ssv(name: str, base: dict, values: dict, types: dict) -> bytes:
-    """The base set merged with the variant as one ParameterSet, names "component.variable"."""
-    from lxml import etree
+    """The base set merged with the variant as one ParameterSet, names "component.variable",
+    in sorted order: the text lxml's pretty printer gives that tree (tests/studies/test_sweep.py
+    compares), built from one cached fragment a parameter value (a sweep writes a file a
+    variant, and its variants share most of their values)."""
     merged = {**base, **{k: v for k, v in values.items() if k not in RUN_KEYS}}
-    root = etree.Element(f"{SSV}ParameterSet", nsmap={"ssv": NS["ssv"]}, version="1.0", name=name)
-    params = etree.SubElement(root, f"{SSV}Parameters")
+    parts = [_SSV_HEAD.format(ns=NS["ssv"], name=_attribute(name))]
     for key in sorted(merged):
         comp, var = key.split(".", 1)
-        p = etree.SubElement(params, f"{SSV}Parameter", name=key)
         vtype = types[comp][var]
-        etree.SubElement(p, f"{SSV}{vtype}", value=value_text(vtype, merged[key]))
-    return etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
+        parts.append(_parameter_text(key, vtype, value_text(vtype, merged[key])))
+    parts.append(_SSV_TAIL)
+    return "".join(parts).encode("utf-8")
+
+
+_SSV_HEAD = ("<?xml version='1.0' encoding='UTF-8'?>\n"
+             '<ssv:ParameterSet xmlns:ssv="{ns}" version="1.0" name="{name}">\n  <ssv:Parameters>\n')
+_SSV_TAIL = "  </ssv:Parameters>\n</ssv:ParameterSet>\n"
+_ATTRIBUTE_ESCAPES = {"&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;", "\n": "&#10;", "\r": "&#13;",
+                      "\t": "&#9;"}
+
+
+def _attribute(text: str) -> str:
+    """An attribute value escaped as lxml escapes it."""
+    return "".join(_ATTRIBUTE_ESCAPES.get(c, c) for c in text)
+
+
+@functools.lru_cache(maxsize=8192)
+def _parameter_text(key: str, vtype: str, text: str) -> str:
+    return (f'    <ssv:Parameter name="{_attribute(key)}">\n      <ssv:{vtype} value="{_attribute(text)}"/>\n'
+            "    </ssv:Parameter>\n")
 
 
 def plan_variants(system, variants, base_set, max_variants=MAX_VARIANTS, progress=None):

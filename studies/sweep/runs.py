@@ -1,35 +1,48 @@
 """Running a sweep: plan the variants, take the folder, resume, run the rest, summarise."""
 from __future__ import annotations
 
-import json
+import contextlib
+import os
 from pathlib import Path
 
-from cosim.results import RESULT_WRITERS, write_result
+from cosim.results import RESULT_WRITERS
 from cosim.run import check_time_limit
 from cosim.system import as_system
-from fmu_framework.atomic import write_bytes, write_text
 
 from .backends import _run_dask, _run_local
-from .outputs import RETRIED, Progress, _earlier, _folder_records, locked_folder, remove_partial_files, write_summary
-from .resolve import plan_variants, variant_ssv
-from .spec import MAX_VARIANTS, check_workers
-from .variant import VARIANT_TIME_LIMIT
+from .outputs import (
+    Progress,
+    VariantFiles,
+    _earlier,
+    _folder_records,
+    locked_folder,
+    remove_partial_files,
+    write_summary,
+)
+from .pool import LocalPool
+from .resolve import plan_variants
+from .spec import MAX_VARIANTS, RETRIED, VARIANT_TIME_LIMIT, check_workers
 
 
 def run_sweep(ssp, variants, out_dir, base_set=None, workers=None, executor=None,
               client=None, scheduler=None, progress=True,
               time_limit: float | None = VARIANT_TIME_LIMIT, max_variants: int = MAX_VARIANTS,
-              retry_failed: bool = False, result_format: str = "csv") -> list[dict]:
+              retry_failed: bool = False, result_format: str = "csv", pool: LocalPool | None = None) -> list[dict]:
     """Run every variant and write the output folder (see the module docstring).
 
     ``base_set``: the parameter set the variants change (default: the archive's default set).
     Execution: ``client`` (a dask.distributed Client) or ``scheduler`` ("tcp://host:port") runs
     on Dask; ``executor`` (any concurrent.futures.Executor) is used as given; otherwise a
     process pool of ``workers`` processes (default: the machine's cores), which exit with the
-    sweep process. ``time_limit``: wall seconds a variant's stepping may take (status timeout
-    past it; None: no limit). ``max_variants``: more variants are refused before any is
-    built. ``retry_failed``: a resumed sweep runs variants recorded as timeout, error or failed
-    again (by default they are kept as recorded). ``result_format``: each variant's signals as
+    sweep process: ``pool``, a :class:`~studies.sweep.pool.LocalPool` the caller started (the
+    ``sweep`` command starts it first thing; left running), or one started here before the
+    archive is read, so that the workers load it while this process plans. Those workers run
+    the variants in chunks and write each one's files themselves (a thread, while the next
+    steps); otherwise the results come back and this process writes them. ``time_limit``: wall
+    seconds a variant's stepping may take (status timeout past it; None: no limit).
+    ``max_variants``: more variants are refused before any is built. ``retry_failed``: a
+    resumed sweep runs variants recorded as timeout, error or failed again (by default they
+    are kept as recorded). ``result_format``: each variant's signals as
     "csv" (default) or "npz" (cosim.results.write_npz: binary, faster to write and read). SIGINT
     (Ctrl-C) or SIGTERM stops a local sweep: the workers are terminated, finished variants are
     kept (and listed in the summary) and SweepStopped is raised. Returns the summary rows in the
@@ -42,6 +55,26 @@ def run_sweep(ssp, variants, out_dir, base_set=None, workers=None, executor=None
         raise ValueError(f"max_variants={max_variants!r} is invalid: it must be a whole number >= 1")
     if f".{result_format}" not in RESULT_WRITERS:
         raise ValueError(f"result_format={result_format!r} is invalid: choose csv or npz")
+    with _pool_for(pool, workers, ssp, executor is None and client is None and scheduler is None) as pool:
+        return _plan_and_sweep(ssp, variants, out_dir, base_set, pool, executor, client, scheduler, progress,
+                               time_limit, max_variants, retry_failed, result_format)
+
+
+@contextlib.contextmanager
+def _pool_for(pool, workers, ssp, local):
+    """The given pool; for a local sweep without one, a pool started and warmed here (closed at
+    the end); None for Dask or a given executor."""
+    if pool is not None or not local:
+        yield pool
+        return
+    with LocalPool(workers) as own:
+        own.warm(os.fspath(ssp))
+        yield own
+
+
+def _plan_and_sweep(ssp, variants, out_dir, base_set, pool, executor, client, scheduler, progress,
+                    time_limit, max_variants, retry_failed, result_format) -> list[dict]:
+    """Read the archive, plan the variants, take the folder, sweep."""
     ssp = Path(ssp)
     system = as_system(ssp)
     ssp = system.path
@@ -56,11 +89,11 @@ def run_sweep(ssp, variants, out_dir, base_set=None, workers=None, executor=None
                          label="preparing variants")
     qualified, ids, distinct = plan_variants(system, variants, base_set, max_variants, preparing)
     with locked_folder(out):
-        return _sweep_in(ssp, system, base_set, ids, distinct, out, workers, executor, client,
+        return _sweep_in(ssp, system, base_set, ids, distinct, out, pool, executor, client,
                          scheduler, progress, time_limit, retry_failed, f".{result_format}")
 
 
-def _sweep_in(ssp, system, base_set, ids, distinct, out, workers, executor, client, scheduler,
+def _sweep_in(ssp, system, base_set, ids, distinct, out, pool, executor, client, scheduler,
               progress, time_limit, retry_failed, suffix) -> list[dict]:
     """The sweep in its (locked) folder: resume, run what is left, write the summary."""
     vdir = out / "variants"
@@ -82,17 +115,13 @@ def _sweep_in(ssp, system, base_set, ids, distinct, out, workers, executor, clie
     bar = Progress(len(todo), enabled=progress)
     dask = client is not None or scheduler is not None
     payload = ssp.read_bytes() if dask else str(ssp)
+    files = VariantFiles(str(vdir), suffix, base, types, previous)
 
-    def finish(vid, record, result):
+    def finish(vid, record, result, written):
         if record["status"] == "interrupted":     # not finished: a resumed sweep runs it again
             return
-        record["id"] = vid
-        if vid in previous:
-            record["retried_after"] = previous[vid]
-        write_bytes(vdir / f"{vid}.ssv", variant_ssv(f"variant_{vid}", base, record["values"], types))
-        if result is not None and len(result):
-            write_result(result, vdir / f"{vid}{suffix}")
-        write_text(vdir / f"{vid}.meta.json", lambda f: json.dump(record, f, indent=1, default=float))
+        if not written:
+            files.write(vid, record, result)
         records[vid] = record
         bar.update()
 
@@ -100,8 +129,7 @@ def _sweep_in(ssp, system, base_set, ids, distinct, out, workers, executor, clie
         if todo and dask:
             _run_dask(payload, base_set, todo, finish, client, scheduler, time_limit)
         elif todo:
-            _run_local(payload, base_set, todo, finish, executor, workers, time_limit,
-                       csv_for=lambda vid: str(vdir / f"{vid}{suffix}"))
+            _run_local(payload, base_set, todo, finish, executor, pool, time_limit, files)
     finally:                                      # also for what finished before a stop
         write_summary(_folder_records(vdir, records, ids), out / "summary.csv")
     return [records[vid] for vid in ids]

@@ -8,10 +8,12 @@ import itertools
 import math
 from pathlib import Path
 
-import numpy as np
-
 #: most variants a sweep builds unless told otherwise (``max_variants``, ``--max-variants``)
 MAX_VARIANTS = 100_000
+#: default wall-time limit of one variant [s]: generous (a 20 s run takes a fraction of a second)
+VARIANT_TIME_LIMIT = 600.0
+#: statuses ``retry_failed`` runs again on resume
+RETRIED = ("timeout", "error", "failed")
 
 
 def parse_grid(spec: str, max_points: int = MAX_VARIANTS):
@@ -29,6 +31,7 @@ def parse_grid(spec: str, max_points: int = MAX_VARIANTS):
             if num > max_points:
                 raise OverflowError
             # linspace's points rounded to 12 digits: 0.6, not 0.6000000000000001, in files
+            import numpy as np  # here: the sweep command starts its workers before numpy loads
             values = [float(f"{v:.12g}") for v in np.linspace(float(start), float(stop), num)]
         else:
             values = [_value(v) for v in rhs.split(",")]

@@ -1,5 +1,5 @@
 """One variant: run it through the project master and measure it; never raises (the record
-says what happened). Also the worker entry point :func:`_task`."""
+says what happened). Also the entry point :func:`_task` of Dask workers and given executors."""
 from __future__ import annotations
 
 import atexit
@@ -16,11 +16,11 @@ from controller_fmu.snake_controller.heading import wrap_angle
 from cosim import metrics
 from cosim.batch import run_batch
 from cosim.master import SimulationError
-from cosim.results import write_result
 from cosim.system import RUN_KEYS, cached_system
 from fmu_framework import __version__
 
 from ..parameters import received_references
+from .spec import VARIANT_TIME_LIMIT
 
 _SSP_CACHE: dict = {}
 
@@ -78,8 +78,6 @@ def summary_metrics(r, xi_ref, mass) -> dict:
             "cot": float(cot), "max_abs_u": float(np.max(np.abs(u)))}
 
 
-#: default wall-time limit of one variant [s]: generous (a 20 s run takes a fraction of a second)
-VARIANT_TIME_LIMIT = 600.0
 
 
 def run_variant(ssp, base_set: str, values: dict,
@@ -119,15 +117,8 @@ def run_variant(ssp, base_set: str, values: dict,
     return record, result
 
 
-def _task(ssp, base_set, values, time_limit=VARIANT_TIME_LIMIT, csv_path=None):
-    """Worker entry point (module level, so it pickles for processes and Dask): (record,
-    result). With ``csv_path`` (the sweep's own process pool, on the same disk) the worker
-    writes the result there itself (CSV or npz, by its suffix), atomically, and returns None for it: the CSVs are
-    written in parallel, not one after the other by the sweep process, and nothing large is
-    sent back."""
-    record, result = run_variant(ssp, base_set, values, time_limit)
-    if csv_path is not None and record["status"] != "interrupted":
-        if result is not None and len(result):
-            write_result(result, csv_path)
-        result = None
-    return record, result
+def _task(ssp, base_set, values, time_limit=VARIANT_TIME_LIMIT):
+    """Worker entry point of a Dask cluster or a given executor (module level, so it pickles):
+    (record, result), the caller writes the files. The sweep's own pool runs chunks instead
+    (:func:`.backends._chunk`), and its workers write their variants themselves."""
+    return run_variant(ssp, base_set, values, time_limit)

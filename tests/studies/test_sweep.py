@@ -10,6 +10,8 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import pytest
 from fmpy.ssp.ssd import read_ssv
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from cosim.master import simulate
 from cosim.results import read_csv
@@ -158,3 +160,42 @@ def test_open_loop_summaries_have_no_heading_error(ssp_path, tmp_path):
                      workers=1, progress=False)
     assert rows[0]["status"] == "ok" and rows[0]["final_heading_error"] == ""
     assert read_summary(tmp_path / "summary.csv")[0]["final_heading_error"] == ""
+
+
+def _lxml_parameter_set(name, merged, types) -> bytes:
+    """The ParameterSet as lxml's tree and pretty printer give it: the reference the
+    fragment-built text of variant_ssv must equal byte for byte."""
+    from lxml import etree
+
+    from ssp.package import NS, SSV, value_text
+    root = etree.Element(f"{SSV}ParameterSet", nsmap={"ssv": NS["ssv"]}, version="1.0", name=name)
+    params = etree.SubElement(root, f"{SSV}Parameters")
+    for key in sorted(merged):
+        comp, var = key.split(".", 1)
+        p = etree.SubElement(params, f"{SSV}Parameter", name=key)
+        etree.SubElement(p, f"{SSV}{types[comp][var]}", value=value_text(types[comp][var], merged[key]))
+    return etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
+
+
+_XML_TEXT = st.text(st.characters(blacklist_categories=("Cs", "Cc", "Cn"), blacklist_characters="\x7f")
+                    | st.sampled_from("&<>\"'\t\n\r"), min_size=1, max_size=12)
+
+
+@settings(max_examples=200, deadline=None)
+@given(name=_XML_TEXT, params=st.dictionaries(
+    st.tuples(st.sampled_from(["plant", "controller"]), _XML_TEXT),
+    st.one_of(st.tuples(st.just("Real"), st.floats(allow_nan=False, allow_infinity=False)),
+              st.tuples(st.just("Integer"), st.integers(-2**31, 2**31 - 1)),
+              st.tuples(st.just("Boolean"), st.booleans())), min_size=1, max_size=8),
+       overridden=st.integers(0, 8))
+def test_variant_ssv_is_the_text_lxml_gives_the_tree(name, params, overridden):
+    """variant_ssv's text equals lxml's rendering of the merged set for any names (escaped
+    characters, non-ASCII), types and values, whichever of them the variant overrides."""
+    from studies.sweep import variant_ssv
+    types: dict = {}
+    base, values = {}, {}
+    for i, ((comp, var), (vtype, value)) in enumerate(params.items()):
+        types.setdefault(comp, {})[var] = vtype
+        (values if i < overridden else base)[f"{comp}.{var}"] = value
+    merged = {**base, **values}
+    assert variant_ssv(name, base, values, types) == _lxml_parameter_set(name, merged, types)

@@ -1,0 +1,135 @@
+"""How the sweep's own workers run (issue #34): chunks of variants sized by their wall time, each
+variant's files written by a thread while the next one steps (the record last, an error kept
+for the caller), the npz written from the rows' memory as np.savez lays it out, and the C
+loop's calls sized by their time."""
+from __future__ import annotations
+
+import io
+import threading
+import time
+import zipfile
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from cosim.loop import next_chunk
+from cosim.results import _write_npz_rows
+from cosim.stepper import CALL_SECONDS
+from studies.sweep.backends import CHUNK_SECONDS, MAX_CHUNK, chunk_size
+from studies.sweep.outputs import BackgroundWriter
+
+
+@settings(max_examples=300, deadline=None)
+@given(walls=st.lists(st.floats(1e-7, 100.0), max_size=80), waiting=st.integers(1, 10**6),
+       workers=st.integers(1, 64))
+def test_a_chunk_holds_about_chunk_seconds_of_variants_and_leaves_work_for_every_worker(walls, waiting, workers):
+    n = chunk_size(walls, waiting, workers)
+    assert 1 <= n <= MAX_CHUNK
+    if not walls:
+        assert n == 1                                  # nothing known yet: one variant
+        return
+    assert n <= max(1, waiting // (2 * workers))       # two more chunks a worker
+    recent = sorted(walls[-32:])
+    median = recent[len(recent) // 2]                  # of the last 32 variants
+    if n > 1:
+        assert n * median <= CHUNK_SECONDS * (1 + 1e-9)    # a chunk of one may take longer
+    if n < MAX_CHUNK and n < waiting // (2 * workers):
+        assert (n + 1) * median > CHUNK_SECONDS * (1 - 1e-9)   # the largest that fits
+
+
+@settings(max_examples=300, deadline=None)
+@given(size=st.integers(1, 10**6), seconds=st.floats(0.0, 100.0))
+def test_the_c_loop_calls_last_about_call_seconds_and_grow_at_most_tenfold(size, seconds):
+    n = next_chunk(size, seconds)
+    assert 1 <= n <= 10 * size
+    per_step = max(seconds, 1e-9) / size
+    if 1 < n < 10 * size:
+        assert n * per_step <= CALL_SECONDS * (1 + 1e-9) and (n + 1) * per_step > CALL_SECONDS * (1 - 1e-9)
+
+
+def test_the_writer_runs_jobs_in_order_in_another_thread_within_its_byte_budget():
+    done, threads = [], set()
+    gate = threading.Event()
+
+    def write(i):
+        gate.wait()
+        threads.add(threading.get_ident())
+        done.append(i)
+
+    with BackgroundWriter(write, budget=100) as writer:
+        t0 = time.perf_counter()
+        for i in range(3):                 # 3 x 30 bytes fit: no waiting
+            writer.put(i, nbytes=30)
+        assert time.perf_counter() - t0 < 1.0 and not done
+        blocked = threading.Thread(target=writer.put, args=(3,), kwargs={"nbytes": 30})
+        blocked.start()
+        blocked.join(0.2)
+        assert blocked.is_alive()           # a fourth would pass the budget: it waits for room
+        gate.set()
+        blocked.join()
+        writer.put(4, nbytes=1000)          # larger than the budget: alone, it may
+    assert done == [0, 1, 2, 3, 4] and threading.get_ident() not in threads
+
+
+def test_a_write_error_reaches_the_caller_and_later_jobs_are_not_written():
+    done = []
+
+    def write(i):
+        if i == 1:
+            raise OSError(28, "No space left on device")
+        done.append(i)
+
+    with pytest.raises(OSError, match="No space left"):
+        with BackgroundWriter(write) as writer:
+            for i in range(4):
+                writer.put(i)
+                time.sleep(0.01)
+    assert done == [0]
+
+
+@settings(max_examples=60, deadline=None)
+@given(columns=st.integers(1, 200), rows=st.integers(0, 40), seed=st.integers(0, 2**32 - 1))
+def test_the_npz_is_what_np_savez_writes_and_np_load_reads(columns, rows, seed):
+    """Same archive layout (one stored member result.npy, the same size) and the same values
+    bit for bit, NaN and infinities included, for any number of columns and rows."""
+    data = np.random.default_rng(seed).normal(size=(rows, 1 + columns))
+    if rows:
+        data[0, -1], data[-1, 0] = np.nan, -np.inf
+    result = data.view([("time", "f8")] + [(f"c[{i}]", "f8") for i in range(columns)]).reshape(rows)
+    ours, reference = io.BytesIO(), io.BytesIO()
+    _write_npz_rows(ours, result)
+    np.savez(reference, result=result)
+    assert len(ours.getvalue()) == len(reference.getvalue())
+    with zipfile.ZipFile(ours) as z:
+        assert [(i.filename, i.compress_type) for i in z.infolist()] == [("result.npy", zipfile.ZIP_STORED)]
+    ours.seek(0)
+    with np.load(ours) as z:
+        back = z["result"]
+    assert back.dtype == result.dtype and back.shape == result.shape
+    assert back.tobytes() == result.tobytes()
+
+
+def test_a_worker_that_dies_is_one_error_naming_the_variants_in_flight():
+    """A worker process that dies (what an FMU that crashes its host does) ends the sweep with a
+    SimulationError (the command's one line, exit 2) naming the variants that were running,
+    not with concurrent.futures' BrokenProcessPool traceback."""
+    from cosim.instance import SimulationError
+    from studies.sweep.backends import _run_chunks
+    from studies.sweep.pool import LocalPool
+
+    class Crashing:
+        """The sweep's pool with every chunk replaced by the worker's death."""
+
+        def __init__(self, pool):
+            self.pool, self.workers = pool, 1
+
+        def submit(self, module, function, *args):
+            return self.pool.submit("os", "_exit", 3)
+
+    with LocalPool(1) as pool:
+        with pytest.raises(SimulationError, match=r"a sweep worker process died .* variants (a, b|b, a) ran; "
+                                                  r"0 of 2 variants finished"):
+            _run_chunks(Crashing(pool), "unused.ssp", None, [("a", {}), ("b", {})], lambda *a, **k: None, 10.0,
+                        None, [0])
