@@ -140,6 +140,7 @@ class FmuInstance:
         self.messages: list[tuple[int, str]] = []
         self._errors: list[str] = []
         self._one_vr, self._one_real = (fmi2ValueReference * 1)(), (fmi2Real * 1)()
+        self._checked: dict[str, list] = {}     # set_values_once_checked's, by key
         if fmi3:
             self._instantiate_fmi3(name)
             return
@@ -244,6 +245,25 @@ class FmuInstance:
                 raise SimulationError(f"{self.name}.{name}: type {var.type} not supported")
         except ValueError as exc:
             raise SimulationError(f"{self.name}.{exc}", self.name, time) from None
+
+    def set_values_once_checked(self, key: str, items: list) -> None:
+        """Set ``items`` [(name, value)], as set_value(check_bounds=True) sets them, in order;
+        ``key`` names them (a parameter set: the same values at every run of this instance):
+        the first call checks and converts each, later ones set the Reals the checked numbers
+        through the raw function (the rest as the first call)."""
+        checked = self._checked.get(key)
+        if checked is None:
+            for name, value in items:
+                self.set_value(name, value, check_bounds=True)
+            var = self.variables         # every name is one: set_value refused any other
+            self._checked[key] = [(name, value, var[name].valueReference, _as_real(name, value))
+                                  if var[name].type == "Real" else (name, value, None, None) for name, value in items]
+            return
+        for name, value, vr, number in checked:
+            if vr is None:
+                self.set_value(name, value, check_bounds=True)
+            else:
+                self._set_one_real(name, vr, number, value)
 
     def _set_one_real(self, name: str, vr: int, number: float, given: Any) -> None:
         """fmi2SetReal of one value through the raw function and a kept one-element buffer (a

@@ -65,8 +65,8 @@ def initialise(run: Run, instances: dict, order: list) -> None:
         inst = instances[comp]
         inst.call("fmi2SetupExperiment", inst.fmu.setupExperiment, None, run.start, run.stop)
         inst.call("fmi2EnterInitializationMode", inst.fmu.enterInitializationMode)
-        for name, _type, value in run.system.components[comp].parameter_sets.get(run.parameter_set, []):
-            inst.set_value(name, value, check_bounds=True)
+        values = run.system.components[comp].parameter_sets.get(run.parameter_set, [])
+        inst.set_values_once_checked(run.parameter_set, [(name, value) for name, _type, value in values])
         for name, value in run.overrides.get(comp, {}).items():
             inst.set_value(name, value, check_bounds=True)
         inst.call("fmi2ExitInitializationMode", inst.fmu.exitInitializationMode)

@@ -51,6 +51,7 @@ class Plan:
     order: list
     columns: list
     stages: list[Stage] = field(default_factory=list)
+    native_layout: Any = field(default=None, repr=False, compare=False)   # cosim.stepper.layout_of's
 
 
 def _depends_on(instances: dict):

@@ -59,32 +59,54 @@ def _indices(cols, width: int) -> np.ndarray:
     return np.arange(width, dtype=np.intc)[cols] if not isinstance(cols, np.ndarray) else cols.astype(np.intc)
 
 
+class NativeLayout:
+    """A plan as stepper.c's structures for its instances (``fmus``) and a result ``width``:
+    built once per plan (the plan lives as long as its loaded instances), reused by every run."""
+
+    def __init__(self, plan: Any, fmus: list, width: int):
+        self.instances, self.width = list(fmus), width
+        index = {id(inst): i for i, inst in enumerate(fmus)}
+        self.fmus = (Fmu * len(fmus))()
+        for i, inst in enumerate(fmus):
+            fmi3 = hasattr(inst.fmu, "slave")
+            names = ("fmi3DoStep", "fmi3GetFloat64", "fmi3SetFloat64") if fmi3 else \
+                ("fmi2DoStep", "fmi2GetReal", "fmi2SetReal")
+            self.fmus[i] = Fmu(inst.fmu.component, 3 if fmi3 else 2, *_function_address(inst.fmu, names))
+        self._keep = []
+        self.stages = (Stage * len(plan.stages))()
+        for s, stage in enumerate(plan.stages):        # cosim.plan.Stage
+            columns = _indices(stage.columns, width)
+            sources = _indices(stage.sources, width) if stage.kind == "set" else columns
+            self._keep += [columns, sources]
+            self.stages[s] = Stage(0 if stage.kind == "get" else 1, index[id(stage.instance)], len(stage.vrs),
+                                   ctypes.cast(stage.vrs, ctypes.c_void_p),
+                                   columns.ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
+                                   sources.ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
+                                   ctypes.cast(stage.buffer, ctypes.c_void_p))
+
+    def fits(self, fmus: list, width: int) -> bool:
+        """Whether it was built for these very instances and width."""
+        return width == self.width and len(fmus) == len(self.instances) and \
+            all(a is b for a, b in zip(fmus, self.instances))
+
+
+def layout_of(plan: Any, fmus: list, width: int) -> NativeLayout:
+    """The plan's NativeLayout for ``fmus`` and ``width``, built at its first run."""
+    layout = getattr(plan, "native_layout", None)
+    if layout is None or not layout.fits(fmus, width):
+        layout = plan.native_layout = NativeLayout(plan, fmus, width)
+    return layout
+
+
 class NativeLoop:
-    """One run's plan as stepper.c's structures (built once per run)."""
+    """One run's plan as stepper.c's structures (its layout built once per plan)."""
 
     def __init__(self, lib: Any, plan: Any, fmus: list, times: np.ndarray, data: np.ndarray,
                  check_finite: Callable[[Any, np.ndarray, float], None]):
         self.lib, self.plan, self.fmus, self.times, self.data = lib, plan, fmus, times, data
         self._check_finite = check_finite
-        index = {id(inst): i for i, inst in enumerate(fmus)}
-        self._fmus = (Fmu * len(fmus))()
-        for i, inst in enumerate(fmus):
-            fmi3 = hasattr(inst.fmu, "slave")
-            names = ("fmi3DoStep", "fmi3GetFloat64", "fmi3SetFloat64") if fmi3 else \
-                ("fmi2DoStep", "fmi2GetReal", "fmi2SetReal")
-            self._fmus[i] = Fmu(inst.fmu.component, 3 if fmi3 else 2, *_function_address(inst.fmu, names))
-        width = data.shape[1]
-        self._keep = []
-        self._stages = (Stage * len(plan.stages))()
-        for s, stage in enumerate(plan.stages):        # cosim.plan.Stage
-            columns = _indices(stage.columns, width)
-            sources = _indices(stage.sources, width) if stage.kind == "set" else columns
-            self._keep += [columns, sources]
-            self._stages[s] = Stage(0 if stage.kind == "get" else 1, index[id(stage.instance)], len(stage.vrs),
-                                    ctypes.cast(stage.vrs, ctypes.c_void_p),
-                                    columns.ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
-                                    sources.ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
-                                    ctypes.cast(stage.buffer, ctypes.c_void_p))
+        layout = layout_of(plan, fmus, data.shape[1])
+        self._layout, self._fmus, self._stages = layout, layout.fmus, layout.stages
         self._spent = (ctypes.c_double * (len(fmus) + 1))()
         self._failure = (ctypes.c_int * 4)()
         self._last = ctypes.c_int()
