@@ -121,9 +121,11 @@ class SimulationResult(np.ndarray):
                                          self["plant.w_y"], mass=self.meta["mass"], t_from=since)[0]
 
 
-def write_csv(result: np.ndarray, path: str | os.PathLike, meta: dict | None = None) -> Path:
+def write_csv(result: np.ndarray, path: str | os.PathLike, meta: dict | None = None,
+              durable: bool = True) -> Path:
     """Write a result as CSV (header: column names) and ``<stem>.meta.json`` (units, settings),
-    each atomically: a reader never sees a half-written file."""
+    each atomically: a reader never sees a half-written file (``durable``: fsync'd first, as
+    fmu_framework.atomic.write_text says)."""
     path = Path(path)
     names = result.dtype.names or ()
 
@@ -131,12 +133,12 @@ def write_csv(result: np.ndarray, path: str | os.PathLike, meta: dict | None = N
         f.write(",".join(names) + "\n")
         np.savetxt(f, result.view((np.float64, len(names))).reshape(len(result), -1),
                    delimiter=",", fmt="%.17g")
-    write_text(path, write_rows)
+    write_text(path, write_rows, durable=durable)
     _write_meta(path, meta)
     return path
 
 
-def _write_meta(path: Path, meta: dict | None) -> None:
+def _write_meta(path: Path, meta: dict | None) -> None:   # always fsync'd: written once a run
     """The ``.meta.json`` beside a result (none for a stream: cosim.outputs.meta_path)."""
     from .outputs import meta_path
     where = None if meta is None else meta_path(path)
@@ -144,12 +146,13 @@ def _write_meta(path: Path, meta: dict | None) -> None:
         write_text(where, lambda f: json.dump(meta, f, indent=1))
 
 
-def write_npz(result: np.ndarray, path: str | os.PathLike, meta: dict | None = None) -> Path:
+def write_npz(result: np.ndarray, path: str | os.PathLike, meta: dict | None = None,
+              durable: bool = True) -> Path:
     """Write a result as NumPy's ``.npz`` (one structured array ``result``, the doubles as they
     are: no text formatting or parsing, about 10x faster than CSV both ways) and
     ``<stem>.meta.json``, each atomically. :func:`read_result` reads it back."""
     path = Path(path)
-    write_text(path, lambda f: _write_npz_rows(f, np.asarray(result)), binary=True)
+    write_text(path, lambda f: _write_npz_rows(f, np.asarray(result)), binary=True, durable=durable)
     _write_meta(path, meta)
     return path
 
@@ -184,12 +187,14 @@ def _npy_header(dtype: np.dtype, shape: tuple) -> bytes:
 RESULT_WRITERS = {".csv": write_csv, ".npz": write_npz}
 
 
-def write_result(result: np.ndarray, path: str | os.PathLike, meta: dict | None = None) -> Path:
-    """Write a result in the format its suffix names (:data:`RESULT_WRITERS`)."""
+def write_result(result: np.ndarray, path: str | os.PathLike, meta: dict | None = None,
+                 durable: bool = True) -> Path:
+    """Write a result in the format its suffix names (:data:`RESULT_WRITERS`; ``durable``: as
+    fmu_framework.atomic.write_text)."""
     from .outputs import check_output_path
     check_output_path(path, "result", tuple(RESULT_WRITERS))
     suffix = Path(path).suffix.lower()
-    return RESULT_WRITERS.get(suffix, write_csv)(result, path, meta)   # a stream: CSV
+    return RESULT_WRITERS.get(suffix, write_csv)(result, path, meta, durable)   # a stream: CSV
 
 
 def read_result(path: str | os.PathLike) -> SimulationResult:

@@ -16,7 +16,7 @@ from pathlib import Path
 from fmpy.ssp.ssd import read_ssd
 from lxml import etree
 
-from ssp.package import NS
+from ssp.namespaces import NS
 
 from .values import as_number
 

@@ -136,17 +136,20 @@ def _copy_to_stream(tmp: str, target: OutputTarget) -> None:
                 shutil.copyfileobj(src, out)
 
 
-def write_text(dest: PathLike, write: Callable[[Any], Any], binary: bool = False) -> Path:
-    """Write ``dest`` with ``write(f)`` on an open file (fsync'd before the rename), by the
-    output policy."""
+def write_text(dest: PathLike, write: Callable[[Any], Any], binary: bool = False, durable: bool = True) -> Path:
+    """Write ``dest`` with ``write(f)`` on an open file, by the output policy: fsync'd before
+    the rename, unless not ``durable`` (a sweep's files of one variant: the rename is atomic
+    all the same; the kernel writes the data back when it does, and the sweep's record of the
+    variant checks what a power cut left, docs/sweeps.md)."""
     with atomic_output(dest) as tmp:
         with open(tmp, "wb") if binary else open(tmp, "w", newline="") as f:
             write(f)
             f.flush()
-            os.fsync(f.fileno())
+            if durable:
+                os.fsync(f.fileno())
     return Path(dest)
 
 
-def write_bytes(dest: PathLike, data: bytes) -> Path:
-    """Write ``data`` to ``dest`` by the output policy."""
-    return write_text(dest, lambda f: f.write(data), binary=True)
+def write_bytes(dest: PathLike, data: bytes, durable: bool = True) -> Path:
+    """Write ``data`` to ``dest`` by the output policy (``durable``: as write_text)."""
+    return write_text(dest, lambda f: f.write(data), binary=True, durable=durable)

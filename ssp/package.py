@@ -28,16 +28,7 @@ from fmu_framework.atomic import atomic_output
 from fmu_framework.units import base_unit_attributes, number
 
 from . import wiring
-
-NS = {
-    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
-    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
-    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
-    "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
-    "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd",
-}
-SSD, SSC, SSV, OSP, OMS = (f"{{{NS[k]}}}" for k in ("ssd", "ssc", "ssv", "osp", "oms"))
-
+from .namespaces import NS, OMS, OSP, SSC, SSD, SSV, value_text  # noqa: F401  (re-exported)
 
 #: an FMI 3.0 type as SSP 1.0 names it (its connectors and .ssv values know Real and Integer)
 SSP_TYPES = {"Float64": "Real", "Float32": "Real", "Int32": "Integer"}
@@ -55,21 +46,6 @@ def n_links_of(plant_md: Any) -> int:
     """The link count of a plant FMU, from its model description."""
     return 1 + sum(1 for v in plant_md.modelVariables
                    if v.causality == "input" and v.name.startswith("u["))
-
-
-def value_text(vtype: str, value: Any) -> str:
-    """A parameter value as SSV text for its type (Boolean true/false, Integer digits, Real the
-    shortest exact form)."""
-    if vtype == "Boolean":
-        if isinstance(value, str):
-            return value.strip().lower()
-        return "true" if value else "false"
-    if vtype == "Integer":
-        x = float(value)
-        if x != int(x):
-            raise ValueError(f"value {value!r} is not an integer")
-        return str(int(x))
-    return number(value)
 
 
 def _value_element(parent, ns, vtype, value):

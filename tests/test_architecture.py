@@ -99,7 +99,7 @@ def test_the_graph_is_read_at_all():
     assert "fmu_framework.runtime" in g["plant_fmu.snake_plant.fmu_runtime"]
     assert "plant_fmu.snake_plant.model" in g["plant_fmu.SnakePlant"]
     assert "cosim.master" in g["studies.run"]
-    assert "ssp.package" in g["cosim.system"]
+    assert "ssp.namespaces" in g["cosim.system"]
     assert len(g) > 40
 
 

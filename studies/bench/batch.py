@@ -52,8 +52,8 @@ def sweep_s(ssp, variants=500) -> float:
 def variant_profile(ssp, variants=30) -> dict:
     """Where one sweep variant's time goes, part by part, in this process (medians over
     ``variants``, ms): the stepping (the master's loop), the rest of run_variant (set-up,
-    checks, metrics) and each file of studies.sweep.outputs.VariantFiles (the SSV made, then
-    written; the npz; the record), and the sweep command's start-up and end (a sweep of one
+    checks, metrics) and each file as studies.sweep.outputs.VariantFiles writes them (the SSV
+    made, then written; the npz; the record: atomic, not fsync'd), and the sweep command's start-up and end (a sweep of one
     variant, less that variant's run)."""
     import json
 
@@ -75,11 +75,12 @@ def variant_profile(ssp, variants=30) -> dict:
             t.append(time.perf_counter())
             ssv = variant_ssv(f"variant_{i}", base, record["values"], types)
             t.append(time.perf_counter())
-            write_bytes(Path(tmp) / f"{i}.ssv", ssv)
+            write_bytes(Path(tmp) / f"{i}.ssv", ssv, durable=False)       # as VariantFiles writes them
             t.append(time.perf_counter())
-            write_result(result, Path(tmp) / f"{i}.npz")
+            write_result(result, Path(tmp) / f"{i}.npz", durable=False)
             t.append(time.perf_counter())
-            write_text(Path(tmp) / f"{i}.meta.json", lambda f, r=record: json.dump(r, f, indent=1, default=float))
+            write_text(Path(tmp) / f"{i}.meta.json", lambda f, r=record: json.dump(r, f, indent=1, default=float),
+                       durable=False)
             t.append(time.perf_counter())
             if i >= 3:                                  # the first ones warm up
                 d = [b - a for a, b in zip(t, t[1:])]
@@ -104,7 +105,7 @@ def format_profile(p: dict) -> list[str]:
     rows_, columns = p["result_shape"]
     rows = [("stepping (the master's loop)", "stepping"),
             ("the rest of run_variant: set-up, checks, metrics", "run_rest"),
-            ("the variant's SSV made", "ssv_made"), ("… written (atomic, fsync'd)", "ssv_written"),
+            ("the variant's SSV made", "ssv_made"), ("… written (atomic; a sweep's files are not fsync'd)", "ssv_written"),
             (f"its npz written ({rows_} rows x {columns} columns, {rows_ * columns * 8 / 1e6:.1f} MB)", "npz"),
             ("its record written", "record")]
     return (["| where a sweep variant's time goes (one after the other, in one process) | ms |", "|---|---|"]

@@ -28,10 +28,13 @@ class VariantFiles:
     """How a sweep writes a finished variant into its ``folder``: ``<id>.ssv`` (``base``, the
     base set's values, merged with the variant's; ``types``: {component: {variable: SSV
     type}}), ``<id>.csv`` or ``.npz`` by ``suffix`` (its signals) and ``<id>.meta.json`` (its
-    record, with ``id`` and, for a variant run again by ``retry_failed``, ``retried_after``:
-    the status ``retried`` gives it). Each file by the output policy (atomic, fsync'd); the
-    record last, since it is what marks the variant finished (resume trusts it). Small and
-    picklable: the sweep's own workers get it and write their variants themselves."""
+    record, with ``id``, ``files`` (the other two files' names and sizes) and, for a variant
+    run again by ``retry_failed``, ``retried_after``: the status ``retried`` gives it). Each
+    file atomically (renamed into place whole); the record last, since it is what marks the
+    variant finished. Not fsync'd one by one (a sweep would wait for its disk at every
+    variant: 1.5 MB of a 20 s run): after a power cut, resume (:func:`finished_record`) runs
+    again a variant whose files are not the sizes its record lists. Small and picklable: the
+    sweep's own workers get it and write their variants themselves."""
     folder: str
     suffix: str
     base: dict
@@ -39,15 +42,35 @@ class VariantFiles:
     retried: dict = field(default_factory=dict)
 
     def write(self, vid: str, record: dict, result) -> None:
-        """The files of variant ``vid``; ``record`` gets its ``id`` (and ``retried_after``)."""
+        """The files of variant ``vid``; ``record`` gets its ``id``, ``files`` (and
+        ``retried_after``)."""
         folder = Path(self.folder)
         record["id"] = vid
         if vid in self.retried:
             record["retried_after"] = self.retried[vid]
-        write_bytes(folder / f"{vid}.ssv", variant_ssv(f"variant_{vid}", self.base, record["values"], self.types))
+        files = {f"{vid}.ssv": write_bytes(folder / f"{vid}.ssv", variant_ssv(
+            f"variant_{vid}", self.base, record["values"], self.types), durable=False)}
         if result is not None and len(result):
-            write_result(result, folder / f"{vid}{self.suffix}")
-        write_text(folder / f"{vid}.meta.json", lambda f: json.dump(record, f, indent=1, default=float))
+            files[f"{vid}{self.suffix}"] = write_result(result, folder / f"{vid}{self.suffix}", durable=False)
+        record["files"] = {name: path.stat().st_size for name, path in files.items()}
+        write_text(folder / f"{vid}.meta.json", lambda f: json.dump(record, f, indent=1, default=float),
+                   durable=False)
+
+
+def finished_record(meta: Path) -> dict | None:
+    """The record of a variant finished before, None where there is none, it is unreadable, or
+    a file it lists is missing or not of its size (a power cut before the kernel wrote them
+    back): the variant runs again."""
+    if not meta.exists():
+        return None
+    try:
+        record = json.loads(meta.read_text())
+        for name, size in record.get("files", {}).items():
+            if (meta.parent / name).stat().st_size != size:
+                return None
+    except (OSError, ValueError, AttributeError, TypeError):
+        return None
+    return record
 
 
 #: bytes of results a worker's writer thread may hold unwritten: slow spells of the disk (fsync
@@ -178,17 +201,6 @@ def remove_partial_files(vdir: Path) -> int:
     return count
 
 
-
-
-def _earlier(meta: Path) -> dict | None:
-    """The record of a variant finished before, None where there is none (or it is unreadable:
-    the variant runs again)."""
-    if not meta.exists():
-        return None
-    try:
-        return json.loads(meta.read_text())
-    except (OSError, ValueError):
-        return None
 
 
 def _folder_records(vdir: Path, records: dict, ids: list) -> list[dict]:

@@ -8,7 +8,7 @@ import hashlib
 import json
 
 from cosim.system import RUN_KEYS, archive_digest
-from ssp.package import NS, value_text
+from ssp.namespaces import NS, value_text
 
 from ..parameters import check_variant
 from .spec import MAX_VARIANTS, check_count

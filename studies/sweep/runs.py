@@ -13,8 +13,8 @@ from .backends import _run_dask, _run_local
 from .outputs import (
     Progress,
     VariantFiles,
-    _earlier,
     _folder_records,
+    finished_record,
     locked_folder,
     remove_partial_files,
     write_summary,
@@ -104,7 +104,7 @@ def _sweep_in(ssp, system, base_set, ids, distinct, out, pool, executor, client,
                 else v.strip().lower() == "true") for k, v in system.set_values(base_set).items()}
     records, todo, previous = {}, [], {}
     for vid, values in distinct.items():
-        record = _earlier(vdir / f"{vid}.meta.json")
+        record = finished_record(vdir / f"{vid}.meta.json")
         if record is not None and retry_failed and record.get("status") in RETRIED:
             previous[vid] = record["status"]      # run again; the summary says it was retried
             record = None

@@ -133,3 +133,45 @@ def test_a_worker_that_dies_is_one_error_naming_the_variants_in_flight():
                                                   r"0 of 2 variants finished"):
             _run_chunks(Crashing(pool), "unused.ssp", None, [("a", {}), ("b", {})], lambda *a, **k: None, 10.0,
                         None, [0])
+
+
+DAMAGE = {
+    "none": lambda v: None,
+    "result cut short": lambda v: v.with_suffix(".npz").write_bytes(v.with_suffix(".npz").read_bytes()[:100]),
+    "result empty (a power cut before write-back)": lambda v: v.with_suffix(".npz").write_bytes(b""),
+    "result missing": lambda v: v.with_suffix(".npz").unlink(),
+    "parameter set empty": lambda v: v.with_suffix(".ssv").write_bytes(b""),
+    "record cut short": lambda v: v.with_suffix(".meta.json").write_text(
+        v.with_suffix(".meta.json").read_text()[:50]),
+}
+
+
+@pytest.mark.parametrize("damage", DAMAGE)
+def test_resume_runs_again_exactly_the_variants_whose_files_are_not_what_their_record_lists(
+        ssp_path, tmp_path, damage):
+    """The per-variant files are not fsync'd one by one: what a power cut can leave (a file
+    empty, short or missing, a record cut short) makes a resumed sweep run that variant again,
+    and only that one; its files are then whole."""
+    from studies.sweep import run_sweep
+    variants = [{"v_ref": v, "stop_time": 0.5} for v in (0.5, 0.6)]
+    first = run_sweep(ssp_path, variants, tmp_path, base_set="closed_loop", workers=1, progress=False,
+                      result_format="npz")
+    folder = tmp_path / "variants"
+    damaged, kept = (folder / f"{first[0]['id']}.x", folder / f"{first[1]['id']}.meta.json")
+    kept_bytes = kept.read_bytes()
+    record = json_of(damaged.with_suffix(".meta.json"))
+    assert record["files"] == {f"{first[0]['id']}.ssv": damaged.with_suffix(".ssv").stat().st_size,
+                               f"{first[0]['id']}.npz": damaged.with_suffix(".npz").stat().st_size}
+    DAMAGE[damage](damaged)
+    again = run_sweep(ssp_path, variants, tmp_path, base_set="closed_loop", workers=1, progress=False,
+                      result_format="npz")
+    assert kept.read_bytes() == kept_bytes                                  # kept as it was
+    assert (again[0]["wall_s"] == first[0]["wall_s"]) == (damage == "none")  # run again, or not
+    with np.load(damaged.with_suffix(".npz")) as z:
+        assert len(z["result"]) == 1 + round(0.5 / 0.01)                    # whole again
+    assert json_of(damaged.with_suffix(".meta.json"))["files"] == again[0]["files"]
+
+
+def json_of(path):
+    import json
+    return json.loads(path.read_text())
