@@ -53,8 +53,8 @@ def variant_profile(ssp, variants=30) -> dict:
     """Where one sweep variant's time goes, part by part, in this process (medians over
     ``variants``, ms): the stepping (the master's loop), the rest of run_variant (set-up,
     checks, metrics) and each file as studies.sweep.outputs.VariantFiles writes them (the SSV
-    made, then written; the npz; the record: atomic, not fsync'd), and the sweep command's start-up and end (a sweep of one
-    variant, less that variant's run)."""
+    made, then written; the npz; the record: atomic, not fsync'd), and the sweep command's
+    start-up and end (a sweep of one variant, less that variant's run)."""
     import json
 
     from cosim.master import simulate
@@ -105,7 +105,8 @@ def format_profile(p: dict) -> list[str]:
     rows_, columns = p["result_shape"]
     rows = [("stepping (the master's loop)", "stepping"),
             ("the rest of run_variant: set-up, checks, metrics", "run_rest"),
-            ("the variant's SSV made", "ssv_made"), ("… written (atomic; a sweep's files are not fsync'd)", "ssv_written"),
+            ("the variant's SSV made", "ssv_made"),
+            ("… written (atomic; a sweep's files are not fsync'd)", "ssv_written"),
             (f"its npz written ({rows_} rows x {columns} columns, {rows_ * columns * 8 / 1e6:.1f} MB)", "npz"),
             ("its record written", "record")]
     return (["| where a sweep variant's time goes (one after the other, in one process) | ms |", "|---|---|"]
