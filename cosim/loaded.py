@@ -118,11 +118,6 @@ class LoadedSystem:
             raise
         self.order = self.plan("gauss-seidel").order
 
-    def load(self) -> None:
-        """Extract and instantiate the FMUs now (as the first run would), if they are not."""
-        if not self.instances:
-            self._ready()
-
     def plan(self, algorithm: str) -> Plan:
         """The exchange plan of ``algorithm`` for the loaded instances, built once per load: the
         system and its instances stay as they are between runs (fmi2Reset keeps them)."""

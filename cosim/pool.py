@@ -37,13 +37,6 @@ def keep_loaded(loaded: LoadedSystem) -> None:
         other.close()
 
 
-def preload(system: SystemInfo) -> None:
-    """Load ``system``'s FMUs now and keep them for the next simulate() on its archive."""
-    loaded = take_loaded(system)
-    loaded.load()
-    keep_loaded(loaded)
-
-
 def release_loaded() -> None:
     """Free every loaded system simulate() keeps (also done at interpreter exit)."""
     with _idle_lock:

@@ -51,13 +51,14 @@ def _chunk(payload, base_set, chunk, time_limit, files):
 
 
 def warm_up(ssp: str) -> None:
-    """In a worker of the sweep's own pool, before its first variant: the project imported
-    and ``ssp``'s FMUs loaded and kept (cosim.pool), so that the first variant costs what the
-    others do. A failure here is left for the first variant to report."""
-    from cosim.pool import preload
+    """In a worker of the sweep's own pool, before its first variant: one step of ``ssp`` run as
+    a variant is (the project imported, the archive's FMUs loaded and kept, the exchange plan
+    and the C loop's layout built), so that the first variant costs what the others do. What
+    fails here is left for the first variant to report."""
     from cosim.system import cached_system
     with contextlib.suppress(Exception):
-        preload(cached_system(ssp))
+        experiment = cached_system(ssp).experiment
+        run_variant(ssp, None, {"stop_time": experiment.start_time + experiment.step_size})
 
 
 def _run_local(payload, base_set, todo, finish, executor, pool, time_limit, files):
