@@ -27,13 +27,17 @@ from __future__ import annotations
 
 import json
 import math
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import Executor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from cosim.instance import SimulationError
 from cosim.system import as_system
+
+from .sweep.pool import LocalPool
 
 #: the scaled condition number past which a combination is called undeterminable
 IDENTIFIABILITY_LIMIT = 1e8
@@ -212,14 +216,16 @@ def _evaluate(args) -> np.ndarray | None:
 
 
 class Evaluator:
-    """Model outputs for many parameter vectors: in this process, or in a pool of workers;
-    :meth:`on` gives the same workers another problem (a stage of the fit), counted together."""
+    """Model outputs for many parameter vectors: in this process, or in a pool of workers (the
+    sweep's kind, studies.sweep.pool.LocalPool: spawned, dying with this process, a worker's
+    death one SimulationError); :meth:`on` gives the same workers another problem (a stage of
+    the fit), counted together."""
 
     def __init__(self, problem: Problem, workers: int = 1, pool: Executor | None = None,
                  counter: list | None = None):
         self.problem = problem
-        self._owned = pool is None and workers > 1
-        self._pool: Executor | None = ProcessPoolExecutor(workers) if self._owned else pool
+        self._local = LocalPool(workers) if pool is None and workers > 1 else None
+        self._pool: Executor | None = self._local.executor if self._local is not None else pool
         self._counter = counter if counter is not None else [0]
 
     @property
@@ -235,12 +241,17 @@ class Evaluator:
         self._counter[0] += len(xs)
         if self._pool is None:
             return [model_outputs(self.problem, x) for x in xs]
-        return list(self._pool.map(_evaluate, [(self.problem, x) for x in xs]))
+        try:
+            return list(self._pool.map(_evaluate, [(self.problem, x) for x in xs]))
+        except BrokenProcessPool:
+            raise SimulationError(f"a fit worker process died (an FMU crashed it, or the system killed it, e.g. out "
+                                  f"of memory) while it ran the model at one of {len(xs)} parameter vectors: run "
+                                  "the fit with --workers 1 to see which") from None
 
     def close(self):
         """Stop the workers (of the evaluator that started them)."""
-        if self._owned and self._pool is not None:
-            self._pool.shutdown()
+        if self._local is not None:
+            self._local.__exit__(None, None, None)
 
 
 def weighted(y: np.ndarray | None, record: np.ndarray, sigma: np.ndarray) -> np.ndarray:

@@ -168,3 +168,18 @@ def test_a_model_that_blows_up_at_a_trial_point_is_a_failed_evaluation(ssp_path,
     problem = Problem(str(system.path), "closed_loop", tuple(params), np.array([0.0, 1.0]), ("plant.w_x",), 1.0)
     assert model_outputs(problem, np.array([1e9])) is None           # blows up: no crash, None
     assert model_outputs(problem, np.array([9.1405])) is not None
+
+
+def test_a_fit_worker_that_dies_is_one_error_not_a_traceback():
+    """The fit's workers are the sweep's kind (spawned, dying with the process): one that dies
+    (what an FMU that crashes its host does) ends the fit with a SimulationError, the command's
+    one line and exit 2."""
+    from concurrent.futures import wait
+
+    from cosim.instance import SimulationError
+    from studies.fit import Evaluator
+    from studies.sweep.pool import LocalPool
+    with LocalPool(1) as pool:
+        wait([pool.submit("os", "_exit", 3)])
+        with pytest.raises(SimulationError, match="a fit worker process died .* --workers 1"):
+            Evaluator(None, pool=pool.executor)([np.ones(2), np.ones(2)])
