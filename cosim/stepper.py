@@ -92,7 +92,7 @@ class NativeLayout:
 
 def layout_of(plan: Any, fmus: list, width: int) -> NativeLayout:
     """The plan's NativeLayout for ``fmus`` and ``width``, built at its first run."""
-    layout = getattr(plan, "native_layout", None)
+    layout = plan.native_layout
     if layout is None or not layout.fits(fmus, width):
         layout = plan.native_layout = NativeLayout(plan, fmus, width)
     return layout

@@ -251,7 +251,7 @@ class Evaluator:
     def close(self):
         """Stop the workers (of the evaluator that started them)."""
         if self._local is not None:
-            self._local.__exit__(None, None, None)
+            self._local.close()
 
 
 def weighted(y: np.ndarray | None, record: np.ndarray, sigma: np.ndarray) -> np.ndarray:

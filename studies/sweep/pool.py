@@ -1,6 +1,7 @@
-"""The sweep's own worker processes (:class:`LocalPool`): spawned, dying with the sweep process,
-started first and warmed up (the project imported, the archive's FMUs loaded) while the sweep
-process imports, reads the archive and plans the variants. Only the standard library here: the
+"""The project's worker processes (:class:`LocalPool`: the sweep's own, the fit's): spawned,
+dying with their parent; a sweep's started first and warmed up (the project imported, the
+archive's FMUs loaded) while the sweep process imports, reads the archive and plans the
+variants. Only the standard library here: the
 ``sweep`` command starts the pool before it imports the rest."""
 from __future__ import annotations
 
@@ -47,7 +48,6 @@ class LocalPool:
         self.temp_folder = tempfile.mkdtemp(prefix="snake_sweep_workers_")
         self.executor = ProcessPoolExecutor(max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"),
                                             initializer=_worker_init, initargs=(self.temp_folder,))
-        self._warming: list = []
 
     def submit(self, module: str, function: str, *args):
         """A future of ``module.function(*args)`` run in a worker."""
@@ -55,7 +55,8 @@ class LocalPool:
 
     def warm(self, ssp: str) -> None:
         """Start every worker now, each loading ``ssp`` (studies.sweep.backends.warm_up)."""
-        self._warming = [self.submit("studies.sweep.backends", "warm_up", ssp) for _ in range(self.workers)]
+        for _ in range(self.workers):
+            self.submit("studies.sweep.backends", "warm_up", ssp)
 
     def terminate(self) -> None:
         """Kill the workers now (they may be mid-variant, or half-way through sending a result),
@@ -79,8 +80,12 @@ class LocalPool:
     def __enter__(self) -> LocalPool:
         return self
 
+    def close(self) -> None:
+        """Shut the workers down (waiting for them) and remove their temporary folder."""
+        self.executor.shutdown(cancel_futures=True)
+        shutil.rmtree(self.temp_folder, ignore_errors=True)   # what killed workers left
+
     def __exit__(self, exc_type, *_) -> None:
         if exc_type is not None:            # refused or stopped: do not wait for the workers
             self.terminate()
-        self.executor.shutdown(cancel_futures=True)
-        shutil.rmtree(self.temp_folder, ignore_errors=True)   # what killed workers left
+        self.close()
