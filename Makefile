@@ -15,21 +15,24 @@ JOBS ?= 2
 # frames of the report's snake.gif (the docs test makes the report with fewer)
 REPORT_FRAMES ?= 100
 
-.PHONY: setup run build dist test test-fast cross-tool bench report design docs clean
+.PHONY: setup run build dist test test-fast cross-tool bench report design docs clean \
+	evidence evidence-accuracies evidence-timings evidence-studies mutation lock
 
-$(VENV)/.run: pyproject.toml
+# every package comes from a lock file with its hashes (make lock writes them from pyproject.toml)
+$(VENV)/.run: pyproject.toml requirements.lock
 	$(PYTHON) -m venv $(VENV)
-	$(PIP) -e .
+	$(PIP) --require-hashes -r requirements.lock
+	$(PIP) --no-deps -e .
 	touch $@
 
-$(VENV)/.dist: $(VENV)/.run
-	$(PIP) -e '.[dist]'
+$(VENV)/.dist: $(VENV)/.run requirements-dist.lock
+	$(PIP) --require-hashes -r requirements-dist.lock
 	touch $@
 
-$(VENV)/.test: $(VENV)/.run
+$(VENV)/.test: $(VENV)/.run requirements-test.lock
 	bash scripts/install_system_deps.sh
 	bash scripts/install_omsimulator.sh
-	$(PIP) -e '.[test]'
+	$(PIP) --require-hashes -r requirements-test.lock
 	touch $@ $(VENV)/.dist
 
 setup: $(VENV)/.run
@@ -65,6 +68,39 @@ report: $(VENV)/.dist
 design: $(VENV)/.dist
 	$(CLI) build --out-dir build
 	$(CLI) design --ssp build/system.ssp --out build/design
+
+# every figure the README and docs state, measured into docs/evidence.json (--write) and
+# rendered into the pages; a tier at a time: make evidence-accuracies (minutes), -timings
+# (routes, sweeps, make run / make test on a fresh clone), -studies (the obstacle study)
+EVIDENCE_TIERS := accuracies timings studies
+evidence: $(VENV)/.test
+	$(CLI) build --out-dir build
+	$(CLI) evidence --ssp build/system.ssp --write
+	$(PY) scripts/update_docs.py
+
+$(addprefix evidence-,$(EVIDENCE_TIERS)): evidence-%: $(VENV)/.test
+	$(CLI) build --out-dir build
+	$(CLI) evidence --ssp build/system.ssp --tier $* --write
+	$(PY) scripts/update_docs.py
+
+# mutation testing of the pure-Python modules (its own target: not in make test or the
+# evidence budget); the survivors are listed by `mutmut results`
+mutation: $(VENV)/.test
+	$(PIP) -e '.[mutation]'
+	$(VENV)/bin/mutmut run
+	$(VENV)/bin/mutmut results
+
+# the lock files the set-up installs from (every package, with its hashes): runtime, + the
+# cross-compiler, + the test, docs and foreign-tool packages
+LOCK := $(VENV)/bin/pip-compile --quiet --generate-hashes --allow-unsafe --strip-extras \
+	--no-emit-index-url --no-emit-find-links
+lock: $(VENV)/.run
+	$(PIP) pip-tools==7.6.2
+	$(LOCK) --output-file requirements.lock pyproject.toml
+	$(LOCK) --extra dist --output-file requirements-dist.lock pyproject.toml
+	$(LOCK) --extra test --output-file requirements-test.lock pyproject.toml
+	# the test extra names the project's own extras: drop the project itself (installed -e)
+	sed -i '/^# WARNING: pip install will require/,/^    # via snake-cosim (pyproject.toml)$$/d' requirements-test.lock
 
 docs: $(VENV)/.test
 	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --site-dir build/site

@@ -13,20 +13,33 @@ markdown_extensions:
       permalink: true
 nav:
   - Home: index.md
-  - What this is: overview.md
-  - The model: model.md
-  - Running scenarios: running.md
-  - Other tools: tools.md
-  - Interfaces: interfaces.md
-  - Sweeps: sweeps.md
-  - Beyond the paper: beyond.md
-  - Path following: path-following.md
-  - Obstacle-aided locomotion: obstacles.md
-  - Fitting to a record: fitting.md
-  - Reproducing the paper: paper.md
-  - Controller design: design.md
-  - Architecture: architecture.md
+  - Getting started:
+      - What this is: overview.md
+      - Running scenarios: running.md
+  - The system:
+      - The model: model.md
+      - Ground and friction laws: beyond.md
+      - The controller: design.md
+      - Guidance (path following): path-following.md
+      - Obstacle-aided locomotion: obstacles.md
+      - Reproducing the paper: paper.md
+  - Tasks:
+      - Sweeps: sweeps.md
+      - Fitting to a record: fitting.md
+  - FMI and SSP:
+      - Interfaces: interfaces.md
+      - Other tools: tools.md
   - Performance: performance.md
-  - Reliability: reliability.md
-  - Tests: tests.md
+  - Reliability rules: reliability.md
   - Known limits: limits.md
+  - Development:
+      - Development: development.md
+      - Architecture: architecture.md
+      - Tests: tests.md
+      - Design decisions:
+          - decisions/index.md
+          - decisions/evidence-file.md
+          - decisions/one-variable-table.md
+          - decisions/gauss-seidel.md
+          - decisions/declared-skips.md
+          - decisions/fit-budget.md

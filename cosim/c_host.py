@@ -110,15 +110,40 @@ def emulator_missing(platform: HostPlatform) -> str | None:
     return None
 
 
+def wine_prefix(wine: str, env: dict) -> Path:
+    """Wine's prefix in the cache folder, made once: under a file lock (two hosts started at
+    once must not both make it: a half-made prefix fails with "could not load kernel32.dll"),
+    by ``wineboot -i``, and marked complete only once that has returned 0; a prefix without
+    the mark is made anew."""
+    import fcntl
+    prefix = Path(env["WINEPREFIX"])
+    done = prefix.with_name(prefix.name + ".complete")
+    prefix.parent.mkdir(parents=True, exist_ok=True)
+    with open(prefix.with_name(prefix.name + ".lock"), "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not done.exists():
+            shutil.rmtree(prefix, ignore_errors=True)
+            made = subprocess.run([wine, "wineboot", "-i"], env={**os.environ, **env}, capture_output=True,
+                                  text=True, timeout=600)
+            server = Path(wine).with_name("wineserver")
+            if server.exists():             # wait until the prefix is written out
+                subprocess.run([str(server), "-w"], env={**os.environ, **env}, capture_output=True, timeout=600)
+            if made.returncode != 0:
+                raise RuntimeError(f"wineboot -i could not make the Wine prefix {prefix}: {made.stderr[-500:]}")
+            done.touch()
+    return prefix
+
+
 def launcher(platform: HostPlatform) -> tuple[list[str], dict]:
     """The command prefix and environment that run ``platform``'s host here: Wine with a
-    prefix of its own in the cache folder (made on first use, 8-10 s), qemu-user with the
-    aarch64 glibc sysroot."""
+    prefix of its own in the cache folder (made once, :func:`wine_prefix`), qemu-user with
+    the aarch64 glibc sysroot."""
     if platform.emulator == "wine":
         from fmu_framework.compiler import cache_root
         wine = WINE[0] if Path(WINE[0]).exists() else shutil.which("wine64") or "wine"
         env = {"WINEPREFIX": str(cache_root() / "wine-prefix"), "WINEDEBUG": "-all",
                "WINEDLLOVERRIDES": "mscoree,mshtml="}
+        wine_prefix(wine, env)
         return [wine], env
     if platform.emulator == "qemu-aarch64":
         return [QEMU_AARCH64[0], "-L", AARCH64_SYSROOT[0]], {}

@@ -53,7 +53,7 @@ def check_output_path(output: str | os.PathLike, what: str = "output",
         if not target.stdout and not os.access(target.path, os.W_OK):
             raise ValueError(f"{what} {os.fspath(output)!r} cannot be written: permission denied")
         return
-    folder = target.path.parent if str(target.path.parent) else Path(".")
+    folder = target.path.parent                          # "." for a bare file name
     existing = next((p for p in (folder, *folder.parents) if p.exists()), Path("."))
     if not existing.is_dir() or not os.access(existing, os.W_OK):
         raise ValueError(f"{what} {os.fspath(output)!r} cannot be written: {str(existing)!r} is not a "

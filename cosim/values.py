@@ -89,6 +89,8 @@ def as_bool(name: str, value: Any) -> bool:
         if text in ("false", "0"):
             return False
         raise ValueError(f"{name}={shown(value)} is not a Boolean (true/false)")
-    if isinstance(value, (bool, int, np.integer)) or (isinstance(value, float) and value in (0.0, 1.0)):
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer, float)) and value in (0, 1):      # 1/0, not any other number
         return bool(value)
     raise ValueError(f"{name}={shown(value)} is not a Boolean (true/false)")

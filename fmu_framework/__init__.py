@@ -4,4 +4,4 @@ class, error contract), the one build function, units, atomic file output.
 Bottom layer of the project: it imports nothing of the project's other packages.
 """
 #: version of the project, stamped into every FMU, the SSD and every result's metadata
-__version__ = "0.1.0"
+__version__ = "0.2.0"

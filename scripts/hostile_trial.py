@@ -1,13 +1,16 @@
-"""A hostile trial of the command line (#31): over a hundred cases a new user might try, each
-with the outcome the rules promise (docs/reliability.md), grouped by the issue's classes.
+"""A hostile trial of the command line: over a hundred cases a new user might try, each with
+the outcome the rules promise (docs/reliability.md), grouped by class.
 
     python scripts/hostile_trial.py [--build build] [--only CLASS]
 
 Each case runs ``snake-cosim`` in this process (``fmpy`` ones in a subprocess) in a temporary
 folder and checks: exit code, the one line ``error: ...`` or ``warning: ...`` it must print
 (a text it must contain), and what it must leave behind (a symlink still a link, a FIFO still
-a FIFO, the format the extension names, nothing built where nothing was asked for). Prints a
-table per class and every unexpected outcome; exits 1 if there is one.
+a FIFO, the format the extension names, nothing built where nothing was asked for), and the
+files, byte for byte: the archives of the build folder are as they were after every case, and
+a case that is refused ("error", "fails") leaves its folder exactly as it found it (nothing
+written, changed or removed). Prints a table per class and every unexpected outcome; exits 1 if
+there is one.
 """
 from __future__ import annotations
 
@@ -103,14 +106,48 @@ def judge(case: Case, code, out: bytes, err: str, tmp: Path) -> str | None:
     return None
 
 
-def run_case(case: Case) -> str | None:
+def snapshot(folder: Path) -> dict[str, tuple]:
+    """{relative path: (kind, content)} of everything under ``folder``: a file's bytes, a
+    link's target, a FIFO's or socket's kind alone (never opened)."""
+    out: dict[str, tuple] = {}
+    if not folder.exists():
+        return out
+    for path in sorted(folder.rglob("*")):
+        rel = path.relative_to(folder).as_posix()
+        mode = os.lstat(path).st_mode
+        if stat.S_ISLNK(mode):
+            out[rel] = ("link", os.readlink(path))
+        elif stat.S_ISREG(mode):
+            out[rel] = ("file", path.read_bytes())
+        elif stat.S_ISDIR(mode):
+            out[rel] = ("dir", None)
+        else:
+            out[rel] = ("special", stat.S_IFMT(mode))
+    return out
+
+
+def changed(before: dict, after: dict) -> list[str]:
+    """What differs between two snapshots: each path written, changed or removed."""
+    return [f"{'removed' if p not in after else 'written' if p not in before else 'changed'} {p}"
+            for p in sorted(set(before) | set(after)) if before.get(p) != after.get(p)]
+
+
+def run_case(case: Case, watched: Path | None = None) -> str | None:
+    """The case's outcome (None: as the rules promise); ``watched``: a folder that no case may
+    change (the build's archives)."""
     tmp = Path(tempfile.mkdtemp(prefix="hostile_"))
     try:
         if case.prepare is not None:
             case.prepare(tmp)
+        kept, mine = snapshot(watched) if watched else {}, snapshot(tmp)
         runner = _run_subprocess if case.argv[0] == "fmpy" or case.subprocess else _run_cli
         code, out, err = runner(case.argv, tmp)
-        return judge(case, code, out, err, tmp)
+        why = judge(case, code, out, err, tmp)
+        if why is None and watched and (diff := changed(kept, snapshot(watched))):
+            why = f"the build folder changed: {diff[:3]}"
+        if why is None and case.expect in ("error", "fails") and (diff := changed(mine, snapshot(tmp))):
+            why = f"refused, yet its folder changed: {diff[:3]}"
+        return why
     except Exception as exc:   # the trial itself must go on
         return f"trial error: {type(exc).__name__}: {exc}"
     finally:
@@ -479,7 +516,7 @@ def main(argv=None) -> int:
     failures = []
     t0 = time.perf_counter()
     for c in all_cases:
-        why = run_case(c)
+        why = run_case(c, Path(a.build).resolve())
         results[c.cls, why is None] += 1
         if why is not None:
             failures.append(f"class {c.cls}, {c.name}: {why}")

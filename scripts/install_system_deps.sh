@@ -4,8 +4,9 @@
 #   wine64              runs the win64 / x86_64-windows FMU binaries (its program: /usr/lib/wine/wine64)
 #   qemu-user           runs the aarch64-linux FMU binaries (qemu-aarch64)
 #   libc6-arm64-cross   the aarch64 glibc sysroot qemu-aarch64 -L takes (/usr/aarch64-linux-gnu)
-# Installs what is missing with apt-get when run as root; otherwise says what is missing (the
-# tests that need it skip, naming it).
+# Installs what is missing with apt-get when run as root, and exits non-zero when it cannot (the
+# tests need them: tests/expected_skips.toml allows their skips only where apt-get cannot run).
+# Not root or no apt-get: says what is missing and exits 0 (those skips are then declared ones).
 set -u
 missing=()
 ldconfig -p 2>/dev/null | grep -q 'libtbb\.so\.12' || missing+=(libtbb12)
@@ -19,7 +20,8 @@ if [ "$(id -u)" = "0" ] && command -v apt-get >/dev/null 2>&1; then
   echo "installing ${missing[*]} with apt-get (ecos; the Windows and aarch64 FMU binaries under wine and qemu)"
   apt-get update -qq >/dev/null && DEBIAN_FRONTEND=noninteractive \
     apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null && exit 0
-  echo "warning: apt-get could not install ${missing[*]}: the tests that need them will be skipped" >&2
+  echo "error: apt-get could not install ${missing[*]}, which the tests need" >&2
+  exit 1
 else
   echo "warning: ${missing[*]} missing and cannot be installed here (not root / no apt-get):" \
        "the tests that need them will be skipped" >&2

@@ -1,5 +1,7 @@
 """Thin shell over studies.docs: regenerate the interface tables of docs/interfaces.md from the
-variable tables (and the container FMU of build/, whose table comes from its description)."""
+variable tables (and the container FMU of build/, whose table comes from its description), the
+sets of docs/running.md, and every figure and table of the README and docs from
+docs/evidence.json (their evidence markers)."""
 import argparse
 import sys
 
@@ -16,4 +18,12 @@ if __name__ == "__main__":
     print(f"{a.page}: {'updated' if changed else 'already up to date'}")
     changed = update_page("docs/running.md", set_tables(), SETS)
     print(f"docs/running.md: {'updated' if changed else 'already up to date'}")
+    from pathlib import Path
+
+    from fmu_framework.atomic import write_text
+    from studies.docs import render_pages
+    for page, text in render_pages(Path(".")).items():
+        if page.read_text() != text:
+            write_text(page, lambda f, text=text: f.write(text))
+            print(f"{page}: evidence rendered")
     sys.exit(0)

@@ -129,7 +129,7 @@ def parameter_set_values(name: str, n_links: int) -> dict[str, dict[str, object]
     return SNAKE_ROBOT.parameter_set_values(name, n_links)
 
 
-# ---- path following: plant, guidance, controller (issue #13)
+# ---- path following: plant, guidance, controller
 def path_following_connections(n_links: int) -> list[Connection]:
     """Fig. 11, and the guidance between them: plant (w_x, w_y, xi) -> guidance; guidance
     (xi_ref, v_ref, curvature) -> controller's set-point and feed-forward inputs. Signal-flow
@@ -150,7 +150,7 @@ PATH_FOLLOWING = System("path_following", "SnakePathFollowing",
                         PATH_DESCRIPTIONS, stop_time=80.0)
 
 
-# ---- obstacle-aided locomotion: Fig. 11 and the contact forces (issue #33)
+# ---- obstacle-aided locomotion: Fig. 11 and the contact forces
 #: the plant's contact sensing the contact gait reads (the controller's inputs of the same names)
 CONTACT_SIGNALS = ("contact_force_t", "contact_force_n")
 

@@ -72,8 +72,8 @@ def interface_table(fmu_path, table=None, sizes=None) -> str:
     (``table`` and its ``sizes``), else from its model description (the container FMU, which
     has no table); the heading from its model description."""
     md = read_model_description(str(fmu_path))
-    lines = [f"**{md.modelName}** ({md.coSimulation.modelIdentifier}.fmu, FMI {md.fmiVersion} "
-             f"co-simulation) - {md.description}", "",
+    lines = [f"**{md.modelName}** ({Path(fmu_path).name}, FMI {md.fmiVersion} {interfaces_of(md)}) - "
+             f"{md.description}", "",
              "| variable | causality | variability | type | unit | start | min | description |",
              "|---|---|---|---|---|---|---|---|"]
     for r in (_rows(md) if table is None else table_rows(table, sizes)):
@@ -81,6 +81,13 @@ def interface_table(fmu_path, table=None, sizes=None) -> str:
         lines.append(f"| `{name}` | {r['causality']} | {r['variability']} | {r['type']} | "
                      f"{r['unit']} | {r['start']} | {r['min']} | {r['text']} |")
     return "\n".join(lines)
+
+
+def interfaces_of(md) -> str:
+    """The interfaces a model description declares, as the docs name them."""
+    named = [text for kind, text in (("coSimulation", "co-simulation"), ("modelExchange", "Model Exchange"))
+             if getattr(md, kind, None) is not None]
+    return " and ".join(named)
 
 
 def interface_tables(*fmus) -> str:
@@ -192,3 +199,162 @@ def set_tables() -> str:
             out.append(f"| `{name}`{' (default)' if k == 0 else ''} | {system.descriptions.get(name, '')} |")
         out.append("")
     return "\n".join(out).rstrip("\n")
+
+
+# ----------------------------------------------------------------------------- the evidence
+#: an inline figure, <!--ev:NAME-->text<!--/ev--> (NAME:range for "median (min–max)", NAME:FMT
+#: for another format), and a table, <!--evidence-table:NAME-->rows<!--/evidence-table-->
+INLINE = re.compile(r"<!--ev:(?P<name>[A-Za-z0-9_.]+)(?::(?P<how>[^>]*?))?-->(?P<body>.*?)<!--/ev-->", re.S)
+TABLE = re.compile(r"<!--evidence-table:(?P<name>[A-Za-z0-9_.]+)-->\n(?P<body>.*?)<!--/evidence-table-->", re.S)
+#: the make target that measures each tier
+TIER_TARGETS = {"accuracies": "make evidence-accuracies", "timings": "make evidence-timings",
+                "studies": "make evidence-studies"}
+
+
+class Evidence:
+    """The evidence file as the docs read it: each record's figure, whether it is stale (its
+    inputs changed since it was measured), where and when it was measured."""
+
+    def __init__(self, data: dict, current_hashes: dict[str, str]):
+        self.records = data["records"]
+        self.current = current_hashes          # probe name -> the hash of its inputs now
+        self.cited: set[str] = set()
+
+    @classmethod
+    def load(cls, path=None) -> Evidence:
+        """The evidence file at ``path`` (default docs/evidence.json), with the hashes of its probes' inputs now."""
+        from studies.evidence.probes import catalogue
+        from studies.evidence.store import EVIDENCE, inputs_hash, load
+        cat = catalogue()
+        return cls(load(Path(path) if path else EVIDENCE),
+                   {p.name: inputs_hash(p.inputs) for p in cat.probes.values()})
+
+    def record(self, name: str) -> dict:
+        """The record ``name``; KeyError naming it where the file lacks it (and it is counted as cited)."""
+        if name not in self.records:
+            raise KeyError(f"the docs cite the record {name!r}, which docs/evidence.json lacks")
+        self.cited.add(name)
+        return self.records[name]
+
+    def stale(self, name: str) -> bool:
+        """Whether the inputs of the record's probe changed since it was measured."""
+        r = self.record(name)
+        return r.get("inputs_sha256") != self.current.get(r.get("probe", ""))
+
+    def figure(self, name: str, how: str | None = None, unit: bool = True) -> str:
+        """The record's value as the docs print it (its unit after it unless ``unit`` is
+        False); a failed one as such; a stale one marked."""
+        r = self.record(name)
+        if r.get("status") != "ok":
+            return "**not measured** (the measurement failed: see docs/evidence.json)"
+        if r.get("value") is None:
+            return str(r.get("shown", "—")) + (" (stale: its inputs changed since)" if self.stale(name) else "")
+        fmt = _spec_format(name) if how in (None, "", "range") else how
+        text = format(r["value"], fmt)
+        if how == "range" and "min" in r:
+            text += f" ({format(r['min'], fmt)}–{format(r['max'], fmt)})"
+        if unit and r.get("unit"):
+            text += r["unit"] if r["unit"] in ("×", "%") else f" {r['unit']}"
+        return text + (" (stale: its inputs changed since)" if self.stale(name) else "")
+
+    def provenance(self, names: list[str], tier: str) -> str:
+        """Where and when ``names`` were measured, and how to measure them again."""
+        seen = []
+        for name in names:
+            m = self.record(name).get("measured", {})
+            mach = m.get("machine", {})
+            where = (f"{m.get('date', '?')} at {m.get('commit', '?')}{' (work tree dirty)' if m.get('dirty') else ''}"
+                     f", {mach.get('cpu', '?')}, {mach.get('cores', '?')} cores, Python {mach.get('python', '?')}, "
+                     f"numpy {mach.get('numpy', '?')}, fmpy {mach.get('fmpy', '?')}")
+            if where not in seen:
+                seen.append(where)
+        return f"*Measured {'; '.join(seen)}. Regenerate: `{TIER_TARGETS[tier]}`.*"
+
+
+def _spec_format(name: str) -> str:
+    from studies.evidence.probes import catalogue
+    spec = catalogue().specs().get(name)
+    return spec.fmt if spec else ".3g"
+
+
+def evidence_table(evidence: Evidence, name: str) -> str:
+    """A table of the catalogue (studies.evidence.catalogue.Table) as Markdown, its provenance
+    below it."""
+    from studies.evidence.probes import catalogue
+    table = catalogue().tables.get(name)
+    if table is None:
+        raise KeyError(f"the docs name the evidence table {name!r}, which the catalogue lacks")
+    specs = catalogue().specs()
+    lines = ["| " + " | ".join([table.first, *(c.heading for c in table.columns)]) + " |",
+             "|" + "---|" * (1 + len(table.columns))]
+    names = []
+    for label, prefix in table.rows:
+        cells = []
+        for col in table.columns:
+            record = prefix + col.suffix
+            if record not in specs:             # a figure this row is not judged by
+                cells.append("")
+                continue
+            names.append(record)
+            cells.append(evidence.figure(record, "range" if col.spread else col.fmt, unit=False))
+        lines.append("| " + " | ".join([label, *cells]) + " |")
+    return "\n".join([*lines, "", evidence.provenance(names, table.tier)])
+
+
+def render_evidence(text: str, evidence: Evidence) -> str:
+    """``text`` with every evidence marker's content rendered from the evidence."""
+    text = TABLE.sub(lambda m: f"<!--evidence-table:{m['name']}-->\n{evidence_table(evidence, m['name'])}\n"
+                               "<!--/evidence-table-->", text)
+    return INLINE.sub(lambda m: f"<!--ev:{m['name']}{':' + m['how'] if m['how'] else ''}-->"
+                                f"{evidence.figure(m['name'], m['how'])}<!--/ev-->", text)
+
+
+def without_evidence(text: str) -> str:
+    """``text`` less what its evidence markers hold (what the measurement rule reads)."""
+    return INLINE.sub("", TABLE.sub("", text))
+
+
+def doc_pages(root: Path) -> list[Path]:
+    """The README and every page of the docs."""
+    return [root / "README.md", *sorted((root / "docs").rglob("*.md"))]
+
+
+def render_pages(root: Path, evidence: Evidence | None = None) -> dict[Path, str]:
+    """{page: its text rendered from the evidence} for the README and the docs."""
+    evidence = evidence or Evidence.load()
+    return {page: render_evidence(page.read_text(), evidence) for page in doc_pages(root)}
+
+
+# ----------------------------------------------------------------------------- the measurement rule
+#: generated sections: their figures come from the variable tables and the catalogue of sets
+GENERATED = re.compile(r"<!-- (?P<s>[a-z-]+):begin -->.*?<!-- (?P=s):end -->", re.S)
+
+
+class MeasurementRule:
+    """The rule of the pattern file (tests/docs/measurement_patterns.toml): which lines, outside
+    the evidence markers and generated sections, state a typed measurement."""
+
+    def __init__(self, path: Path):
+        import tomllib
+        rules = tomllib.loads(Path(path).read_text())
+        self.exempt = [re.compile(p, re.I) for p in rules["not_a_measurement"]]
+        self.patterns = [re.compile(p, re.I) for p in rules["measurement"]]
+
+    def flagged(self, line: str) -> str | None:
+        """The first measurement pattern ``line`` matches once its exempt spans are out, or None."""
+        for exempt in self.exempt:
+            line = exempt.sub(" ", line)
+        return next((p.pattern for p in self.patterns if p.search(line)), None)
+
+    def typed_measurements(self, text: str) -> list[tuple[int, str, str]]:
+        """(line number, line, pattern) of each line of ``text`` that states a typed measurement."""
+        kept = GENERATED.sub(lambda m: "\n" * m.group(0).count("\n"), text)
+        kept = TABLE.sub(lambda m: "\n" * m.group(0).count("\n"), kept)
+        kept = INLINE.sub(lambda m: "\n" * m.group(0).count("\n"), kept)
+        kept = re.sub(r"^```.*?^```", lambda m: "\n" * m.group(0).count("\n"), kept, flags=re.S | re.M)
+        out = []
+        for k, line in enumerate(kept.splitlines(), 1):
+            pattern = self.flagged(line)
+            if pattern:
+                out.append((k, line, pattern))
+        return out

@@ -215,6 +215,10 @@ def _evaluate(args) -> np.ndarray | None:
     return model_outputs(problem, x)
 
 
+class BudgetSpent(Exception):
+    """The next model runs would pass the fit's --max-evaluations (raised with the count so far)."""
+
+
 class Evaluator:
     """Model outputs for many parameter vectors: in this process, or in a pool of workers (the
     sweep's kind, studies.sweep.pool.LocalPool: spawned, dying with this process, a worker's
@@ -222,8 +226,10 @@ class Evaluator:
     the fit), counted together."""
 
     def __init__(self, problem: Problem, workers: int = 1, pool: Executor | None = None,
-                 counter: list | None = None):
+                 counter: list | None = None, budget: float = math.inf):
         self.problem = problem
+        #: model runs the evaluator may make, of every stage together (BudgetSpent past it)
+        self.budget = budget
         self._local = LocalPool(workers) if pool is None and workers > 1 else None
         self._pool: Executor | None = self._local.executor if self._local is not None else pool
         self._counter = counter if counter is not None else [0]
@@ -234,10 +240,12 @@ class Evaluator:
         return self._counter[0]
 
     def on(self, problem: Problem) -> Evaluator:
-        """The same workers and count on another problem."""
-        return Evaluator(problem, pool=self._pool, counter=self._counter)
+        """The same workers, count and budget on another problem."""
+        return Evaluator(problem, pool=self._pool, counter=self._counter, budget=self.budget)
 
     def __call__(self, xs: list[np.ndarray]) -> list[np.ndarray | None]:
+        if self._counter[0] + len(xs) > self.budget:
+            raise BudgetSpent(self._counter[0])
         self._counter[0] += len(xs)
         if self._pool is None:
             return [model_outputs(self.problem, x) for x in xs]
@@ -247,6 +255,12 @@ class Evaluator:
             raise SimulationError(f"a fit worker process died (an FMU crashed it, or the system killed it, e.g. out "
                                   f"of memory) while it ran the model at one of {len(xs)} parameter vectors: run "
                                   "the fit with --workers 1 to see which") from None
+
+    def count_run(self) -> None:
+        """Count a run made outside the evaluator (the run at the estimate, in this process)."""
+        if self._counter[0] + 1 > self.budget:
+            raise BudgetSpent(self._counter[0])
+        self._counter[0] += 1
 
     def close(self):
         """Stop the workers (of the evaluator that started them)."""
@@ -329,10 +343,15 @@ class _Residuals:
         self.evaluate, self.data, self.sigma, self.bounds = evaluate, data, sigma, bounds
         self._x: np.ndarray | None = None
         self._r = np.zeros(0)
+        #: (cost, x) of the lowest cost evaluated (where a spent budget stops the stage)
+        self.best: tuple[float, np.ndarray] | None = None
 
     def fun(self, x: np.ndarray) -> np.ndarray:
         if self._x is None or not np.array_equal(x, self._x):
             self._x, self._r = x.copy(), weighted(self.evaluate([x])[0], self.data, self.sigma)
+            cost = float(self._r @ self._r)
+            if self.best is None or cost < self.best[0]:
+                self.best = (cost, self._x)
         return self._r
 
     def jac(self, x: np.ndarray) -> np.ndarray:
@@ -340,7 +359,7 @@ class _Residuals:
 
 
 def fit(ssp, record_path, specs: list[str], parameter_set: str | None = None, sigmas: dict | None = None,
-        workers: int = 1, force: bool = False, max_evaluations: int = 400,
+        workers: int = 1, force: bool = False, max_evaluations: int = 2000,
         columns: list[str] | None = None) -> FitResult:
     """Estimate the parameters ``specs`` (``NAME=LOW:HIGH[:START]``) from the record (see the
     module docstring). FitError for a record or parameter that cannot be used, or for
@@ -358,7 +377,15 @@ def fit(ssp, record_path, specs: list[str], parameter_set: str | None = None, si
     lower, upper = np.array([p.lower for p in params]), np.array([p.upper for p in params])
     x0 = np.array([p.start for p in params])
     names = [p.name for p in params]
-    evaluate = Evaluator(problem, workers)
+    p = len(params)
+    # every model run counts: the identifiability check's Jacobian (2p), the optimiser's
+    # residuals and Jacobians, and, kept back for the result, the run at the estimate and the
+    # covariance's Jacobian (2p + 1)
+    reserve, least = 2 * p + 1, 4 * p + 1
+    if max_evaluations < least:
+        raise FitError(f"--max-evaluations {max_evaluations}: a fit of {p} parameter{'s' * (p > 1)} takes at "
+                       f"least {least} model runs (the identifiability check's {2 * p}, the result's {reserve})")
+    evaluate = Evaluator(problem, workers, budget=max_evaluations - reserve)
     try:
         residuals = _Residuals(evaluate, data, scale, (lower, upper))
         ident = identifiability(residuals.jac(x0), x0, names)
@@ -366,15 +393,23 @@ def fit(ssp, record_path, specs: list[str], parameter_set: str | None = None, si
             raise FitError(f"the record cannot determine {ident['combination']}: scaled condition number "
                            f"{ident['condition']:.3g} (limit {IDENTIFIABILITY_LIMIT:g}), rank {ident['rank']} of "
                            f"{ident['parameters']}; record other signals, fix a parameter, or force the fit")
-        x = x0
+        x, status, message = x0, 1, ""
         for horizon in horizons(record.time):
             stage = _stage(problem, horizon, system)
             staged = _Residuals(evaluate.on(stage), data[record.time <= horizon + 1e-12], scale, (lower, upper))
-            res = least_squares(staged.fun, x, jac=staged.jac, bounds=(lower, upper), method="trf",
-                                x_scale=np.where(x0 != 0, np.abs(x0), 1.0), xtol=1e-14, ftol=1e-14,
-                                gtol=1e-14, max_nfev=max_evaluations)
-            x = res.x
-        return _result(res, residuals, evaluate.on(problem), problem, record, names, given, ident)
+            try:
+                res = least_squares(staged.fun, x, jac=staged.jac, bounds=(lower, upper), method="trf",
+                                    x_scale=np.where(x0 != 0, np.abs(x0), 1.0), xtol=1e-14, ftol=1e-14,
+                                    gtol=1e-14, max_nfev=max_evaluations)
+            except BudgetSpent as spent:
+                x = staged.best[1] if staged.best is not None else x
+                status, message = 0, (f"stopped at the {horizon:g} s horizon after {spent.args[0]} model runs: "
+                                      f"--max-evaluations {max_evaluations} (every model run counted, the "
+                                      f"Jacobians' and the result's {reserve} included)")
+                break
+            x, status, message = res.x, res.status, str(res.message)
+        evaluate.budget += reserve
+        return _result(x, status, message, residuals, evaluate.on(problem), problem, record, names, given, ident)
     finally:
         evaluate.close()
 
@@ -406,21 +441,23 @@ def _stage(problem: Problem, horizon: float, system) -> Problem:
                    problem.columns, stop)
 
 
-def _result(res, residuals, evaluate, problem, record, names, given, ident) -> FitResult:
-    """Re-weight by the estimated noise, and the covariance at the solution."""
-    y, said = _outputs_and_warnings(problem, res.x)         # the estimate's own run, in this process
+def _result(x, status, message, residuals, evaluate, problem, record, names, given, ident) -> FitResult:
+    """Re-weight by the estimated noise, and the covariance at the solution (``status`` > 0:
+    the optimiser converged)."""
+    evaluate.count_run()
+    y, said = _outputs_and_warnings(problem, x)             # the estimate's own run, in this process
     record.notes += [f"the run at the estimate warns: {w}" for w in said]
     data = residuals.data
     if y is None:
-        raise FitError(f"the model fails at the last estimate {dict(zip(names, res.x.tolist()))}")
+        raise FitError(f"the model fails at the last estimate {dict(zip(names, x.tolist()))}")
     rms = np.sqrt(np.mean((y - data) ** 2, axis=0))
     sigma = np.array([given.get(c, max(r, 1e-300)) for c, r in zip(record.columns, rms)])
-    J = jacobian(evaluate, res.x, data, sigma, *residuals.bounds)
+    J = jacobian(evaluate, x, data, sigma, *residuals.bounds)
     cov = np.linalg.pinv(J.T @ J)
     se = np.sqrt(np.maximum(np.diag(cov), 0.0))
     corr = cov / np.outer(np.where(se > 0, se, 1.0), np.where(se > 0, se, 1.0))
-    return FitResult(names, res.x, se, corr, dict(zip(record.columns, sigma.tolist())),
-                     dict(zip(record.columns, rms.tolist())), ident, bool(res.status > 0), str(res.message),
+    return FitResult(names, x, se, corr, dict(zip(record.columns, sigma.tolist())),
+                     dict(zip(record.columns, rms.tolist())), ident, bool(status > 0), message,
                      evaluate.count, record, problem, y)
 
 
@@ -493,8 +530,9 @@ def create_command_parser(parser):
                         help="a column's noise (its unit; default: estimated from the residuals)")
     parser.add_argument("--workers", type=int, default=1, help="processes for the finite differences (default 1)")
     parser.add_argument("--force", action="store_true", help="fit even what the record cannot determine")
-    parser.add_argument("--max-evaluations", type=int, default=400,
-                        help="model runs the optimiser may take per horizon (default 400)")
+    parser.add_argument("--max-evaluations", type=int, default=2000,
+                        help="model runs the fit may make in all: the identifiability check's, the "
+                             "optimiser's residuals and Jacobians, the result's (default 2000)")
     parser.add_argument("--out", default="build/fit", help="folder of fit.md, fit.json, fit.png, fit.ssv")
     parser.set_defaults(execute=_execute)
 

@@ -1,6 +1,6 @@
 """The report's "Path following" section: path_following.ssp (plant, guidance, controller) on
 its paths, each with the best law (integral LOS with the curvature feed-forward, filleted
-corners) and with plain LOS side by side; the figures of merit against issue #22's targets;
+corners) and with plain LOS side by side; the figures of merit against its targets;
 sweeps of the look-ahead distance Delta and the ILOS gain sigma."""
 from __future__ import annotations
 
@@ -25,7 +25,7 @@ SETS = tuple(name for _, best, plain in PATHS for name in (best, plain))
 LOOKAHEADS = (2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 12.0)
 SIGMAS = (0.1, 0.2, 0.3, 0.5, 0.7, 1.0)
 BAND = 0.2          # m: "on the path"
-#: s: the steady part of a run: t >= 40 s on the circle (issue #22's), t >= 50 s elsewhere (the
+#: s: the steady part of a run: t >= 40 s on the circle , t >= 50 s elsewhere (the
 #: integral's slowest part, removing the slope's offset, takes 30 s at sigma = 0.3 m/s)
 STEADY_FROM = {"circle": 40.0, "circle_los": 40.0}
 STEADY_ELSEWHERE = 50.0
@@ -128,7 +128,7 @@ class Target:
         return value is not None and operator.le(value, self.bound_value(measured))
 
 
-#: issue #22's targets (the tests assert them: tests/cosim/test_path_following.py)
+#: the guidance's targets (the tests assert them: tests/cosim/test_path_following.py)
 TARGETS = (
     Target("circle, R = 10 m", "steady RMS cross-track error, t >= 40 s [m]", "circle", "rms", 0.12),
     Target("circle, R = 10 m", "gait-averaged steady offset [m]", "circle", "offset", 0.05),
@@ -357,7 +357,7 @@ def render(measured, delta_rows, sigma_rows) -> str:
         "| path | law (set) | first within 0.2 m | within 0.2 m for good from | overshoot [m] | "
         "steady RMS [m] | gait-averaged steady offset [m] | largest error near each corner [m] |",
         "|---|---|---|---|---|---|---|---|", *law_rows, "",
-        "Targets (issue #22; the tests assert them):", "",
+        "Targets (the tests assert them):", "",
         "| case | figure of merit | target | measured | |", "|---|---|---|---|---|", *target_rows, "",
         "Sweeps: the look-ahead Delta (both laws) and the ILOS gain sigma (the shipped law):", "",
         "![sweeps](pf_sweeps.png)", "",

@@ -136,3 +136,9 @@ def session_temp_folder(tmp_path_factory):
         os.environ.pop("TMPDIR", None)
     else:
         os.environ["TMPDIR"] = saved_env
+
+
+def pytest_configure(config):
+    """No silent skip: the skips of the run are judged against tests/expected_skips.toml."""
+    from tests.skip_declarations import register
+    register(config)

@@ -1,5 +1,5 @@
 """The hash of every column of every set of both archives (the native FMUs, n = 6): recorded
-once on main before issue #30's restructuring (commit b043681) into tests/data/set_hashes.json,
+once on main before a restructuring (commit b043681) into tests/data/set_hashes.json,
 held bit for bit by tests/test_set_hashes.py from then on.
 
 Re-record (only where an issue changes a set's results on purpose):

@@ -1,5 +1,5 @@
-"""Every fact C and Python share is declared once, in Python, and generated into C (issue #30,
-point 1): the names, numbers and texts of the generated headers (each FMU's layout header, the
+"""Every fact C and Python share is declared once, in Python, and generated into C
+(the names, numbers and texts of the generated headers (each FMU's layout header, the
 framework's fmu_messages.h) are taken from the generators themselves, and every hand-written
 .c, .h and .py file is scanned for them. A hand-written copy fails the test."""
 from __future__ import annotations

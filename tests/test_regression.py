@@ -1,13 +1,13 @@
 """The paper's runs are the project's regression anchor.
 
-``tests/data/<set>.csv.gz`` were written by ``python -m ssp run build/system.ssp --set <set>
---out <set>.csv`` on main before the restructuring of issue #11 (commit 907302e), with the
-numpy plant. With the numpy plant and controller forced (``kernel="numpy"``) a fresh run must
+``tests/data/<set>.csv.gz`` were written by ``snake-cosim run build/system.ssp --set <set>
+--out <set>.csv`` at commit 907302e, with the numpy plant. With the numpy plant and controller
+forced (``kernel="numpy"``) a fresh run must
 give the same text (``%.17g``) in every one of the reference's columns, in the same order;
-columns added since come after: the plant's peg-contact outputs (issue #12), zero on the paper's
-ground, and its step counters (issue #21), one RK4 step per row and none rejected (the paper's
-sets pin integrator = 0), and the controller's curvature feed-forward (issue #22), zero without
-a curvature input. With the compiled kernels (the default build, issue #14), whose plant differs
+columns added since come after: the plant's peg-contact outputs, zero on the paper's
+ground, and its step counters, one RK4 step per row and none rejected (the paper's
+sets pin integrator = 0), and the controller's curvature feed-forward, zero without
+a curvature input. With the compiled kernels (the default build), whose plant differs
 from numpy by round-off (an O(n) solve for numpy's dense LU, other summation orders), every
 column agrees to 1e-9 of its largest magnitude: round-off of 1e-16 per step, grown over 2000
 steps of a stable closed loop.
@@ -23,10 +23,10 @@ import pytest
 from cosim.master import simulate
 
 DATA = Path(__file__).with_name("data")
-#: columns added since: zero on the paper's ground (issue #12), and the plant's step counters
-#: (issue #21): the paper's runs pin RK4, one step per 10 ms, none rejected; the feed-forward
-#: gamma_ff (issue #22), zero: system.ssp leaves curvature_in unconnected; the contact sensing
-#: per link (issue #33), zero without pegs
+#: columns added since: zero on the paper's ground, and the plant's step counters
+#:: the paper's runs pin RK4, one step per 10 ms, none rejected; the feed-forward
+#: gamma_ff, zero: system.ssp leaves curvature_in unconnected; the contact sensing
+#: per link, zero without pegs
 ZERO_SINCE = {"plant.contact_force_x", "plant.contact_force_y", "plant.contact_count",
               "controller.gamma_ff"} | {f"plant.contact_{k}[{i}]" for k in ("force_t", "force_n", "position")
                                         for i in range(1, 7)}
@@ -80,23 +80,28 @@ def worst_difference(actual, expected, header):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("parameter_set", PAPER_SETS)
-def test_paper_runs_with_the_numpy_plant_are_bit_identical_to_the_reference(numpy_built, tmp_path,
-                                                                           parameter_set):
+def test_paper_runs_with_the_numpy_plant_are_bit_identical_where_blas_rounds_alike(numpy_built, tmp_path,
+                                                                                  parameter_set):
     """Value for value where numpy computes as on the machine that wrote tests/data. The numpy
-    plant's matrix products and its solve run in OpenBLAS, which picks its kernels by CPU: on a
-    machine whose kernels round otherwise (seen: AMD EPYC, OpenBLAS's "Haswell" kernels, against
-    the Intel Xeon that wrote the reference) the first step already differs in the last bit, and
-    no choice of the project's can give the reference's bits there; the test then skips, naming
-    the kernels and the size of the difference, and the test below bounds it."""
+    plant's matrix products and its solve run in OpenBLAS, which picks its kernels by CPU: where
+    they round otherwise (seen: AMD EPYC, OpenBLAS's "Haswell" kernels, against the Intel Xeon
+    that wrote the reference) the first step already differs, and no choice of the project's can
+    give the reference's bits. There the test asserts what does hold: the first step differs by
+    round-off only, at most 4 units in the last place of the column's scale (one RK4 step of
+    the dense solve: each BLAS kernel's own summation order moves a result by an ulp or so; 1.1
+    ulp seen on AMD EPYC), and the whole runs stay within the 1e-12 of the test below. It never
+    skips."""
     actual, expected, header = run_against_reference(numpy_built["ssp"], tmp_path, parameter_set)
     first_step = [name for name in header if actual[name][:2] != expected[name][:2]]
-    if first_step:
-        worst, column = worst_difference(actual, expected, header)
-        pytest.skip(f"numpy's BLAS here (OpenBLAS {blas_core()} kernels) rounds otherwise than the "
-                    f"reference machine's: {first_step[0]} differs after one step; largest "
-                    f"difference {worst:.1e} of the column's scale ({column})")
-    for name in header:
-        assert actual[name] == expected[name], name
+    if not first_step:
+        for name in header:
+            assert actual[name] == expected[name], name
+        return
+    ulp = np.finfo(float).eps
+    for name in first_step:
+        a, b = np.array(actual[name][:2], float), np.array(expected[name][:2], float)
+        scale = max(float(np.abs(np.array(expected[name], float)).max()), 1e-300)
+        assert float(np.abs(a - b).max()) <= 4 * ulp * scale, (name, blas_core())
 
 
 @pytest.mark.slow

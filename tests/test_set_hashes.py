@@ -1,4 +1,4 @@
-"""Unchanged behaviour (issue #30, point 9): every column of every set of both archives (the
+"""Unchanged behaviour: every column of every set of both archives (the
 native FMUs, n = 6) is bit for bit what it was on main before the restructuring (b043681),
 hashed by tests/set_hashes.py into tests/data/set_hashes.json. Sets and columns added since
 may be there too (the regression rule: new columns may be added)."""

@@ -1,4 +1,4 @@
-"""The public API of fmu_framework, cosim and ssp is typed (issue #20, point 8): every public
+"""The public API of fmu_framework, cosim and ssp is typed: every public
 function and method has annotated parameters and return, and mypy is clean on those packages
 (make test runs it; configuration in pyproject.toml)."""
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The bench rows of the batch runner (issue #34, point 1), in one run on the 20 s closed loop
+"""The bench rows of the batch runner, in one run on the 20 s closed loop
 at n = 6: the median stepping time of one variant (the master's step loop alone), the batch API
 (cosim.batch.run_batch, in-memory results of the centre of mass and the joint angles) per
 variant, and ``snake-cosim sweep build/system.ssp`` over 500 variants with ``--workers 1
@@ -14,7 +14,7 @@ from pathlib import Path
 
 from .common import cpu_ticks, stats, stolen_share
 
-#: the issue's targets: batch API <= 1.2 x the stepping, the sweep <= 1.5 x
+#: the targets: batch API <= 1.2 x the stepping, the sweep <= 1.5 x
 BATCH_TARGET, SWEEP_TARGET = 1.2, 1.5
 SIGNALS = ["plant.w_x", "plant.w_y"] + [f"plant.phi[{i}]" for i in range(1, 6)]
 

@@ -1,4 +1,4 @@
-"""The bench row of the fit (issue #34, point 5): plant.c_t, plant.c_n and plant.m (all links
+"""The bench row of the fit: plant.c_t, plant.c_n and plant.m (all links
 tied) from a 20 s closed_loop record of the centre of mass and the joint angles, starting 30 %
 off, on one core and with two workers; wall seconds, medians of ``repeats`` in turns."""
 from __future__ import annotations

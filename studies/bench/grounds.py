@@ -36,7 +36,7 @@ def model_costs(n_links=6, repeats=5):
 
 
 #: the "before" of the default right-hand side: the numpy model of commit 907302e (before the
-#: ground laws, issue #12), measured once and recorded with its machine and date
+#: ground laws), measured once and recorded with its machine and date
 BEFORE_GROUND = Path(__file__).resolve().parents[1] / "data" / "rhs_before_ground.json"
 
 

@@ -1,4 +1,4 @@
-"""The bench rows of obstacle-aided locomotion (issue #33): the contact-aware loop among pegs
+"""The bench rows of obstacle-aided locomotion: the contact-aware loop among pegs
 (obstacle_aided.ssp, 60 s), and the paper's closed loop of this build against the build of the
 commit before the plant's contact sensing, so that what the sensing costs where there are no
 pegs is measured, not assumed: both archives run by this checkout's master, in interleaved

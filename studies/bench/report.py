@@ -97,7 +97,7 @@ def _native_table(r) -> list[str]:
         lines.append(f"| {label} | {us:.2f} | {ratio} | {rtf} |")
     d = r["derived"]
     sweep = nat["sweep"]
-    lines += ["", "| target (issue #24) | measured | target |", "|---|---|---|",
+    lines += ["", "| target | measured | target |", "|---|---|---|",
               f"| native pair / pythonfmu pair under the project master (speed-up) | "
               f"{d['native_over_pythonfmu']:.1f} | ≥ {NATIVE_TARGETS['native_over_pythonfmu']:g}: "
               f"{ok(d['native_over_pythonfmu'] >= NATIVE_TARGETS['native_over_pythonfmu'])} |",

@@ -251,7 +251,7 @@ def kernel_limit(n_links=6, repeats=5) -> dict | None:
 
 
 def native_routes(native_ssp, python_ssp, rounds=3, repeats=3, quick=False) -> dict:
-    """Issue #24's comparison, measured in one run: the closed loop through the project master
+    """The comparison, measured in one run: the closed loop through the project master
     with the native pair (its C stepping loop, and its Python loop), with the pythonfmu pair
     (kernel build, patched wrapper); ``fmpy simulate`` of the native archive; the C host; the
     kernels in one C program (the limit); sweeps per worker (pythonfmu + CSV, native + CSV,

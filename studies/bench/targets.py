@@ -1,5 +1,5 @@
-"""The benchmark's targets, as data (targets.json: per group, each ratio's bound, the issue that
-set it and what it says); the report compares one run's medians with them."""
+"""The benchmark's targets, as data (targets.json: per group, each ratio's bound and what it
+says); the report compares one run's medians with them."""
 from __future__ import annotations
 
 import json
@@ -7,6 +7,6 @@ from pathlib import Path
 
 TARGETS_FILE = Path(__file__).with_name("targets.json")
 _DATA = json.loads(TARGETS_FILE.read_text())
-#: {ratio: bound} of the builds' comparison (issues #14, #20) and of the native routes' (#24)
+#: {ratio: bound} of the builds' comparison and of the native routes'
 TARGETS = {key: row["target"] for key, row in _DATA["builds"].items()}
 NATIVE_TARGETS = {key: row["target"] for key, row in _DATA["native"].items()}

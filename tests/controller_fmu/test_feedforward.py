@@ -1,4 +1,4 @@
-"""The curvature feed-forward gamma_ff = -kappa / c (heading.py curvature_feedforward, issue #22):
+"""The curvature feed-forward gamma_ff = -kappa / c (heading.py curvature_feedforward):
 its constant c re-identified from the plant, the relation's linearity in gamma and its
 independence of the speed, as the averaged model predicts; the output clamp gamma_max and the
 log's warning where a path turns tighter than gamma_max allows."""

@@ -4,7 +4,7 @@ controller it mirrors.
 kernel.c evaluates the expressions of controller.py, pid.py, gait.py and heading.py in the
 same order, with the C library's sin and cos (which numpy's float64 sin and cos call on this
 platform): its outputs and states equal the numpy controller's bit for bit here. The bound
-1e-12 relative is issue #14's, so that a numpy with its own sin stays within it.
+1e-12 relative is the portability bound, so that a numpy with its own sin stays within it.
 """
 from __future__ import annotations
 

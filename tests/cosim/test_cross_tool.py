@@ -220,7 +220,7 @@ def test_each_fmu_alone_in_the_ecos_cli(built):
 
 @pytest.mark.parametrize("tool", MATRIX_TOOLS)
 def test_the_numpy_fallback_build_runs_in_every_tool_as_the_kernel_build(numpy_built, masters, tool):
-    """Portability (issue #14): with the numpy plant forced (``kernel="numpy"``, what a host
+    """Portability: with the numpy plant forced (``kernel="numpy"``, what a host
     that cannot load the kernel runs) every tool runs the closed loop and lands where the
     kernel build does in the project master (the two plants differ by round-off only)."""
     runner = runners.RUNNERS[tool]

@@ -1,4 +1,4 @@
-"""The exchange order comes from the port graph (issue #20, point 2): an SSD listing its
+"""The exchange order comes from the port graph: an SSD listing its
 components and connections in any order gives the same values per column, and an algebraic
 loop over ports is refused with its ports named."""
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The ground scenarios of system.ssp (issue #12): coulomb_gait, friction_patch, peg_field,
+"""The ground scenarios of system.ssp: coulomb_gait, friction_patch, peg_field,
 run through the FMUs by the project master."""
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
-"""path_following.ssp: plant, guidance and controller in closed loop (issues #13 and #22).
+"""path_following.ssp: plant, guidance and controller in closed loop.
 
 The shipped sets run the best law (integral LOS with the controller's curvature feed-forward,
-the zig-zag filleted); the ``*_los`` sets keep plain LOS. issue #22's targets are asserted from
+the zig-zag filleted); the ``*_los`` sets keep plain LOS. The targets are asserted from
 ``studies.path_following`` (the report's own figures of merit), each with its margin stated;
 the same kind of targets hold on other geometries given as start values."""
 from __future__ import annotations
@@ -23,18 +23,33 @@ def measured(path_ssp):
     return runs, pf.measure_sets(runs)
 
 
-@pytest.mark.parametrize("target", pf.TARGETS, ids=lambda t: f"{t.set}-{t.key}")
-def test_issue_22s_targets(measured, target):
-    """Measured (2026-12-17): circle RMS 0.064 m (<= 0.12) and offset 0.009 m (<= 0.05); zig-zag
-    with 10 m fillets 0.467 m near its worst corner (<= 0.5); line: first within 0.2 m at 10.23 s
-    (= plain LOS), offset 0.004 m (<= 0.02); the line across the slope 0.028 m (<= 0.05). The
-    line's "within 0.2 m for good" is the one target not met: 19.13 s against plain LOS's
-    18.74 s (an xfail below, strict)."""
+#: the one target not met, with the record of docs/evidence.json that states its figure: integral
+#: LOS settles on the flat line later than plain LOS (what it integrates inside its 0.75 m band on
+#: the approach adds to the overshoot)
+UNMET = {("line", "stays"): "path.line.stays"}
+
+
+def _case(target):
+    record = UNMET.get((target.set, target.key))
+    if record is None:
+        return target
+    return pytest.param(target, marks=pytest.mark.xfail(
+        strict=True, reason=f"integral LOS settles on the flat line later than plain LOS "
+                            f"(docs/evidence.json: {record} against path.line_los.stays)"))
+
+
+@pytest.mark.parametrize("target", [_case(t) for t in pf.TARGETS], ids=lambda t: f"{t.set}-{t.key}")
+def test_the_guidance_meets_its_target(measured, target):
+    """Each figure of merit of studies.path_following.TARGETS within its bound (a number, or
+    plain LOS's same figure). The unmet one asserts first what does hold: the record that states
+    it is in the evidence catalogue, and the line is held for good within a second of plain
+    LOS's time."""
+    from studies.evidence.probes import catalogue
     _, m = measured
-    if (target.set, target.key) == ("line", "stays"):
-        pytest.xfail("integral LOS settles 0.39 s later than plain LOS on the flat line: what it "
-                     "integrates inside its 0.75 m band on the approach adds 0.03 m to the "
-                     "overshoot (0.27 m against 0.24 m)")
+    record = UNMET.get((target.set, target.key))
+    if record is not None:
+        assert record in catalogue().specs()
+        assert m["line"]["stays"] is not None and m["line"]["stays"] <= m["line_los"]["stays"] + 1.0
     assert target.met(m), (target, m[target.set][target.key], target.bound_value(m))
 
 

@@ -1,4 +1,4 @@
-"""A run's result knows what it is (issue #20, point 4): values, names, units, parameter set,
+"""A run's result knows what it is: values, names, units, parameter set,
 archive, link lengths; it writes, reads back and plots itself and gives its figures of merit,
 each computed in cosim/metrics.py."""
 from __future__ import annotations

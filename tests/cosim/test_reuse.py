@@ -1,6 +1,6 @@
-"""simulate() keeps the loaded FMUs of an archive and resets them for the next run (issue #14):
+"""simulate() keeps the loaded FMUs of an archive and resets them for the next run:
 the results must be the bytes fresh instances give, a failed run must not leak into the next,
-and 200 runs in one process must not grow its memory (issue #16's soak)."""
+and 200 runs in one process must not grow its memory (the soak)."""
 from __future__ import annotations
 
 import subprocess

@@ -1,4 +1,4 @@
-"""One loaded description of an archive (issue #20, point 1): read once per content, the only
+"""One loaded description of an archive: read once per content, the only
 resolver of names, taken by run, sweep, the runners and the report; never stale."""
 from __future__ import annotations
 

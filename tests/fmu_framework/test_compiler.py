@@ -1,4 +1,4 @@
-"""The one compile path (fmu_framework.compiler, issue #30 point 6): every C artefact goes
+"""The one compile path (fmu_framework.compiler): every C artefact goes
 through compile_c, cached by the hash of its sources, headers, flags and compiler. A rebuild
 with nothing changed compiles nothing; any change of those compiles anew; an interrupted
 compile leaves nothing a later build takes as complete."""

@@ -243,7 +243,7 @@ def _fmi3_binaries_are_built_for_every_platform_fmi3_names(fmus: dict) -> None:
 @pytest.mark.slow
 @pytest.mark.xdist_group("cross")        # one worker builds the cross FMUs for both tests
 def test_the_cross_compiled_binaries_of_every_platform_have_its_format_and_export_the_fmi_functions(cross_builds):
-    """The cross-compiles, checked in this one test (issue #30, point 8; the session's build is
+    """The cross-compiles, checked in this one test (the session's build is
     this machine's binaries only): every FMU for every platform FMI 2.0 and 3.0 name, with
     ziglang, as ``make build`` builds them (conftest's ``cross_builds``, compiled in the
     background from the session's start). Binaries that cannot run here are checked for their

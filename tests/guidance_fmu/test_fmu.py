@@ -71,7 +71,7 @@ _ZIGZAG_VALUES = {"guidance.wp_count": 3, "guidance.wp_x[1]": 0.0, "guidance.wp_
     ({"guidance.ilos_band": 0.0}, "ilos_band=0.0 is invalid: it must be > 0.0"),
 ])
 def test_bad_paths_and_laws_are_refused_by_both_flavours_naming_the_variable(flavoured, values, message):
-    """issue #22's bad input: a negative corner radius, a fillet that does not fit in its
+    """bad input: a negative corner radius, a fillet that does not fit in its
     segments (a segment shares its length between the fillets at its two ends), a turn back
     that no arc can join, a closed path of two waypoints, a negative sigma; the same words in
     both flavours (SimulationError carries the FMU's log)."""

@@ -1,4 +1,4 @@
-"""Contact sensing (issue #33, point 1): the pegs' force on each link in the link's frame and
+"""Contact sensing: the pegs' force on each link in the link's frame and
 where on its axis it acts, in both flavours. Checked against the geometry of a single contact,
 against the total contact force (the per-link forces, rotated back, must sum to it) and against
 the friction bound at a contact (|tangential| <= contact_mu |normal| per peg, so per link with

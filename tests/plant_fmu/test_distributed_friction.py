@@ -1,4 +1,4 @@
-"""Coulomb friction distributed along each link (issue #21, point 4): ground.py's
+"""Coulomb friction distributed along each link: ground.py's
 GroundContact with ``coulomb_points`` = Q > 1, the Q-point Gauss-Legendre rule of the force and
 torque integrals along s in [-l, l], against closed forms and scipy's adaptive quadrature; the
 numpy law and kernel.c alike; the plant's trajectory converging in Q; bad input."""
@@ -90,13 +90,12 @@ def test_the_trajectory_converges_in_the_number_of_points(ssp_path):
     assert gaps[12] < gaps[1] / 10
 
 
-def test_both_flavours_run_the_distributed_law_alike(flavoured, built):
+def test_both_flavours_run_the_distributed_law_alike(built):
     """Both flavours of the plant on coulomb_gait with 8 points, every output to 1e-12 of its
     scale (the pythonfmu flavour's plant step is kernel.c too, packed from numpy's tables; the
     numpy law against kernel.c: tests/plant_fmu/test_kernel.py)."""
-    flavour, fmus = flavoured
-    if flavour == "native":
-        pytest.skip("compared from the pythonfmu side")
+    from tests.helpers import flavour_build
+    fmus = flavour_build(built, "pythonfmu")
     a = simulate(built["ssp"], "coulomb_gait", start_values={"plant.coulomb_points": 8}, stop_time=2.0)
     b = simulate(fmus["ssp"], "coulomb_gait", start_values={"plant.coulomb_points": 8}, stop_time=2.0)
     for name in b.dtype.names:

@@ -1,4 +1,4 @@
-"""Seeded Poisson-disc peg fields (issue #33, point 3): field.py and field.c make the same pegs
+"""Seeded Poisson-disc peg fields: field.py and field.c make the same pegs
 from a seed, peg by peg, bit for bit; the field is a Poisson-disc sample (every two centres at
 least the spacing apart, every peg inside the region) and maximal (no point of the region is
 farther than twice the spacing from a peg: Bridson's stopping rule); a refused field is named."""

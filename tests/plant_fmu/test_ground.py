@@ -273,7 +273,7 @@ def test_sliding_on_a_coulomb_slope_accelerates_at_g_sin_minus_mu_cos(direction,
     which RK4 integrates exactly. The slope is steeper than the friction angle of the sliding
     direction. (The other direction is near rest, where the smoothed sign is stiff, rate
     mu g / v_eps = 590 1/s: h = 1 ms keeps RK4 stable there; at v_eps = 1e-3 it is not, and a
-    round-off velocity across the slide grows - issue #21's point.)"""
+    round-off velocity across the slide grows.)"""
     sigma = 0.4
     mu = mu_t if direction == 0.0 else mu_n
     start = 0.5 * np.array([math.cos(direction), math.sin(direction)])

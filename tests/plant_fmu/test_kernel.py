@@ -4,7 +4,7 @@ The kernel evaluates the same equations in double precision but in another order
 of the tridiagonal T = D M^-1 D^T and a block-tridiagonal solve of the joint-force system
 (Woodbury identity) where numpy forms the dense N, H and F and solves F by LU. Results differ
 by round-off times the conditioning of the problem: largest seen 5e-13 relative (n = 48, every
-ground law, pegs included), 1e-13 without contacts; the bound 1e-12 is issue #14's.
+ground law, pegs included), 1e-13 without contacts; the bound 1e-12 is the portability bound.
 
 The peg contact is a stiff penalty law: its force moves by contact_k per metre of a link's
 position, so the round-off of the positions (held to 1e-13 relative below) reaches the contact

@@ -1,4 +1,4 @@
-"""The snakeskin ground (friction_law = 5, issue #30 point 2): dry friction whose tangential
+"""The snakeskin ground (friction_law = 5): dry friction whose tangential
 coefficient depends on the direction of sliding, mu_f forward (along the link's tangent, towards
 the head) and mu_b backward, mu_n sideways (Hu et al., PNAS 106, 2009), regularised by v_eps as
 the Coulomb law. Closed forms on straight snakes, the identity with the Coulomb law where

@@ -1,4 +1,4 @@
-"""Stiction (issue #21, point 2): the stick-slip laws, friction_law 3 (stick-slip) and 4
+"""Stiction: the stick-slip laws, friction_law 3 (stick-slip) and 4
 (viscous+stick-slip), Karnopp's model through the Delassus matrix
 (plant_fmu/snake_plant/stiction.py, model.SnakeModel._hold, kernel.c hold).
 
@@ -34,7 +34,7 @@ from tests.plant_fmu.test_model import newton_euler_accelerations
 G = 9.81
 N = 6
 #: held to: the regularisation's creep (EPSILON times the force, below 1e-9 m/s) over 60 s and
-#: the integrator's tolerance, far inside issue #21's 1 mm
+#: the integrator's tolerance, far inside the 1 mm asked of it
 STAY_PUT = 1e-3
 
 
@@ -338,7 +338,7 @@ def test_the_slope_rest_set_stays_put_where_the_regularised_law_creeps(ssp_path)
 
 
 def test_a_snake_sliding_sideways_stops_where_the_closed_form_says_and_stays(flavoured):
-    """Issue #21's case: a straight snake launched sideways at v0 = 0.5 m/s on dry ground
+    """The case: a straight snake launched sideways at v0 = 0.5 m/s on dry ground
     (mu_n = 0.6). The kinetic force decelerates it at mu g until its slip enters the band
     (|v| < v_stick), (v0^2 - v_stick^2) / (2 mu g) later; held there, its residual slip decays
     as exp(-t / stick_time), v_stick stick_time further: 21.2 mm in all, to 1e-9 m. Then it

@@ -95,7 +95,7 @@ def test_every_command_and_every_option_has_help_text():
     parser = build_parser(COMMANDS)
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     assert set(sub.choices) == {"build", "run", "paper", "sweep", "sweep-example", "report",
-                                "design", "bench", "cross-tool", "fit"} == set(COMMANDS)
+                                "design", "bench", "cross-tool", "fit", "evidence"} == set(COMMANDS)
     undocumented = [f"{name} {action.dest}" for name, command in sub.choices.items()
                     for action in command._actions
                     if not isinstance(action, argparse._HelpAction) and not action.help]
@@ -132,7 +132,7 @@ def test_the_drawn_body_has_the_runs_link_lengths(ssp_path):
 ])
 def test_a_command_imports_only_what_it_needs(argv, absent):
     """The parser of a command is built from its own module only: --help imports nothing
-    heavy, `run` no python-control, scipy, matplotlib or dask (issue #20: a CLI that starts at
+    heavy, `run` no python-control, scipy, matplotlib or dask (a CLI that starts at
     once; its times are in `make bench`)."""
     code = ("import sys\nfrom snake_cli.main import main\ntry:\n    main(sys.argv[1:])\n"
             "except SystemExit:\n    pass\nprint('\\n' + ' '.join(sorted(m for m in sys.modules if '.' not in m)))")

@@ -1,4 +1,4 @@
-"""Hostile input (issue #16, part): each case ends in one clear line and exit code 2 (130/143 for
+"""Hostile input: each case ends in one clear line and exit code 2 (130/143 for
 Ctrl-C/SIGTERM), early, naming the user's variable, file or path; nothing computed is lost."""
 from __future__ import annotations
 
@@ -131,7 +131,7 @@ def test_a_non_ascii_temporary_folder_does_not_crash_the_master(ssp_path, tmp_pa
     assert "11 rows" in proc.stdout
 
 
-# ---------------------------------------------------------------- host crashes (issue #16, 1)
+# ---------------------------------------------------------------- host crashes
 # Each case runs in a subprocess, as a crash would take the test session with it. They need the
 # project's wrapper (fmu_framework.wrapper); with pythonfmu's own binary they crash the host.
 def fmpy_cli(*args, **kw):

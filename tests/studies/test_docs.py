@@ -96,6 +96,35 @@ def check_recipe(text: str) -> None:
         build_parser([argv[0]]).parse_args(argv)        # argparse exits on what it refuses
 
 
+#: the options by which a command names what it makes
+MAKES = ("--out", "--output-file", "--plot", "--json", "--out-dir", "--resultFile", "--output")
+
+
+def named_outputs(script: str) -> list[str]:
+    """The files and folders the script's commands say they make (``--out X``, ``--plot X``,
+    ``--resultFile=X``, ...), as paths relative to the folder it runs in."""
+    import shlex
+    out = []
+    for line in script.replace("\\\n", " ").splitlines():
+        try:
+            words = shlex.split(line, comments=True)
+        except ValueError:                  # a quoted Python snippet: its own outputs are its business
+            continue
+        for k, word in enumerate(words):
+            option, _, value = word.partition("=")
+            if option in MAKES:
+                value = value or (words[k + 1] if k + 1 < len(words) else "")
+                if value and value != "-" and not value.startswith("$"):
+                    out.append(value)
+    return out
+
+
+def test_the_named_outputs_of_a_command_are_read_from_its_options():
+    script = ("snake-cosim run a.ssp --out r.csv --plot r.png  # a comment --out x\n"
+              "fmpy simulate p.fmu --output-file=f.csv\nOMSimulator s.ssp --resultFile=oms.csv\nrun --out -")
+    assert named_outputs(script) == ["r.csv", "r.png", "f.csv", "oms.csv"]
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("page,block", list(shell_blocks()),
                          ids=[f"{p}:{k}" for k, (p, _) in enumerate(shell_blocks())])
@@ -103,7 +132,8 @@ def test_every_command_in_the_docs_runs(page, block, tmp_path, built):
     """Each block runs as one bash script (set -e) from a folder of its own that sees the
     repository's .venv, .tools, Makefile, pyproject.toml and scripts, and a copy of the
     session's build as build/ (what the commands write stays out of the work tree and out of
-    the repository's build/)."""
+    the repository's build/); every file or folder a command says it makes (its ``--out``,
+    ``--plot``, ``--output-file``, ``--resultFile`` ...) is there afterwards, not empty."""
     script = "\n".join(ln for ln in block.splitlines()
                        if not ln.strip().startswith(NOT_FROM_A_TEST))
     if ".tools/omsimulator" in script and not (ROOT / ".tools" / "omsimulator").is_dir():
@@ -118,6 +148,9 @@ def test_every_command_in_the_docs_runs(page, block, tmp_path, built):
     proc = subprocess.run(["bash", "-e", "-c", script], cwd=tmp_path, capture_output=True, text=True,
                           timeout=900, env={**os.environ, "NO_MKDOCS_2_WARNING": "1", **QUICKER})
     assert proc.returncode == 0, f"{page}:\n{script}\n{proc.stderr[-1500:]}"
+    for made in named_outputs(script):
+        path = tmp_path / made
+        assert path.exists() and (path.is_dir() or path.stat().st_size > 0), f"{page}: {made} not made"
     for recipe in tmp_path.glob(".recipe_*"):
         check_recipe(recipe.read_text())
     shutil.rmtree(tmp_path, ignore_errors=True)

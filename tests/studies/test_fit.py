@@ -130,7 +130,8 @@ def _cli(args):
     ("inert", "plant.mu_t[1]=0.1 would have no effect"),
     ("bounds", "lower bound 1.0 must be below the upper 0.5"),
     ("start", "start 3.0 is outside its bounds"),
-    ("unconverged", "the fit did not converge"),
+    ("unconverged", "the fit did not converge: stopped at the"),
+    ("budget", "--max-evaluations 4: a fit of 1 parameter takes at least 5 model runs"),
 ])
 def test_bad_input_is_one_line_naming_it_exit_2_and_no_result_files(ssp_path, tmp_path, case, said):
     rec = make_record(ssp_path, "closed_loop", VISCOUS, COM, tmp_path / "r.csv", stop=3.0)
@@ -152,7 +153,7 @@ def test_bad_input_is_one_line_naming_it_exit_2_and_no_result_files(ssp_path, tm
              "bounds": ["--param", "plant.c_t=1:0.5"], "start": ["--param", "plant.c_t=0.01:1:3"]}.get(case, param)
     out = tmp_path / "fit"
     args = [str(ssp_path), "--record", str(rec), "--set", "closed_loop", *param, "--out", str(out)]
-    done = _cli(args + (["--max-evaluations", "2"] if case == "unconverged" else []))
+    done = _cli(args + {"unconverged": ["--max-evaluations", "7"], "budget": ["--max-evaluations", "4"]}.get(case, []))
     assert done.returncode == 2, done.stderr
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and said in lines[0], lines
@@ -160,13 +161,16 @@ def test_bad_input_is_one_line_naming_it_exit_2_and_no_result_files(ssp_path, tm
 
 
 def test_a_model_that_blows_up_at_a_trial_point_is_a_failed_evaluation(ssp_path, tmp_path):
-    """Bounds that reach a joint gain past the sampled loop's stability: the optimiser meets
-    runs that fail (SimulationError) and backs off; the fit ends at the truth."""
-    from studies.fit import Problem, model_outputs, parse_parameters
+    """Bounds that reach a joint gain past the sampled loop's stability: the run there fails
+    (SimulationError inside) and comes back as None, not an exception, and its residual is
+    FAILED_RESIDUAL in every sample, so that the optimiser sees a point far worse than any
+    other (it runs no fit: the optimiser's backing off is scipy's)."""
+    from studies.fit import FAILED_RESIDUAL, Problem, model_outputs, parse_parameters, weighted
     system = as_system(ssp_path)
     params = parse_parameters(system, "closed_loop", ["controller.Kd_phi=1:1e9:9.1405"])
     problem = Problem(str(system.path), "closed_loop", tuple(params), np.array([0.0, 1.0]), ("plant.w_x",), 1.0)
     assert model_outputs(problem, np.array([1e9])) is None           # blows up: no crash, None
+    assert np.all(weighted(None, np.zeros((2, 1)), np.ones(1)) == FAILED_RESIDUAL)
     assert model_outputs(problem, np.array([9.1405])) is not None
 
 
@@ -183,3 +187,84 @@ def test_a_fit_worker_that_dies_is_one_error_not_a_traceback():
         wait([pool.submit("os", "_exit", 3)])
         with pytest.raises(SimulationError, match="a fit worker process died .* --workers 1"):
             Evaluator(None, pool=pool.executor)([np.ones(2), np.ones(2)])
+
+
+@pytest.mark.parametrize("budget", [13, 20, 400])
+def test_max_evaluations_counts_every_model_run_the_jacobians_included(ssp_path, tmp_path, monkeypatch, budget):
+    """Every run of the model (counted where it happens: each call of the run behind the
+    evaluator and the estimate's own run) is within the budget, and the fit reports that count;
+    a budget too small to converge stops the fit, unconverged, saying so."""
+    import studies.fit as fit_module
+    rec = make_record(ssp_path, "closed_loop", VISCOUS, COM, tmp_path / "r.csv", stop=3.0)
+    runs = []
+    real = fit_module._outputs_and_warnings
+    monkeypatch.setattr(fit_module, "_outputs_and_warnings", lambda problem, x: (runs.append(1), real(problem, x))[1])
+    result = fit(ssp_path, rec, VISCOUS_SPECS, "closed_loop", max_evaluations=budget)
+    assert len(runs) == result.evaluations <= budget
+    if budget < 50:             # 3 parameters: the check's 6, each Jacobian 6, the result's 7
+        assert not result.converged and f"--max-evaluations {budget}" in result.message
+    else:
+        assert result.converged and len(runs) > 30
+
+
+def test_given_sigmas_weigh_the_residuals_and_scale_the_standard_errors(ssp_path, tmp_path):
+    """--sigma COLUMN=VALUE: the residuals are divided by it, so the covariance (J^T J)^-1 of
+    the weighted residuals, and with it each standard error, scales with it: doubling every
+    sigma doubles every standard error (to the finite differences' round-off), and the result
+    reports the sigmas as given, not estimated."""
+    rec = make_record(ssp_path, "closed_loop", VISCOUS, COM + JOINTS, tmp_path / "r.csv", stop=3.0)
+    one = fit(ssp_path, rec, VISCOUS_SPECS, "closed_loop", sigmas={c: 0.01 for c in COM + JOINTS})
+    two = fit(ssp_path, rec, VISCOUS_SPECS, "closed_loop", sigmas={c: 0.02 for c in COM + JOINTS})
+    assert one.converged and two.converged
+    assert one.sigma == {c: 0.01 for c in COM + JOINTS} and two.sigma == {c: 0.02 for c in COM + JOINTS}
+    np.testing.assert_allclose(two.standard_errors / one.standard_errors, 2.0, rtol=1e-6)
+    np.testing.assert_allclose(two.estimates, one.estimates, rtol=1e-8)
+
+
+def test_the_cli_passes_sigma_to_the_fit_and_refuses_a_bad_one(ssp_path, tmp_path):
+    rec = make_record(ssp_path, "closed_loop", VISCOUS, COM, tmp_path / "r.csv", stop=3.0)
+    base = [str(ssp_path), "--record", str(rec), "--set", "closed_loop", "--param", "plant.c_t=0.01:1:0.169"]
+    done = _cli([*base, "--sigma", "plant.w_x=0.25", "--out", str(tmp_path / "fit")])
+    assert done.returncode == 0, done.stderr
+    assert json.loads((tmp_path / "fit" / "fit.json").read_text())["sigma"]["plant.w_x"] == 0.25
+    bad = _cli([*base, "--sigma", "plant.w_x", "--out", str(tmp_path / "bad")])
+    assert bad.returncode == 2 and "--sigma 'plant.w_x': give COLUMN=VALUE" in bad.stderr
+    assert not (tmp_path / "bad").exists()
+
+
+def test_force_fits_what_the_record_cannot_determine_and_says_so(ssp_path, tmp_path):
+    """The record that cannot separate c_t from c_n (above): refused without --force; with it
+    the fit runs and its result carries the failed identifiability check."""
+    rec = make_record(ssp_path, "straight_gait", {"plant.c_t": 1.0, "plant.c_n": 1.0}, COM, tmp_path / "r.csv",
+                      stop=5.0)
+    specs = ["plant.c_t=0.1:5:1.3", "plant.c_n=0.1:5:1.3"]
+    result = fit(ssp_path, rec, specs, "straight_gait", force=True, max_evaluations=60)
+    assert not result.identifiability["ok"] and "plant.c_t + plant.c_n" in result.identifiability["combination"]
+    assert len(result.estimates) == 2 and np.all(np.isfinite(result.estimates))
+    params = sum((["--param", s] for s in specs), [])
+    done = _cli([str(ssp_path), "--record", str(rec), "--set", "straight_gait", *params, "--force",
+                 "--max-evaluations", "60", "--out", str(tmp_path / "fit")])
+    assert "cannot determine" not in done.stderr
+
+
+def test_the_horizons_double_from_the_first_to_the_records_end():
+    from studies.fit import FIRST_HORIZON, horizons
+    assert horizons(np.linspace(0.0, 20.0, 2001)) == [0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 20.0]
+    assert horizons(np.linspace(1.0, 3.0, 201)) == [1.5, 2.0, 3.0]
+    assert horizons(np.linspace(0.0, 0.3, 31)) == [0.3] and FIRST_HORIZON == 0.5
+
+
+@pytest.mark.slow
+def test_the_continuation_reaches_the_truth_where_one_horizon_ends_in_another_minimum(ssp_path, tmp_path,
+                                                                                    monkeypatch):
+    """A 6 s closed-loop record, a start 50 % off: the horizons 0.5, 1, 2, 4, 6 s lead to the
+    truth (1e-6) within 150 model runs; the whole record at once, with the same budget, ends far
+    from it (a gait out of phase: a local minimum)."""
+    import studies.fit as fit_module
+    rec = make_record(ssp_path, "closed_loop", VISCOUS, COM + JOINTS, tmp_path / "r.csv", stop=6.0)
+    far = ["plant.c_t=0.01:1:0.195", "plant.c_n=1:30:3.5", "plant.m=0.2:5:0.6"]
+    staged = fit(ssp_path, rec, far, "closed_loop", max_evaluations=150)
+    assert staged.converged and np.max(relative_errors(staged, VISCOUS)) < 1e-6
+    monkeypatch.setattr(fit_module, "horizons", lambda t: [float(t[-1])])
+    at_once = fit(ssp_path, rec, far, "closed_loop", max_evaluations=150)
+    assert np.max(relative_errors(at_once, VISCOUS)) > 0.1

@@ -1,6 +1,6 @@
 """Hypothesis fuzzing of what users type: sweep grid specs, sweep CSV files, and the run command's
 arguments. Each input either parses or ends in a ValueError (one line ``error: ...`` and exit 2
-from the CLI) - never another exception or a traceback (issue #16)."""
+from the CLI) - never another exception or a traceback."""
 from __future__ import annotations
 
 import contextlib
@@ -74,7 +74,7 @@ def test_run_arguments_end_in_one_clear_line(ssp_path, tmp_path_factory, args):
                                                for ln in text.splitlines())
 
 
-# ----------------------------------------------------------------------------- issue #23
+# ----------------------------------------------------------------------------- hostile input, more cases
 #: encodings a sweep file may arrive in: UTF-8 with or without the spreadsheet BOM work; the
 #: others either decode as UTF-8 by chance or are refused naming the file
 ENCODINGS = ("utf-8", "utf-8-sig", "utf-16", "utf-32", "latin-1", "cp1252")

@@ -1,4 +1,4 @@
-"""How the sweep's own workers run (issue #34): chunks of variants sized by their wall time, each
+"""How the sweep's own workers run: chunks of variants sized by their wall time, each
 variant's files written by a thread while the next one steps (the record last, an error kept
 for the caller), the npz written from the rows' memory as np.savez lays it out, and the C
 loop's calls sized by their time."""

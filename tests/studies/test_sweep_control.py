@@ -1,4 +1,4 @@
-"""A sweep under control (issue #16): a stuck variant stops at its wall-time limit as
+"""A sweep under control: a stuck variant stops at its wall-time limit as
 ``timeout`` while the others finish; Ctrl-C stops the sweep and its workers promptly (exit 130,
 finished variants kept); workers die with a killed sweep process."""
 from __future__ import annotations

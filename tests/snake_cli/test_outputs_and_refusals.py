@@ -1,5 +1,5 @@
-"""Reliability, second round (issue #23): each case of the hostile trial ends in one line and
-exit 2, or is made right; no result is lost or overwritten; nothing temporary is left behind.
+"""Runs, sweeps and their outputs under hostile input: each case ends in one line and exit 2,
+or is made right; no result is lost or overwritten; nothing temporary is left behind.
 CLI cases run in subprocesses (a crash would show as a signal, not as a failed assert)."""
 from __future__ import annotations
 

@@ -1,0 +1,171 @@
+"""The timings tier: what the benchmark measures (``studies.bench``: warm-up, repeats, fresh
+interpreters, routes interleaved so that a slow spell of the shared machine hits all alike), and
+``make run`` / ``make test`` on a fresh clone. A ratio "A is k x B" is measured with A and B in
+the same run.
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import time
+from pathlib import Path
+
+from .catalogue import CATALOGUE, MASTER, MODEL, STUDIES, SUITE, Column, Probe, Spec, Table
+from .store import ROOT
+
+ROUTES = {"native_c_loop": "project master, native pair (its C stepping loop)",
+          "native_python_loop": "project master, native pair, its Python stepping loop",
+          "pythonfmu": "project master, pythonfmu pair",
+          "fmpy_simulate": "`fmpy simulate build/system.ssp`, start-up subtracted",
+          "c_host": "C host (cosim/c_host/fmi_host.c), stepping",
+          "limit": "both kernels in one C program (cosim/c_host/limit.c)",
+          "numpy_in_process": "in-process numpy model and controller, no FMUs"}
+
+
+def _us(stat: dict, factor: float = 1.0) -> dict:
+    return {"value": factor * stat["median"], "median": factor * stat["median"], "min": factor * stat["min"],
+            "max": factor * stat["max"], "n": stat["n"]}
+
+
+def routes(ctx) -> dict:
+    """µs a step of the paper's closed loop (20 s, 0.01 s, n = 6) by every route, the master's
+    routes interleaved in fresh processes (studies.bench.routes.native_routes), and the ratios
+    measured in that run."""
+    from ssp import wiring
+    from studies.bench.common import in_subprocess, stats
+    from studies.bench.routes import in_process_baseline, native_routes
+    nat = native_routes(ctx.ssp, ctx.pythonfmu_ssp, rounds=3, repeats=3, quick=True)
+    m = nat["master"]
+    out = {"route.native_c_loop": _us(m["native pair"]["per_step_us"]["total"]),
+           "route.native_python_loop": _us(m["native pair, Python loop"]["per_step_us"]["total"]),
+           "route.pythonfmu": _us(m["pythonfmu pair"]["per_step_us"]["total"])}
+    steps = wiring.STOP_TIME / wiring.STEP_SIZE
+    base = [w for _ in range(2) for w in in_subprocess(in_process_baseline, repeats=3)["walls"]]
+    out["route.numpy_in_process"] = _us(stats([1e6 * w / steps for w in base]))
+    rtf = nat["fmpy_simulate"]["rtf_without_startup"]
+    out["route.fmpy_simulate"] = 1e6 * wiring.STEP_SIZE / rtf if rtf else float("nan")
+    out["route.c_host"] = _us(nat["c_host"]["per_step_us"]) if nat["c_host"] else float("nan")
+    out["route.limit"] = _us(nat["limit"]["per_step_us"]) if nat["limit"] else float("nan")
+    out["ratio.native_over_pythonfmu"] = out["route.pythonfmu"]["value"] / out["route.native_c_loop"]["value"]
+    out["ratio.master_over_limit"] = out["route.native_c_loop"]["value"] / out["route.limit"]["value"] \
+        if nat["limit"] else float("nan")
+    for name, rate in nat["sweep"].items():
+        out[{"pythonfmu pair, CSV": "sweep.pythonfmu_csv", "native pair, CSV": "sweep.native_csv",
+             "native pair, npz": "sweep.native_npz"}[name]] = rate
+    return out
+
+
+def batch(ctx) -> dict:
+    """The batch runner and a 500-variant sweep against the stepping around them
+    (studies.bench.batch.batch_rows)."""
+    from studies.bench.batch import batch_rows
+    r = batch_rows(ctx.ssp, rounds=2, turns=6)
+    return {"batch.stepping_ms": r["stepping_ms"], "batch.batch_over_stepping": r["batch_ratio"],
+            "batch.sweep_over_stepping": r["sweep_ratio"], "batch.sweep_per_minute": r["sweep_per_minute"]}
+
+
+def fit_time(ctx) -> dict:
+    """Wall seconds of the fit of c_t, c_n, m (studies.bench.fit), one core and two workers."""
+    from studies.bench.fit import fit_times
+    r = fit_times(ctx.ssp, repeats=3)
+    return {"fit.one_core_s": _us(r["one_core_s"]), "fit.two_workers_s": _us(r["two_workers_s"])}
+
+
+def contact_loop(ctx) -> dict:
+    """The contact-aware gait among pegs (obstacle_aided, 60 s) through the master."""
+    from studies.bench.obstacles import contact_loop as measure
+    r = measure(ctx.obstacle_ssp, rounds=2, repeats=1)
+    return {"contact_loop.us_per_step": _us(r["per_step_us"]["total"]), "contact_loop.rtf": r["rtf"]["median"],
+            "contact_loop.wall_s": _us(r["wall_s"])}
+
+
+def _clone(folder: Path) -> Path:
+    """A fresh clone of this repository's HEAD (the committed tree: a dirty work tree is
+    recorded as such, not measured)."""
+    subprocess.run(["git", "clone", "--quiet", "--no-hardlinks", str(ROOT), str(folder)], check=True)
+    return folder
+
+
+def _timed_make(target: str, folder: Path, env: dict) -> tuple[float, str]:
+    t0 = time.perf_counter()
+    proc = subprocess.run(["make", target], cwd=folder, capture_output=True, text=True, env=env)
+    wall = time.perf_counter() - t0
+    if proc.returncode != 0:
+        raise RuntimeError(f"make {target} on a fresh clone failed ({proc.returncode}): {proc.stderr[-500:]}")
+    return wall, proc.stdout
+
+
+def _clean_env(folder: Path) -> dict:
+    """The environment of a new user: a compile cache of its own (nothing compiled before)."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("VIRTUAL_ENV", "PYTEST", "CI"))}
+    return {**env, "SNAKE_COSIM_CACHE": str(folder / ".compile-cache")}
+
+
+def fresh_clone_run(ctx) -> dict:
+    """``make run`` on a fresh clone with an empty compile cache (pip's cache as the machine has it)."""
+    folder = _clone(ctx.tmp / "clone-run")
+    wall, _ = _timed_make("run", folder, _clean_env(folder))
+    return {"fresh_clone.make_run_s": wall}
+
+
+def fresh_clone_test(ctx) -> dict:
+    """``make test`` (what CI runs) on a fresh clone: its wall time and its counts."""
+    import re
+    folder = _clone(ctx.tmp / "clone-test")
+    wall, stdout = _timed_make("test", folder, _clean_env(folder))
+    counts = {k: 0 for k in ("passed", "skipped", "xfailed")}
+    for number, word in re.findall(r"(\d+) (passed|skipped|xfailed)", stdout.splitlines()[-1] if stdout else ""):
+        counts[word] = int(number)
+    summary = next((ln for ln in reversed(stdout.splitlines()) if " passed" in ln), "")
+    for number, word in re.findall(r"(\d+) (passed|skipped|xfailed)", summary):
+        counts[word] = int(number)
+    return {"fresh_clone.make_test_s": wall, "fresh_clone.tests_passed": counts["passed"],
+            "fresh_clone.tests_skipped": counts["skipped"], "fresh_clone.tests_xfailed": counts["xfailed"]}
+
+
+def _register() -> None:
+    run = MODEL + MASTER + ("studies/bench/*.py",)
+    specs = {f"route.{k}": Spec("µs", text, ".2f") for k, text in ROUTES.items()}
+    specs.update({
+        "ratio.native_over_pythonfmu": Spec("×", "pythonfmu pair / native pair, µs a step (same run)", ".1f"),
+        "ratio.master_over_limit": Spec("×", "project master (native, C loop) / the limit, µs a step", ".2f"),
+        "sweep.pythonfmu_csv": Spec("variants/min", "one worker, pythonfmu pair, CSV", ".0f"),
+        "sweep.native_csv": Spec("variants/min", "one worker, native pair, CSV", ".0f"),
+        "sweep.native_npz": Spec("variants/min", "one worker, native pair, npz", ".0f")})
+    CATALOGUE.add(Probe("routes", "timings", specs, run, routes,
+                        "the closed loop by every route; sweeps of one worker"))
+    CATALOGUE.add(Probe("batch", "timings", {
+        "batch.stepping_ms": Spec("ms", "stepping of one 20 s closed-loop variant", ".2f"),
+        "batch.batch_over_stepping": Spec("×", "batch API per variant / stepping", ".2f"),
+        "batch.sweep_over_stepping": Spec("×", "sweep of 500 variants, --workers 1 --format npz, per variant / "
+                                               "stepping", ".2f"),
+        "batch.sweep_per_minute": Spec("variants/min", "that sweep's variants a minute", ".0f")},
+        run + ("studies/sweep/*.py",), batch, "the batch runner and a 500-variant sweep"))
+    CATALOGUE.add(Probe("fit_time", "timings", {
+        "fit.one_core_s": Spec("s", "fit of c_t, c_n, m, one core", ".2f"),
+        "fit.two_workers_s": Spec("s", "the same fit, two workers", ".2f")},
+        run + ("studies/fit.py",), fit_time, "the fit of c_t, c_n, m from a 20 s record"))
+    CATALOGUE.add(Probe("contact_loop", "timings", {
+        "contact_loop.us_per_step": Spec("µs", "obstacle_aided (60 s among pegs), a master step", ".0f"),
+        "contact_loop.rtf": Spec("", "its real-time factor", ".1f"),
+        "contact_loop.wall_s": Spec("s", "its wall time", ".1f")}, run, contact_loop,
+        "the contact-aware gait among pegs, 60 s"))
+    everything = MODEL + MASTER + STUDIES + SUITE + ("snake_cli/*.py", ".ci/run")
+    CATALOGUE.add(Probe("fresh_clone_run", "timings", {
+        "fresh_clone.make_run_s": Spec("s", "make run on a fresh clone", ".0f")}, everything, fresh_clone_run,
+        "make run on a fresh clone"))
+    CATALOGUE.add(Probe("fresh_clone_test", "timings", {
+        "fresh_clone.make_test_s": Spec("s", "make test on a fresh clone", ".0f"),
+        "fresh_clone.tests_passed": Spec("", "tests passed", ".0f"),
+        "fresh_clone.tests_skipped": Spec("", "tests skipped (each declared)", ".0f"),
+        "fresh_clone.tests_xfailed": Spec("", "strict expected failures", ".0f")}, everything, fresh_clone_test,
+        "make test on a fresh clone"))
+    CATALOGUE.tables["routes"] = Table(
+        "routes", "route (closed loop, 20 s, n = 6)", (Column("µs a step, median (min–max)", "", spread=True),),
+        tuple((text, f"route.{k}") for k, text in ROUTES.items()), "timings")
+    CATALOGUE.tables["first_run"] = Table(
+        "first_run", "command, fresh clone", (Column("wall time [s]", ""),),
+        (("`make run`", "fresh_clone.make_run_s"), ("`make test`", "fresh_clone.make_test_s")), "timings")
+
+
+_register()
