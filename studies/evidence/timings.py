@@ -129,9 +129,12 @@ def _register() -> None:
     specs.update({
         "ratio.native_over_pythonfmu": Spec("×", "pythonfmu pair / native pair, µs a step (same run)", ".1f"),
         "ratio.master_over_limit": Spec("×", "project master (native, C loop) / the limit, µs a step", ".2f"),
-        "sweep.pythonfmu_csv": Spec("variants/min", "one worker, pythonfmu pair, CSV", ".0f"),
-        "sweep.native_csv": Spec("variants/min", "one worker, native pair, CSV", ".0f"),
-        "sweep.native_npz": Spec("variants/min", "one worker, native pair, npz", ".0f")})
+        "sweep.pythonfmu_csv": Spec("variants/min", "a sweep of 4 variants, one worker, pythonfmu pair, CSV, the "
+                                                    "pool's start-up included", ".0f"),
+        "sweep.native_csv": Spec("variants/min", "a sweep of 4 variants, one worker, native pair, CSV, the pool's "
+                                                 "start-up included", ".0f"),
+        "sweep.native_npz": Spec("variants/min", "a sweep of 4 variants, one worker, native pair, npz, the pool's "
+                                                 "start-up included", ".0f")})
     CATALOGUE.add(Probe("routes", "timings", specs, run, routes,
                         "the closed loop by every route; sweeps of one worker"))
     CATALOGUE.add(Probe("batch", "timings", {
