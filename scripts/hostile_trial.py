@@ -106,19 +106,21 @@ def judge(case: Case, code, out: bytes, err: str, tmp: Path) -> str | None:
     return None
 
 
-def snapshot(folder: Path) -> dict[str, tuple]:
-    """{relative path: (kind, content)} of everything under ``folder``: a file's bytes, a
+def snapshot(folder: Path, contents: bool = True) -> dict[str, tuple]:
+    """{relative path: (kind, content)} of everything under ``folder``: a file's bytes (with
+    ``contents``; else its size, modification time and inode: what any write changes), a
     link's target, a FIFO's or socket's kind alone (never opened)."""
     out: dict[str, tuple] = {}
     if not folder.exists():
         return out
     for path in sorted(folder.rglob("*")):
         rel = path.relative_to(folder).as_posix()
-        mode = os.lstat(path).st_mode
+        st = os.lstat(path)
+        mode = st.st_mode
         if stat.S_ISLNK(mode):
             out[rel] = ("link", os.readlink(path))
         elif stat.S_ISREG(mode):
-            out[rel] = ("file", path.read_bytes())
+            out[rel] = ("file", path.read_bytes() if contents else (st.st_size, st.st_mtime_ns, st.st_ino))
         elif stat.S_ISDIR(mode):
             out[rel] = ("dir", None)
         else:
@@ -134,16 +136,17 @@ def changed(before: dict, after: dict) -> list[str]:
 
 def run_case(case: Case, watched: Path | None = None) -> str | None:
     """The case's outcome (None: as the rules promise); ``watched``: a folder that no case may
-    change (the build's archives)."""
+    change (the build's archives: each file's size, time and inode after every case; the
+    trial compares its bytes before the first case and after the last)."""
     tmp = Path(tempfile.mkdtemp(prefix="hostile_"))
     try:
         if case.prepare is not None:
             case.prepare(tmp)
-        kept, mine = snapshot(watched) if watched else {}, snapshot(tmp)
+        kept, mine = snapshot(watched, contents=False) if watched else {}, snapshot(tmp)
         runner = _run_subprocess if case.argv[0] == "fmpy" or case.subprocess else _run_cli
         code, out, err = runner(case.argv, tmp)
         why = judge(case, code, out, err, tmp)
-        if why is None and watched and (diff := changed(kept, snapshot(watched))):
+        if why is None and watched and (diff := changed(kept, snapshot(watched, contents=False))):
             why = f"the build folder changed: {diff[:3]}"
         if why is None and case.expect in ("error", "fails") and (diff := changed(mine, snapshot(tmp))):
             why = f"refused, yet its folder changed: {diff[:3]}"
@@ -515,8 +518,10 @@ def main(argv=None) -> int:
     results = Counter()
     failures = []
     t0 = time.perf_counter()
+    build = Path(a.build).resolve()
+    before = snapshot(build)
     for c in all_cases:
-        why = run_case(c, Path(a.build).resolve())
+        why = run_case(c, build)
         results[c.cls, why is None] += 1
         if why is not None:
             failures.append(f"class {c.cls}, {c.name}: {why}")
@@ -527,6 +532,7 @@ def main(argv=None) -> int:
             print(f"{k:>5}  {n:>5}  {results[k, True]:>11}  {text}")
     total = len(all_cases)
     print(f"{'all':>5}  {total:>5}  {total - len(failures):>11}  ({time.perf_counter() - t0:.0f} s)")
+    failures += [f"the build folder's bytes changed over the trial: {d}" for d in changed(before, snapshot(build))]
     for f in failures:
         print("UNEXPECTED", f)
     return 1 if failures else 0

@@ -6,7 +6,9 @@ the same run.
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
+import tempfile
 import time
 from pathlib import Path
 
@@ -79,11 +81,18 @@ def contact_loop(ctx) -> dict:
             "contact_loop.wall_s": _us(r["wall_s"])}
 
 
-def _clone(folder: Path) -> Path:
+def _clone(name: str) -> Path:
     """A fresh clone of this repository's HEAD (the committed tree: a dirty work tree is
-    recorded as such, not measured)."""
+    recorded as such, not measured), beside the repository, as CI's clone is: what the set-up
+    finds next to the project (the OMSimulator archive) it finds there too. Removed by
+    :func:`_removed`."""
+    folder = Path(tempfile.mkdtemp(prefix=f".evidence-{name}-", dir=ROOT.parent))
     subprocess.run(["git", "clone", "--quiet", "--no-hardlinks", str(ROOT), str(folder)], check=True)
     return folder
+
+
+def _removed(folder: Path) -> None:
+    shutil.rmtree(folder, ignore_errors=True)
 
 
 def _timed_make(target: str, folder: Path, env: dict) -> tuple[float, str]:
@@ -103,24 +112,30 @@ def _clean_env(folder: Path) -> dict:
 
 def fresh_clone_run(ctx) -> dict:
     """``make run`` on a fresh clone with an empty compile cache (pip's cache as the machine has it)."""
-    folder = _clone(ctx.tmp / "clone-run")
-    wall, _ = _timed_make("run", folder, _clean_env(folder))
+    folder = _clone("run")
+    try:
+        wall, _ = _timed_make("run", folder, _clean_env(folder))
+    finally:
+        _removed(folder)
     return {"fresh_clone.make_run_s": wall}
 
 
 def fresh_clone_test(ctx) -> dict:
     """``make test`` (what CI runs) on a fresh clone: its wall time and its counts."""
     import re
-    folder = _clone(ctx.tmp / "clone-test")
-    wall, stdout = _timed_make("test", folder, _clean_env(folder))
+    folder = _clone("test")
+    try:
+        wall, stdout = _timed_make("test", folder, _clean_env(folder))
+    finally:
+        _removed(folder)
     counts = {k: 0 for k in ("passed", "skipped", "xfailed")}
-    for number, word in re.findall(r"(\d+) (passed|skipped|xfailed)", stdout.splitlines()[-1] if stdout else ""):
-        counts[word] = int(number)
     summary = next((ln for ln in reversed(stdout.splitlines()) if " passed" in ln), "")
     for number, word in re.findall(r"(\d+) (passed|skipped|xfailed)", summary):
         counts[word] = int(number)
-    return {"fresh_clone.make_test_s": wall, "fresh_clone.tests_passed": counts["passed"],
-            "fresh_clone.tests_skipped": counts["skipped"], "fresh_clone.tests_xfailed": counts["xfailed"]}
+    pytest_s = re.search(r" in ([\d.]+)s", summary)
+    return {"fresh_clone.make_test_s": wall, "fresh_clone.pytest_s": float(pytest_s[1]) if pytest_s else None,
+            "fresh_clone.tests_passed": counts["passed"], "fresh_clone.tests_skipped": counts["skipped"],
+            "fresh_clone.tests_xfailed": counts["xfailed"]}
 
 
 def _register() -> None:
@@ -159,6 +174,7 @@ def _register() -> None:
         "make run on a fresh clone"))
     CATALOGUE.add(Probe("fresh_clone_test", "timings", {
         "fresh_clone.make_test_s": Spec("s", "make test on a fresh clone", ".0f"),
+        "fresh_clone.pytest_s": Spec("s", "its pytest run (the rest: the set-up and ruff)", ".0f"),
         "fresh_clone.tests_passed": Spec("", "tests passed", ".0f"),
         "fresh_clone.tests_skipped": Spec("", "tests skipped (each declared)", ".0f"),
         "fresh_clone.tests_xfailed": Spec("", "strict expected failures", ".0f")}, everything, fresh_clone_test,
@@ -168,7 +184,8 @@ def _register() -> None:
         tuple((text, f"route.{k}") for k, text in ROUTES.items()), "timings")
     CATALOGUE.tables["first_run"] = Table(
         "first_run", "command, fresh clone", (Column("wall time [s]", ""),),
-        (("`make run`", "fresh_clone.make_run_s"), ("`make test`", "fresh_clone.make_test_s")), "timings")
+        (("`make run`", "fresh_clone.make_run_s"), ("`make test`", "fresh_clone.make_test_s"),
+         ("of which pytest", "fresh_clone.pytest_s")), "timings")
 
 
 _register()

@@ -28,8 +28,10 @@ def test_every_hostile_case_ends_as_the_rules_promise(built):
     per_class = Counter(c.cls for c in cases)
     assert len(cases) >= 100 and all(per_class[k] >= 5 for k in trial.CLASSES), per_class
     build = Path(built["ssp"]).parent
+    before = trial.snapshot(build)
     unexpected = [f"class {c.cls}, {c.name}: {why}" for c in cases if (why := trial.run_case(c, build)) is not None]
     assert unexpected == []
+    assert trial.changed(before, trial.snapshot(build)) == []          # the archives' bytes, as they were
 
 
 def test_the_trial_judges_what_it_sees():
