@@ -29,11 +29,14 @@ $(VENV)/.dist: $(VENV)/.run requirements-dist.lock
 	$(PIP) --require-hashes -r requirements-dist.lock
 	touch $@
 
-$(VENV)/.test: $(VENV)/.run requirements-test.lock
+# the test lock holds every package of the other two: one install (the project itself after it)
+$(VENV)/.test: pyproject.toml requirements-test.lock
+	$(PYTHON) -m venv $(VENV)
 	bash scripts/install_system_deps.sh
 	bash scripts/install_omsimulator.sh
 	$(PIP) --require-hashes -r requirements-test.lock
-	touch $@ $(VENV)/.dist
+	$(PIP) --no-deps -e .
+	touch $@ $(VENV)/.run $(VENV)/.dist
 
 setup: $(VENV)/.run
 
