@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .catalogue import CATALOGUE, MASTER, MODEL, Column, Probe, Table, grouped_specs
+from .catalogue import CATALOGUE, MASTER, MODEL, Column, Probe, Spec, Table, grouped_specs
 
 GAITS = {"contact gait": "contact", "paper gait": "paper"}
 GROUNDS = ("isotropic", "anisotropic")
@@ -35,6 +35,39 @@ def obstacles(ctx) -> dict:
     return out
 
 
+#: the closed loop's figures of merit of the design table: record suffix, metric, unit, what, format
+DESIGN_FIGURES = (("v_final", "v_final", "m/s", "phase-averaged final speed", ".3f"),
+                  ("v_overshoot", "v_overshoot", "%", "speed overshoot", ".1f"),
+                  ("v_settling", "v_settling", "s", "speed settling time", ".1f"),
+                  ("xi_overshoot", "xi_overshoot", "%", "heading overshoot", ".1f"),
+                  ("xi_settling", "xi_settling", "s", "heading settling time", ".1f"),
+                  ("tracking_rms", "tracking_rms", "rad", "joint tracking RMS, last 5 s", ".3f"),
+                  ("peak_torque", "u_max", "N·m", "largest joint torque", ".0f"))
+DESIGN_SETS = {"closed_loop": "the paper's gains (`closed_loop`)", "tuned": "the designed gains (`tuned`)"}
+
+
+def design(ctx) -> dict:
+    """The controller design (``make design``'s results, by its functions): the closed loop
+    with the paper's gains and with the designed ones (the set ``tuned``), and the fastest
+    open-loop gait the optimiser finds from the paper's (studies.design.optimise_gait)."""
+    from cosim import metrics
+    from cosim.master import simulate
+    from cosim.system import as_system
+    from studies.design import optimise_gait
+    from studies.report import closed_loop_metrics
+    system = as_system(ctx.ssp)
+    out = {}
+    for pset in DESIGN_SETS:
+        mass = float(metrics.snake_parameters(system, pset).m.sum())
+        m = closed_loop_metrics(simulate(ctx.ssp, pset), system.value_of(pset, {}, "controller.v_ref"),
+                                system.value_of(pset, {}, "controller.xi_ref"), mass)
+        out.update({f"design.{pset}.{suffix}": m[key] for suffix, key, *_ in DESIGN_FIGURES})
+    alpha, beta, speed, tried = optimise_gait(ctx.ssp, "speed", maxiter=30)
+    out.update({"design.fastest_gait.alpha": alpha, "design.fastest_gait.beta": beta,
+                "design.fastest_gait.v": speed, "design.paper_gait.v": tried[0][2]})
+    return out
+
+
 def _register() -> None:
     specs = {}
     for gait, key in GAITS.items():
@@ -43,6 +76,20 @@ def _register() -> None:
     CATALOGUE.add(Probe("obstacles", "studies", specs, MODEL + MASTER + ("studies/obstacles.py",
                                                                           "studies/sweep/*.py"), obstacles,
                         "the obstacle study of make report, the ten fields of seeds 1-10, 60 s each"))
+    design_specs = {f"design.{pset}.{suffix}": Spec(unit, f"{label}: {text}", fmt)
+                    for pset, label in DESIGN_SETS.items() for suffix, _, unit, text, fmt in DESIGN_FIGURES}
+    design_specs.update({"design.fastest_gait.alpha": Spec("rad", "fastest open-loop gait found: alpha", ".2f"),
+                         "design.fastest_gait.beta": Spec("rad", "fastest open-loop gait found: beta", ".2f"),
+                         "design.fastest_gait.v": Spec("m/s", "its mean speed over the last 10 s", ".2f"),
+                         "design.paper_gait.v": Spec("m/s", "the paper's gait (the optimiser's start): mean speed "
+                                                            "over the last 10 s", ".2f")})
+    CATALOGUE.add(Probe("design", "studies", design_specs, MODEL + MASTER + ("studies/design.py", "studies/report.py",
+                                                                             "experiments/*.json"), design,
+                        "the closed loop with the paper's and the designed gains; the fastest gait"))
+    CATALOGUE.tables["design"] = Table(
+        "design", "gains (closed loop, 20 s)", tuple(Column(f"{text} [{unit}]", f".{suffix}")
+                                                     for suffix, _, unit, text, _ in DESIGN_FIGURES),
+        tuple((label, f"design.{pset}") for pset, label in DESIGN_SETS.items()), "studies")
     CATALOGUE.tables["obstacles"] = Table(
         "obstacles", "gait, ground (fields of seeds 1–10: the tuning fields)",
         (Column("lowest [m/s]", ".v_min"), Column("median [m/s]", ".v_median"), Column("highest [m/s]", ".v_max"),
