@@ -129,7 +129,8 @@ def run(ssp, tiers=(), only=(), write=False, stale_only=False, progress=True, ou
 EXPECTED_S = {"regression": 40, "flavours": 15, "closed_loop": 5, "cross_tool": 120, "fit": 10,
               "path_following": 30,
               "model_exchange": 40, "routes": 240, "batch": 60, "fit_time": 20, "contact_loop": 60,
-              "fresh_clone_run": 60, "fresh_clone_test": 720, "obstacles": 180, "design": 60}
+              "fresh_clone_run": 60, "fresh_clone_test": 720, "obstacles": 180, "design": 60,
+              "ablations": 240}
 
 
 def probe_seconds(probe: Probe) -> float:

@@ -35,6 +35,40 @@ def obstacles(ctx) -> dict:
     return out
 
 
+#: each rule of the contact gait switched off alone (the phase following the body has no switch:
+#: it is what gait_mode = 1 is)
+ABLATIONS = {"relief": ("the relief reflex (contact_relief = 0)", {"controller.contact_relief": 0.0}),
+             "jam_resolution": ("jam resolution (jam_speed = 0: never jammed)", {"controller.jam_speed": 0.0})}
+
+
+def ablations(ctx) -> dict:
+    """The contact gait on isotropic ground over the report's ten fields (the tuning fields),
+    whole and with each rule switched off alone: the mean forward speed per field, and the mean
+    of the paired differences (whole minus ablated: what the rule adds) with its 95 % bootstrap
+    interval (scipy.stats.bootstrap, percentile, resampling the fields, seeded)."""
+    from scipy.stats import bootstrap
+
+    from cosim import metrics
+    from cosim.system import as_system
+    from studies.obstacles import cases, locomotion_metrics, run_cases
+    fields = [c for c in cases() if c.kind == "field" and c.ground == "isotropic"]
+    mass = float(metrics.snake_parameters(as_system(ctx.obstacle_ssp), "obstacle_aided").m.sum())
+
+    def speeds(extra):
+        runs = run_cases(ctx.obstacle_ssp, "obstacle_aided", fields, extra)
+        return np.array([locomotion_metrics(r, mass)["mean_v"] if r is not None else np.nan for r in runs])
+    whole = speeds(None)
+    out = {"ablation.whole.v_mean": float(np.mean(whole))}
+    for name, (_, extra) in ABLATIONS.items():
+        without = speeds(extra)
+        gain = whole - without
+        ci = bootstrap((gain,), np.mean, confidence_level=0.95, method="percentile", n_resamples=9999,
+                       rng=np.random.default_rng(0)).confidence_interval
+        out.update({f"ablation.{name}.v_mean": float(np.mean(without)), f"ablation.{name}.gain": float(np.mean(gain)),
+                    f"ablation.{name}.gain_low": float(ci.low), f"ablation.{name}.gain_high": float(ci.high)})
+    return out
+
+
 #: the closed loop's figures of merit of the design table: record suffix, metric, unit, what, format
 DESIGN_FIGURES = (("v_final", "v_final", "m/s", "phase-averaged final speed", ".3f"),
                   ("v_overshoot", "v_overshoot", "%", "speed overshoot", ".1f"),
@@ -90,6 +124,23 @@ def _register() -> None:
         "design", "gains (closed loop, 20 s)", tuple(Column(f"{text} [{unit}]", f".{suffix}")
                                                      for suffix, _, unit, text, _ in DESIGN_FIGURES),
         tuple((label, f"design.{pset}") for pset, label in DESIGN_SETS.items()), "studies")
+    ablation_specs = {"ablation.whole.v_mean": Spec("m/s", "contact gait, isotropic ground, the ten tuning fields: "
+                                                           "mean forward speed", ".3f")}
+    for name, (label, _) in ABLATIONS.items():
+        ablation_specs.update(grouped_specs(f"ablation.{name}", f"without {label}", {
+            "v_mean": ("m/s", "mean forward speed over the fields", ".3f"),
+            "gain": ("m/s", "what the rule adds: mean paired difference", "+.3f"),
+            "gain_low": ("m/s", "its 95 % bootstrap interval, low end", "+.3f"),
+            "gain_high": ("m/s", "its 95 % bootstrap interval, high end", "+.3f")}))
+    CATALOGUE.add(Probe("ablations", "studies", ablation_specs, MODEL + MASTER + ("studies/obstacles.py",
+                                                                                 "studies/sweep/*.py"), ablations,
+                        "the contact gait with each rule switched off alone, the ten tuning fields"))
+    CATALOGUE.tables["ablations"] = Table(
+        "ablations", "contact gait, isotropic ground, fields of seeds 1–10 (the tuning fields)",
+        (Column("mean speed [m/s]", ".v_mean"), Column("the rule adds [m/s]", ".gain"),
+         Column("95 % interval, low", ".gain_low"), Column("95 % interval, high", ".gain_high")),
+        (("whole gait", "ablation.whole"), *((f"without {label}", f"ablation.{name}")
+                                             for name, (label, _) in ABLATIONS.items())), "studies")
     CATALOGUE.tables["obstacles"] = Table(
         "obstacles", "gait, ground (fields of seeds 1–10: the tuning fields)",
         (Column("lowest [m/s]", ".v_min"), Column("median [m/s]", ".v_median"), Column("highest [m/s]", ".v_max"),
