@@ -110,24 +110,25 @@ def _clean_env(folder: Path) -> dict:
     return {**env, "SNAKE_COSIM_CACHE": str(folder / ".compile-cache")}
 
 
-def fresh_clone_run(ctx) -> dict:
-    """``make run`` on a fresh clone with an empty compile cache (pip's cache as the machine has it)."""
-    folder = _clone("run")
+def make_on_a_fresh_clone(target: str) -> tuple[float, str]:
+    """(wall seconds, stdout) of ``make TARGET`` on a fresh clone beside the repository, with
+    an empty compile cache (pip's cache as the machine has it); the clone removed after."""
+    folder = _clone(target)
     try:
-        wall, _ = _timed_make("run", folder, _clean_env(folder))
+        return _timed_make(target, folder, _clean_env(folder))
     finally:
         _removed(folder)
-    return {"fresh_clone.make_run_s": wall}
+
+
+def fresh_clone_run(ctx) -> dict:
+    """``make run`` on a fresh clone."""
+    return {"fresh_clone.make_run_s": make_on_a_fresh_clone("run")[0]}
 
 
 def fresh_clone_test(ctx) -> dict:
     """``make test`` (what CI runs) on a fresh clone: its wall time and its counts."""
     import re
-    folder = _clone("test")
-    try:
-        wall, stdout = _timed_make("test", folder, _clean_env(folder))
-    finally:
-        _removed(folder)
+    wall, stdout = make_on_a_fresh_clone("test")
     counts = {k: 0 for k in ("passed", "skipped", "xfailed")}
     summary = next((ln for ln in reversed(stdout.splitlines()) if " passed" in ln), "")
     for number, word in re.findall(r"(\d+) (passed|skipped|xfailed)", summary):
