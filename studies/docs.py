@@ -238,8 +238,9 @@ class Evidence:
 
     def stale(self, name: str) -> bool:
         """Whether the inputs of the record's probe changed since it was measured."""
+        from studies.evidence.store import is_stale
         r = self.record(name)
-        return r.get("inputs_sha256") != self.current.get(r.get("probe", ""))
+        return is_stale(r, self.current.get(r.get("probe", ""), ""))
 
     def figure(self, name: str, how: str | None = None, unit: bool = True) -> str:
         """The record's value as the docs print it (its unit after it unless ``unit`` is

@@ -100,10 +100,6 @@ class Catalogue:
         """Every record of every probe: {name: its Spec}."""
         return {name: spec for p in self.probes.values() for name, spec in p.records.items()}
 
-    def probe_of(self, record: str) -> Probe:
-        """The probe that measures ``record``."""
-        return next(p for p in self.probes.values() if record in p.records)
-
     def select(self, tiers=(), only=()) -> list[Probe]:
         """The probes of ``tiers`` (all without), or those named in ``only``; an unknown name is
         refused, naming the known ones."""

@@ -13,7 +13,7 @@ import sys
 import tempfile
 import time
 import traceback
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
 
@@ -27,7 +27,6 @@ class Context:
     """What the probes measure: the build's archives, and the other flavours made on demand."""
     ssp: Path
     tmp: Path
-    _made: dict = field(default_factory=dict)
 
     @property
     def path_ssp(self) -> Path:
@@ -52,10 +51,15 @@ class Context:
         return light_build(self.tmp / "pythonfmu")
 
 
-def _record(probe: Probe, name: str, value, when: dict, digest: str) -> dict:
+def _base(probe: Probe, name: str, when: dict, digest: str) -> dict:
+    """What every record of ``probe`` holds, measured or not."""
     spec = probe.records[name]
-    base = {"unit": spec.unit, "text": spec.text, "probe": probe.name, "command": probe.command,
+    return {"unit": spec.unit, "text": spec.text, "probe": probe.name, "command": probe.command,
             "inputs_sha256": digest, "measured": when}
+
+
+def _record(probe: Probe, name: str, value, when: dict, digest: str) -> dict:
+    base = _base(probe, name, when, digest)
     stats = value if isinstance(value, dict) else {"value": value}
     if stats.get("value") is None and stats.get("shown"):      # a result that is no number: "never"
         return {**base, "status": "ok", "value": None, "shown": str(stats["shown"])}
@@ -73,9 +77,8 @@ def measure(probe: Probe, ctx: Context) -> dict:
     except Exception as exc:              # the record says what failed: it is never dropped
         error = f"{type(exc).__name__}: {exc}".strip()
         traceback.print_exc(file=sys.stderr)
-        return {name: {"unit": spec.unit, "text": spec.text, "probe": probe.name, "command": probe.command,
-                       "inputs_sha256": digest, "measured": when, "status": "failed", "error": error[:2000]}
-                for name, spec in probe.records.items()}
+        return {name: {**_base(probe, name, when, digest), "status": "failed", "error": error[:2000]}
+                for name in probe.records}
     out = {}
     for name in probe.records:
         if name in values:
