@@ -1,5 +1,5 @@
 # Two entry points (see README):  make run   -> build the FMUs + SSPs for this machine, simulate the paper's closed loop
-#                                 make test  -> ruff, mypy and the test suite (what CI runs: .ci/run)
+#                                 make test  -> ruff, lint-imports, mypy and the test suite (what CI runs: .ci/run)
 # Each target sets up what it needs and nothing more (stamps in .venv/): run = the runtime
 # packages; build/bench/report/design add the cross-compiler; test adds the test, docs and
 # foreign-tool packages, Debian's libtbb12 (ecos), wine64, qemu-user and libc6-arm64-cross (the
@@ -16,7 +16,8 @@ JOBS ?= 2
 REPORT_FRAMES ?= 100
 
 .PHONY: setup run build dist test test-fast cross-tool bench report design docs clean \
-	evidence evidence-accuracies evidence-timings evidence-studies mutation lock
+	evidence evidence-accuracies evidence-timings evidence-studies mutation lock \
+	hostile-trial sanitize wrapper-trial
 
 # every package comes from a lock file with its hashes (make lock writes them from pyproject.toml)
 $(VENV)/.run: pyproject.toml requirements.lock
@@ -49,11 +50,13 @@ build dist: $(VENV)/.dist
 # mypy runs once, as a test (tests/test_typing.py)
 test: $(VENV)/.test
 	$(VENV)/bin/ruff check .
+	$(VENV)/bin/lint-imports --no-cache
 	$(PY) -m pytest -q -n $(JOBS) --dist loadgroup --durations=20
 
 # the unit tier: no test marked slow or cross_tool (about a minute)
 test-fast: $(VENV)/.test
 	$(VENV)/bin/ruff check .
+	$(VENV)/bin/lint-imports --no-cache
 	$(PY) -m pytest -q -n $(JOBS) --dist loadgroup -m "not slow and not cross_tool"
 
 cross-tool: $(VENV)/.test
@@ -88,6 +91,20 @@ $(addprefix evidence-,$(EVIDENCE_TIERS)): evidence-%: $(VENV)/.test
 
 # mutation testing of the pure-Python modules (its own target: not in make test or the
 # evidence budget); the survivors are listed by `mutmut results`
+# the harnesses: the hostile trial of the command line (docs/reliability.md; make test runs it
+# too), the native FMUs under AddressSanitizer and UBSan, pythonfmu's own binary against the
+# vendored wrapper (RUNS runs per host)
+RUNS ?= 200
+hostile-trial: $(VENV)/.test
+	$(CLI) build --out-dir build
+	$(PY) scripts/hostile_trial.py --build build
+
+sanitize: $(VENV)/.test
+	$(PY) scripts/sanitize_native.py
+
+wrapper-trial: $(VENV)/.test
+	$(PY) scripts/pythonfmu_own_binary_trial.py --runs $(RUNS)
+
 mutation: $(VENV)/.test
 	$(PIP) -e '.[mutation]'
 	$(VENV)/bin/mutmut run
@@ -95,7 +112,7 @@ mutation: $(VENV)/.test
 
 # the lock files the set-up installs from (every package, with its hashes): runtime, + the
 # cross-compiler, + the test, docs and foreign-tool packages
-LOCK := $(VENV)/bin/pip-compile --quiet --generate-hashes --allow-unsafe --strip-extras \
+LOCK := CUSTOM_COMPILE_COMMAND="make lock" $(VENV)/bin/pip-compile --quiet --generate-hashes --allow-unsafe --strip-extras \
 	--no-emit-index-url --no-emit-find-links
 lock: $(VENV)/.run
 	$(PIP) pip-tools==7.6.2

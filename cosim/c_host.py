@@ -7,7 +7,7 @@ Wine for the Windows DLLs, qemu-user for the aarch64-linux ones (:data:`PLATFORM
 binaries for the platform, the set's values, the connections in the master's Gauss-Seidel
 exchange order, the watched outputs); :func:`run_c_host` compiles the host once per content
 (the compile cache), runs it and returns its CSV as columns with the stepping time it
-measured. It is the ``c-host`` runner (cosim.runners), the host of the sanitizer build
+measured. It is the ``c-host`` runner (snake_system.runners), the host of the sanitizer build
 (scripts/sanitize_native.py), the benchmark's "C master" route and the platform test's host.
 """
 from __future__ import annotations

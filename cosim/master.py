@@ -31,10 +31,10 @@ from __future__ import annotations
 
 import os
 
-from .bounds import check_budgets, connection_warnings, stability_warnings
+from . import rules
 from .instance import SimulationError
 from .loaded import LoadedSystem
-from .notices import ConnectionWarning, FmuWarning, StabilityWarning, emit
+from .notices import FmuWarning, emit, emit_each
 from .outputs import RESULT_FORMATS, check_output_paths, csv_outputs
 from .pool import keep_loaded, release_loaded, take_loaded
 from .results import SimulationResult, described
@@ -76,10 +76,9 @@ def simulate(ssp_path: SystemInfo | str | os.PathLike, parameter_set: str | None
                       algorithm)
     check_output_paths(csv_outputs(output), inputs=[run.system.path],
                        formats={"output": RESULT_FORMATS})
-    check_budgets(run)
+    rules.refuse(run)
     check_time_limit(time_limit)
-    said = emit(stability_warnings(run), StabilityWarning)
-    said += emit(connection_warnings(run), ConnectionWarning)
+    said = emit_each(rules.warnings_of(run))
     loaded = take_loaded(run.system)
     try:
         rows = loaded.run(run, timings, time_limit)
@@ -96,18 +95,11 @@ def simulate(ssp_path: SystemInfo | str | os.PathLike, parameter_set: str | None
 
 
 def _meta(run: Run, start_values, order) -> dict:
-    """What a run was: archive, set, start values, times, step order, units, and the snake's
-    link half lengths and mass (from the set and the start values)."""
+    """What a run was: archive, set, start values, times, step order, units, and what the
+    rules of its models record (cosim.rules; the snake's: its link half lengths and mass)."""
     meta = {"ssp": str(run.system.path), "parameter_set": run.parameter_set,
             "start_values": dict(start_values or {}), "start_time": run.start,
             "stop_time": run.stop, "step_size": run.step, "order": order,
             "algorithm": run.algorithm,
             "units": {"time": "s", **run.system.units()}}
-    from .metrics import body_meta  # what the system's model says of itself
-    return meta | body_meta(run.system, run.parameter_set, run_values(run))
-
-
-def run_values(run: Run) -> dict:
-    """The run's start values as {"component.variable": value}."""
-    return {f"{comp}.{name}": value for comp, values in run.overrides.items()
-            for name, value in values.items()}
+    return meta | rules.meta_of(run)

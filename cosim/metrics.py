@@ -15,16 +15,10 @@ Step-response conventions (stated in the report):
 """
 from __future__ import annotations
 
-import contextlib
 import math
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
-
-if TYPE_CHECKING:
-    from plant_fmu.snake_plant.model import SnakeParameters
-
-    from .system import SystemInfo
 
 G = 9.81  # m/s^2, for the cost of transport
 #: a signal: anything numpy.asarray takes (a column of a result, a list)
@@ -113,59 +107,3 @@ def tracking_error(phi_ref: ArrayLike, phi: ArrayLike) -> float:
     """RMS of phi* - phi over all joints and samples given (rad)."""
     e = np.asarray(phi_ref, float) - np.asarray(phi, float)
     return float(np.sqrt(np.mean(e ** 2)))
-
-
-def link_count(system: SystemInfo) -> int:
-    """Links of the snake: the ``theta[i]`` outputs of the component that has them (0: none);
-    counted once per system (a run asks three times)."""
-    found = _link_counts.get(id(system))
-    if found is None or found[0] is not system:
-        found = (system, max((sum(1 for n in v if n.startswith("theta[")) for v in system.variables.values()),
-                             default=0))
-        if len(_link_counts) > 64:
-            _link_counts.clear()
-        _link_counts[id(system)] = found
-    return found[1]
-
-
-_link_counts: dict = {}
-
-
-def body_meta(system: SystemInfo, parameter_set: str | None, start_values: dict | None = None) -> dict:
-    """What a run's metadata says of the snake it moved: its link half lengths and mass (from
-    the set and the start values), where the system has a snake (a plant of two links or more;
-    else nothing)."""
-    if "plant" not in system.components or link_count(system) < 2:
-        return {}
-    with contextlib.suppress(ValueError):      # ModelInputError too: the FMU said why
-        params = snake_parameters(system, parameter_set, start_values)
-        return {"link_half_lengths": params.l.tolist(), "mass": float(params.m.sum())}
-    return {}
-
-
-def snake_parameters(system: SystemInfo, parameter_set: str | None,
-                     start_values: dict | None = None) -> SnakeParameters:
-    """The plant's SnakeParameters (m, l, c_t, c_n per link) as a parameter set of a system
-    (cosim.system.SystemInfo) binds them and ``start_values`` ({"plant.l[2]": ...}) change
-    them, the model's defaults where neither gives one; the number of links n is the system's."""
-    from plant_fmu.snake_plant.model import SnakeParameters
-    given = tuple((k.split(".", 1)[1], float(v)) for k, v in (start_values or {}).items()
-                  if k.startswith("plant.") and k.split(".", 1)[1].split("[")[0] in SnakeParameters.DEFAULTS)
-    key = (id(system), parameter_set, given)
-    found = _snakes.get(key)
-    if found is not None and found[0] is system:
-        return found[1]
-    plant = system.components["plant"]
-    n = link_count(system)
-    values = {name: float(value) for name, _, value in plant.parameter_sets.get(parameter_set, [])}
-    values.update(given)
-    per_link = {name: np.array([values.get(f"{name}[{i}]", default) for i in range(1, n + 1)])
-                for name, default in SnakeParameters.DEFAULTS.items()}
-    params = SnakeParameters(**per_link)
-    if len(_snakes) > 256:
-        _snakes.clear()
-    _snakes[key] = (system, params)                # read it, do not modify it (its arrays are shared)
-    return params
-
-
-_snakes: dict = {}

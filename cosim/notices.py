@@ -30,10 +30,21 @@ class ConnectionWarning(SimulationWarning):
     """The run's settings make an FMU read an input the archive leaves unconnected."""
 
 
-def emit(texts: Iterable[str], category: type[SimulationWarning]) -> list[str]:
-    """Raise each of ``texts`` (once, in order) as a ``category`` warning and log it; the list."""
+def emit(texts: Iterable[str], category: type[SimulationWarning], stacklevel: int = 3) -> list[str]:
+    """Raise each of ``texts`` (once, in order) as a ``category`` warning and log it; the list
+    (``stacklevel``: as warnings.warn's, from here: 3 is the caller of the function calling)."""
     said = list(dict.fromkeys(texts))
     for text in said:
         LOG.warning(text)
-        warnings.warn(text, category, stacklevel=3)
+        warnings.warn(text, category, stacklevel=stacklevel)
+    return said
+
+
+def emit_each(found: Iterable[tuple[type[SimulationWarning], str]]) -> list[str]:
+    """Raise each (category, text) as :func:`emit` does, the categories in the order they first
+    come; the texts said."""
+    found = list(found)
+    said: list[str] = []
+    for category in dict.fromkeys(category for category, _ in found):
+        said += emit([text for kind, text in found if kind is category], category, stacklevel=4)
     return said

@@ -97,10 +97,11 @@ class SimulationResult(np.ndarray):
         return write_result(self, path, self.meta)
 
     def plot(self, path: str | os.PathLike, title: str = "", **references: Any) -> Path:
-        """The run's four panels as PNG (:func:`cosim.plots.plot_closed_loop`; ``references``:
+        """The run's figure, by the rules of the package whose system made it (cosim.rules; the
+        snake's: the four panels of snake_system.plots.plot_closed_loop, ``references``:
         ``v_ref``, ``xi_ref``, ``reference_path``)."""
-        from .plots import plot_closed_loop
-        return plot_closed_loop(self, path, title=title, **references)
+        from .rules import plotter_of
+        return plotter_of(self).plot(self, path, title=title, **references)
 
     def mean_of(self, name: str, last: float | None = None, since: float | None = None) -> float:
         """Mean of a column over the last ``last`` seconds, or from ``since`` (default: all)."""

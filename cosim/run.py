@@ -30,6 +30,16 @@ class Run:
     times: np.ndarray
     algorithm: str
 
+    def given_values(self) -> dict:
+        """The run's start values as {"component.variable": value}."""
+        return {f"{comp}.{name}": value for comp, values in self.overrides.items()
+                for name, value in values.items()}
+
+    def value(self, name: str, default: float | None = None) -> float | None:
+        """``component.variable`` as the run sets it (the user's, the set's, the FMU's start:
+        SystemInfo.value_of), ``default`` where none gives one."""
+        return self.system.value_of(self.parameter_set, self.given_values(), name, default)
+
 
 def check_experiment(start: float, stop: float, step: float) -> None:
     """ValueError naming the argument unless start < stop, 0 < step <= stop - start."""

@@ -16,6 +16,7 @@ from pathlib import Path
 from fmpy.ssp.ssd import read_ssd
 from lxml import etree
 
+from fmu_framework.numbers import read_number
 from ssp.namespaces import NS
 
 from .values import as_number
@@ -63,6 +64,8 @@ class SystemInfo:
     connections: list  # [(start element, start connector, end element, end connector)]
     experiment: Experiment
     parameter_set_names: list = field(default_factory=list)
+    #: {(component, connector): (SSP type, unit or None)} as SystemStructure.ssd declares them
+    connector_types: dict = field(default_factory=dict, repr=False, compare=False)
     _variables: dict | None = field(default=None, repr=False, compare=False)
     _set_values: dict = field(default_factory=dict, repr=False, compare=False)
     _units: dict | None = field(default=None, repr=False, compare=False)
@@ -77,7 +80,9 @@ class SystemInfo:
     def variables(self) -> dict[str, dict[str, VariableInfo]]:
         """{component: {variable: VariableInfo}} from the FMUs' model descriptions."""
         if self._variables is None:
-            self._variables = _read_variables(self.path, self.components)
+            found = _read_variables(self.path, self.components)
+            _check_connectors(self, found)
+            self._variables = found
         return self._variables
 
     def parameter_types(self) -> dict[str, dict[str, str]]:
@@ -196,7 +201,8 @@ def _read_variables(path, components) -> dict:
 
 
 def _float(x):
-    return None if x is None else float(x)
+    """A model description's min or max (xs:double: blanks around it are collapsed)."""
+    return None if x is None else read_number(x.strip() if isinstance(x, str) else x)
 
 
 def as_system(system_or_path: SystemInfo | str | os.PathLike) -> SystemInfo:
@@ -273,7 +279,9 @@ def read_system(path: str | os.PathLike) -> SystemInfo:
         if name not in set_names:
             set_names.append(name)
     connections = [_checked_connection(c, components) for c in ssd.system.connections]
-    return SystemInfo(path, components, connections, _experiment(root, path), set_names)
+    _check_inputs_fed_once(path, connections)
+    return SystemInfo(path, components, connections, _experiment(root, path), set_names,
+                      connector_types=_connector_types(root))
 
 
 def _variant_sets(path: Path, names: set, components: dict) -> list:
@@ -324,6 +332,58 @@ def _read_ssd(path: Path):
         raise ValueError(f"{str(path)!r}: {_which_file_is_invalid(path, exc)}") from None
 
 
+def _check_inputs_fed_once(path, connections) -> None:
+    """ValueError where two connections feed one input (SSP 1.0: one connection per input), or
+    one connection is given twice."""
+    fed: dict = {}
+    for start, start_connector, end, end_connector in connections:
+        source, first = f"{start}.{start_connector}", fed.get((end, end_connector))
+        if first == source:
+            raise ValueError(f"{str(path)!r}: the connection {source} -> {end}.{end_connector} is given twice")
+        if first is not None:
+            raise ValueError(f"{str(path)!r}: input {end}.{end_connector} is fed by two connections, from "
+                             f"{first} and from {source}: an input takes one connection")
+        fed[(end, end_connector)] = source
+
+
+def _connector_types(root) -> dict:
+    """{(component, connector): (type, unit)} of the system's connectors that declare a type
+    (ssc:Real, ssc:Integer, ssc:Boolean, ssc:String, ssc:Enumeration)."""
+    out = {}
+    for comp in root.iterfind("ssd:System/ssd:Elements/ssd:Component", NS):
+        for connector in comp.iterfind("ssd:Connectors/ssd:Connector", NS):
+            typed = next((child for child in connector if isinstance(child.tag, str)
+                          and child.tag.startswith(f"{{{NS['ssc']}}}")), None)
+            if typed is not None:
+                out[(comp.get("name"), connector.get("name"))] = (etree.QName(typed).localname, typed.get("unit"))
+    return out
+
+
+#: an FMU variable's type as an SSP connector names it (FMI 2.0 and 3.0 names)
+SSP_TYPE = {"Real": "Real", "Float64": "Real", "Float32": "Real", "Integer": "Integer", "Int32": "Integer",
+            "Boolean": "Boolean", "String": "String", "Enumeration": "Enumeration"}
+
+
+def _check_connectors(system: SystemInfo, variables: dict) -> None:
+    """ValueError where a connector's declared type or unit is not its FMU variable's, or a
+    connection joins two types (this master converts no unit: it refuses what would need one)."""
+    for (comp, name), (kind, unit) in system.connector_types.items():
+        var = variables.get(comp, {}).get(name)
+        if var is None:
+            raise ValueError(f"{str(system.path)!r}: connector {comp}.{name} names no variable of its FMU")
+        if SSP_TYPE.get(var.type, var.type) != kind:
+            raise ValueError(f"{str(system.path)!r}: connector {comp}.{name} is declared {kind}, its FMU "
+                             f"variable is {SSP_TYPE.get(var.type, var.type)}")
+        if unit is not None and var.unit is not None and unit != var.unit:
+            raise ValueError(f"{str(system.path)!r}: connector {comp}.{name} is declared in {unit!r}, its "
+                             f"FMU variable in {var.unit!r}: give the FMU's unit (this master converts none)")
+    for start, start_connector, end, end_connector in system.connections:
+        a, b = variables.get(start, {}).get(start_connector), variables.get(end, {}).get(end_connector)
+        if a is not None and b is not None and SSP_TYPE.get(a.type, a.type) != SSP_TYPE.get(b.type, b.type):
+            raise ValueError(f"{str(system.path)!r}: the connection {start}.{start_connector} -> {end}."
+                             f"{end_connector} joins a {a.type} to a {b.type}")
+
+
 def _checked_connection(c, components) -> tuple:
     """(start element, start connector, end element, end connector), both ends declared."""
     for elem, conn, kind in ((c.startElement, c.startConnector, "output"),
@@ -350,10 +410,11 @@ def _experiment(root, path) -> Experiment:
 
 
 def _number(path, element, attribute, text) -> float:
-    """float(text), or ValueError naming the archive, the element's attribute and the text."""
+    """``text`` as a number by the one grammar (fmu_framework.numbers), or ValueError naming
+    the archive, the element's attribute and the text."""
     try:
-        return float(text)
-    except (TypeError, ValueError):
+        return read_number(text.strip() if isinstance(text, str) else text)    # xs:double collapses blanks
+    except ValueError:
         raise ValueError(f"{str(path)!r}: SystemStructure.ssd {element} {attribute}={text!r} is "
                          "not a number") from None
 

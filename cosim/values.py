@@ -1,11 +1,17 @@
 """A value given for a variable, checked against what its model description declares (type,
 min, max), by one rule for every source (``-v``, a sweep's grid, CSV or TOML file, the master
-setting it): :func:`check_value` before a run, the same functions when the master sets it."""
+setting it): :func:`check_value` before a run, the same functions when the master sets it.
+
+Text becomes a number by the one grammar of fmu_framework.numbers (decimal or scientific
+notation, inf and nan), and an Integer lies within its FMI type's range.
+"""
 from __future__ import annotations
 
 from typing import Any
 
 import numpy as np
+
+from fmu_framework.numbers import INT_MAX, INT_MIN, exclusive_bound, read_number
 
 
 def check_value(name: str, info: Any, value: Any) -> None:
@@ -29,8 +35,8 @@ def as_number(value: Any) -> float | None:
     if text in ("true", "false"):
         return 1.0 if text == "true" else 0.0
     try:
-        return float(value)
-    except (TypeError, ValueError):
+        return read_number(value)
+    except ValueError:
         return None
 
 
@@ -39,7 +45,7 @@ def shown(value: Any) -> str:
     "0.5" of ``-v`` as 0.5, as a grid's 0.5), anything else as repr."""
     if isinstance(value, str):
         try:
-            return repr(float(value))
+            return repr(read_number(value))
         except ValueError:
             return repr(value)
     return repr(value)
@@ -48,8 +54,8 @@ def shown(value: Any) -> str:
 def as_real(name: str, value: Any) -> float:
     """``value`` as a float, else ValueError naming ``name``."""
     try:
-        return float(value)
-    except (TypeError, ValueError):
+        return read_number(value)
+    except ValueError:
         raise ValueError(f"{name}={shown(value)} is not a real number") from None
 
 
@@ -57,6 +63,10 @@ def check_declared_bounds(name: str, var: Any, value: Any) -> None:
     """ValueError naming the variable unless value lies within its declared min/max."""
     x = as_real(name, value)
     if var.min is not None and x < float(var.min):
+        below = exclusive_bound(var.min) if var.type == "Real" else None
+        if below is not None:                                     # an exclusive bound, as FMI 2.0 declares it
+            raise ValueError(f"{name}={x!r} is invalid: it must be > {below!r} (its declared min is "
+                             f"{float(var.min)!r}, the least double above {below!r})")
         raise ValueError(f"{name}={x!r} is invalid: it must be >= {_text(var.min, var.type)} (its declared min)")
     if var.max is not None and x > float(var.max):
         raise ValueError(f"{name}={x!r} is invalid: it must be <= {_text(var.max, var.type)} (its declared max)")
@@ -72,11 +82,14 @@ def _text(bound, type_name: str) -> str:
 def as_int(name: str, value: Any) -> int:
     """``value`` as a whole number (a float with no fraction too), else ValueError naming ``name``."""
     try:
-        x = float(value)
-    except (TypeError, ValueError):
+        x = read_number(value)
+    except ValueError:
         raise ValueError(f"{name}={shown(value)} is not an integer") from None
-    if not (x == x and abs(x) < 2 ** 31 and x == int(x)):
+    if not (np.isfinite(x) and x == int(x)):
         raise ValueError(f"{name}={shown(value)} is not an integer")
+    if not INT_MIN <= x <= INT_MAX:
+        raise ValueError(f"{name}={shown(value)} is outside the range of an FMI Integer, "
+                         f"[{INT_MIN}, {INT_MAX}]")
     return int(x)
 
 

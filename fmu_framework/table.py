@@ -81,7 +81,7 @@ class InputUse:
     archive that leaves one unconnected runs it from the input's start value. ``applies(value)``
     says whether the rule holds under the run's values (``value`` as for :class:`Inert`);
     ``otherwise``: what the FMU does then, for the warning. An FMU cannot see its connections:
-    the master checks the rule (cosim.bounds.connection_warnings)."""
+    the master checks the rule (cosim.rules.connection_warnings)."""
     inputs: tuple[str, ...]
     condition: str
     applies: Callable[[Callable[[str, float], float]], bool]
@@ -187,6 +187,15 @@ class Variable:
         """The start values of every element of the row."""
         return [self.start_of(i) for i in range(self.count(sizes))]
 
+    def declared_min(self) -> float | None:
+        """The min a model description declares: the least value the FMU accepts. FMI 2.0 has
+        no exclusive bound, so an exclusive ``min`` is declared as the next double above it
+        (a mass > 0 declares min 5e-324): an importer that checks bounds then refuses what the
+        FMU refuses, and accepts what it accepts."""
+        if self.min is None or not self.min_exclusive or isinstance(self.min, str):
+            return self.min
+        return math.nextafter(float(self.min), math.inf)
+
     def upper(self, sizes: dict) -> float | None:
         """The declared max, an index range's size where ``max`` names one."""
         return sizes[self.max] if isinstance(self.max, str) else self.max
@@ -226,7 +235,7 @@ def model_description_extras(table: Sequence[Variable], sizes: dict) -> dict:
         if row.depends_on is not None:
             deps = [d for dep in row.depends_on
                     for d in next(r for r in table if r.name == dep).names(sizes)]
-        extras[name] = {"unit": row.unit, "min": row.min, "max": row.upper(sizes), "depends_on": deps,
+        extras[name] = {"unit": row.unit, "min": row.declared_min(), "max": row.upper(sizes), "depends_on": deps,
                         "start": row.start_of(i) if row.causality in ("parameter", "input") else None}
     return extras
 

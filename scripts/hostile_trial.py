@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import copy
 import io
 import os
 import shutil
@@ -39,7 +40,9 @@ CLASSES = {1: "output destroys what is at the path", 2: "extension ignored", 3: 
            4: "value with no effect accepted", 5: "numerically meaningless run exits 0",
            6: "give-up guesses the cause", 7: "impossible initial state", 8: "sweep inputs checked late",
            9: "builds what was not asked for", 10: "help and cross-tool point the wrong way",
-           11: "fmpy's traceback after our error"}
+           11: "fmpy's traceback after our error", 12: "a number misread", 13: "a record refused with the wrong cause",
+           14: "metadata ignored", 15: "an option given twice", 16: "a value outside its meaning accepted",
+           17: "a variant counted twice", 18: "an archive checked late"}
 
 
 @dataclass
@@ -175,6 +178,7 @@ def cases(build: Path) -> list[Case]:
     out += _builds(build)
     out += _help_and_cross_tool(S, PF, F3)
     out += _fmpy(build, S)
+    out += _numbers(S) + _records(S) + _metadata(S) + _repeats(S) + _domains(S) + _limits(S) + _archives(S)
     return out
 
 
@@ -507,6 +511,183 @@ def _fmpy(build, S) -> list[Case]:
         out.append(Case(11, f"snake-cosim run -v plant.{name}={value}: one line",
                         ["run", S, "-v", f"plant.{name}={value}"], "error", said))
     return out
+
+
+def _ssd_copy(S, edit):
+    """prepare(tmp): a copy of the archive S as tmp/a.ssp, its SystemStructure.ssd changed by
+    ``edit(root)`` (lxml)."""
+    import zipfile
+
+    from lxml import etree
+
+    def prepare(tmp):
+        with zipfile.ZipFile(S) as z:
+            entries = {i.filename: z.read(i.filename) for i in z.infolist()}
+        root = etree.fromstring(entries["SystemStructure.ssd"])
+        edit(root)
+        entries["SystemStructure.ssd"] = etree.tostring(root, xml_declaration=True, encoding="UTF-8")
+        with zipfile.ZipFile(tmp / "a.ssp", "w") as z:
+            for name, data in entries.items():
+                z.writestr(name, data)
+    return prepare
+
+
+def _record(rows="time,plant.w_x\n0.0,0.0\n0.5,0.1\n1.0,0.2\n", meta=None):
+    """prepare(tmp): a fit record tmp/r.csv (and its r.meta.json where ``meta`` is text)."""
+    def prepare(tmp):
+        (tmp / "r.csv").write_text(rows, encoding="utf-8")
+        if meta is not None:
+            (tmp / "r.meta.json").write_text(meta, encoding="utf-8")
+    return prepare
+
+
+def _numbers(S) -> list[Case]:
+    sweep = ["sweep", S, "--out", "sw", "--no-progress", "--workers", "1"]
+    fit = ["fit", S, "--record", "r.csv", "--param", "plant.c_t=0.01:1", "--out", "fit"]
+    return [
+        Case(12, "--stop 0_5", ["run", S, "--stop", "0_5"], "error", "argument --stop: '0_5' is invalid"),
+        Case(12, "-v with an underscore", ["run", S, "--stop", "0.1", "-v", "plant.m[1]=1_0"], "error",
+             "plant.m[1]='1_0' is not a real number"),
+        Case(12, "a grid of infinity", [*sweep, "--grid", "v_ref=infinity,0.2"], "error", "values must be numbers"),
+        Case(12, "a CSV cell in Arabic-Indic digits", [*sweep, "--file", "v.csv"], "error",
+             "line 2, column 1 (v_ref): '٣' is not a number", prepare=lambda t: (t / "v.csv").write_text(
+                 "v_ref\n٣\n", encoding="utf-8")),
+        Case(12, "--workers 1_0", [*sweep[:-2], "--workers", "1_0", "--grid", "v_ref=0.1"], "error",
+             "argument --workers: '1_0' is invalid"),
+        Case(12, "--n-links 0x6", ["build", "--n-links", "0x6", "--out-dir", "b"], "error", "argument --n-links"),
+        Case(12, "--start -1e-3 is a value", ["run", S, "--start", "-1e-3", "--stop", "0.05"], "ok"),
+        Case(12, "--sigma with an underscore", [*fit, "--sigma", "plant.w_x=1_0"], "error",
+             "--sigma 'plant.w_x=1_0': '1_0' is not a number", prepare=_record()),
+    ]
+
+
+def _records(S) -> list[Case]:
+    fit = ["fit", S, "--record", "r.csv", "--param", "plant.c_t=0.01:1", "--out", "fit"]
+    return [
+        Case(13, "a NaN in the time column", fit, "error",
+             "r.csv, line 3, column 1 (time): 'nan' is not a finite number",
+             prepare=_record("time,plant.w_x\n0.0,0.0\nnan,0.1\n1.0,0.2\n")),
+        Case(13, "a header column twice", fit, "error", "column 'plant.w_x' is given twice",
+             prepare=_record("time,plant.w_x,plant.w_x\n0.0,0.0,0.0\n1.0,0.2,0.2\n")),
+        Case(13, "an empty cell", fit, "error", "r.csv, line 3, column 2 (plant.w_x): the cell is empty",
+             prepare=_record("time,plant.w_x\n0.0,0.0\n0.5,\n1.0,0.2\n")),
+        Case(13, "no rows after the header", fit, "error", "no rows after the header",
+             prepare=_record("time,plant.w_x\n")),
+        Case(13, "time that falls, at the file's line", fit, "error",
+             "r.csv, line 5, column 1 (time): time must increase from row to row",
+             prepare=_record("time,plant.w_x\n0.0,0.0\n\n0.5,0.1\n0.4,0.2\n")),
+        Case(13, "a row short of cells", fit, "error", "r.csv, line 3: 1 values for 2 columns",
+             prepare=_record("time,plant.w_x\n0.0,0.0\n0.5\n")),
+    ]
+
+
+def _metadata(S) -> list[Case]:
+    fit = ["fit", S, "--record", "r.csv", "--param", "plant.c_t=0.01:1", "--out", "fit"]
+    return [
+        Case(14, "time in ms", fit, "error", "column 'time' is in 'ms', the archive's in 's'",
+             prepare=_record(meta='{"units": {"time": "ms"}}')),
+        Case(14, "positions in mm", fit, "error", "column 'plant.w_x' is in 'mm', the archive's in 'm'",
+             prepare=_record(meta='{"units": {"plant.w_x": "mm"}}')),
+        Case(14, "malformed .meta.json", fit, "error", "r.meta.json: is not valid JSON",
+             prepare=_record(meta='{"units": ')),
+        Case(14, ".meta.json of a list", fit, "error", "r.meta.json: expected a JSON object",
+             prepare=_record(meta="[1, 2]")),
+        Case(14, "units that are no mapping", fit, "error", "r.meta.json: expected a JSON object",
+             prepare=_record(meta='{"units": ["m"]}')),
+    ]
+
+
+def _repeats(S) -> list[Case]:
+    fit = ["fit", S, "--record", "r.csv", "--param", "plant.c_t=0.01:1", "--out", "fit"]
+    sweep = ["sweep", S, "--out", "sw", "--no-progress", "--workers", "1"]
+    return [
+        Case(15, "--sigma twice", [*fit, "--sigma", "plant.w_x=0.01", "--sigma", "plant.w_x=0.02"], "error",
+             "plant.w_x is given twice ('plant.w_x=0.01' and 'plant.w_x=0.02')", prepare=_record()),
+        Case(15, "-v twice", ["run", S, "-v", "v_ref=0.5", "-v", "v_ref=0.7"], "error", "v_ref is given twice"),
+        Case(15, "--grid twice", [*sweep, "--grid", "v_ref=0.1", "--grid", "v_ref=0.2"], "error",
+             "v_ref is given twice"),
+        Case(15, "--column twice", [*fit, "--column", "plant.w_x", "--column", "plant.w_x"], "error",
+             "plant.w_x is given twice", prepare=_record()),
+        Case(15, "--param twice", [*fit, "--param", "plant.c_t=0.02:2"], "error", "plant.c_t is given twice",
+             prepare=_record()),
+        Case(15, "--param overlapping a link of it", [*fit, "--param", "plant.c_t[2]=0.02:2"], "error",
+             "--param plant.c_t[2] and --param plant.c_t both set plant.c_t[2]", prepare=_record()),
+        Case(15, "a --sigma for a column not fitted", [*fit, "--sigma", "plant.w_y=0.01"], "error",
+             "--sigma plant.w_y: the column is not fitted", prepare=_record()),
+    ]
+
+
+def _domains(S) -> list[Case]:
+    fit = ["fit", S, "--record", "r.csv", "--param", "plant.c_t=0.01:1", "--out", "fit"]
+    return [
+        Case(16, f"--sigma {text}", [*fit, "--sigma", f"plant.w_x={text}"], "error", said, prepare=_record())
+        for text, said in (("-1", "a noise must be > 0"), ("0", "a noise must be > 0"),
+                           ("nan", "is not a finite number"), ("inf", "is not a finite number"))
+    ] + [
+        Case(16, "a start of inf", ["fit", S, "--record", "r.csv", "--param", "plant.c_t=0.01:1:inf", "--out", "fit"],
+             "error", "the start 'inf' must be a finite number", prepare=_record()),
+        Case(16, "a mass of 0 (below its declared min)", ["run", S, "--stop", "0.1", "-v", "plant.m[1]=0"], "error",
+             "plant.m[1]=0.0 is invalid: it must be > 0.0 (its declared min is 5e-324"),
+    ]
+
+
+def _limits(S) -> list[Case]:
+    sweep = ["sweep", S, "--out", "sw", "--no-progress", "--workers", "1"]
+    return [
+        Case(17, "a grid value twice", [*sweep, "--grid", "v_ref=0.1,0.1"], "error", "0.1 is given twice"),
+        Case(17, "a grid whose points round together", [*sweep, "--grid", "v_ref=0.1:0.1000000000001:3"], "error",
+             "is given twice"),
+        Case(17, "a CSV variant twice", [*sweep, "--file", "v.csv"], "error", "line 3: the variant of line 2 again",
+             prepare=lambda t: (t / "v.csv").write_text("v_ref\n0.1\n0.1\n")),
+        Case(17, "a TOML variant twice", [*sweep, "--file", "v.toml"], "error", "variant 2: the variant of variant 1",
+             prepare=lambda t: (t / "v.toml").write_text("[[variant]]\nv_ref = 0.1\n[[variant]]\nv_ref = 0.1\n")),
+        Case(17, "a CSV variant twice, spelled otherwise", [*sweep, "--file", "v.csv"], "error",
+             "the variant of line 2 again", prepare=lambda t: (t / "v.csv").write_text("v_ref\n0.1\n1e-1\n")),
+    ]
+
+
+def _archives(S) -> list[Case]:
+    from ssp.namespaces import NS
+
+    def connections(root):
+        return root.findall("ssd:System/ssd:Connections/ssd:Connection", NS)
+
+    def feed_twice(k):
+        def edit(root):
+            extra = copy.deepcopy(connections(root)[k])
+            source = connections(root)[(k + 1) % len(connections(root))]
+            extra.set("startElement", source.get("startElement"))
+            extra.set("startConnector", source.get("startConnector"))
+            connections(root)[k].getparent().append(extra)
+        return edit
+
+    def repeat(root):
+        first = connections(root)[0]
+        first.getparent().append(copy.deepcopy(first))
+
+    def connector(change):
+        def edit(root):
+            typed = root.find("ssd:System/ssd:Elements/ssd:Component/ssd:Connectors/ssd:Connector/ssc:Real", NS)
+            change(typed)
+        return edit
+
+    def to_integer(typed):
+        typed.tag = f"{{{NS['ssc']}}}Integer"
+        typed.attrib.pop("unit", None)
+    run = ["run", "a.ssp", "--stop", "0.05"]
+    return [
+        Case(18, "an input fed twice (the first)", run, "error", "is fed by two connections",
+             prepare=_ssd_copy(S, feed_twice(0))),
+        Case(18, "an input fed twice (the last)", run, "error", "is fed by two connections",
+             prepare=_ssd_copy(S, feed_twice(-1))),
+        Case(18, "a connection twice", run, "error", "is given twice", prepare=_ssd_copy(S, repeat)),
+        Case(18, "a connector in mm", run, "error", "is declared in 'mm', its FMU variable in 'N.m'",
+             prepare=_ssd_copy(S, connector(lambda t: t.set("unit", "mm")))),
+        Case(18, "a connector declared Integer", run, "error", "is declared Integer, its FMU variable is Real",
+             prepare=_ssd_copy(S, connector(to_integer))),
+        Case(18, "a sweep of an input fed twice", ["sweep", "a.ssp", "--grid", "v_ref=0.1", "--out", "sw",
+             "--no-progress"], "error", "is fed by two connections", prepare=_ssd_copy(S, feed_twice(2))),
+    ]
 
 
 def main(argv=None) -> int:

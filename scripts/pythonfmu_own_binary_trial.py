@@ -20,8 +20,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from cosim.runners import ecos_cli_env, ecos_executable  # noqa: E402
 from fmu_framework.build import build_fmu  # noqa: E402
+from snake_system.runners import ecos_cli_env, ecos_executable  # noqa: E402
 from ssp import wiring  # noqa: E402
 from ssp.package import build_system_ssp  # noqa: E402
 

@@ -1,11 +1,13 @@
 """Thin shell over studies.docs: regenerate the interface tables of docs/interfaces.md from the
 variable tables (and the container FMU of build/, whose table comes from its description), the
-sets of docs/running.md, and every figure and table of the README and docs from
-docs/evidence.json (their evidence markers)."""
+sets of docs/running.md, the layers of docs/architecture.md (from the import contracts), and
+every figure and table of the README and docs from docs/evidence.json (their evidence markers)."""
 import argparse
 import sys
+from pathlib import Path
 
-from studies.docs import SETS, project_tables, set_tables, update_page
+from fmu_framework.atomic import write_text
+from studies.docs import LAYERS, SETS, layer_section, project_tables, render_pages, set_tables, update_page
 
 if __name__ == "__main__":
     p = argparse.ArgumentParser(description=__doc__)
@@ -14,14 +16,10 @@ if __name__ == "__main__":
     a = p.parse_args()
     built = {c: f"{a.build}/{name}.fmu" for c, name in (("plant", "SnakePlant"), ("controller",
              "SnakeController"), ("guidance", "SnakeGuidance"), ("container", "SnakeRobot"))}
-    changed = update_page(a.page, project_tables(built))
-    print(f"{a.page}: {'updated' if changed else 'already up to date'}")
-    changed = update_page("docs/running.md", set_tables(), SETS)
-    print(f"docs/running.md: {'updated' if changed else 'already up to date'}")
-    from pathlib import Path
-
-    from fmu_framework.atomic import write_text
-    from studies.docs import render_pages
+    for page, section, text in ((a.page, None, project_tables(built)), ("docs/running.md", SETS, set_tables()),
+                                ("docs/architecture.md", LAYERS, layer_section(Path(".")))):
+        changed = update_page(page, text, *(() if section is None else (section,)))
+        print(f"{page}: {'updated' if changed else 'already up to date'}")
     for page, text in render_pages(Path(".")).items():
         if page.read_text() != text:
             write_text(page, lambda f, text=text: f.write(text))

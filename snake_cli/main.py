@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import signal
 import sys
 import threading
@@ -31,9 +32,20 @@ COMMANDS = {
 }
 
 
+#: what argparse takes for a negative number, not an option: the numbers' one grammar
+#: (fmu_framework.numbers), so that ``--start -1e-3`` and ``-v x=-inf`` are values
+NEGATIVE_NUMBER = re.compile(r"-(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?\Z|-(?:inf|nan)\Z",
+                             re.IGNORECASE | re.ASCII)
+
+
 class OneLineParser(argparse.ArgumentParser):
     """argparse's parser, a usage error as one line ``error: ...`` (exit code 2); ``--help``
-    shows the usage."""
+    shows the usage. A negative number by the numbers' grammar is a value (argparse's own
+    rule reads ``-1e-3`` as an option)."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = NEGATIVE_NUMBER
 
     def error(self, message):
         """Exit 2 with ``message`` as one line."""

@@ -10,6 +10,7 @@ from pathlib import Path
 from fmu_framework.build import build_fmu
 from fmu_framework.compiler import NativeBuildError
 from fmu_framework.native_build import HOST_AND_CACHED, build_native_fmu
+from fmu_framework.numbers import whole_number_option
 from fmu_framework.table import KERNEL_CHOICES
 from fmu_framework.wrapper import WRAPPER_CHOICES
 from guidance_fmu.snake_guidance.variables import WAYPOINTS
@@ -163,13 +164,13 @@ def add_package_argument(parser: argparse.ArgumentParser, default: str = "build/
 
 def create_command_parser(parser: argparse.ArgumentParser) -> None:
     """``build``: the three FMUs, the two systems' container FMUs and SSP archives."""
-    parser.add_argument("--n-links", type=int, default=DEFAULT_LINKS,
+    parser.add_argument("--n-links", type=whole_number_option, default=DEFAULT_LINKS,
                         help=f"number of links n, 2..64 (default {DEFAULT_LINKS})")
-    parser.add_argument("--patches", type=int, default=PATCHES,
+    parser.add_argument("--patches", type=whole_number_option, default=PATCHES,
                         help=f"ground-patch slots of the plant (default {PATCHES})")
-    parser.add_argument("--pegs", type=int, default=PEGS,
+    parser.add_argument("--pegs", type=whole_number_option, default=PEGS,
                         help=f"single-peg slots of the plant, besides its lattice (default {PEGS})")
-    parser.add_argument("--waypoints", type=int, default=WAYPOINTS,
+    parser.add_argument("--waypoints", type=whole_number_option, default=WAYPOINTS,
                         help=f"waypoint slots of the guidance (default {WAYPOINTS})")
     parser.add_argument("--kernel", choices=KERNEL_CHOICES, default="auto",
                         help="the pythonfmu flavour's plant and controller steps: auto = compiled "

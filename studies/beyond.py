@@ -14,11 +14,12 @@ import numpy as np
 
 from cosim import metrics
 from cosim.master import simulate
-from cosim.plots import body
 from cosim.results import read_csv
 from cosim.system import as_system
 from experiments.sets import PARAMETER_SETS
 from plant_fmu.snake_plant.ground import lattice
+from snake_system.body import snake_parameters
+from snake_system.plots import body
 
 from .plots import animation, pyplot, save_figure, write_table
 from .sweep import run_sweep
@@ -216,7 +217,7 @@ def beyond_the_paper(ssp, out, frames=100, spacings=SPACINGS):
     runs["slope_rest_coulomb"] = simulate(ssp, "slope_rest", start_values={"plant.friction_law": 1})
     dry = {q: runs["coulomb_gait"] if q == 1 else
            simulate(ssp, "coulomb_gait", start_values={"plant.coulomb_points": q}) for q in COULOMB_POINTS}
-    mass = float(metrics.snake_parameters(as_system(ssp), "coulomb_gait").m.sum())
+    mass = float(snake_parameters(as_system(ssp), "coulomb_gait").m.sum())
     dry_rows = {q: dry_friction_figures(r, mass) for q, r in dry.items()}
     stick_rows = {name: gait_row(runs[name], mass) for name in ("coulomb_gait", "stick_slip_gait")}
     free = simulate(ssp, "peg_field", start_values={"plant.lattice_spacing": 0.0})

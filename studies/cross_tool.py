@@ -1,4 +1,4 @@
-"""The same system.ssp in every registered runner (cosim.runners.RUNNERS), side by side:
+"""The same system.ssp in every registered runner (snake_system.runners.RUNNERS), side by side:
 final centre of mass, mean speed over the last 5 s, and the differences to the project master
 (relative to the master's value, or to the snake's motion where that value is near zero).
 """
@@ -9,8 +9,11 @@ import time
 import numpy as np
 
 from cosim import metrics
-from cosim.runners import RUNNERS
 from cosim.system import as_system
+from snake_system.body import snake_parameters
+from snake_system.runners import RUNNERS
+
+from .options import AppendOnce
 
 SETS = ("closed_loop", "straight_gait")
 #: the runner every difference is measured against
@@ -26,7 +29,7 @@ def scales(system, parameter_set, t) -> tuple[float, float]:
     """(position scale [m], speed scale [m/s]) of the relative differences: the reference's
     value, but never below the snake's body length L (position) or L per run time (speed), so
     that a difference to a value near zero is measured against the motion, not against 0."""
-    params = metrics.snake_parameters(system, parameter_set)
+    params = snake_parameters(system, parameter_set)
     length = float(2.0 * params.l.sum())
     return length, length / max(float(t[-1] - t[0]), 1e-300)
 
@@ -86,12 +89,12 @@ def create_command_parser(parser):
     parser.add_argument("ssp", nargs="?", default="build/system.ssp",
                         help="SSP archive (default build/system.ssp; also build/path_following.ssp "
                              "with --set line, zigzag or circle)")
-    parser.add_argument("--set", dest="sets", action="append", default=None,
+    parser.add_argument("--set", dest="sets", action=AppendOnce, default=None,
                         help=f"parameter set of the archive, repeatable (default: those of "
                              f"{', '.join(SETS)} it has, else its default set)")
     parser.add_argument("--list-sets", action="store_true",
                         help="list the archive's parameter sets and exit")
-    parser.add_argument("--tool", dest="tools", action="append", default=None,
+    parser.add_argument("--tool", dest="tools", action=AppendOnce, default=None,
                         choices=sorted(RUNNERS), help="runner, repeatable (default: all)")
     parser.set_defaults(execute=_execute)
 

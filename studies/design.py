@@ -342,8 +342,8 @@ def tune_heading_on_cosim(ssp, gains, candidates=(0.3, 0.5, 0.7, 1.0, 1.4), max_
     <= ``max_speed_error`` %, heading error < 0.02 rad (the loops interact through the gait).
     Returns (Kp_xi, metrics of every candidate)."""
     from cosim.master import SimulationError, simulate
-    from cosim.metrics import snake_parameters
     from cosim.system import as_system
+    from snake_system.body import snake_parameters
 
     from .report import closed_loop_metrics
     mass = float(snake_parameters(as_system(ssp), "closed_loop").m.sum())
@@ -376,8 +376,9 @@ def optimise_gait(ssp, objective="speed", c_t=SnakeParameters.DEFAULTS["c_t"],
     from scipy.optimize import minimize
 
     from cosim.master import SimulationError, simulate
-    from cosim.metrics import cost_of_transport, mean_over, snake_parameters
+    from cosim.metrics import cost_of_transport, mean_over
     from cosim.system import as_system
+    from snake_system.body import snake_parameters
     params = snake_parameters(as_system(ssp), "straight_gait")
     links = range(1, params.n + 1)
     evaluations = []

@@ -16,10 +16,11 @@ import control as ct
 import numpy as np
 
 from cosim.master import simulate
-from cosim.metrics import snake_parameters, tracking_error
+from cosim.metrics import tracking_error
 from cosim.system import as_system
 from experiments.sets import TUNED_GAINS
 from fmu_framework.atomic import write_text
+from snake_system.body import snake_parameters
 
 from . import design
 from .plots import pyplot, save_figure

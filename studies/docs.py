@@ -9,12 +9,16 @@ that the page matches a fresh build.
 from __future__ import annotations
 
 import re
+import tomllib
 from pathlib import Path
 
 from fmpy import read_model_description
 
-#: the generated sections: docs/interfaces.md's interface tables, docs/running.md's sets
-INTERFACES, SETS = "interface-tables", "parameter-sets"
+from fmu_framework.numbers import exclusive_bound
+
+#: the generated sections: docs/interfaces.md's interface tables, docs/running.md's sets,
+#: docs/architecture.md's layers
+INTERFACES, SETS, LAYERS = "interface-tables", "parameter-sets", "layers"
 _INDEXED = re.compile(r"^(?P<base>[A-Za-z_]+)\[(?P<i>\d+)\]$")
 
 
@@ -37,10 +41,19 @@ def _rows(md):
             text = re.sub(r"(?<![A-Za-z0-9.])2(?![0-9.])", "i+1", text)
         row = {"name": key, "indexed": bool(m), "count": 1, "causality": v.causality,
                "variability": v.variability, "type": v.type, "unit": v.unit or "",
-               "start": start, "min": "" if v.min is None else str(v.min), "text": text}
+               "start": start, "min": "" if v.min is None else min_text(v.type, v.min), "text": text}
         seen[key] = row
         rows.append(row)
     return rows
+
+
+def min_text(vtype: str, declared) -> str:
+    """A declared min as the docs show it: a Real's that is the least double above a shorter
+    number (an exclusive bound: FMI 2.0 declares 5e-324 for > 0) as ``> 0.0``."""
+    if vtype != "Real":
+        return str(declared)
+    below = exclusive_bound(declared)
+    return f"> {below!r}" if below is not None else repr(float(declared))
 
 
 def table_rows(table, sizes) -> list[dict]:
@@ -56,7 +69,7 @@ def table_rows(table, sizes) -> list[dict]:
                      "causality": row.causality,
                      "variability": row.variability or DEFAULT_VARIABILITY[row.causality],
                      "type": row.type, "unit": row.unit or "", "start": start,
-                     "min": "" if row.min is None else str(float(row.min) if row.type == "Real" else row.min),
+                     "min": "" if row.min is None else min_text(row.type, row.declared_min()),
                      "text": row.description.format(k="i", k1="i+1")})
     return rows
 
@@ -199,6 +212,36 @@ def set_tables() -> str:
             out.append(f"| `{name}`{' (default)' if k == 0 else ''} | {system.descriptions.get(name, '')} |")
         out.append("")
     return "\n".join(out).rstrip("\n")
+
+
+def import_contracts(root: Path) -> list[dict]:
+    """The import-linter contracts of pyproject.toml (``[tool.importlinter]``)."""
+    return tomllib.loads((root / "pyproject.toml").read_text())["tool"]["importlinter"]["contracts"]
+
+
+def layer_order(root: Path) -> list[list[str]]:
+    """The layers of the layers contract, top first, each as its packages."""
+    layers = next(c for c in import_contracts(root) if c["type"] == "layers")["layers"]
+    return [[name.strip() for name in re.split(r"[|:]", layer)] for layer in layers]
+
+
+def layer_section(root: Path) -> str:
+    """docs/architecture.md's layers, from the import contracts that ``make test`` checks
+    (lint-imports), so that the page cannot drift from what is enforced."""
+    lines = ["| layer, top first | packages | may import |", "|---|---|---|"]
+    order = layer_order(root)
+    for k, packages in enumerate(order):
+        below = [p for layer in order[k + 1:] for p in layer]
+        siblings = " (not each other)" if len(packages) > 1 else ""
+        lines.append(f"| {k + 1} | {', '.join(f'`{p}`' for p in packages)} | "
+                     f"{', '.join(f'`{p}`' for p in below) or 'nothing of the project'}{siblings} |")
+    for contract in import_contracts(root):
+        if contract["type"] == "forbidden":
+            lines += ["", f"*{contract['name'][0].upper()}{contract['name'][1:]}*: "
+                          f"{', '.join(f'`{m}`' for m in contract['source_modules'])} imports none of "
+                          f"{', '.join(f'`{m}`' for m in contract['forbidden_modules'])}, not even through "
+                          f"another module."]
+    return "\n".join(lines)
 
 
 # ----------------------------------------------------------------------------- the evidence

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 from concurrent.futures import Executor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
@@ -35,8 +36,11 @@ from pathlib import Path
 import numpy as np
 
 from cosim.instance import SimulationError
+from cosim.records import read_csv_table
 from cosim.system import as_system
+from fmu_framework.numbers import read_number
 
+from .options import AppendOnce, positive_int
 from .sweep.pool import LocalPool
 
 #: the scaled condition number past which a combination is called undeterminable
@@ -74,28 +78,21 @@ class Record:
     notes: list[str] = field(default_factory=list)
 
 
-def read_record(path, system, stop_time: float, only: list[str] | None = None) -> Record:
+def read_record(path, system, stop_time: float, only: list[str] | None = None,
+                parameter_set: str | None = None) -> Record:
     """The record's CSV (time first, any subset of the archive's outputs, any sample times),
-    checked: a time column, increasing times within [start, ``stop_time``], no NaN, only the
-    archive's outputs, units (from a ``.meta.json`` beside it) the archive's; ``only``: the
-    columns fitted (default: every one)."""
+    read by the one reader of user CSV files (cosim.records: each cell a finite number, the
+    file's line and the column named where one is not) and checked: a time column, increasing
+    times within [start, ``stop_time``], only the archive's outputs, units (from a
+    ``.meta.json`` beside it) the archive's; ``only``: the columns fitted (default: every one)."""
     path = Path(path)
-    try:
-        with open(path, encoding="utf-8-sig") as f:
-            names = [n.strip() for n in f.readline().strip().split(",")]
-        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    except (OSError, ValueError) as exc:
-        raise FitError(f"{path}: cannot be read as a CSV of numbers: {exc}") from None
-    if not names or names[0] != "time":
-        raise FitError(f"{path}: the first column must be 'time' (it is {names[0]!r})")
-    t = data[:, 0]
-    if len(t) < 2 or not np.all(np.diff(t) > 0):
-        bad = int(np.argmax(np.diff(t) <= 0)) + 2 if len(t) > 1 else 1
-        raise FitError(f"{path}: time must increase from row to row (row {bad}: {t[bad - 1] if len(t) else ''})")
-    if t[0] < system.experiment.start_time or t[-1] > stop_time + 1e-9:
-        raise FitError(f"{path}: time spans {t[0]:g}..{t[-1]:g} s, beyond the run's "
-                       f"{system.experiment.start_time:g}..{stop_time:g} s")
+    table, data = _record_table(path)
+    names = table.header
+    t = _record_time(table, data, system.experiment.start_time, stop_time)
     outputs = _outputs(system)
+    twice = next((c for c in only or () if list(only or ()).count(c) > 1), None)
+    if twice is not None:
+        raise FitError(f"--column {twice} is given twice: give it once")
     missing = [c for c in only or () if c not in names]
     if missing:
         raise FitError(f"{path}: has no column {missing[0]!r}")
@@ -105,29 +102,73 @@ def read_record(path, system, stop_time: float, only: list[str] | None = None) -
             continue
         if name not in outputs:
             raise FitError(f"{path}: column {name!r} is not an output of the archive's FMUs")
-        if not np.all(np.isfinite(data[:, j])):
-            row = int(np.argmax(~np.isfinite(data[:, j]))) + 2
-            raise FitError(f"{path}: column {name!r} has a NaN or infinite cell (row {row})")
         columns[name] = data[:, j]
     if not columns:
         raise FitError(f"{path}: no column besides time")
-    return Record(path, t, columns, _check_units(path, columns, system))
+    return Record(path, t, columns, _check_units(path, columns, system, parameter_set))
+
+
+def _record_table(path: Path):
+    """The record's table and its cells as numbers; FitError saying what is wrong, and where."""
+    try:
+        table = read_csv_table(path, "time and the archive's outputs")
+        return table, table.numbers(finite=True)
+    except OSError as exc:
+        raise FitError(f"{path}: cannot be read: {exc.strerror or exc}") from None
+    except ValueError as exc:
+        raise FitError(str(exc)) from None
+
+
+def _record_time(table, data, start: float, stop: float) -> np.ndarray:
+    """The time column: first, two or more samples, increasing, within [start, stop]."""
+    if table.header[0] != "time":
+        raise FitError(f"{table.path}: the first column must be 'time' (it is {table.header[0]!r})")
+    t = data[:, 0]
+    if len(t) < 2:
+        raise FitError(f"{table.path}: one row of samples (line {table.rows[0][0]}): a record needs two or more")
+    falls = np.flatnonzero(np.diff(t) <= 0)
+    if len(falls):
+        k = int(falls[0]) + 1
+        raise FitError(f"{table.where(table.rows[k][0], 0)}: time must increase from row to row "
+                       f"({t[k - 1]!r} on line {table.rows[k - 1][0]}, then {t[k]!r})")
+    if t[0] < start or t[-1] > stop + 1e-9:
+        raise FitError(f"{table.path}: time spans {t[0]:g}..{t[-1]:g} s, beyond the run's "
+                       f"{start:g}..{stop:g} s")
+    return t
 
 
 def _outputs(system) -> set[str]:
     return {f"{c}.{n}" for c, vs in system.variables.items() for n, v in vs.items() if v.causality == "output"}
 
 
-def _check_units(path: Path, columns: dict, system) -> list[str]:
-    meta = path.with_suffix(".meta.json")
-    if not meta.exists():
+def _check_units(path: Path, columns: dict, system, parameter_set: str | None = None) -> list[str]:
+    """What the record's ``.meta.json`` says, read or refused, never ignored: its units must be
+    the archive's, time included (the archive's unit definitions convert none of them, so
+    another unit is refused, naming it); a record of another archive or set is fitted with a
+    warning. The notes for fit.md."""
+    meta_path = path.with_suffix(".meta.json")
+    if not meta_path.exists():
         return [f"{path.name} has no .meta.json: the archive's units assumed"]
-    units = json.loads(meta.read_text()).get("units", {})
-    ours = system.units()
-    for name in columns:
+    try:
+        meta = json.loads(meta_path.read_text(encoding="utf-8"))
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise FitError(f"{meta_path}: is not valid JSON ({exc}): correct it, or remove it to assume "
+                       "the archive's units") from None
+    if not isinstance(meta, dict) or not isinstance(meta.get("units", {}), dict):
+        raise FitError(f"{meta_path}: expected a JSON object whose 'units' maps columns to units")
+    units, ours = meta.get("units", {}), {"time": "s", **system.units()}
+    for name in ("time", *columns):
         if name in units and units[name] != ours.get(name, units[name]):
-            raise FitError(f"{path}: column {name!r} is in {units[name]!r}, the archive's in {ours[name]!r}")
-    return []
+            raise FitError(f"{path}: column {name!r} is in {units[name]!r}, the archive's in {ours[name]!r}, "
+                           "and its unit definitions convert none: give the record in the archive's units")
+    notes = []
+    if isinstance(meta.get("ssp"), str) and Path(meta["ssp"]).name != Path(system.path).name:
+        notes.append(f"{meta_path.name} names the archive {Path(meta['ssp']).name}, not {Path(system.path).name}")
+    if isinstance(meta.get("parameter_set"), str) and parameter_set and meta["parameter_set"] != parameter_set:
+        notes.append(f"{meta_path.name} names the set {meta['parameter_set']!r}, the fit starts from {parameter_set!r}")
+    for note in notes:
+        warnings.warn(f"the record {path.name}: {note}", UserWarning, stacklevel=3)
+    return notes
 
 
 def parse_parameters(system, parameter_set: str, specs: list[str]) -> list[Parameter]:
@@ -140,11 +181,14 @@ def parse_parameters(system, parameter_set: str, specs: list[str]) -> list[Param
         name, _, bounds = spec.partition("=")
         parts = bounds.split(":")
         try:
-            numbers = [float(x) for x in parts]
+            numbers = [read_number(x) for x in parts]
         except ValueError:
             numbers = []
-        if len(numbers) not in (2, 3):
-            raise FitError(f"parameter {spec!r}: give NAME=LOW:HIGH or NAME=LOW:HIGH:START")
+        if len(numbers) not in (2, 3) or any(math.isnan(x) for x in numbers):
+            raise FitError(f"parameter {spec!r}: give NAME=LOW:HIGH or NAME=LOW:HIGH:START, each a number "
+                           "(decimal or scientific notation; a bound may be inf)")
+        if len(numbers) == 3 and not math.isfinite(numbers[2]):
+            raise FitError(f"parameter {spec!r}: the start {parts[2]!r} must be a finite number")
         try:
             variables = tuple(system.resolve({name: numbers[0]}))
         except ValueError as exc:
@@ -160,6 +204,10 @@ def parse_parameters(system, parameter_set: str, specs: list[str]) -> list[Param
                 check_variant(system, parameter_set, dict.fromkeys(variables, value))
             except ValueError as exc:
                 raise FitError(f"parameter {name}: {exc}") from None
+        taken = next((q for q in out if set(q.variables) & set(variables)), None)
+        if taken is not None:
+            raise FitError(f"--param {name} and --param {taken.name} both set "
+                           f"{sorted(set(taken.variables) & set(variables))[0]}: give each variable once")
         out.append(Parameter(name, variables, lower, upper, float(start)))
     return out
 
@@ -323,6 +371,7 @@ class FitResult:
     record: Record
     problem: Problem
     fitted: np.ndarray                  # the model's columns at the record's times
+    at_bound: dict[str, str] = field(default_factory=dict)   # parameter -> "lower" / "upper" bound it sits on
 
     def interval(self, level: float = 1.96) -> np.ndarray:
         """The 95 % intervals (estimate -+ 1.96 standard errors), one row per parameter."""
@@ -367,13 +416,13 @@ def fit(ssp, record_path, specs: list[str], parameter_set: str | None = None, si
     from scipy.optimize import least_squares
     system = as_system(ssp)
     parameter_set = parameter_set or system.default_set
-    record = read_record(record_path, system, system.experiment.stop_time, columns)
+    record = read_record(record_path, system, system.experiment.stop_time, columns, parameter_set)
     stop = _stop_time(system, record)
     params = parse_parameters(system, parameter_set, specs)
     problem = Problem(str(system.path), parameter_set, tuple(params), record.time, tuple(record.columns), stop)
     data = np.column_stack(list(record.columns.values()))
     given = sigmas or {}
-    scale = np.array([given.get(c, max(float(np.std(v)), QUIET)) for c, v in record.columns.items()])
+    scale = _noise_scale(given, record)
     lower, upper = np.array([p.lower for p in params]), np.array([p.upper for p in params])
     x0 = np.array([p.start for p in params])
     names = [p.name for p in params]
@@ -392,7 +441,7 @@ def fit(ssp, record_path, specs: list[str], parameter_set: str | None = None, si
         if not ident["ok"] and not force:
             raise FitError(f"the record cannot determine {ident['combination']}: scaled condition number "
                            f"{ident['condition']:.3g} (limit {IDENTIFIABILITY_LIMIT:g}), rank {ident['rank']} of "
-                           f"{ident['parameters']}; record other signals, fix a parameter, or force the fit")
+                           f"{ident['parameters']}; record other signals, fix a parameter, or give --force")
         x, status, message = x0, 1, ""
         for horizon in horizons(record.time):
             stage = _stage(problem, horizon, system)
@@ -412,6 +461,19 @@ def fit(ssp, record_path, specs: list[str], parameter_set: str | None = None, si
         return _result(x, status, message, residuals, evaluate.on(problem), problem, record, names, given, ident)
     finally:
         evaluate.close()
+
+
+def _noise_scale(given: dict, record: Record) -> np.ndarray:
+    """Each fitted column's scale: its given noise (a finite number > 0, of a fitted column:
+    FitError naming it otherwise), else its spread."""
+    bad = [(c, x) for c, x in given.items() if not (isinstance(x, (int, float)) and math.isfinite(x) and x > 0)]
+    if bad:
+        raise FitError(f"sigma of {bad[0][0]} = {bad[0][1]!r}: a noise must be a finite number > 0")
+    unfitted = [c for c in given if c not in record.columns]
+    if unfitted:
+        raise FitError(f"--sigma {unfitted[0]}: the column is not fitted (the fitted columns: "
+                       f"{', '.join(record.columns)})")
+    return np.array([given.get(c, max(float(np.std(v)), QUIET)) for c, v in record.columns.items()])
 
 
 #: the first horizon of the continuation [s]: a quarter of the paper's gait cycle (2.1 s), short
@@ -456,9 +518,29 @@ def _result(x, status, message, residuals, evaluate, problem, record, names, giv
     cov = np.linalg.pinv(J.T @ J)
     se = np.sqrt(np.maximum(np.diag(cov), 0.0))
     corr = cov / np.outer(np.where(se > 0, se, 1.0), np.where(se > 0, se, 1.0))
+    at_bound = active_bounds(names, x, *residuals.bounds)
+    for name, side in at_bound.items():
+        text = (f"{name} = {float(x[names.index(name)]):.9g} sits on its {side} bound: its interval assumes a "
+                "minimum inside the bounds and is not valid for it; widen the bound, or fix the parameter")
+        record.notes.append(text)
+        warnings.warn(text, UserWarning, stacklevel=2)
     return FitResult(names, x, se, corr, dict(zip(record.columns, sigma.tolist())),
                      dict(zip(record.columns, rms.tolist())), ident, bool(status > 0), message,
-                     evaluate.count, record, problem, y)
+                     evaluate.count, record, problem, y, at_bound)
+
+
+def active_bounds(names: list[str], x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> dict[str, str]:
+    """{parameter: "lower" or "upper"} of the estimates that sit on a bound (within 1e-9 of the
+    bounds' span, or of the bound itself where the other is infinite)."""
+    out = {}
+    for name, xi, lo, hi in zip(names, x, lower, upper):
+        span = hi - lo if np.isfinite(hi - lo) else max(abs(lo) if np.isfinite(lo) else 0.0,
+                                                          abs(hi) if np.isfinite(hi) else 0.0, 1.0)
+        if np.isfinite(lo) and xi - lo <= 1e-9 * span:
+            out[name] = "lower"
+        elif np.isfinite(hi) and hi - xi <= 1e-9 * span:
+            out[name] = "upper"
+    return out
 
 
 # ----------------------------------------------------------------------------- outputs
@@ -466,7 +548,9 @@ def summary_lines(result: FitResult) -> list[str]:
     """The estimates, intervals, correlations and residuals as Markdown."""
     lines = ["| parameter | estimate | standard error | 95 % interval |", "|---|---|---|---|"]
     for name, x, se, (lo, hi) in zip(result.names, result.estimates, result.standard_errors, result.interval()):
-        lines.append(f"| `{name}` | {x:.9g} | {se:.3g} | {lo:.6g} .. {hi:.6g} |")
+        side = result.at_bound.get(name)
+        shown = f"not valid: at its {side} bound" if side else f"{lo:.6g} .. {hi:.6g}"
+        lines.append(f"| `{name}` | {x:.9g} | {se:.3g} | {shown} |")
     lines += ["", "Correlations: " + "; ".join(
         f"{a} ~ {b}: {result.correlations[i, j]:+.3f}" for i, a in enumerate(result.names)
         for j, b in enumerate(result.names) if j > i) if len(result.names) > 1 else "", "",
@@ -507,6 +591,7 @@ def write_outputs(result: FitResult, out: Path) -> list[Path]:
     ssv = variant_ssv("fit", system.set_values(result.problem.parameter_set), values, system.parameter_types())
     data = {"parameters": result.names, "estimates": result.estimates.tolist(),
             "standard_errors": result.standard_errors.tolist(), "correlations": result.correlations.tolist(),
+            "at_bound": result.at_bound,
             "sigma": result.sigma, "residual_rms": result.residual_rms, "identifiability": result.identifiability,
             "converged": result.converged, "message": result.message, "evaluations": result.evaluations}
     text = "\n".join(summary_lines(result)) + "\n"
@@ -521,30 +606,46 @@ def create_command_parser(parser):
     parser.add_argument("ssp", help="the archive whose set produced the record (build/system.ssp)")
     parser.add_argument("--record", required=True, help="the recorded CSV: time, then any of the archive's outputs")
     parser.add_argument("--set", dest="parameter_set", default=None, help="the archive's set (default: its default)")
-    parser.add_argument("--param", action="append", required=True, metavar="NAME=LOW:HIGH[:START]",
+    parser.add_argument("--param", action=AppendOnce, required=True, metavar="NAME=LOW:HIGH[:START]",
                         help="a parameter to estimate, its bounds and start (default start: the set's value); "
                              "a bare per-link name ties every link (plant.c_t), plant.m[3] is one link")
-    parser.add_argument("--column", action="append", default=None, metavar="COLUMN",
+    parser.add_argument("--column", action=AppendOnce, default=None, metavar="COLUMN",
                         help="a record column to fit (default: every column of the record)")
-    parser.add_argument("--sigma", action="append", default=None, metavar="COLUMN=VALUE",
+    parser.add_argument("--sigma", action=AppendOnce, default=None, metavar="COLUMN=VALUE",
                         help="a column's noise (its unit; default: estimated from the residuals)")
-    parser.add_argument("--workers", type=int, default=1, help="processes for the finite differences (default 1)")
+    parser.add_argument("--workers", type=positive_int, default=1,
+                        help="processes for the finite differences (default 1)")
     parser.add_argument("--force", action="store_true", help="fit even what the record cannot determine")
-    parser.add_argument("--max-evaluations", type=int, default=2000,
+    parser.add_argument("--max-evaluations", type=positive_int, default=2000,
                         help="model runs the fit may make in all: the identifiability check's, the "
                              "optimiser's residuals and Jacobians, the result's (default 2000)")
     parser.add_argument("--out", default="build/fit", help="folder of fit.md, fit.json, fit.png, fit.ssv")
     parser.set_defaults(execute=_execute)
 
 
-def _execute(args):
-    sigmas = {}
-    for item in args.sigma or []:
-        name, _, value = item.partition("=")
+def parse_sigmas(items: list[str]) -> dict[str, float]:
+    """{column: sigma} of ``--sigma COLUMN=VALUE`` items: a finite number > 0, each column once;
+    FitError naming the item otherwise."""
+    sigmas: dict[str, float] = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        name = name.strip()
+        if not sep or not name:
+            raise FitError(f"--sigma {item!r}: give COLUMN=VALUE")
         try:
-            sigmas[name] = float(value)
-        except ValueError:
-            raise FitError(f"--sigma {item!r}: give COLUMN=VALUE") from None
+            value = read_number(text, finite=True)
+        except ValueError as exc:
+            raise FitError(f"--sigma {item!r}: {exc}") from None
+        if value <= 0:
+            raise FitError(f"--sigma {item!r}: a noise must be > 0")
+        if name in sigmas:
+            raise FitError(f"--sigma {name} is given twice ({sigmas[name]!r} and {value!r}): give it once")
+        sigmas[name] = value
+    return sigmas
+
+
+def _execute(args):
+    sigmas = parse_sigmas(args.sigma or [])
     for option, value in (("--workers", args.workers), ("--max-evaluations", args.max_evaluations)):
         if value < 1:
             raise FitError(f"{option} {value}: it must be a whole number >= 1")

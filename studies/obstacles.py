@@ -23,12 +23,13 @@ import numpy as np
 
 from controller_fmu.snake_controller.controller import ControllerSettings
 from cosim import metrics
-from cosim.plots import body, link_count
 from cosim.results import described, read_result
 from cosim.system import as_system
 from experiments.obstacles import FIELD, FIELD_SEEDS, ISOTROPIC, LINK_LENGTH
 from plant_fmu.snake_plant.field import field_clear_of_body
 from plant_fmu.snake_plant.ground import lattice
+from snake_system.body import body_meta, links_in_result, snake_parameters
+from snake_system.plots import body
 
 from .plots import animation, pyplot, save_figure
 from .sweep import run_sweep
@@ -91,8 +92,8 @@ def run_cases(ssp, base_set: str, todo: list[Case], extra: dict | None = None, s
         rows = run_sweep(ssp, variants, tmp, base_set=base_set, workers=workers, progress=False,
                          result_format="npz")
         files = [Path(tmp) / "variants" / f"{r['id']}.npz" for r in rows]
-        body_meta = metrics.body_meta(as_system(ssp), base_set)     # the variants change no link
-        return [described(read_result(f), body_meta) if f.exists() else None for f in files]
+        snake = body_meta(as_system(ssp), base_set)     # the variants change no link
+        return [described(read_result(f), snake) if f.exists() else None for f in files]
 
 
 def locomotion_metrics(r, mass: float, since: float = SINCE) -> dict:
@@ -106,7 +107,7 @@ def locomotion_metrics(r, mass: float, since: float = SINCE) -> dict:
     ends = np.arange(w, len(t))
     ends = ends[t[ends] >= since - 1e-9]
     jammed = (d[ends] - d[ends - w]) < JAM_SPEED * JAM_WINDOW
-    n = link_count(r)
+    n = links_in_result(r)
     force = np.max([np.hypot(r[f"plant.contact_force_t[{i}]"], r[f"plant.contact_force_n[{i}]"])
                     for i in range(1, n + 1)], axis=0)
     cot = metrics.cost_of_transport(t, r["plant.power"], r["plant.w_x"], r["plant.w_y"], mass, t_from=since)[0]
@@ -129,7 +130,7 @@ def field_pegs(ssp, seed: int) -> list:
     the straight start body would be inside left out, as the plant does)."""
     system = as_system(ssp)
     value = lambda name: float(system.value_of("obstacle_aided", {}, f"plant.{name}", 0.0))
-    params = metrics.snake_parameters(system, "obstacle_aided")
+    params = snake_parameters(system, "obstacle_aided")
     from plant_fmu.snake_plant.model import SnakeModel
     theta = np.zeros(len(params.m))
     x, y = SnakeModel(params).link_positions(theta, (0.0, 0.0))
@@ -188,7 +189,7 @@ def figure_speeds(table: list[dict], out: Path) -> Path:
 
 def study_table(ssp, todo: list[Case], stop_time=None, workers=None) -> tuple[list[dict], dict]:
     """One row per case and gait (the metrics), and the runs of the first case {gait: result}."""
-    mass = float(metrics.snake_parameters(as_system(ssp), "obstacle_aided").m.sum())
+    mass = float(snake_parameters(as_system(ssp), "obstacle_aided").m.sum())
     table, first = [], {}
     for gait, base_set in GAITS.items():
         for case, r in zip(todo, run_cases(ssp, base_set, todo, stop_time=stop_time, workers=workers)):
@@ -204,7 +205,7 @@ def study_table(ssp, todo: list[Case], stop_time=None, workers=None) -> tuple[li
 
 def heading_comparison(ssp, todo: list[Case], stop_time=None, workers=None) -> list[dict]:
     """The contact gait on isotropic ground with the paper's heading loop: its metrics per case."""
-    mass = float(metrics.snake_parameters(as_system(ssp), "obstacle_aided").m.sum())
+    mass = float(snake_parameters(as_system(ssp), "obstacle_aided").m.sum())
     iso = [c for c in todo if c.ground == "isotropic"]
     return [{"case": c.label, **(locomotion_metrics(r, mass) if r is not None else {"mean_v": float("nan")})}
             for c, r in zip(iso, run_cases(ssp, "obstacle_aided", iso, PAPER_HEADING, stop_time, workers))]

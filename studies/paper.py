@@ -5,8 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from cosim.master import simulate
-from cosim.plots import plot_closed_loop
 from experiments.sets import PARAMETER_SETS
+from snake_system.plots import plot_closed_loop
 from ssp.build import build_all
 
 

@@ -37,14 +37,14 @@ def check_variant(system, base_set, values: dict, start: float | None = None) ->
     times (cosim.run.resolve_run; ``values`` may hold step_size and stop_time, ``start`` is
     run's --start), every value
     against its variable's type and declared bounds, the adaptive step budget
-    (cosim.bounds.check_budgets), values the run would not use (:func:`check_effective`)."""
-    from cosim.bounds import check_budgets
+    (cosim.rules.refuse: the FMU packages' rules), values the run would not use (:func:`check_effective`)."""
+    from cosim import rules
     from cosim.run import resolve_run
     from cosim.system import RUN_KEYS
     given = {k: v for k, v in values.items() if k not in RUN_KEYS}
     run = resolve_run(system, base_set, given, values.get("step_size"), start, values.get("stop_time"),
                       "gauss-seidel", grid=False)
-    check_budgets(run)
+    rules.refuse(run)
     check_effective(system, base_set, values)
 
 

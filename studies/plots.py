@@ -7,9 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.plots import body, link_count
 from cosim.results import write_csv
 from fmu_framework.atomic import atomic_output
+from snake_system.body import links_in_result
+from snake_system.plots import body
 
 
 def pyplot():
@@ -60,7 +61,7 @@ def animation(r, out, frames=100, name="snake.gif", label="closed loop", pegs=()
     plt = pyplot()
     ks = np.linspace(0, len(r) - 1, frames).astype(int)
     fig, ax = plt.subplots(figsize=(5, 5))
-    n = link_count(r)
+    n = links_in_result(r)
     xs = np.concatenate([r[f"plant.x[{i}]"] for i in range(1, n + 1)])
     ys = np.concatenate([r[f"plant.y[{i}]"] for i in range(1, n + 1)])
     pad = 1.5                                    # half a link beyond the outermost centre

@@ -23,12 +23,14 @@ import numpy as np
 from controller_fmu.snake_controller.gait import serpenoid_curve, serpenoid_segments
 from cosim import metrics
 from cosim.master import simulate
-from cosim.plots import body, link_count
 from cosim.results import read_csv
 from cosim.system import as_system
 from experiments.sets import PARAMETER_SETS
 from fmu_framework.atomic import write_text
+from snake_system.body import links_in_result, snake_parameters
+from snake_system.plots import body
 
+from .options import positive_int
 from .plots import animation, pyplot, save_figure, write_table
 
 PAPER = {"v_overshoot": 30.0, "v_settling": 5.0, "xi_overshoot": 15.0, "xi_settling": 8.0}
@@ -133,7 +135,7 @@ def figure_joints(r, out):
     """Fig. 14: the joint angles and their references."""
     plt = pyplot()
     t = r["time"]
-    k = link_count(r) - 1
+    k = links_in_result(r) - 1
     fig, ax = plt.subplots(figsize=(8, 4.5))
     columns = {"time": t}
     for i in range(1, k + 1):
@@ -160,7 +162,7 @@ def closed_loop_metrics(r, v_ref, xi_ref, mass):
     xi_final, xi_os, xi_ts = metrics.step_metrics(t, metrics.phase_average(t, r["plant.xi"], omega), y0=0.0)
     _, v_os_raw, v_ts_raw = metrics.step_metrics(t, r["plant.v"], y0=0.0)
     _, xi_os_raw, xi_ts_raw = metrics.step_metrics(t, r["plant.xi"], y0=0.0)
-    n = link_count(r)
+    n = links_in_result(r)
     late = t >= t[-1] - 5.0
     phi = np.array([r[f"plant.phi[{i}]"][late] for i in range(1, n)])
     ref = np.array([r[f"controller.phi_ref[{i}]"][late] for i in range(1, n)])
@@ -213,7 +215,7 @@ def build_report(ssp, out="build/report", frames=100, variants=True, beyond=True
     (out / "data").mkdir(parents=True, exist_ok=True)
     closed_values = PARAMETER_SETS["closed_loop"]
     system = as_system(ssp)
-    mass = float(metrics.snake_parameters(system, "closed_loop").m.sum())
+    mass = float(snake_parameters(system, "closed_loop").m.sum())
     runs = {}
     for name, stop in (("straight_gait", None), ("turning_gait", TURNING_STOP), ("closed_loop", None)):
         progress(f"running {name}")
@@ -233,7 +235,7 @@ def build_report(ssp, out="build/report", frames=100, variants=True, beyond=True
     files.append(animation(cl, out, frames=frames))
     m = closed_loop_metrics(cl, closed_values["v_ref"], closed_values["xi_ref"], mass)
     ol = open_loop_metrics(runs["straight_gait"], runs["turning_gait"],
-                           float(metrics.snake_parameters(system, "straight_gait").m.sum()))
+                           float(snake_parameters(system, "straight_gait").m.sum()))
     rows = []
     if variants:
         progress(f"{len(VARIANTS)} variants of the closed loop")
@@ -242,7 +244,7 @@ def build_report(ssp, out="build/report", frames=100, variants=True, beyond=True
             step = change.pop("step", None)
             r = simulate(ssp, "closed_loop", start_values=change, step_size=step)
             rows.append((label, closed_loop_metrics(r, closed_values["v_ref"], closed_values["xi_ref"], mass)))
-    text = render(m, ol, rows, metrics.snake_parameters(system, "closed_loop"))
+    text = render(m, ol, rows, snake_parameters(system, "closed_loop"))
     if beyond:
         more, section = _beyond(ssp, out, frames)
         files += more
@@ -397,7 +399,7 @@ def create_command_parser(parser):
     from ssp.build import add_package_argument
     add_package_argument(parser)
     parser.add_argument("--out", default="build/report", help="output folder (default build/report)")
-    parser.add_argument("--frames", type=int, default=100, help="frames of snake.gif (default 100)")
+    parser.add_argument("--frames", type=positive_int, default=100, help="frames of snake.gif (default 100)")
     parser.set_defaults(execute=_execute)
 
 

@@ -12,7 +12,7 @@ from cosim.outputs import RESULT_FORMATS, check_output_paths, csv_outputs, is_st
 from cosim.results import write_csv
 from cosim.system import SystemInfo, as_system
 
-from .options import finite_number, positive_number
+from .options import AppendOnce, finite_number, positive_number
 from .parameters import check_variant, effective, received_references
 
 
@@ -22,16 +22,6 @@ def start_value(text: str):
     if not sep or not name:
         raise argparse.ArgumentTypeError(f"{text!r}: expected component.variable=value")
     return name.strip(), value.strip()
-
-
-def once(pairs) -> dict:
-    """{name: value} of ``-v`` pairs; ValueError for a name given twice."""
-    out = {}
-    for name, value in pairs:
-        if name in out:
-            raise ValueError(f"-v {name} is given twice ({out[name]} and {value}): give it once")
-        out[name] = value
-    return out
 
 
 def run_outputs(out=None, plot=None) -> dict:
@@ -111,7 +101,7 @@ def guidance_path(system: SystemInfo, parameter_set, values, points=200):
 
 def _plot(result, path, system, parameter_set, start_values, given):
     """The four panels, with the set-points the controller received, titled with the set."""
-    from cosim.plots import plot_closed_loop
+    from snake_system.plots import plot_closed_loop
     refs = received_references(result, system, parameter_set, start_values)
     title = f"{parameter_set} ({system.path.name})" + ("" if not given else ", " + ", ".join(
         f"{k}={v}" for k, v in given.items()))
@@ -139,7 +129,7 @@ def create_command_parser(parser):
     parser.add_argument("--step", type=positive_number, default=None, help="communication step [s]")
     parser.add_argument("--start", type=finite_number, default=None, help="start time [s]")
     parser.add_argument("--stop", type=finite_number, default=None, help="stop time [s]")
-    parser.add_argument("--start-value", "-v", type=start_value, action="append", default=[],
+    parser.add_argument("--start-value", "-v", type=start_value, action=AppendOnce, default=[],
                         metavar="[COMP.]VAR=VALUE",
                         help="override a parameter, e.g. controller.v_ref=0.5, v_ref=0.5 (one component "
                              "has it) or plant.c_n=5 (every link)")
@@ -147,7 +137,7 @@ def create_command_parser(parser):
 
 
 def _execute(args):
-    result = run_scenario(args.ssp, args.parameter_set, once(args.start_value), args.step,
+    result = run_scenario(args.ssp, args.parameter_set, dict(args.start_value), args.step,
                           args.start, args.stop, args.out, args.plot)
     print(f"{len(result)} rows, t = {result['time'][0]:g} .. {result['time'][-1]:g} s"
           + (f", written to {args.out}" if args.out else "; nothing written (give --out FILE.csv)"),

@@ -1,9 +1,9 @@
-"""The layers import one way, and no module imports itself around a circle.
+"""No module imports itself around a circle, functions stay short and say what they do, and
+the master's modules name no part of the snake.
 
-FMU side (fmu_framework <- plant_fmu, controller_fmu, guidance_fmu) <- system description (the catalogue
-of experiments, experiments, <- ssp) <- running
-co-simulations (cosim) <- studies <- the command line (snake_cli). Each layer may import the
-layers below it and its own, never one above; the FMU packages do not import each other.
+The layers themselves (snake_cli <- studies <- snake_system <- cosim <- ssp <- experiments <- the
+FMU packages <- fmu_framework) are import-linter contracts in pyproject.toml, checked by
+``lint-imports`` in ``make test``; here they are read from there, not written again.
 ``ssp/__main__.py`` is only the launcher of ``python -m ssp`` (nothing imports it).
 """
 from __future__ import annotations
@@ -13,9 +13,11 @@ from pathlib import Path
 
 import pytest
 
+from studies.docs import layer_order
+
 ROOT = Path(__file__).resolve().parents[1]
-LAYERS = {"fmu_framework": 0, "plant_fmu": 1, "controller_fmu": 1, "guidance_fmu": 1, "experiments": 2, "ssp": 3,
-          "cosim": 4, "studies": 5, "snake_cli": 6}
+#: package -> its layer's height (0: the lowest), from the layers contract
+LAYERS = {package: len(layer_order(ROOT)) - 1 - k for k, layer in enumerate(layer_order(ROOT)) for package in layer}
 #: names the FMU code uses for its own packages inside an FMU (resources/ on sys.path)
 INSIDE_FMU = {"snake_plant": "plant_fmu.snake_plant", "snake_controller": "controller_fmu.snake_controller",
               "snake_guidance": "guidance_fmu.snake_guidance"}
@@ -63,15 +65,10 @@ def graph() -> dict[str, set]:
             if name not in LAUNCHERS}
 
 
-def test_every_layer_imports_only_itself_and_the_layers_below():
-    wrong = []
-    for name, deps in graph().items():
-        top = name.split(".")[0]
-        for dep in deps:
-            other = dep.split(".")[0]
-            if LAYERS[other] > LAYERS[top] or (LAYERS[other] == LAYERS[top] and other != top):
-                wrong.append(f"{name} -> {dep}")
-    assert wrong == []
+def test_the_layers_contract_holds_every_package_of_the_project():
+    """A package outside the contract would be checked by nothing."""
+    packages = {p.parent.name for p in ROOT.glob("*/__init__.py")} - {"tests"}
+    assert packages == set(LAYERS)
 
 
 def test_no_import_cycles():
@@ -120,8 +117,7 @@ def _functions(packages):
                     yield path.relative_to(ROOT), node, tree
 
 
-CODE = ("fmu_framework", "plant_fmu", "controller_fmu", "guidance_fmu", "ssp", "cosim", "studies",
-        "snake_cli")
+CODE = tuple(LAYERS)
 
 
 def test_no_function_is_longer_than_sixty_lines():
@@ -149,7 +145,8 @@ def test_every_public_function_says_what_it_does():
 #: the words of the snake model (its components and quantities)
 SNAKE_WORDS = ("plant", "controller", "guidance", "snake", "theta", "joint")
 #: the master's modules, which run any archive: they ask the system, never name the snake's parts
-GENERIC = ("master", "system", "graph", "instance", "stepper", "run", "plan", "loop", "loaded", "pool", "outputs")
+GENERIC = ("master", "system", "graph", "instance", "stepper", "run", "plan", "loop", "loaded", "pool", "outputs",
+           "rules", "notices")
 
 
 def code_words(path: Path) -> list[str]:
@@ -174,7 +171,7 @@ def code_words(path: Path) -> list[str]:
 def test_the_masters_modules_name_no_part_of_the_snake():
     """cosim's master, system, graph, instance, stepper (and the modules the master is made of)
     run any archive: no identifier or string names the snake's components or quantities (the
-    run's metadata asks cosim.metrics, which knows the snake)."""
+    run's metadata asks the rules the FMU packages register: cosim.rules)."""
     found = {f"{name}.py: {word!r}" for name in GENERIC for word in code_words(ROOT / "cosim" / f"{name}.py")
              if any(w in word.lower() for w in SNAKE_WORDS)}
     assert found == set()
@@ -199,7 +196,7 @@ def test_the_master_is_made_of_modules_with_one_job_each():
     of their own; the master's own module only puts them together (simulate and its metadata)."""
     master = {node.name for node in ast.parse((ROOT / "cosim" / "master.py").read_text()).body
               if isinstance(node, (ast.FunctionDef, ast.ClassDef))}
-    assert master == {"simulate", "_meta", "run_values"}
+    assert master == {"simulate", "_meta"}
     homes = {"outputs": "check_output_paths", "pool": "take_loaded", "loaded": "LoadedSystem", "plan": "Stage",
              "loop": "step_loop", "run": "resolve_run"}
     for module, name in homes.items():

@@ -10,9 +10,9 @@ import pytest
 from controller_fmu.snake_controller.controller import ControllerSettings, HierarchicalController
 from controller_fmu.snake_controller.heading import HEADING_SIGN, PIDHeading, wrap_angle
 from controller_fmu.snake_controller.pid import PID
-from cosim import runners
 from plant_fmu.snake_plant.ground import ViscousGround
 from plant_fmu.snake_plant.model import SnakeModel, SnakeParameters
+from snake_system import runners
 from studies.cross_tool import compare
 
 RNG = np.random.default_rng(7)
@@ -138,7 +138,7 @@ def test_the_registry_holds_every_supported_tool_with_one_signature():
 
 def test_a_registered_runner_joins_the_comparison(ssp_path, monkeypatch):
     """A new tool is one function and one register call; the comparison loops over it."""
-    from cosim.runners import registry
+    from snake_system.runners import registry
     monkeypatch.setattr(registry, "RUNNERS", dict(runners.RUNNERS))     # register() adds there
     monkeypatch.setattr(runners, "RUNNERS", registry.RUNNERS)
 

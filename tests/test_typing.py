@@ -1,4 +1,4 @@
-"""The public API of fmu_framework, cosim and ssp is typed: every public
+"""The public API of fmu_framework, cosim, snake_system and ssp is typed: every public
 function and method has annotated parameters and return, and mypy is clean on those packages
 (make test runs it; configuration in pyproject.toml)."""
 from __future__ import annotations
@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-TYPED = ("fmu_framework", "cosim", "ssp")
+TYPED = ("fmu_framework", "cosim", "snake_system", "ssp")
 
 
 def public_functions(tree):

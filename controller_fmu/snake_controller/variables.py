@@ -139,7 +139,7 @@ INERT = (
 
 
 #: the input-use table (docs/interfaces.md): inputs the controller reads only under some
-#: settings; a run that leaves them unconnected warns (cosim.bounds.connection_warnings)
+#: settings; a run that leaves them unconnected warns (cosim.rules.connection_warnings)
 INPUT_USES = (
     InputUse(CONTACT_INPUTS, "gait_mode = 1", lambda v: v("gait_mode", 0) == 1,
              "the contact gait works from zero contact force: connect the plant's contact_force_t "

@@ -65,12 +65,12 @@ def flavours(ctx) -> dict:
 
 def closed_loop(ctx) -> dict:
     """The paper's closed loop (20 s): phase-averaged speed against v*, heading against xi*."""
-    from cosim import metrics
     from cosim.master import simulate
     from cosim.system import as_system
+    from snake_system.body import snake_parameters
     from studies.report import closed_loop_metrics
     system = as_system(ctx.ssp)
-    mass = float(metrics.snake_parameters(system, "closed_loop").m.sum())
+    mass = float(snake_parameters(system, "closed_loop").m.sum())
     m = closed_loop_metrics(simulate(ctx.ssp, "closed_loop"), system.value_of("closed_loop", {}, "controller.v_ref"),
                             system.value_of("closed_loop", {}, "controller.xi_ref"), mass)
     return {"closed_loop.speed_above_ref": m["v_error"], "closed_loop.heading_error": abs(m["xi_error"]),
@@ -90,7 +90,7 @@ def _slug(label: str) -> str:
 
 
 def _tools() -> list[str]:
-    from cosim.runners import RUNNERS
+    from snake_system.runners import RUNNERS
     return [r.label for r in RUNNERS.values()]
 
 

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
 
+from ..options import AppendOnce
 from .catalogue import TIERS, Probe
 from .probes import catalogue
 from .store import EVIDENCE, SCRATCH, inputs_hash, is_stale, load, provenance, save
@@ -152,9 +153,9 @@ def create_command_parser(parser):
     """``evidence``: measure what the docs state."""
     from ssp.build import add_package_argument
     add_package_argument(parser)
-    parser.add_argument("--tier", action="append", default=[], choices=TIERS,
+    parser.add_argument("--tier", action=AppendOnce, default=[], choices=TIERS,
                         help="measure this tier's probes (repeatable; without it, every tier)")
-    parser.add_argument("--only", action="append", default=[], metavar="PROBE",
+    parser.add_argument("--only", action=AppendOnce, default=[], metavar="PROBE",
                         help="measure only this probe (repeatable; see --list)")
     parser.add_argument("--stale", action="store_true",
                         help="only the probes with a record missing, failed or measured from other inputs")

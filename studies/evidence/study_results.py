@@ -48,11 +48,11 @@ def ablations(ctx) -> dict:
     interval (scipy.stats.bootstrap, percentile, resampling the fields, seeded)."""
     from scipy.stats import bootstrap
 
-    from cosim import metrics
     from cosim.system import as_system
+    from snake_system.body import snake_parameters
     from studies.obstacles import cases, locomotion_metrics, run_cases
     fields = [c for c in cases() if c.kind == "field" and c.ground == "isotropic"]
-    mass = float(metrics.snake_parameters(as_system(ctx.obstacle_ssp), "obstacle_aided").m.sum())
+    mass = float(snake_parameters(as_system(ctx.obstacle_ssp), "obstacle_aided").m.sum())
 
     def speeds(extra):
         runs = run_cases(ctx.obstacle_ssp, "obstacle_aided", fields, extra)
@@ -84,15 +84,15 @@ def design(ctx) -> dict:
     """The controller design (``make design``'s results, by its functions): the closed loop
     with the paper's gains and with the designed ones (the set ``tuned``), and the fastest
     open-loop gait the optimiser finds from the paper's (studies.design.optimise_gait)."""
-    from cosim import metrics
     from cosim.master import simulate
     from cosim.system import as_system
+    from snake_system.body import snake_parameters
     from studies.design import optimise_gait
     from studies.report import closed_loop_metrics
     system = as_system(ctx.ssp)
     out = {}
     for pset in DESIGN_SETS:
-        mass = float(metrics.snake_parameters(system, pset).m.sum())
+        mass = float(snake_parameters(system, pset).m.sum())
         m = closed_loop_metrics(simulate(ctx.ssp, pset), system.value_of(pset, {}, "controller.v_ref"),
                                 system.value_of(pset, {}, "controller.xi_ref"), mass)
         out.update({f"design.{pset}.{suffix}": m[key] for suffix, key, *_ in DESIGN_FIGURES})

@@ -4,7 +4,7 @@ from __future__ import annotations
 import contextlib
 from pathlib import Path
 
-from ..options import positive_int, positive_number
+from ..options import AppendOnce, positive_int, positive_number
 from .pool import LocalPool
 from .spec import MAX_VARIANTS, RETRIED, VARIANT_TIME_LIMIT, grid, parse_grid, read_variants_file
 
@@ -13,7 +13,7 @@ def create_command_parser(parser):
     """``sweep``: many variants of an SSP, in local processes or on Dask."""
     parser.add_argument("ssp", help="SSP archive whose variants to run (build/system.ssp, "
                                     "build/path_following.ssp)")
-    parser.add_argument("--grid", action="append", default=[], metavar="NAME=START:STOP:NUM",
+    parser.add_argument("--grid", action=AppendOnce, default=[], metavar="NAME=START:STOP:NUM",
                         help="a grid axis (or NAME=v1,v2,...); axes combine as a Cartesian product")
     parser.add_argument("--file", default=None,
                         help="variants from a CSV (UTF-8; header = names, a cell per column, empty: "

@@ -2,11 +2,12 @@
 their Cartesian product, and sweep files (CSV, TOML), each checked before anything is built."""
 from __future__ import annotations
 
-import csv
-import io
 import itertools
 import math
 from pathlib import Path
+
+from cosim.records import read_csv_table, read_text_file
+from fmu_framework.numbers import read_number, read_whole_number
 
 #: most variants a sweep builds unless told otherwise (``max_variants``, ``--max-variants``)
 MAX_VARIANTS = 100_000
@@ -25,14 +26,14 @@ def parse_grid(spec: str, max_points: int = MAX_VARIANTS):
     try:
         if ":" in rhs:
             start, stop, num = rhs.split(":")
-            num = int(num)
+            num = read_whole_number(num)
             if num < 1:
                 raise ValueError
             if num > max_points:
                 raise OverflowError
             # linspace's points rounded to 12 digits: 0.6, not 0.6000000000000001, in files
             import numpy as np  # here: the sweep command starts its workers before numpy loads
-            values = [float(f"{v:.12g}") for v in np.linspace(float(start), float(stop), num)]
+            values = [float(f"{v:.12g}") for v in np.linspace(read_number(start), read_number(stop), num)]
         else:
             values = [_value(v) for v in rhs.split(",")]
     except OverflowError:
@@ -43,14 +44,20 @@ def parse_grid(spec: str, max_points: int = MAX_VARIANTS):
                          "or a comma-separated list)") from None
     if not all(isinstance(v, bool) or math.isfinite(v) for v in values):
         raise ValueError(f"grid {spec!r}: values must be finite numbers")
+    twice = next((v for k, v in enumerate(values) if v in values[:k]), None)
+    if twice is not None:
+        raise ValueError(f"grid {spec!r}: {twice!r} is given twice (the sweep would run one variant "
+                         "twice): give each value once")
     return name.strip(), values
 
 
 def _value(text):
+    """A grid's or a CSV cell's value: true/false, or a number by the one grammar
+    (fmu_framework.numbers); blanks around it are the file's, not the number's."""
     text = str(text).strip()
     if text.lower() in ("true", "false"):
         return text.lower() == "true"
-    return float(text)
+    return read_number(text)
 
 
 def grid(axes, max_variants: int = MAX_VARIANTS) -> list[dict]:
@@ -79,51 +86,34 @@ def check_count(count: int, max_variants: int, what: str = ""):
                          f"at most {max_variants}; raise the limit with --max-variants")
 
 
-def read_text_file(path) -> str:
-    """A sweep file's text: UTF-8, with or without a byte-order mark (as spreadsheets save it);
-    ValueError naming the file for UTF-16/32 or other bytes."""
-    data = Path(path).read_bytes()
-    for bom, name in ((b"\xff\xfe\x00\x00", "UTF-32"), (b"\x00\x00\xfe\xff", "UTF-32"),
-                      (b"\xff\xfe", "UTF-16"), (b"\xfe\xff", "UTF-16")):
-        if data.startswith(bom):
-            raise ValueError(f"{path}: the file is {name} text; save it as UTF-8")
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise ValueError(f"{path}: the file is not UTF-8 text (byte {data[exc.start]:#04x} at "
-                         f"offset {exc.start}); save it as UTF-8") from None
-
-
 def read_variants_file(path) -> list[dict]:
     """Variants from a CSV (header = names, one row per variant with a cell for every column;
     an empty cell keeps the base set's value) or a TOML file (``[[variant]]`` tables of name =
     number or true/false)."""
     path = Path(path)
-    text = read_text_file(path)
     if path.suffix.lower() == ".toml":
-        return _toml_variants(path, text)
-    rows = [row for row in csv.reader(io.StringIO(text, newline="")) if row]
-    if not rows:
-        raise ValueError(f"{path}: empty file (expected a header of parameter names)")
-    header = [h.strip() for h in rows[0]]
-    if any(not h for h in header):
-        raise ValueError(f"{path}, line 1: column {header.index('') + 1} has no name")
-    twice = next((h for h in header if header.count(h) > 1), None)
-    if twice is not None:
-        columns = [str(k + 1) for k, h in enumerate(header) if h == twice]
-        raise ValueError(f"{path}, line 1: column {twice!r} is given twice (columns "
-                         f"{', '.join(columns)}): give each name once")
-    return [_csv_variant(path, line, header, row) for line, row in enumerate(rows[1:], start=2)]
+        return _toml_variants(path, read_text_file(path))
+    table = read_csv_table(path, "parameter names")
+    variants = [_csv_variant(table, line, row) for line, row in table.rows]
+    return _once_each(path, variants, [f"line {line}" for line, _ in table.rows])
 
 
-def _csv_variant(path, line, header, row) -> dict:
-    if len(row) != len(header):
-        raise ValueError(f"{path}, line {line}: {len(row)} values for {len(header)} columns "
-                         f"({', '.join(header)}): give every column a cell (an empty cell keeps "
-                         "the base set's value)")
+def _once_each(path, variants: list[dict], where: list[str]) -> list[dict]:
+    """``variants``, refusing one that repeats another (a sweep counts each variant once)."""
+    seen: dict = {}
+    for variant, at in zip(variants, where):
+        key = tuple(sorted((k, float(v)) for k, v in variant.items()))
+        if key in seen:
+            raise ValueError(f"{path}, {at}: the variant of {seen[key]} again (a sweep runs each "
+                             "variant once): give each variant once")
+        seen[key] = at
+    return variants
+
+
+def _csv_variant(table, line, row) -> dict:
     variant = {}
-    for column, (name, text) in enumerate(zip(header, row), start=1):
-        where = f"{path}, line {line}, column {column} ({name})"
+    for column, (name, text) in enumerate(zip(table.header, row)):
+        where = table.where(line, column)
         if text.strip() == "":
             continue                      # an empty cell, written as such: the base set's value
         try:
@@ -151,4 +141,4 @@ def _toml_variants(path, text) -> list[dict]:
             if not isinstance(value, (int, float)) or not math.isfinite(value):
                 raise ValueError(f"{path}, variant {k}: {name} = {value!r} is not a finite number "
                                  "or true/false")
-    return [dict(r) for r in rows]
+    return _once_each(path, [dict(r) for r in rows], [f"variant {k}" for k in range(1, len(rows) + 1)])

@@ -70,8 +70,8 @@ def test_an_archive_of_pythonfmu_fmus_is_refused_naming_the_component(native):
 
 
 def omsimulator_or_skip():
-    from cosim.runners.common import ToolUnavailable
-    from cosim.runners.omsimulator import omsimulator_home
+    from snake_system.runners.common import ToolUnavailable
+    from snake_system.runners.omsimulator import omsimulator_home
     try:
         omsimulator_home()
     except ToolUnavailable as exc:
@@ -83,7 +83,7 @@ def omsimulator_or_skip():
 def test_omsimulator_runs_plant_and_controller_as_me_in_a_strongly_coupled_system(native):
     """OMSimulator's SC system with its Euler at 0.1 ms: within its first-order error of the
     continuous loop (measured 5.7e-4 m over 4.8 m in 5 s: bound 1e-3 of the distance)."""
-    from cosim.runners.omsimulator import run_omsimulator_sc
+    from snake_system.runners.omsimulator import run_omsimulator_sc
     omsimulator_or_skip()
     reference = continuous_run(native["ssp"], "closed_loop", stop_time=5.0)
     sc = run_omsimulator_sc(native["ssp"], "closed_loop", 5.0, "euler", 1e-4)
@@ -100,7 +100,7 @@ def test_omsimulator_sc_with_cvode_still_departs_from_the_continuous_loop(native
     fmpy's CVode on each FMU and our continuous loop agree on; it does not converge as its
     tolerance falls (1e-4: 0.28 m, 1e-8: 0.15 m, 1e-10: 0.12 m over 5 s). A failure here
     means OMSimulator now integrates the loop right: update docs/tools.md and this test."""
-    from cosim.runners.omsimulator import run_omsimulator_sc
+    from snake_system.runners.omsimulator import run_omsimulator_sc
     omsimulator_or_skip()
     reference = continuous_run(native["ssp"], "closed_loop", stop_time=2.0)
     sc = run_omsimulator_sc(native["ssp"], "closed_loop", 2.0, "cvode", 1e-8)

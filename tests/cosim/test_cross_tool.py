@@ -22,11 +22,11 @@ import warnings
 import numpy as np
 import pytest
 
-from cosim import runners
 from cosim.master import simulate
 from experiments.obstacles import OBSTACLE_SETS
 from experiments.paths import PATH_SETS
 from experiments.sets import PARAMETER_SETS
+from snake_system import runners
 
 pytestmark = pytest.mark.cross_tool
 

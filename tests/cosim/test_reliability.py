@@ -16,9 +16,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from cosim import runners
 from cosim.master import SimulationError, simulate
 from cosim.results import read_csv
+from snake_system import runners
 from tests.helpers import FLAVOURS, flavour_build
 
 pytestmark = pytest.mark.slow

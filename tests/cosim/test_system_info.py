@@ -44,10 +44,10 @@ def test_a_rebuilt_archive_is_read_again_even_with_the_same_size_and_time(ssp_pa
 
 def test_the_description_holds_variables_sets_and_link_count(ssp_path):
     system = cached_system(ssp_path)
-    from cosim.metrics import link_count
-    assert link_count(system) == 6 and system.default_set == "closed_loop"
+    from snake_system.body import links_in_system
+    assert links_in_system(system) == 6 and system.default_set == "closed_loop"
     v = system.variables["plant"]["m[2]"]
-    assert (v.causality, v.type, v.unit, v.min) == ("parameter", "Real", "kg", 0.0)
+    assert (v.causality, v.type, v.unit, v.min) == ("parameter", "Real", "kg", 5e-324)   # > 0: the least double
     assert float(system.variables["controller"]["v_ref_in"].start) == 1.0
     assert system.units()["plant.v"] == "m/s"
     assert system.set_values("turning_gait")["controller.gamma0"] == repr(0.17453292519943295)

@@ -51,10 +51,22 @@ def test_an_integer_is_a_whole_number_within_32_bits_as_int_float_or_text(k):
     assert values.as_int("c.n", str(k)) == k
 
 
-@pytest.mark.parametrize("bad", [0.5, -1.25, 2.0 ** 31, -(2.0 ** 31), math.nan, math.inf, "three", None])
-def test_what_is_no_32_bit_whole_number_is_refused(bad):
+@pytest.mark.parametrize("bad", [0.5, -1.25, math.nan, math.inf, "three", "0_5", "1e", None])
+def test_what_is_no_whole_number_is_refused(bad):
     with pytest.raises(ValueError, match=r"^c\.n=.* is not an integer$"):
         values.as_int("c.n", bad)
+
+
+@pytest.mark.parametrize("bad", [2 ** 31, -(2 ** 31) - 1, 2.0 ** 31, "3e9", "-2147483649"])
+def test_a_whole_number_outside_an_fmi_integer_is_refused_naming_the_range(bad):
+    with pytest.raises(ValueError, match=r"^c\.n=.* is outside the range of an FMI Integer, "
+                                         r"\[-2147483648, 2147483647\]$"):
+        values.as_int("c.n", bad)
+
+
+@pytest.mark.parametrize("edge", [-(2 ** 31), 2 ** 31 - 1, "-2147483648", "2147483647"])
+def test_the_ends_of_an_fmi_integer_are_integers(edge):
+    assert values.as_int("c.n", edge) == int(edge)
 
 
 @pytest.mark.parametrize("given_value,expected", [(True, True), (False, False), (1, True), (0, False), (1.0, True),

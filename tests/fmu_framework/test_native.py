@@ -177,7 +177,7 @@ def test_the_flavours_agree_at_other_link_counts(tmp_path_factory, n_links):
 def test_the_paper_runs_match_the_regression_data(native):
     """The archives carry the native FMUs; the anchor (tests/test_regression.py) runs them.
     Here: that they are the native ones."""
-    from cosim.runners import needs_python
+    from snake_system.runners import needs_python
     assert not needs_python(native["ssp"]) and not needs_python(native["path_following_ssp"])
     assert needs_python(native["pythonfmu_ssp"])
 
@@ -549,7 +549,7 @@ def test_without_any_c_compiler_the_build_falls_back_to_pythonfmu_with_a_warning
     with pytest.warns(UserWarning, match="no C compiler found.*the archives carry the pythonfmu flavour"):
         built = build_all(tmp_path, n_links=3, kernel="auto", wrapper="pythonfmu")
     assert built["flavour"] == "pythonfmu"
-    from cosim.runners import needs_python
+    from snake_system.runners import needs_python
     assert needs_python(built["ssp"])
 
 
@@ -652,7 +652,7 @@ def test_the_fmi3_source_fmu_rebuilds_with_fmpy_from_its_build_description(fmi3,
 
 @pytest.mark.cross_tool
 def test_ecos_runs_the_fmi3_archive_as_the_fmi2_one(native, fmi3):
-    from cosim import runners
+    from snake_system import runners
     from tests.cosim.test_cross_tool import tool_or_skip
     for tool in ("ecos", "ecos-cli"):
         a = tool_or_skip(lambda tool=tool: runners.RUNNERS[tool].run(fmi3["ssp"], "closed_loop", stop_time=2.0))
@@ -671,8 +671,8 @@ def test_the_tools_without_fmi3_co_simulation_say_so(fmi3, tool, said):
     """What docs/tools.md quotes: libcosim has no FMI 3.0, fmpy's SSP runner loads FMI 2.0
     binaries only, OMSimulator's FMI 3.0 import (fmi4c) reads the FMI 3.0 output dependencies
     (value references) as FMI 2.0 indices. A pass here means the tool still cannot."""
-    from cosim import runners
-    from cosim.runners import ToolUnavailable
+    from snake_system import runners
+    from snake_system.runners import ToolUnavailable
     try:
         runners.RUNNERS[tool].run(fmi3["ssp"], "closed_loop", stop_time=0.1)
     except ToolUnavailable as exc:

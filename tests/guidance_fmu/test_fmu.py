@@ -46,7 +46,7 @@ def test_nan_or_inf_input_is_an_fmi_error_naming_it(flavoured, bad):
     ({"guidance.wp_count": 17}, "wp_count=17.0 is invalid: it must be <= 16"),
     ({"guidance.lookahead": 0.0}, "lookahead=0.0 is invalid: it must be > 0.0"),
     ({"guidance.path_type": 1, "guidance.circle_radius": -1.0},
-     "circle_radius=-1.0 is invalid: it must be >= 0.0 (its declared min)"),
+     "circle_radius=-1.0 is invalid: it must be > 0.0"),
 ])
 def test_degenerate_paths_in_the_system_are_fmi_errors(path_ssp, values, message):
     with pytest.raises((SimulationError, ValueError), match=re.escape(message)):

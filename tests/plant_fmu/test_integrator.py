@@ -171,7 +171,7 @@ def test_a_tolerance_too_tight_for_the_ground_is_an_error_naming_the_cause(ssp_p
 @pytest.mark.parametrize("name,value,said", [
     ("rtol", 0.0, "rtol=0.0 is invalid: it must be >= 2.220446049250313e-14"),
     ("rtol", 1e-15, "rtol=1e-15 is invalid: it must be >= 2.220446049250313e-14"),
-    ("atol", -1.0, "atol=-1.0 is invalid: it must be >="),
+    ("atol", -1.0, "atol=-1.0 is invalid: it must be > 0.0"),
     ("rtol", math.nan, "rtol=nan is invalid: it must be finite"),
     ("integrator", 2, "integrator=2.0 is invalid: it must be <= 1")])
 def test_bad_integrator_settings_are_refused_naming_them(ssp_path, name, value, said):

@@ -290,7 +290,7 @@ def test_the_viscous_part_adds_to_the_stick_slip_law(flavoured):
     ({"plant.friction_law": 3, "plant.coulomb_points": 4},
      "coulomb_points=4 is invalid with friction law 'stick-slip': the stick-slip law acts at the link centres"),
     ({"plant.v_stick": 0.0}, "v_stick=0.0 is invalid: it must be > 0.0"),
-    ({"plant.stick_time": -1.0}, "stick_time=-1.0 is invalid: it must be >= 0.0"),
+    ({"plant.stick_time": -1.0}, "stick_time=-1.0 is invalid: it must be > 0.0"),
     ({"plant.stick_time": 0.0}, "stick_time=0.0 is invalid: it must be > 0.0"),
     # the first code past the friction-law table (ground.FRICTION_LAW_TABLE), refused by its bound
     ({"plant.friction_law": len(FRICTION_LAW_TABLE)},

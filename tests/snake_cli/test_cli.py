@@ -38,7 +38,7 @@ def test_run_writes_csv_with_units_and_matches_the_api(ssp_path, tmp_path):
     (["--set", "nope"], "parameter set 'nope' is not in"),
     (["-v", "controller.nope=1"], "controller.nope: SnakeController has no variable 'nope'"),
     (["-v", "plant.m[1]=0"],
-     "error: plant: setting m[1]='0' failed (error): [plant] m[1]=0.0 is invalid: it must be > 0.0"),
+     "error: plant.m[1]=0.0 is invalid: it must be > 0.0 (its declared min is 5e-324"),
     (["-v", "controller.T_f=-1"], "error: controller.T_f=-1.0 is invalid: it must be >= 0.0 (its declared min)"),
     (["-v", "plant.c_t[2]=-1"], "c_t[2]=-1.0 is invalid: it must be >= 0.0"),
     (["-v", "controller.outer_loop=maybe"], "outer_loop='maybe' is not a Boolean"),
@@ -118,7 +118,7 @@ def test_the_drawn_body_has_the_runs_link_lengths(ssp_path):
     """The result carries the link half lengths of its parameters (set and start values), and
     the body drawn from them has joints 2 l_i apart, the constraint the plant keeps."""
     from cosim.master import simulate
-    from cosim.plots import body
+    from snake_system.plots import body
     r = simulate(ssp_path, "closed_loop", stop_time=3.0, start_values={"plant.l[2]": 0.5, "plant.l[5]": 1.5})
     assert r.link_half_lengths.tolist() == [1.0, 0.5, 1.0, 1.0, 1.5, 1.0]
     for k in (0, len(r) // 2, len(r) - 1):

@@ -72,7 +72,7 @@ def test_cross_tool_differences_are_to_the_master_with_a_scale_near_zero(built):
     """straight_gait ends near w_y = 0: the master's own row differs by 0, and the Jacobi
     master's position difference stays below 3 % of the motion (docs/running.md), not the
     hundreds of per cent a difference over |w_y| ~ 0 would give."""
-    from cosim.runners import RUNNERS
+    from snake_system.runners import RUNNERS
     rows = cross_tool.compare(built["ssp"], ("straight_gait",), [RUNNERS["master-jacobi"], RUNNERS["master"]])
     jacobi, master = rows
     assert master["d_pos"] == 0.0 and master["d_v"] == 0.0

@@ -59,7 +59,7 @@ def test_output_paths_are_checked_before_the_run(ssp_path, tmp_path):
 
 def test_sweep_axes_given_twice_or_under_two_names_are_refused(ssp_path, tmp_path):
     twice = cli("sweep", ssp_path, "--grid", "alpha=0.3,0.5", "--grid", "alpha=0.6", "--out", tmp_path / "a")
-    assert "grid axis 'alpha' is given twice" in one_error_line(twice)
+    assert "argument --grid: alpha is given twice ('alpha=0.3,0.5' and 'alpha=0.6')" in one_error_line(twice)
     aliases = cli("sweep", ssp_path, "--grid", "alpha=0.3", "--grid", "controller.alpha=0.6",
                   "--out", tmp_path / "b")
     assert "sets controller.alpha again" in one_error_line(aliases)

@@ -1,4 +1,4 @@
-"""The hostile trial (scripts/hostile_trial.py, 130 cases, 5 or more per class) against this
+"""The hostile trial (scripts/hostile_trial.py, 5 or more cases per class) against this
 run's build: every case ends as the rules of docs/reliability.md promise, its files checked
 byte for byte before and after."""
 from __future__ import annotations

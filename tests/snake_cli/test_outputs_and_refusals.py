@@ -143,7 +143,8 @@ def test_the_plot_of_a_path_following_run_shows_the_guidance_reference(path_ssp,
 @pytest.mark.parametrize("args,message", [
     (["-v", "v_ref=0.5", "-v", "controller.v_ref=0.7"],
      "parameter controller.v_ref='0.7' sets controller.v_ref again (given already as v_ref='0.5')"),
-    (["-v", "v_ref=0.5", "-v", "v_ref=0.7"], "-v v_ref is given twice (0.5 and 0.7)"),
+    (["-v", "v_ref=0.5", "-v", "v_ref=0.7"],
+     "argument --start-value/-v: v_ref is given twice ('v_ref=0.5' and 'v_ref=0.7')"),
 ])
 def test_a_value_given_twice_is_refused(ssp_path, args, message):
     assert message in one_error_line(cli("run", ssp_path, "--stop", "0.1", *args))
@@ -277,8 +278,8 @@ def test_cross_tool_fails_when_no_tool_could_run(ssp_path, monkeypatch, capsys):
     proc = cli("cross-tool", ssp_path, "--set", "no_such_set", "--tool", "master")
     line = one_error_line(proc)
     assert "parameter set 'no_such_set' is not in" in line and "closed_loop" in line
-    from cosim.runners import RUNNERS, Runner
     from snake_cli.main import main
+    from snake_system.runners import RUNNERS, Runner
 
     def fail(*_args):
         raise RuntimeError("this tool always fails")
@@ -383,7 +384,7 @@ def test_dask_workers_remove_their_copies_of_the_archive(ssp_path, tmp_path):
 
 
 def test_runners_remove_what_the_tools_unpack(ssp_path):
-    from cosim.runners import RUNNERS, ToolUnavailable
+    from snake_system.runners import RUNNERS, ToolUnavailable
     folder = Path(tempfile.gettempdir())
     before = set(folder.iterdir())
     for name in ("ecos", "ecos-cli", "fmpy-ssp", "libcosim"):

@@ -36,8 +36,8 @@ def test_model_descriptions_are_complete_and_valid(built, which):
     assert md.version and "snake-cosim" in md.generationTool
     for v in md.modelVariables:
         base = v.name.split("[")[0]
-        if base in ("m", "l"):
-            assert float(v.min) == 0.0
+        if base in ("m", "l"):       # > 0: FMI 2.0's closed bound is the least double above 0
+            assert float(v.min) == 5e-324
         if base in ("c_t", "c_n"):
             assert float(v.min) == 0.0
 

@@ -154,3 +154,11 @@ def test_every_command_in_the_docs_runs(page, block, tmp_path, built):
     for recipe in tmp_path.glob(".recipe_*"):
         check_recipe(recipe.read_text())
     shutil.rmtree(tmp_path, ignore_errors=True)
+
+
+def test_the_architecture_pages_layers_are_the_import_contracts():
+    """docs/architecture.md's layer table is generated from pyproject.toml's import-linter
+    contracts (make test checks them with lint-imports): the page says what is enforced."""
+    from studies.docs import LAYERS, layer_section
+    assert page_section(ROOT / "docs" / "architecture.md", LAYERS) == layer_section(ROOT)
+    assert "`cosim` imports none of `plant_fmu`" in layer_section(ROOT)

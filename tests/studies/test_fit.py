@@ -122,7 +122,7 @@ def _cli(args):
 @pytest.mark.parametrize("case,said", [
     ("no_time", "the first column must be 'time'"),
     ("decreasing", "time must increase from row to row"),
-    ("nan", "column 'plant.w_x' has a NaN or infinite cell"),
+    ("nan", "r.csv, line 2, column 2 (plant.w_x): 'nan' is not a finite number"),
     ("units", "column 'plant.w_x' is in 'mm', the archive's in 'm'"),
     ("beyond", "beyond the run's 0..20 s"),
     ("input", "parameter 'plant.u': no such parameter"),
@@ -268,3 +268,23 @@ def test_the_continuation_reaches_the_truth_where_one_horizon_ends_in_another_mi
     monkeypatch.setattr(fit_module, "horizons", lambda t: [float(t[-1])])
     at_once = fit(ssp_path, rec, far, "closed_loop", max_evaluations=150)
     assert np.max(relative_errors(at_once, VISCOUS)) > 0.1
+
+
+def test_an_estimate_on_its_bound_warns_and_its_interval_is_marked_not_valid(ssp_path, tmp_path):
+    """The truth c_t = 0.13 lies below the bounds [0.2, 1]: the estimate sits on 0.2, the fit
+    warns naming the parameter and the bound, and fit.md's interval says it is not valid."""
+    from studies.fit import summary_lines
+    rec = make_record(ssp_path, "closed_loop", {"plant.c_t": 0.13}, COM, tmp_path / "r.csv", stop=3.0)
+    with pytest.warns(UserWarning, match=r"plant\.c_t = 0\.2 sits on its lower bound"):
+        result = fit(ssp_path, rec, ["plant.c_t=0.2:1:0.5"], "closed_loop")
+    assert result.at_bound == {"plant.c_t": "lower"} and result.estimates[0] == pytest.approx(0.2, abs=1e-12)
+    assert "| not valid: at its lower bound |" in "\n".join(summary_lines(result))
+
+
+@pytest.mark.parametrize("x,lower,upper,found", [
+    (0.2, 0.2, 1.0, {"p": "lower"}), (1.0, 0.2, 1.0, {"p": "upper"}), (0.5, 0.2, 1.0, {}),
+    (0.2 + 1e-10, 0.2, 1.0, {"p": "lower"}), (0.2 + 1e-6, 0.2, 1.0, {}), (5.0, 5.0, np.inf, {"p": "lower"}),
+    (3.0, -np.inf, np.inf, {})])
+def test_active_bounds_are_the_estimates_within_1e9_of_the_span_of_a_bound(x, lower, upper, found):
+    from studies.fit import active_bounds
+    assert active_bounds(["p"], np.array([x]), np.array([lower]), np.array([upper])) == found

@@ -19,7 +19,7 @@ pytestmark = pytest.mark.slow
 BAD = [("plant.peg_count", "0.5", "plant.peg_count=0.5 is not an integer"),
        ("plant.friction_law", "1.5", "plant.friction_law=1.5 is not an integer"),
        ("plant.patch_count", "9", "plant.patch_count=9.0 is invalid: it must be <= 4 (its declared max)"),
-       ("plant.m[2]", "-1", "plant.m[2]=-1.0 is invalid: it must be >= 0.0"),
+       ("plant.m[2]", "-1", "plant.m[2]=-1.0 is invalid: it must be > 0.0"),
        ("controller.outer_loop", "0.5", "controller.outer_loop=0.5 is not a Boolean"),
        ("plant.rtol", "1e-15", "plant.rtol=1e-15 is invalid: it must be >= 2.220446049250313e-14"),
        ("stop_time", "0", "stop_time=0.0 is invalid"),
@@ -28,7 +28,7 @@ BAD = [("plant.peg_count", "0.5", "plant.peg_count=0.5 is not an integer"),
 
 def _source(kind, tmp_path, name, value) -> list[str]:
     if kind == "grid":
-        return ["--grid", f"{name}={value},{value}"]
+        return ["--grid", f"{name}={value}"]
     if kind == "csv":
         (tmp_path / "v.csv").write_text(f"{name}\n{value}\n")
         return ["--file", str(tmp_path / "v.csv")]

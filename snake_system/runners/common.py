@@ -98,7 +98,7 @@ def _n_steps(stop, step):
 
 def _set_values(package, parameter_set):
     """[(component, variable, type, value text)] of a parameter set, as the SSD binds it."""
-    from ..system import as_system
+    from cosim.system import as_system
     system = as_system(package)
     return [(comp, name, typ, value) for comp, info in system.components.items()
             for name, typ, value in info.parameter_sets[parameter_set]]
@@ -109,7 +109,7 @@ def chosen_set(package: str | os.PathLike, parameter_set: str) -> Iterator[Path]
     """The archive for a tool that runs what SystemStructure.ssd binds: the package itself for
     its default set, else a temporary copy whose SystemStructure.ssd is the set's variant
     ``<set>.ssd`` (how a user picks a set in libcosim, ecos or OMSimulator: docs/running.md)."""
-    from ..system import as_system
+    from cosim.system import as_system
     if parameter_set == as_system(package).default_set:
         yield Path(package)
         return

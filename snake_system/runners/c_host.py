@@ -10,8 +10,8 @@ from .registry import register
 def run_c_host(package: Package, parameter_set: str, step_size: float, stop_time: float) -> dict:
     """The set in the C host, Gauss-Seidel in the project master's exchange order, in a clean
     environment for native FMUs (libpython preloaded for pythonfmu ones: :func:`host_env`)."""
-    from ..c_host import default_host
-    from ..c_host import run_c_host as run
+    from cosim.c_host import default_host
+    from cosim.c_host import run_c_host as run
     try:
         host = default_host()
     except RuntimeError as exc:            # no C compiler on this machine

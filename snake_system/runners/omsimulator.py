@@ -62,7 +62,7 @@ def run_omsimulator_sc(package: Package, parameter_set: str, stop_time: float, m
     ``setting``, or "cvode" with tolerance ``setting``); the plant's columns as the runners
     return them. Not a registered runner: it integrates the continuous loop, which the sampled
     runners approximate (tests/cosim/test_continuous.py compares them)."""
-    from ..system import as_system
+    from cosim.system import as_system
     lib = omsimulator_home() / "lib" / "x86_64-linux-gnu"
     with tempfile.TemporaryDirectory() as tmp, chosen_set(package, parameter_set) as archive:
         out = Path(tmp) / "oms_sc.csv"

@@ -11,7 +11,7 @@ from ssp import wiring
 from .common import Package
 
 if TYPE_CHECKING:
-    from ..system import SystemInfo
+    from cosim.system import SystemInfo
 
 
 
@@ -47,7 +47,7 @@ class Runner:
             step_size: float = wiring.STEP_SIZE, stop_time: float = wiring.STOP_TIME) -> RunResult:
         """Run ``parameter_set`` (default: the archive's default set) of ``package``; whatever
         the tool unpacks into the temporary folder is removed when it returns."""
-        from ..system import as_system
+        from cosim.system import as_system
         system = as_system(package)
         package = system.path
         parameter_set = parameter_set or system.default_set or ""

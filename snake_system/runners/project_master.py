@@ -6,7 +6,7 @@ from .registry import register
 
 def _master(algorithm):
     def run(package, parameter_set, step_size, stop_time):
-        from ..master import simulate
+        from cosim.master import simulate
         r = simulate(package, parameter_set, step_size=step_size, stop_time=stop_time,
                      algorithm=algorithm, reuse=False)     # its folder goes with the run
         return {k: r[k] for k in r.dtype.names or ()}
