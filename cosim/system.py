@@ -35,6 +35,8 @@ class ComponentInfo:
     source: str
     connectors: list  # [(name, kind)]
     parameter_sets: dict  # set name -> [(variable, type, value-as-text)]
+    #: {(set name, variable): unit} of the values whose .ssv gives a unit
+    parameter_units: dict = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -272,9 +274,11 @@ def read_system(path: str | os.PathLike) -> SystemInfo:
                              f"missing from {str(path)!r}")
         sets = {ps.name: [(p.name, p.type, p.value) for p in ps.parameters]
                 for binding in element.parameterBindings for ps in binding.parameterValues}
+        units = {(ps.name, p.name): p.unit for binding in element.parameterBindings
+                 for ps in binding.parameterValues for p in ps.parameters if getattr(p, "unit", None)}
         set_names += [name for name in sets if name not in set_names]
         components[element.name] = ComponentInfo(
-            element.name, element.source, [(c.name, c.kind) for c in element.connectors], sets)
+            element.name, element.source, [(c.name, c.kind) for c in element.connectors], sets, units)
     for name in _variant_sets(path, names, components):
         if name not in set_names:
             set_names.append(name)
@@ -303,6 +307,8 @@ def _variant_sets(path: Path, names: set, components: dict) -> list:
                                          f"{comp.get('name')!r}, which the archive lacks")
                     ps = read_ssv(str(path), resource=source)
                     info.parameter_sets[ps.name] = [(p.name, p.type, p.value) for p in ps.parameters]
+                    info.parameter_units.update({(ps.name, p.name): p.unit for p in ps.parameters
+                                                 if getattr(p, "unit", None)})
                     found.append(ps.name)
     return list(dict.fromkeys(found))
 
@@ -365,8 +371,9 @@ SSP_TYPE = {"Real": "Real", "Float64": "Real", "Float32": "Real", "Integer": "In
 
 
 def _check_connectors(system: SystemInfo, variables: dict) -> None:
-    """ValueError where a connector's declared type or unit is not its FMU variable's, or a
-    connection joins two types (this master converts no unit: it refuses what would need one)."""
+    """ValueError where a connector's declared type or unit is not its FMU variable's, a set's
+    value is given in another unit than its variable's, or a connection joins two types (this
+    master converts no unit: it refuses what would need one)."""
     for (comp, name), (kind, unit) in system.connector_types.items():
         var = variables.get(comp, {}).get(name)
         if var is None:
@@ -377,6 +384,13 @@ def _check_connectors(system: SystemInfo, variables: dict) -> None:
         if unit is not None and var.unit is not None and unit != var.unit:
             raise ValueError(f"{str(system.path)!r}: connector {comp}.{name} is declared in {unit!r}, its "
                              f"FMU variable in {var.unit!r}: give the FMU's unit (this master converts none)")
+    for comp, info in system.components.items():
+        for (set_name, name), unit in info.parameter_units.items():
+            var = variables.get(comp, {}).get(name)
+            if var is not None and var.unit is not None and unit != var.unit:
+                raise ValueError(f"{str(system.path)!r}: the set {set_name!r} gives {comp}.{name} in {unit!r}, "
+                                 f"its FMU variable is in {var.unit!r}: give the FMU's unit (this master "
+                                 "converts none)")
     for start, start_connector, end, end_connector in system.connections:
         a, b = variables.get(start, {}).get(start_connector), variables.get(end, {}).get(end_connector)
         if a is not None and b is not None and SSP_TYPE.get(a.type, a.type) != SSP_TYPE.get(b.type, b.type):

@@ -42,7 +42,7 @@ CLASSES = {1: "output destroys what is at the path", 2: "extension ignored", 3: 
            9: "builds what was not asked for", 10: "help and cross-tool point the wrong way",
            11: "fmpy's traceback after our error", 12: "a number misread", 13: "a record refused with the wrong cause",
            14: "metadata ignored", 15: "an option given twice", 16: "a value outside its meaning accepted",
-           17: "a variant counted twice", 18: "an archive checked late"}
+           17: "a variant counted twice", 18: "an archive checked late", 19: "a foreign record in a sweep's folder"}
 
 
 @dataclass
@@ -179,6 +179,7 @@ def cases(build: Path) -> list[Case]:
     out += _help_and_cross_tool(S, PF, F3)
     out += _fmpy(build, S)
     out += _numbers(S) + _records(S) + _metadata(S) + _repeats(S) + _domains(S) + _limits(S) + _archives(S)
+    out += _folders(S)
     return out
 
 
@@ -688,6 +689,21 @@ def _archives(S) -> list[Case]:
         Case(18, "a sweep of an input fed twice", ["sweep", "a.ssp", "--grid", "v_ref=0.1", "--out", "sw",
              "--no-progress"], "error", "is fed by two connections", prepare=_ssd_copy(S, feed_twice(2))),
     ]
+
+
+def _folders(S) -> list[Case]:
+    def foreign(text):
+        def prepare(tmp):
+            (tmp / "sw" / "variants").mkdir(parents=True)
+            (tmp / "sw" / "variants" / "x.meta.json").write_text(text)
+        return prepare
+    sweep = ["sweep", S, "--grid", "v_ref=0.5", "--stop", "0.05", "--out", "sw", "--no-progress", "--workers", "1"]
+    return [Case(19, f"variants/x.meta.json: {name}", sweep, "error", f"x.meta.json: is not a variant record ({said}",
+                 prepare=foreign(text))
+            for name, text, said in (("not JSON", "{", "Expecting"), ("a list", "[1]", "a JSON list"),
+                                     ("no values", '{"status": "ok"}', "no 'values' object"),
+                                     ("no status", '{"values": {}}', "no 'status' text"),
+                                     ("a text value", '{"values": {"v": "x"}, "status": "ok"}', "its value 'v'"))]
 
 
 def main(argv=None) -> int:

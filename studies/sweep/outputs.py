@@ -65,6 +65,8 @@ def finished_record(meta: Path) -> dict | None:
         return None
     try:
         record = json.loads(meta.read_text())
+        if record_problem(record) is not None:
+            return None
         for name, size in record.get("files", {}).items():
             if (meta.parent / name).stat().st_size != size:
                 return None
@@ -205,18 +207,45 @@ def remove_partial_files(vdir: Path) -> int:
 
 def _folder_records(vdir: Path, records: dict, ids: list) -> list[dict]:
     """This sweep's records (in its order, those that finished), then every other variant
-    recorded in the folder (earlier sweeps), by id."""
+    recorded in the folder (earlier sweeps, :func:`other_records`), by id."""
     ordered = list(dict.fromkeys(vid for vid in ids if vid in records))
+    return [records[vid] for vid in ordered] + other_records(vdir, set(records))
+
+
+def other_records(vdir: Path, skip: set) -> list[dict]:
+    """The variant records of the folder whose ids are not in ``skip``. A file there that is no
+    variant record (not JSON, or without its values and status) is refused, naming it and what
+    is wrong, and left in place: the summary never drops or invents a row (the sweep checks this
+    before its first variant, and again when it writes the summary)."""
     others = []
     for meta in sorted(vdir.glob("*.meta.json")):
         vid = meta.name[:-len(".meta.json")]
-        if vid in records:
+        if vid in skip:
             continue
-        with contextlib.suppress(OSError, ValueError):
-            record = json.loads(meta.read_text())
-            record.setdefault("id", vid)
-            others.append(record)
-    return [records[vid] for vid in ordered] + others
+        try:
+            record = json.loads(meta.read_text(encoding="utf-8"))
+            problem = record_problem(record)
+        except (OSError, ValueError) as exc:
+            problem = str(exc)
+        if problem is not None:
+            raise ValueError(f"{meta}: is not a variant record ({problem}): the sweep's folder holds "
+                             "a file it did not write; move it out, then run again")
+        record.setdefault("id", vid)
+        others.append(record)
+    return others
+
+
+def record_problem(record) -> str | None:
+    """What keeps ``record`` from being a variant record (None: nothing): a JSON object with
+    ``values`` (an object of numbers or true/false) and ``status`` (a text)."""
+    if not isinstance(record, dict):
+        return f"a JSON {type(record).__name__}, not an object"
+    if not isinstance(record.get("values"), dict):
+        return "no 'values' object"
+    if not isinstance(record.get("status"), str):
+        return "no 'status' text"
+    bad = next((k for k, v in record["values"].items() if not isinstance(v, (int, float))), None)
+    return None if bad is None else f"its value {bad!r} is no number"
 
 
 def write_summary(rows, path) -> Path:

@@ -16,6 +16,7 @@ from .outputs import (
     _folder_records,
     finished_record,
     locked_folder,
+    other_records,
     remove_partial_files,
     write_summary,
 )
@@ -88,6 +89,8 @@ def _plan_and_sweep(ssp, variants, out_dir, base_set, pool, executor, client, sc
     preparing = Progress(len(variants), enabled=progress and len(variants) > 1000,
                          label="preparing variants")
     qualified, ids, distinct = plan_variants(system, variants, base_set, max_variants, preparing)
+    if (out / "variants").is_dir():
+        other_records(out / "variants", set(distinct))      # a file no sweep wrote: refused, nothing written
     with locked_folder(out):
         return _sweep_in(ssp, system, base_set, ids, distinct, out, pool, executor, client,
                          scheduler, progress, time_limit, retry_failed, f".{result_format}")

@@ -115,3 +115,27 @@ def test_a_connector_of_another_type_than_its_fmus_is_refused_naming_both(path_s
         with pytest.raises(ValueError, match=re.escape(f"connector {comp}.{name} is declared Integer, its FMU "
                                                        "variable is Real")):
             assert read_system(copy).variables is None
+
+
+def test_a_sets_value_in_another_unit_than_its_fmus_is_refused_naming_both(ssp_path, tmp_path):
+    """An .ssv value that declares a unit (SSP 1.0's ssv:Real unit) other than its FMU
+    variable's is refused when the archive is loaded; one in the FMU's unit is taken."""
+    with zipfile.ZipFile(ssp_path) as z:
+        entries = {i.filename: z.read(i.filename) for i in z.infolist()}
+    name = "resources/closed_loop_plant.ssv"
+    for unit, refused in (("mm", True), ("m", False)):
+        root = etree.fromstring(entries[name])
+        real = next(p for p in root.iterfind("ssv:Parameters/ssv:Parameter", NS)
+                    if p.get("name") == "l[1]").find("ssv:Real", NS)
+        real.set("unit", unit)
+        copy = tmp_path / f"ssv_{unit}.ssp"
+        changed = etree.tostring(root, xml_declaration=True, encoding="UTF-8")
+        with zipfile.ZipFile(copy, "w") as z:
+            for entry, data in entries.items():
+                z.writestr(entry, changed if entry == name else data)
+        if refused:
+            with pytest.raises(ValueError, match=re.escape("the set 'closed_loop' gives plant.l[1] in 'mm', its FMU "
+                                                           "variable is in 'm'")):
+                assert read_system(copy).variables is None
+        else:
+            assert read_system(copy).variables["plant"]["l[1]"].unit == "m"
