@@ -1,4 +1,10 @@
-"""One reader for the CSV files a user gives: a fit's record and a sweep's variants file.
+"""One reader for the CSV files a user gives: a fit's record and a sweep's variants file; and
+one check of every file a command reads (:func:`check_input_file`: an archive, a record, a
+sweep file, a record's metadata).
+
+A path a command reads is a regular file, or a symbolic link to one: a missing file, a
+dangling link, a folder, a FIFO, a device or a socket is refused before anything is read (a
+FIFO would block the command), naming the path and what it is.
 
 The rules, the same for every such file: UTF-8 text (a byte-order mark allowed, as spreadsheets
 save it; UTF-16 and UTF-32 refused); a header of names, none empty and none given twice; at least
@@ -10,6 +16,8 @@ from __future__ import annotations
 
 import csv
 import io
+import os
+import stat
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -50,10 +58,37 @@ def cell_number(table: CsvTable, line: int, column: int, text: str, finite: bool
         raise ValueError(f"{table.where(line, column)}: {exc}") from None
 
 
-def read_text_file(path: Any) -> str:
+#: what a path that is no regular file is, by its stat mode
+KINDS = ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"),
+         (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
+
+
+def check_input_file(path: Any, what: str = "file") -> Path:
+    """``path`` as a Path, where it is a regular file (or a link to one) that can be read;
+    FileNotFoundError or ValueError naming ``what``, the path as given and what it is."""
+    path = Path(path)
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        if path.is_symlink():
+            raise FileNotFoundError(f"{what} {str(path)!r} is a symbolic link to {os.readlink(path)!r}, "
+                                    "which does not exist") from None
+        raise FileNotFoundError(f"{what} {str(path)!r} does not exist") from None
+    except OSError as exc:
+        raise ValueError(f"{what} {str(path)!r} cannot be read: {exc.strerror}") from None
+    kind = next((text for test, text in KINDS if test(mode)), None)
+    if kind is not None:
+        raise ValueError(f"{what} {str(path)!r} is {kind}, not a file")
+    if not os.access(path, os.R_OK):
+        raise ValueError(f"{what} {str(path)!r} cannot be read (permission denied)")
+    return path
+
+
+def read_text_file(path: Any, what: str = "file") -> str:
     """A file's text: UTF-8, with or without a byte-order mark (as spreadsheets save it);
-    ValueError naming the file for UTF-16/32 or other bytes."""
-    data = Path(path).read_bytes()
+    ValueError naming the file for UTF-16/32 or other bytes (and :func:`check_input_file`'s
+    refusals)."""
+    data = check_input_file(path, what).read_bytes()
     for bom, name in ((b"\xff\xfe\x00\x00", "UTF-32"), (b"\x00\x00\xfe\xff", "UTF-32"),
                       (b"\xff\xfe", "UTF-16"), (b"\xfe\xff", "UTF-16")):
         if data.startswith(bom):
@@ -65,11 +100,12 @@ def read_text_file(path: Any) -> str:
                          f"offset {exc.start}); save it as UTF-8") from None
 
 
-def read_csv_table(path: Any, names: str = "names") -> CsvTable:
+def read_csv_table(path: Any, names: str = "names", what: str = "file") -> CsvTable:
     """The file at ``path`` by the rules above; ValueError naming the file and line.
-    ``names``: what the header holds, for the messages ("parameter names", "time and outputs")."""
+    ``names``: what the header holds, for the messages ("parameter names", "time and outputs");
+    ``what``: what the file is, for a refusal of the path ("record", "variants file")."""
     path = Path(path)
-    text = read_text_file(path)
+    text = read_text_file(path, what)
     reader = csv.reader(io.StringIO(text, newline=""))
     rows: list[tuple[int, list[str]]] = []
     line = 1

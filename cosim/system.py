@@ -19,6 +19,7 @@ from lxml import etree
 from fmu_framework.numbers import read_number
 from ssp.namespaces import NS
 
+from .records import check_input_file
 from .values import as_number
 
 
@@ -216,6 +217,7 @@ def cached_system(path: str | os.PathLike) -> SystemInfo:
     """:func:`read_system`, once per process for each archive content (the SSD's schema
     validation is the costly part): an archive rebuilt at the same path is read again. The
     SystemInfo returned is shared: read it, do not modify it."""
+    check_input_file(path, "SSP file")    # before its bytes are read: a FIFO would block
     try:
         key = archive_key(path)
     except OSError:
@@ -315,8 +317,7 @@ def _variant_sets(path: Path, names: set, components: dict) -> list:
 
 def _read_ssd(path: Path):
     """fmpy's schema-validated reading, its failures told as what is wrong with which file."""
-    if not path.is_file():
-        raise FileNotFoundError(f"SSP file {str(path)!r} does not exist")
+    check_input_file(path, "SSP file")
     if not zipfile.is_zipfile(path):
         raise ValueError(f"{str(path)!r} is not an SSP archive (not a zip file)")
     with zipfile.ZipFile(path) as z:

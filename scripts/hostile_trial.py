@@ -42,7 +42,8 @@ CLASSES = {1: "output destroys what is at the path", 2: "extension ignored", 3: 
            9: "builds what was not asked for", 10: "help and cross-tool point the wrong way",
            11: "fmpy's traceback after our error", 12: "a number misread", 13: "a record refused with the wrong cause",
            14: "metadata ignored", 15: "an option given twice", 16: "a value outside its meaning accepted",
-           17: "a variant counted twice", 18: "an archive checked late", 19: "a foreign record in a sweep's folder"}
+           17: "a variant counted twice", 18: "an archive checked late", 19: "a foreign record in a sweep's folder",
+           20: "an input path that is no file"}
 
 
 @dataclass
@@ -179,7 +180,7 @@ def cases(build: Path) -> list[Case]:
     out += _help_and_cross_tool(S, PF, F3)
     out += _fmpy(build, S)
     out += _numbers(S) + _records(S) + _metadata(S) + _repeats(S) + _domains(S) + _limits(S) + _archives(S)
-    out += _folders(S)
+    out += _folders(S) + _input_paths(S)
     return out
 
 
@@ -704,6 +705,25 @@ def _folders(S) -> list[Case]:
                                      ("no values", '{"status": "ok"}', "no 'values' object"),
                                      ("no status", '{"values": {}}', "no 'status' text"),
                                      ("a text value", '{"values": {"v": "x"}, "status": "ok"}', "its value 'v'"))]
+
+
+def _input_paths(S) -> list[Case]:
+    fit = ["fit", S, "--param", "plant.c_t=0.01:1", "--out", "fit", "--record"]
+    return [
+        Case(20, "run a folder", ["run", "d", "--stop", "0.05"], "error", "SSP file 'd' is a folder, not a file",
+             prepare=lambda t: (t / "d").mkdir()),
+        Case(20, "run a FIFO", ["run", "f", "--stop", "0.05"], "error", "SSP file 'f' is a FIFO, not a file",
+             prepare=lambda t: os.mkfifo(t / "f")),
+        Case(20, "run a device", ["run", "/dev/null", "--stop", "0.05"], "error", "is a character device"),
+        Case(20, "a record that is a FIFO", [*fit, "f"], "error", "record 'f' is a FIFO, not a file",
+             prepare=lambda t: os.mkfifo(t / "f")),
+        Case(20, "a variants file that is a dangling link", ["sweep", S, "--file", "v.csv", "--out", "sw"], "error",
+             "variants file 'v.csv' is a symbolic link to 'nowhere.csv', which does not exist",
+             prepare=lambda t: os.symlink("nowhere.csv", t / "v.csv")),
+        Case(20, "a record's metadata that is a folder", [*fit, "r.csv"], "error",
+             "the record's metadata 'r.meta.json' is a folder",
+             prepare=lambda t: (_record()(t), (t / "r.meta.json").mkdir())),
+    ]
 
 
 def main(argv=None) -> int:

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import warnings
 from concurrent.futures import Executor
 from concurrent.futures.process import BrokenProcessPool
@@ -36,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.instance import SimulationError
-from cosim.records import read_csv_table
+from cosim.records import read_csv_table, read_text_file
 from cosim.system import as_system
 from fmu_framework.numbers import read_number
 
@@ -111,8 +112,10 @@ def read_record(path, system, stop_time: float, only: list[str] | None = None,
 def _record_table(path: Path):
     """The record's table and its cells as numbers; FitError saying what is wrong, and where."""
     try:
-        table = read_csv_table(path, "time and the archive's outputs")
+        table = read_csv_table(path, "time and the archive's outputs", "record")
         return table, table.numbers(finite=True)
+    except FileNotFoundError as exc:
+        raise FitError(str(exc)) from None
     except OSError as exc:
         raise FitError(f"{path}: cannot be read: {exc.strerror or exc}") from None
     except ValueError as exc:
@@ -147,11 +150,15 @@ def _check_units(path: Path, columns: dict, system, parameter_set: str | None = 
     another unit is refused, naming it); a record of another archive or set is fitted with a
     warning. The notes for fit.md."""
     meta_path = path.with_suffix(".meta.json")
-    if not meta_path.exists():
+    if not os.path.lexists(meta_path):
         return [f"{path.name} has no .meta.json: the archive's units assumed"]
     try:
-        meta = json.loads(meta_path.read_text(encoding="utf-8"))
-    except (ValueError, UnicodeDecodeError) as exc:
+        text = read_text_file(meta_path, "the record's metadata")
+    except (OSError, ValueError) as exc:
+        raise FitError(str(exc)) from None
+    try:
+        meta = json.loads(text)
+    except ValueError as exc:
         raise FitError(f"{meta_path}: is not valid JSON ({exc}): correct it, or remove it to assume "
                        "the archive's units") from None
     if not isinstance(meta, dict) or not isinstance(meta.get("units", {}), dict):

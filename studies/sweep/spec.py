@@ -92,8 +92,8 @@ def read_variants_file(path) -> list[dict]:
     number or true/false)."""
     path = Path(path)
     if path.suffix.lower() == ".toml":
-        return _toml_variants(path, read_text_file(path))
-    table = read_csv_table(path, "parameter names")
+        return _toml_variants(path, read_text_file(path, "variants file"))
+    table = read_csv_table(path, "parameter names", "variants file")
     variants = [_csv_variant(table, line, row) for line, row in table.rows]
     return _once_each(path, variants, [f"line {line}" for line, _ in table.rows])
 
