@@ -366,11 +366,6 @@ def _connector_types(root) -> dict:
     return out
 
 
-#: an FMU variable's type as an SSP connector names it (FMI 2.0 and 3.0 names)
-SSP_TYPE = {"Real": "Real", "Float64": "Real", "Float32": "Real", "Integer": "Integer", "Int32": "Integer",
-            "Boolean": "Boolean", "String": "String", "Enumeration": "Enumeration"}
-
-
 def _check_connectors(system: SystemInfo, variables: dict) -> None:
     """ValueError where a connector's declared type or unit is not its FMU variable's, a set's
     value is given in another unit than its variable's, or a connection joins two types (this
@@ -379,9 +374,9 @@ def _check_connectors(system: SystemInfo, variables: dict) -> None:
         var = variables.get(comp, {}).get(name)
         if var is None:
             raise ValueError(f"{str(system.path)!r}: connector {comp}.{name} names no variable of its FMU")
-        if SSP_TYPE.get(var.type, var.type) != kind:
+        if var.type != kind:              # _read_variables names the types as FMI 2.0 and SSP 1.0 do
             raise ValueError(f"{str(system.path)!r}: connector {comp}.{name} is declared {kind}, its FMU "
-                             f"variable is {SSP_TYPE.get(var.type, var.type)}")
+                             f"variable is {var.type}")
         if unit is not None and var.unit is not None and unit != var.unit:
             raise ValueError(f"{str(system.path)!r}: connector {comp}.{name} is declared in {unit!r}, its "
                              f"FMU variable in {var.unit!r}: give the FMU's unit (this master converts none)")
@@ -394,7 +389,7 @@ def _check_connectors(system: SystemInfo, variables: dict) -> None:
                                  "converts none)")
     for start, start_connector, end, end_connector in system.connections:
         a, b = variables.get(start, {}).get(start_connector), variables.get(end, {}).get(end_connector)
-        if a is not None and b is not None and SSP_TYPE.get(a.type, a.type) != SSP_TYPE.get(b.type, b.type):
+        if a is not None and b is not None and a.type != b.type:
             raise ValueError(f"{str(system.path)!r}: the connection {start}.{start_connector} -> {end}."
                              f"{end_connector} joins a {a.type} to a {b.type}")
 

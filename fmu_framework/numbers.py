@@ -11,15 +11,17 @@ same number in every file and option. A whole number is a number with no fractio
 from __future__ import annotations
 
 import math
+import numbers
 import re
 from typing import Any
 
-import numpy as np
-
 #: decimal or scientific notation, ASCII digits only (the XML Schema's xs:double lexical form
 #: less its INF/NaN spellings, which :data:`NON_FINITE` gives)
-DECIMAL = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?\Z", re.ASCII)
+UNSIGNED = r"(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?"
+DECIMAL = re.compile(rf"[+-]?{UNSIGNED}\Z", re.ASCII)
 NON_FINITE = re.compile(r"[+-]?(?:inf|nan)\Z", re.IGNORECASE | re.ASCII)
+#: a negative number of the grammar (the command line reads it as a value, not an option)
+NEGATIVE = re.compile(rf"-(?:{UNSIGNED}|(?i:inf|nan))\Z", re.ASCII)
 #: the range of an FMI Integer (fmi2Integer / fmi3Int32)
 INT_MIN, INT_MAX = -2 ** 31, 2 ** 31 - 1
 
@@ -27,14 +29,12 @@ INT_MIN, INT_MAX = -2 ** 31, 2 ** 31 - 1
 def read_number(text: Any, finite: bool = False) -> float:
     """``text`` as a float by the one grammar above (a number, not text, is taken as it is);
     ValueError saying what the text is not. ``finite``: refuse inf and nan too."""
-    if isinstance(text, (bool, np.bool_)):
-        raise ValueError(f"{text!r} is not a number")
-    given = isinstance(text, (int, float, np.integer, np.floating))
+    given = isinstance(text, numbers.Real) and not isinstance(text, bool)   # numpy's too; a Boolean is no number
     if not (given or isinstance(text, str) and is_number_text(text)):
         raise ValueError(f"{text!r} is not a number (decimal or scientific notation"
                          f"{'' if finite else ', inf or nan'})")
     value = float(text)
-    if finite and not np.isfinite(value):
+    if finite and not math.isfinite(value):
         raise ValueError(f"{text!r} is not a finite number")
     return value
 

@@ -623,7 +623,7 @@ def _domains(S) -> list[Case]:
     fit = ["fit", S, "--record", "r.csv", "--param", "plant.c_t=0.01:1", "--out", "fit"]
     return [
         Case(16, f"--sigma {text}", [*fit, "--sigma", f"plant.w_x={text}"], "error", said, prepare=_record())
-        for text, said in (("-1", "a noise must be > 0"), ("0", "a noise must be > 0"),
+        for text, said in (("-1", "a noise must be a finite number > 0"), ("0", "a noise must be a finite number > 0"),
                            ("nan", "is not a finite number"), ("inf", "is not a finite number"))
     ] + [
         Case(16, "a start of inf", ["fit", S, "--record", "r.csv", "--param", "plant.c_t=0.01:1:inf", "--out", "fit"],

@@ -8,12 +8,13 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import re
 import signal
 import sys
 import threading
 import warnings
 import zipfile
+
+from fmu_framework.numbers import NEGATIVE
 
 #: command -> (module with create_command_parser, help)
 COMMANDS = {
@@ -32,12 +33,6 @@ COMMANDS = {
 }
 
 
-#: what argparse takes for a negative number, not an option: the numbers' one grammar
-#: (fmu_framework.numbers), so that ``--start -1e-3`` and ``-v x=-inf`` are values
-NEGATIVE_NUMBER = re.compile(r"-(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?\Z|-(?:inf|nan)\Z",
-                             re.IGNORECASE | re.ASCII)
-
-
 class OneLineParser(argparse.ArgumentParser):
     """argparse's parser, a usage error as one line ``error: ...`` (exit code 2); ``--help``
     shows the usage. A negative number by the numbers' grammar is a value (argparse's own
@@ -45,7 +40,7 @@ class OneLineParser(argparse.ArgumentParser):
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
-        self._negative_number_matcher = NEGATIVE_NUMBER
+        self._negative_number_matcher = NEGATIVE       # the numbers' grammar (fmu_framework.numbers)
 
     def error(self, message):
         """Exit 2 with ``message`` as one line."""

@@ -473,9 +473,8 @@ def fit(ssp, record_path, specs: list[str], parameter_set: str | None = None, si
 def _noise_scale(given: dict, record: Record) -> np.ndarray:
     """Each fitted column's scale: its given noise (a finite number > 0, of a fitted column:
     FitError naming it otherwise), else its spread."""
-    bad = [(c, x) for c, x in given.items() if not (isinstance(x, (int, float)) and math.isfinite(x) and x > 0)]
-    if bad:
-        raise FitError(f"sigma of {bad[0][0]} = {bad[0][1]!r}: a noise must be a finite number > 0")
+    for column, value in given.items():
+        check_noise(f"sigma of {column} = {value!r}", value)
     unfitted = [c for c in given if c not in record.columns]
     if unfitted:
         raise FitError(f"--sigma {unfitted[0]}: the column is not fitted (the fitted columns: "
@@ -630,6 +629,12 @@ def create_command_parser(parser):
     parser.set_defaults(execute=_execute)
 
 
+def check_noise(where: str, value) -> None:
+    """FitError at ``where`` unless ``value`` is a noise: a finite number > 0."""
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise FitError(f"{where}: a noise must be a finite number > 0")
+
+
 def parse_sigmas(items: list[str]) -> dict[str, float]:
     """{column: sigma} of ``--sigma COLUMN=VALUE`` items: a finite number > 0, each column once;
     FitError naming the item otherwise."""
@@ -643,8 +648,7 @@ def parse_sigmas(items: list[str]) -> dict[str, float]:
             value = read_number(text, finite=True)
         except ValueError as exc:
             raise FitError(f"--sigma {item!r}: {exc}") from None
-        if value <= 0:
-            raise FitError(f"--sigma {item!r}: a noise must be > 0")
+        check_noise(f"--sigma {item!r}", value)
         if name in sigmas:
             raise FitError(f"--sigma {name} is given twice ({sigmas[name]!r} and {value!r}): give it once")
         sigmas[name] = value

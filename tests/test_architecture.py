@@ -17,7 +17,8 @@ from studies.docs import layer_order
 
 ROOT = Path(__file__).resolve().parents[1]
 #: package -> its layer's height (0: the lowest), from the layers contract
-LAYERS = {package: len(layer_order(ROOT)) - 1 - k for k, layer in enumerate(layer_order(ROOT)) for package in layer}
+ORDER = layer_order(ROOT)
+LAYERS = {package: len(ORDER) - 1 - k for k, layer in enumerate(ORDER) for package in layer}
 #: names the FMU code uses for its own packages inside an FMU (resources/ on sys.path)
 INSIDE_FMU = {"snake_plant": "plant_fmu.snake_plant", "snake_controller": "controller_fmu.snake_controller",
               "snake_guidance": "guidance_fmu.snake_guidance"}

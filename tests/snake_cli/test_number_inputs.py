@@ -125,7 +125,8 @@ def test_fit_param_and_sigma_refuse_a_text_outside_the_grammar(text):
         parse_sigmas([f"plant.w_x={text}"])
 
 
-@pytest.mark.parametrize("text,said", [("-1", "a noise must be > 0"), ("0", "a noise must be > 0"),
+@pytest.mark.parametrize("text,said", [("-1", "a noise must be a finite number > 0"),
+                                       ("0", "a noise must be a finite number > 0"),
                                        ("nan", "is not a finite number"), ("inf", "is not a finite number")])
 def test_a_sigma_outside_its_domain_is_refused_before_any_run(text, said):
     with pytest.raises(FitError, match=said):
