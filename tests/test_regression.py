@@ -127,3 +127,24 @@ def test_paper_runs_with_the_kernel_agree_with_the_reference_to_1e_9(ssp_path, t
         worst = max(worst, np.abs(a - b).max() / scale)
         assert np.abs(a - b).max() <= 1e-9 * scale, name
     assert worst > 0.0      # the kernel ran: numpy would be bit-identical (test above)
+
+
+#: 20 s of the obstacle_aided set, recorded by the native build of commit 0611dfc, whose
+#: contact search scanned every peg (the grid came after it): the columns of the body and of
+#: its contacts
+OBSTACLE_RECORD = DATA / "obstacle_aided.csv.gz"
+
+
+def test_the_contact_search_leaves_the_obstacle_run_as_a_scan_of_every_peg_made_it(obstacle_ssp, tmp_path):
+    """The grid search changes which pegs are looked at, not one sum: the run among 188 pegs
+    agrees with the scan's record to 1e-9 of each column's largest magnitude (the compiled
+    builds' bound; on the machine that recorded it, the text is the same)."""
+    out = tmp_path / "obstacle_aided.csv"
+    simulate(obstacle_ssp, "obstacle_aided", stop_time=20.0, output=out)
+    expected, header = columns(gzip.decompress(OBSTACLE_RECORD.read_bytes()))
+    actual, _ = columns(out.read_bytes())
+    assert len(actual["time"]) == len(expected["time"]) == 2001
+    assert float(max(expected["plant.contact_count"], key=float)) > 0       # the run touches pegs
+    for name in header:
+        a, b = np.array(actual[name], float), np.array(expected[name], float)
+        assert np.abs(a - b).max() <= 1e-9 * max(np.abs(b).max(), 1e-300), name

@@ -185,13 +185,15 @@ static fmu_status check_stiction(Instance *c, int patches)
 
 /* ---------------------------------------------------------------------------- packing */
 /* kernel.py pack: header, J, m, l, 1/m, 1/J, l^2/J, base coefficients, patches, pegs (single
- * ones, the lattice's, then the field's ``field`` points, ``fields`` of them) */
+ * ones, the lattice's, then the field's ``field`` points, ``fields`` of them), then the pegs'
+ * index (kernel.c snake_index_pegs, as CompiledPlant adds it) */
 static double *pack(const Instance *c, int patches, int singles, int nx, int ny, const double *field, int fields)
 {
     const double *v = c->values;
     const int pegs = singles + nx * ny + fields;
     const int paper = v[VR_FRICTION_LAW] == 0.0 && patches == 0 && pegs == 0 && v[VR_SLOPE] == 0.0;
-    const size_t size = HEADER + (6 + N_COEFFICIENTS) * (size_t)N + PATCH_ROW * (size_t)patches + 3 * (size_t)pegs;
+    const size_t size = HEADER + (6 + N_COEFFICIENTS) * (size_t)N + PATCH_ROW * (size_t)patches + 3 * (size_t)pegs
+                        + (size_t)snake_peg_index_size(paper ? 0 : pegs);
     double *p = calloc(size, sizeof(double));
     if (p == NULL) return NULL;
     const friction_law *law = law_of(c);                   /* ground.py FrictionLaw.flags */
@@ -249,6 +251,7 @@ static double *pack(const Instance *c, int patches, int singles, int nx, int ny,
         peg[3 * k + 1] = field[2 * f + 1];
         peg[3 * k + 2] = v[VR_FIELD_R] + reach;
     }
+    snake_index_pegs(p, 0);
     return p;
 }
 

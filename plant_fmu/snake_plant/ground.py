@@ -360,6 +360,9 @@ class GroundContact:
         self.pegs = np.array(settings.pegs, dtype=float).reshape(-1, 3)
         self._centres = self.pegs[:, 0] + 1j * self.pegs[:, 1]            # built once
         self.reach = self.pegs[:, 2] + settings.body_radius                  # contact distance
+        self._by_x = np.argsort(self.pegs[:, 0], kind="stable")             # the sweep's order
+        self._x_sorted = self.pegs[self._by_x, 0]
+        self._box = self.l + (float(self.reach.max()) if len(self.reach) else 0.0)
         self.k, self.d, self.mu_c = settings.contact_k, settings.contact_d, settings.contact_mu
 
     @staticmethod
@@ -507,31 +510,54 @@ class GroundContact:
         gap = z[:, None] + s * e[:, None] - self._centres[None, :]
         return s, gap, np.abs(gap)
 
+    def near_pairs(self, z):
+        """(links, pegs): the link-peg pairs that can touch, by ascending link then peg (the
+        order of a scan of every pair). A link touches only a peg whose centre lies within
+        l + reach of its centre along both axes (its closest point is at most l from the
+        centre); a sorted sweep in x finds those along x, and the box's y side keeps the rest.
+        The box is widened past any rounding of the distance, as kernel.c's grid is."""
+        box = self._box + 1e-9 * (1.0 + self._box + np.abs(z.real) + np.abs(z.imag))
+        lo = np.searchsorted(self._x_sorted, z.real - box, side="left")
+        hi = np.searchsorted(self._x_sorted, z.real + box, side="right")
+        counts = np.maximum(hi - lo, 0)
+        links = np.repeat(np.arange(len(z)), counts)
+        starts = np.repeat(lo - np.cumsum(counts) + counts, counts)
+        pegs = self._by_x[starts + np.arange(links.size)]
+        keep = np.abs(self._centres[pegs].imag - z[links].imag) <= box[links]
+        order = np.lexsort((pegs[keep], links[keep]))
+        return links[keep][order], pegs[keep][order]
+
     def contacts(self, e, z_dot, theta_dot, z, where=False):
         """(force on each link centre, torque about it, number of active contacts) of the pegs;
         ``where``: also, per link, its contact points' positions along it weighted by the
-        forces' magnitudes (the contact sensing's position; 0 without contact)."""
-        s, gap, dist = self._closest(e, z)
-        active = dist < self.reach[None, :]
+        forces' magnitudes (the contact sensing's position; 0 without contact). Only the pairs
+        that can touch are computed (near_pairs): the cost is the nearby pegs', the sums those
+        of a scan of every pair."""
+        i, j = self.near_pairs(z)
+        rel = self._centres[j] - z[i]
+        s = np.clip((rel * e.conj()[i]).real, -self.l[i], self.l[i])
+        gap = z[i] + s * e[i] - self._centres[j]
+        dist = np.abs(gap)
+        active = dist < self.reach[j]
         if not active.any():
             empty = (np.zeros(len(e), dtype=complex), np.zeros(len(e)), 0)
             return (*empty, np.zeros(len(e))) if where else empty
-        i, j = np.nonzero(active)
-        nu = gap[i, j] / np.maximum(dist[i, j], 1e-12)
-        q_dot = z_dot[i] + s[i, j] * theta_dot[i] * (1j * e[i])
-        delta = self.reach[j] - dist[i, j]
+        i, j, s, gap, dist = i[active], j[active], s[active], gap[active], dist[active]
+        nu = gap / np.maximum(dist, 1e-12)
+        q_dot = z_dot[i] + s * theta_dot[i] * (1j * e[i])
+        delta = self.reach[j] - dist
         normal = np.maximum(0.0, self.k * delta * (1.0 - self.d * (q_dot * nu.conj()).real))
         slip = (q_dot * (1j * nu).conj()).real
         force = normal * nu - self.mu_c * normal * np.tanh(slip / self.v_eps) * (1j * nu)
         f = np.zeros(len(e), dtype=complex)
         tau = np.zeros(len(e))
         np.add.at(f, i, force)
-        np.add.at(tau, i, s[i, j] * (e[i].conj() * force).imag)
+        np.add.at(tau, i, s * (e[i].conj() * force).imag)
         if not where:
             return f, tau, int(i.size)
         size, moment = np.zeros(len(e)), np.zeros(len(e))
         np.add.at(size, i, np.abs(force))
-        np.add.at(moment, i, s[i, j] * np.abs(force))
+        np.add.at(moment, i, s * np.abs(force))
         position = np.divide(moment, size, out=np.zeros(len(e)), where=size > 0.0)
         return f, tau, int(i.size), position
 

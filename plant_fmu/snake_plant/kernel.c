@@ -39,7 +39,9 @@
  *   GAUSS_HALF_WEIGHTS and stiction.py's constants HOLD_* are generated), then
  *   [HEADER ..] J (n), m (n), l (n), 1/m (n), 1/J (n), l^2/J (n),
  *           base coefficients (ground.py PATCH_COEFFICIENTS: COEF_*, N_COEFFICIENTS x n),
- *           patches x0 x1 y0 y1 and the coefficients (K x PATCH_ROW), pegs x y reach (P x 3)
+ *           patches x0 x1 y0 y1 and the coefficients (K x PATCH_ROW), pegs x y reach (P x 3),
+ *           and with pegs their index (snake_peg_index_size(P) doubles, written by
+ *           snake_index_pegs once the pegs are packed: see "the pegs' grid" below)
  * Output offsets (ints): theta, theta_dot, phi, phi_dot, xi, w_x, w_y, w_x_dot, w_y_dot, v,
  *   x, y, power, contact_force_x, contact_force_y, contact_count (-1: not an output).
  */
@@ -61,7 +63,7 @@ typedef struct {
     int n, K, P, flags, points;
     double mass, v_eps, g, transition, k, d, mu_c, gx, gy;   /* g: the normal load per kg */
     double v_stick, stick_time;
-    const double *J, *m, *l, *im, *iJ, *l2J, *base, *patches, *pegs;
+    const double *J, *m, *l, *im, *iJ, *l2J, *base, *patches, *pegs, *grid;
     double *tp, *tl;     /* L D L^T of T: inverse pivots (n-1), multipliers (n-2); t_factor */
 } model_t;
 
@@ -83,6 +85,7 @@ static void unpack(const double *p, model_t *s)
     s->base = s->l2J + n;
     s->patches = s->base + N_COEFFICIENTS * n;
     s->pegs = s->patches + PATCH_ROW * s->K;
+    s->grid = s->pegs + 3 * s->P;
 }
 
 /* doubles of scratch space: T's factors (2n), 16 vectors of n (the last two: the breakaway
@@ -218,44 +221,152 @@ static double smooth_inside(double u, double width)
     return t * t * (3.0 - 2.0 * t);
 }
 
-/* GroundContact.contacts for link i: adds the pegs' force (fx, fy) and torque; returns count.
- * ``link`` (NULL: not wanted) adds the link's own force (fx, fy) and, per contact, s |F| and |F|
- * (contact_sensing; the totals keep their order of summation) */
+/* ---------------------------------------------------------------------------- the pegs' grid
+ * A link only touches a peg whose centre lies within l_i + reach of the link's centre along
+ * both axes (its closest point is at most l_i from the centre, and the distance is at least
+ * either axis' gap). The pegs are binned once into a uniform grid of square cells (about one
+ * cells a peg, at most GRID_PER_PEG P + 1 cells). A link takes the pegs of the cells its box covers, keeps
+ * those inside the box, and computes them by ascending index: every sum over the contacts
+ * keeps the order of a scan over all the pegs, and the results are bit for bit the scan's. A
+ * box over more than GRID_MOST cells, or holding more than GRID_MOST pegs (a link far longer
+ * than the cells), scans all the pegs instead.
+ * Index layout (after the pegs): 1 / cell size, x0, y0, nx, ny, the largest reach, then the
+ * first entry of each cell (nx ny + 1 of them, into the list), then the list: per peg its x, y
+ * and index, cell by cell, ascending within each cell (the candidates are read in one run). */
+enum { GRID_HEAD = 6, GRID_MOST = 64, GRID_PER_PEG = 4 };
+
+int snake_peg_index_size(int P) { return P > 0 ? GRID_HEAD + (GRID_PER_PEG * P + 2) + 3 * P : 0; }
+
+/* the cell of coordinate u (its offset from the grid's origin, in cells), clamped to [0, count) */
+static int grid_cell(double u, int count)
+{
+    if (!(u >= 1.0)) return 0;                               /* NaN too */
+    return u < (double)count ? (int)u : count - 1;
+}
+
+/* the cell of the peg at xy in the grid g (the queries compute their cells alike) */
+static int peg_cell(const double *g, const double *xy)
+{
+    const int nx = (int)g[3], ny = (int)g[4];
+    return grid_cell((xy[1] - g[2]) * g[0], ny) * nx + grid_cell((xy[0] - g[1]) * g[0], nx);
+}
+
+/* writes the index of the packed pegs of params (room for snake_peg_index_size(P) after them),
+ * with at most ``cells`` cells (0: the grid, GRID_PER_PEG P + 1 at most; 1: a scan of every peg) */
+void snake_index_pegs(double *params, int cells)
+{
+    const int P = (int)params[P_P];
+    if (P <= 0) return;
+    const int n = (int)params[P_N], K = (int)params[P_K];
+    const double *peg = params + HEADER + (6 + N_COEFFICIENTS) * n + PATCH_ROW * K;
+    double *g = params + HEADER + (6 + N_COEFFICIENTS) * n + PATCH_ROW * K + 3 * P;
+    double x0 = INFINITY, x1 = -INFINITY, y0 = INFINITY, y1 = -INFINITY, reach = 0.0;
+    for (int j = 0; j < P; ++j) {
+        x0 = fmin(x0, peg[3 * j]); x1 = fmax(x1, peg[3 * j]);
+        y0 = fmin(y0, peg[3 * j + 1]); y1 = fmax(y1, peg[3 * j + 1]);
+        reach = fmax(reach, peg[3 * j + 2]);
+    }
+    double w = x1 - x0, hgt = y1 - y0;
+    if (!isfinite(w) || !isfinite(hgt)) { w = 0.0; hgt = 0.0; x0 = 0.0; y0 = 0.0; }
+    const double most = cells < 1 || cells > GRID_PER_PEG * P + 1 ? GRID_PER_PEG * P + 1.0 : (double)cells;
+    const double per = fmax(most - 1.0, 1.0);                /* the cells the first try aims at */
+    double h = fmax(sqrt(w * hgt / per), (w + hgt) / per);
+    if (!(h > 0.0)) h = 1.0;
+    int nx = 1, ny = 1;
+    for (;;) {
+        const double ax = floor(w / h) + 1.0, ay = floor(hgt / h) + 1.0;
+        if (ax * ay <= most) { nx = (int)ax; ny = (int)ay; break; }
+        h *= 1.25;
+    }
+    g[0] = 1.0 / h; g[1] = x0; g[2] = y0; g[3] = nx; g[4] = ny; g[5] = reach;
+    double *first = g + GRID_HEAD, *list = first + nx * ny + 1;
+    for (int k = 0; k <= nx * ny; ++k) first[k] = 0.0;
+    for (int j = 0; j < P; ++j) first[peg_cell(g, peg + 3 * j)] += 1.0;    /* counts */
+    for (int k = 1; k < nx * ny; ++k) first[k] += first[k - 1];             /* the ends */
+    for (int j = P - 1; j >= 0; --j) {                       /* from the end: ascending j per cell */
+        double *slot = first + peg_cell(g, peg + 3 * j);
+        *slot -= 1.0;
+        double *entry = list + 3 * (int)*slot;
+        entry[0] = peg[3 * j]; entry[1] = peg[3 * j + 1]; entry[2] = j;
+    }
+    first[nx * ny] = P;
+}
+
+/* GroundContact.contacts for link i and peg j: adds the peg's force (fx, fy) and torque; returns
+ * 1 for a contact. ``link`` (NULL: not wanted) adds the link's own force (fx, fy) and s |F|, |F|
+ * (contact_sensing) */
+static int peg_contact(const model_t *s, int i, int j, double c, double sn, double px, double py,
+                       double zdx, double zdy, double td, double *fx, double *fy, double *tau,
+                       double *link)
+{
+    const double li = s->l[i];
+    const double cx = s->pegs[3 * j], cy = s->pegs[3 * j + 1], reach = s->pegs[3 * j + 2];
+    const double rx = cx - px, ry = cy - py;
+    double sp = rx * c + ry * sn;                            /* Re(rel conj(e)) */
+    sp = sp < -li ? -li : (sp > li ? li : sp);
+    const double gx = (px + sp * c) - cx, gy = (py + sp * sn) - cy;
+    if (!(fabs(gx) < reach && fabs(gy) < reach)) return 0;  /* hypot >= either: no contact */
+    const double dist = hypot(gx, gy);
+    if (!(dist < reach)) return 0;
+    const double inv = dist > 1e-12 ? dist : 1e-12;
+    const double nx = gx / inv, ny = gy / inv;
+    const double a = sp * td;                                /* q_dot = z_dot + s td (i e) */
+    const double qx = zdx + a * (-sn), qy = zdy + a * c;
+    const double delta = reach - dist;
+    double normal = s->k * delta * (1.0 - s->d * (qx * nx + qy * ny));
+    normal = normal > 0.0 ? normal : 0.0;
+    const double slip = qx * (-ny) + qy * nx;                /* Re(q_dot conj(i nu)) */
+    const double ft = s->mu_c * normal * tanh(slip / s->v_eps);
+    const double Fx = normal * nx - ft * (-ny), Fy = normal * ny - ft * nx;
+    *fx += Fx; *fy += Fy;
+    *tau += sp * (c * Fy - sn * Fx);                         /* s Im(conj(e) F) */
+    if (link != NULL) {
+        const double size = hypot(Fx, Fy);
+        link[0] += Fx;
+        link[1] += Fy;
+        link[2] += sp * size;
+        link[3] += size;
+    }
+    return 1;
+}
+
+/* the pegs inside link i's box (centre px, py), ascending, into near (at most GRID_MOST);
+ * their number, or -1 where the box covers or holds more than GRID_MOST (then: a scan) */
+static int near_pegs(const model_t *s, int i, double px, double py, int *near)
+{
+    const double *g = s->grid, *first = g + GRID_HEAD;
+    const int nx = (int)g[3], ny = (int)g[4];
+    const double *list = first + nx * ny + 1;
+    /* the box: l_i + the largest reach, widened past any rounding of the distance */
+    const double box = s->l[i] + g[5] + 1e-9 * (1.0 + s->l[i] + g[5] + fabs(px) + fabs(py));
+    const int ix0 = grid_cell((px - box - g[1]) * g[0], nx), ix1 = grid_cell((px + box - g[1]) * g[0], nx);
+    const int iy0 = grid_cell((py - box - g[2]) * g[0], ny), iy1 = grid_cell((py + box - g[2]) * g[0], ny);
+    if ((ix1 - ix0 + 1) * (iy1 - iy0 + 1) > GRID_MOST) return -1;
+    int count = 0;
+    for (int iy = iy0; iy <= iy1; ++iy) {
+        const double *entry = list + 3 * (int)first[iy * nx + ix0], *end = list + 3 * (int)first[iy * nx + ix1 + 1];
+        for (; entry < end; entry += 3) {
+            if (!(fabs(entry[0] - px) < box && fabs(entry[1] - py) < box)) continue;
+            if (count == GRID_MOST) return -1;
+            const int j = (int)entry[2];
+            int at = count++;                                /* insertion: ascending */
+            for (; at > 0 && near[at - 1] > j; --at) near[at] = near[at - 1];
+            near[at] = j;
+        }
+    }
+    return count;
+}
+
+/* GroundContact.contacts for link i: adds the force (fx, fy) and torque of the pegs near it,
+ * by ascending index; returns the number of contacts */
 static int peg_contacts(const model_t *s, int i, double c, double sn, double px, double py,
                         double zdx, double zdy, double td, double *fx, double *fy, double *tau,
                         double *link)
 {
-    int count = 0;
-    const double li = s->l[i];
-    for (int j = 0; j < s->P; ++j) {
-        const double cx = s->pegs[3 * j], cy = s->pegs[3 * j + 1], reach = s->pegs[3 * j + 2];
-        const double rx = cx - px, ry = cy - py;
-        double sp = rx * c + ry * sn;                        /* Re(rel conj(e)) */
-        sp = sp < -li ? -li : (sp > li ? li : sp);
-        const double gx = (px + sp * c) - cx, gy = (py + sp * sn) - cy;
-        const double dist = hypot(gx, gy);
-        if (!(dist < reach)) continue;
-        ++count;
-        const double inv = dist > 1e-12 ? dist : 1e-12;
-        const double nx = gx / inv, ny = gy / inv;
-        const double a = sp * td;                            /* q_dot = z_dot + s td (i e) */
-        const double qx = zdx + a * (-sn), qy = zdy + a * c;
-        const double delta = reach - dist;
-        double normal = s->k * delta * (1.0 - s->d * (qx * nx + qy * ny));
-        normal = normal > 0.0 ? normal : 0.0;
-        const double slip = qx * (-ny) + qy * nx;            /* Re(q_dot conj(i nu)) */
-        const double ft = s->mu_c * normal * tanh(slip / s->v_eps);
-        const double Fx = normal * nx - ft * (-ny), Fy = normal * ny - ft * nx;
-        *fx += Fx; *fy += Fy;
-        *tau += sp * (c * Fy - sn * Fx);                     /* s Im(conj(e) F) */
-        if (link != NULL) {
-            const double size = hypot(Fx, Fy);
-            link[0] += Fx;
-            link[1] += Fy;
-            link[2] += sp * size;
-            link[3] += size;
-        }
-    }
+    int near[GRID_MOST], count = 0;
+    const int m = near_pegs(s, i, px, py, near);
+    for (int k = 0; k < (m < 0 ? s->P : m); ++k)
+        count += peg_contact(s, i, m < 0 ? k : near[k], c, sn, px, py, zdx, zdy, td, fx, fy, tau, link);
     return count;
 }
 

@@ -4,6 +4,8 @@
 #define SNAKE_PLANT_KERNEL_H
 
 int snake_work_size(int n);
+int snake_peg_index_size(int P);
+void snake_index_pegs(double *params, int cells);
 int snake_rhs(const double *params, const double *q, const double *u, double *out, double *work);
 int snake_step(const double *params, const double *q, const double *u, double h, int substeps,
                double *q_next, double *work);

@@ -54,6 +54,10 @@ def _declare(lib):
     lib.snake_advance.restype = ctypes.c_int
     lib.snake_work_size.argtypes = [ctypes.c_int]
     lib.snake_work_size.restype = ctypes.c_int
+    lib.snake_peg_index_size.argtypes = [ctypes.c_int]
+    lib.snake_peg_index_size.restype = ctypes.c_int
+    lib.snake_index_pegs.argtypes = [DOUBLE_P, ctypes.c_int]
+    lib.snake_index_pegs.restype = None
     lib.snake_advance_adaptive.argtypes = [DOUBLE_P, DOUBLE_P, DOUBLE_P, ctypes.c_double, ctypes.c_double,
                                            ctypes.c_double, ctypes.c_double, ctypes.c_int, DOUBLE_P,
                                            DOUBLE_P, DOUBLE_P, INT_P, DOUBLE_P]
@@ -75,7 +79,8 @@ def uncovered(model) -> str | None:
 
 
 def pack(model) -> np.ndarray:
-    """The packed parameter array of kernel.c (its header comment gives the layout)."""
+    """The packed parameter array of kernel.c (its header comment gives the layout), without
+    the pegs' index (:func:`indexed` adds it)."""
     n, g = model.n, model.ground
     if isinstance(g, ViscousGround):
         flags, base = GroundFlags.VISCOUS, np.concatenate([model.params.c_t, model.params.c_n,
@@ -99,6 +104,15 @@ def pack(model) -> np.ndarray:
          model.params.l ** 2 / model.J, base, patches, pegs]))
 
 
+def indexed(lib, packed: np.ndarray, cells: int = 0) -> np.ndarray:
+    """``packed`` with the pegs' index kernel.c's contact search reads (snake_index_pegs): its
+    grid (``cells`` 0), or at most ``cells`` cells (1: a scan of every peg)."""
+    pegs = int(packed[PACKED_SCALARS.index("P")])
+    params = np.ascontiguousarray(np.concatenate([packed, np.zeros(lib.snake_peg_index_size(pegs))]))
+    lib.snake_index_pegs(double_pointer(params), cells)
+    return params
+
+
 class CompiledPlant:
     """``SnakeModel.step`` and ``OutputMap.fill`` of one model, computed by kernel.c.
 
@@ -113,7 +127,7 @@ class CompiledPlant:
         self._lib = lib
         self.n = model.n
         self.state_size = model.state_size
-        self._params = pack(model)
+        self._params = indexed(lib, pack(model))
         self._p = double_pointer(self._params)
         self._work = np.zeros(lib.snake_work_size(model.n))
         self._w = double_pointer(self._work)

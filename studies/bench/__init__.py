@@ -18,7 +18,8 @@ What is measured, in one run (closed loop, 20 s, default step unless said):
   stepping;
 * scaling with the number of links n; the ground laws' costs in numpy and in the kernel;
 * peak resident memory of one run (a fresh process), accuracy against a 1 ms step;
-* the contact-aware loop among pegs (obstacle_aided.ssp), and the paper's closed loop of this
+* the contact-aware loop among pegs (obstacle_aided.ssp), the plant's step among its pegs by
+  contact search (grid, scan, search alone, none), and the paper's closed loop of this
   build against the build before the contact sensing (``obstacles``);
 * a fit of three parameters from a 20 s record, on one core and with two workers (``fit``);
 * the batch runner and a 500-variant sweep against the stepping of one variant (``batch``).
@@ -37,7 +38,7 @@ from .batch import batch_rows
 from .common import in_subprocess, light_build, machine, shipped_kernels, stats, write_json
 from .fit import fit_times
 from .grounds import ground_costs, integrator_costs, model_costs, scaling
-from .obstacles import contact_loop, sensing_cost
+from .obstacles import contact_loop, contact_search_cost, sensing_cost
 from .report import derived, format_report
 from .routes import (
     accuracy,
@@ -100,6 +101,7 @@ def run_all(ssp, quick=False, python_ssp=None):
     obstacle_ssp = Path(ssp).with_name("obstacle_aided.ssp")
     if obstacle_ssp.exists():
         result["contact_loop"] = contact_loop(obstacle_ssp, rounds=2 if quick else 3)
+        result["contact_search"] = contact_search_cost(obstacle_ssp, repeats=3 if quick else 7)
     result["sensing_cost"] = sensing_cost(ssp, rounds=2 if quick else 4)
     result["fit"] = fit_times(ssp, repeats=1 if quick else 3)
     result["batch"] = batch_rows(ssp, rounds=1 if quick else 2)

@@ -81,6 +81,21 @@ def contact_loop(ctx) -> dict:
             "contact_loop.wall_s": _us(r["wall_s"])}
 
 
+def contact_search(ctx) -> dict:
+    """The compiled plant's RK4 step at states of the obstacle_aided run: with the grid search,
+    a scan of every peg, the search alone, no pegs (studies.bench.obstacles.contact_search_cost)."""
+    from studies.bench.obstacles import contact_search_cost
+    r = contact_search_cost(ctx.obstacle_ssp)
+    if r is None:
+        return {}
+    us = r["rk4_step_us"]
+    return {"contact_search.pegs": r["pegs"], "contact_search.grid_us": _us(us["grid"]),
+            "contact_search.scan_us": _us(us["scan"]), "contact_search.search_only_us": _us(us["search only"]),
+            "contact_search.no_pegs_us": _us(us["no pegs"]), "contact_search.search_share": 100 * r["search_share"],
+            "contact_search.contact_share": 100 * r["contact_share"],
+            "contact_search.scan_over_grid": r["scan_over_grid"]}
+
+
 def _clone(name: str) -> Path:
     """A fresh clone of this repository's HEAD (the committed tree: a dirty work tree is
     recorded as such, not measured), beside the repository, as CI's clone is: what the set-up
@@ -169,6 +184,16 @@ def _register() -> None:
         "contact_loop.rtf": Spec("", "its real-time factor", ".1f"),
         "contact_loop.wall_s": Spec("s", "its wall time", ".1f")}, run, contact_loop,
         "the contact-aware gait among pegs, 60 s"))
+    CATALOGUE.add(Probe("contact_search", "timings", {
+        "contact_search.pegs": Spec("", "pegs of the obstacle_aided field", ".0f"),
+        "contact_search.grid_us": Spec("µs", "the plant's RK4 step among them, the grid search", ".2f"),
+        "contact_search.scan_us": Spec("µs", "the same step, a scan of every peg", ".2f"),
+        "contact_search.search_only_us": Spec("µs", "the same step, the search alone (every reach 0)", ".2f"),
+        "contact_search.no_pegs_us": Spec("µs", "the same step without pegs", ".2f"),
+        "contact_search.search_share": Spec("%", "the search's share of the grid's step", ".0f"),
+        "contact_search.contact_share": Spec("%", "the contact's share (search and law) of that step", ".0f"),
+        "contact_search.scan_over_grid": Spec("×", "the scan's step / the grid's", ".1f")}, run,
+        contact_search, "the plant's step among the pegs at states of the obstacle_aided run, by contact search"))
     everything = MODEL + MASTER + STUDIES + SUITE + ("snake_cli/*.py", ".ci/run")
     CATALOGUE.add(Probe("fresh_clone_run", "timings", {
         "fresh_clone.make_run_s": Spec("s", "make run on a fresh clone", ".0f")}, everything, fresh_clone_run,
