@@ -108,7 +108,7 @@ class SnakePlant(rt.TableSlave):
         return field_clear_of_body(int(one["field_seed"]), one["field_spacing"], one["field_x_min"],
                                    one["field_x_max"], one["field_y_min"], one["field_y_max"],
                                    one["field_r"], one["body_radius"], x.tolist(), y.tolist(),
-                                   theta.tolist(), p["l"].tolist())
+                                   theta.tolist(), p["l"].tolist(), one["field_angle"])
 
     # ------------------------------------------------------------------ FMI calls
     @rt.never_raise

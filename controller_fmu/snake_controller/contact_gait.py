@@ -54,7 +54,10 @@ JAM_STATE = ("speed_filter", "slow_time", "turn_left", "jams", "offset")
 
 
 def phase_rate(settings, v: float) -> float:
-    """omega of rule 1 without the speed loop: beta max(v, 0) / link_length + omega0."""
+    """omega of rule 1 without the speed loop: beta max(v, 0) / link_length + omega0 (omega0
+    alone with phase_following off)."""
+    if not settings.phase_following:
+        return settings.omega0
     return settings.beta * max(v, 0.0) / settings.link_length + settings.omega0
 
 

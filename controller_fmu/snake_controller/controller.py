@@ -67,6 +67,9 @@ class ControllerSettings:
     jam_time: float = 1.5
     jam_offset: float = 0.5
     jam_turn_time: float = 6.0
+    #: rule 1 on (the phase follows the body); off: omega = omega0, the paper's fixed rate (the
+    #: ablation of rule 1, with the other two rules kept)
+    phase_following: bool = True
 
     @classmethod
     def names(cls):

@@ -107,7 +107,8 @@ void controller_evaluate(const double *s, const double *state, int k, const doub
     double *e = memo, *e_dot = memo + k, rho[k];
     const int contact = s[GAIT_MODE] == CONTACT_GAIT;
     const double e_v = s[V_REF] - v;
-    const double omega0 = contact ? s[BETA] * (v > 0.0 ? v : 0.0) / s[LINK_LENGTH] + s[OMEGA0] : s[OMEGA0];
+    const double omega0 = contact && s[PHASE_FOLLOWING] != 0.0
+                          ? s[BETA] * (v > 0.0 ? v : 0.0) / s[LINK_LENGTH] + s[OMEGA0] : s[OMEGA0];
     const double jam = state[JAM + J_OFFSET];
     double omega = omega0, gamma = contact ? s[GAMMA0] + jam : s[GAMMA0], e_xi = 0.0, gamma_ff = 0.0;
     double unlimited = gamma;

@@ -108,6 +108,10 @@ TABLE = (
     _setting("jam_offset", "rad", "contact gait: turning offset added to gamma during a jam's turn "
              "(alternately + and -)"),
     _setting("jam_turn_time", "s", "contact gait: how long a jam's turn lasts", min=0.0),
+    Variable("phase_following", "parameter", None, "contact gait: true: the phase follows the body "
+             "(contact_gait.py rule 1, omega = beta max(v, 0) / link_length + omega0); false: "
+             "omega = omega0, the paper's fixed rate, the other two rules kept",
+             start=S.phase_following, type="Boolean", exposed=True),
 )
 
 
@@ -117,7 +121,7 @@ def _flag(value, name, default) -> bool:
 
 #: the inert-parameter table (docs/interfaces.md; tests/test_inert_parameters.py checks it)
 CONTACT_GAIT_SETTINGS = ("link_length", "contact_relief", "contact_force_limit", "reflex_max",
-                         "jam_speed", "jam_time", "jam_offset", "jam_turn_time")
+                         "jam_speed", "jam_time", "jam_offset", "jam_turn_time", "phase_following")
 OUTER_LOOP = ("v_ref", "xi_ref", "Kp_v", "Ki_v", "Kd_v", "Kp_xi", "Ki_xi", "Kd_xi", "T_f", "gamma_max",
               "curvature_feedforward", "curvature_per_gamma", "reference_source")
 INERT = (

@@ -58,6 +58,34 @@ static int is_free(const field_t *f, double x, double y)
     return 1;
 }
 
+/* field.py cos_sin: cos and sin from +, -, *, / alone (the same operations, the same bits) */
+static void cos_sin(double angle, double *cos_out, double *sin_out)
+{
+    const double h = angle * 0.0625, h2 = h * h;
+    double s = h * (1.0 - h2 / 6.0 * (1.0 - h2 / 20.0 * (1.0 - h2 / 42.0 * (1.0 - h2 / 72.0 * (
+        1.0 - h2 / 110.0 * (1.0 - h2 / 156.0 * (1.0 - h2 / 210.0)))))));
+    double c = 1.0 - h2 / 2.0 * (1.0 - h2 / 12.0 * (1.0 - h2 / 30.0 * (1.0 - h2 / 56.0 * (
+        1.0 - h2 / 90.0 * (1.0 - h2 / 132.0 * (1.0 - h2 / 182.0 * (1.0 - h2 / 240.0)))))));
+    for (int k = 0; k < 4; ++k) {
+        const double s2 = 2.0 * s * c, c2 = c * c - s * s;
+        s = s2;
+        c = c2;
+    }
+    *cos_out = c;
+    *sin_out = s;
+}
+
+void turn_points(double *xy, int count, double angle)
+{
+    double c, s;
+    cos_sin(angle, &c, &s);
+    for (int k = 0; k < count; ++k) {
+        const double x = xy[2 * k], y = xy[2 * k + 1];
+        xy[2 * k] = c * x - s * y;
+        xy[2 * k + 1] = s * x + c * y;
+    }
+}
+
 int poisson_disc(uint64_t seed, double spacing, double x_min, double x_max, double y_min, double y_max,
                  double *xy)
 {

@@ -11,4 +11,7 @@ void field_cells(double spacing, double x_min, double x_max, double y_min, doubl
 int poisson_disc(uint64_t seed, double spacing, double x_min, double x_max, double y_min, double y_max,
                  double *xy);
 
+/* field.py turned: the count points of xy turned by angle about the origin, in place */
+void turn_points(double *xy, int count, double angle);
+
 #endif

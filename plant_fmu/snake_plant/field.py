@@ -63,6 +63,9 @@ def check_field(seed, spacing, x_min, x_max, y_min, y_max, radius) -> None:
         raise ModelInputError(say("field_spacing", spacing=spacing, radius=radius))
     if not (x_max > x_min and y_max > y_min):
         raise ModelInputError(say("field_region", x_min=x_min, x_max=x_max, y_min=y_min, y_max=y_max))
+    if not (x_max - x_min >= spacing and y_max - y_min >= spacing):
+        raise ModelInputError(say("field_narrow", spacing=spacing, x_min=x_min, x_max=x_max, y_min=y_min,
+                                  y_max=y_max))
     cells = (x_max - x_min) / (spacing / math.sqrt(2.0)) * ((y_max - y_min) / (spacing / math.sqrt(2.0)))
     if not cells <= MAX_FIELD_CELLS:
         raise ModelInputError(say("field_cells", spacing=spacing, x_min=x_min, x_max=x_max, y_min=y_min,
@@ -115,22 +118,47 @@ def poisson_disc(seed: int, spacing: float, x_min: float, x_max: float, y_min: f
     return points
 
 
+def cos_sin(angle: float) -> tuple[float, float]:
+    """cos and sin of ``angle`` from +, -, * and / alone, so that field.c's are the same bit for
+    bit (a C library's cos and sin differ in the last bits): the Taylor series of angle / 16 to
+    the 15th power by Horner's rule (|angle| <= pi: the remainder is below 1e-19), then four
+    doublings, sin 2h = 2 sin h cos h and cos 2h = cos^2 h - sin^2 h (within 1e-15 of cos, sin)."""
+    h = angle * 0.0625
+    h2 = h * h
+    s = h * (1.0 - h2 / 6.0 * (1.0 - h2 / 20.0 * (1.0 - h2 / 42.0 * (1.0 - h2 / 72.0 * (
+        1.0 - h2 / 110.0 * (1.0 - h2 / 156.0 * (1.0 - h2 / 210.0)))))))
+    c = 1.0 - h2 / 2.0 * (1.0 - h2 / 12.0 * (1.0 - h2 / 30.0 * (1.0 - h2 / 56.0 * (
+        1.0 - h2 / 90.0 * (1.0 - h2 / 132.0 * (1.0 - h2 / 182.0 * (1.0 - h2 / 240.0)))))))
+    for _ in range(4):
+        s, c = 2.0 * s * c, c * c - s * s
+    return c, s
+
+
+def turned(points, angle: float) -> list[tuple[float, float]]:
+    """The points (x, y) turned by ``angle`` about the origin (field.c turn_points the same)."""
+    c, s = cos_sin(angle)
+    return [(c * x - s * y, s * x + c * y) for x, y in points]
+
+
 def field(seed: int, spacing: float, x_min: float, x_max: float, y_min: float, y_max: float,
-          radius: float) -> list[tuple[float, float, float]]:
-    """Pegs (x, y, r) of the seeded field; none for spacing 0 (checked: :func:`check_field`)."""
+          radius: float, angle: float = 0.0) -> list[tuple[float, float, float]]:
+    """Pegs (x, y, r) of the seeded field, its region turned by ``angle`` about the origin; none
+    for spacing 0 (checked: :func:`check_field`)."""
     if spacing == 0:
         return []
     check_field(seed, spacing, x_min, x_max, y_min, y_max, radius)
-    return [(x, y, radius) for x, y in poisson_disc(int(seed), spacing, x_min, x_max, y_min, y_max)]
+    points = poisson_disc(int(seed), spacing, x_min, x_max, y_min, y_max)
+    return [(x, y, radius) for x, y in turned(points, angle)]
 
 
 def field_clear_of_body(seed: int, spacing: float, x_min: float, x_max: float, y_min: float, y_max: float,
-                        radius: float, body_radius: float, x, y, theta, l) -> list[tuple[float, float, float]]:
+                        radius: float, body_radius: float, x, y, theta, l,
+                        angle: float = 0.0) -> list[tuple[float, float, float]]:
     """The field's pegs (x, y, r) without those the body (link centres ``x``, ``y``, angles
     ``theta``, half lengths ``l`` at the start) would start inside: what the plant puts on the
     ground (the native FMU's field_points the same)."""
     from .stability import clear_of_body
-    pegs = field(seed, spacing, x_min, x_max, y_min, y_max, radius)
+    pegs = field(seed, spacing, x_min, x_max, y_min, y_max, radius, angle)
     reach = radius + body_radius
     kept = clear_of_body([(px, py, reach) for px, py, _ in pegs], list(x), list(y), list(theta), list(l))
     return [(px, py, radius) for px, py, _ in kept]

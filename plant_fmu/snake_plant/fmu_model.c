@@ -266,6 +266,11 @@ static fmu_status check_field(Instance *c)
     if (!(d > 2.0 * r && isfinite(d))) return fmu_refuse(c, MSG_FIELD_SPACING, fmu_repr(d, a), fmu_repr(r, b));
     if (!(x1 > x0 && y1 > y0))
         return fmu_refuse(c, MSG_FIELD_REGION, fmu_repr(x0, a), fmu_repr(x1, b), fmu_repr(y0, e), fmu_repr(y1, f));
+    if (!(x1 - x0 >= d && y1 - y0 >= d)) {
+        char g[32];
+        return fmu_refuse(c, MSG_FIELD_NARROW, fmu_repr(d, g), fmu_repr(x0, a), fmu_repr(x1, b), fmu_repr(y0, e),
+                          fmu_repr(y1, f));
+    }
     const double cell = d / sqrt(2.0);
     if (!((x1 - x0) / cell * ((y1 - y0) / cell) <= MAX_FIELD_CELLS)) {
         char g[32];
@@ -305,6 +310,7 @@ static int field_points(Instance *c, const double *params, double **out)
         fmu_refuse(c, "out of memory");
         return -1;
     }
+    turn_points(xy, count, v[VR_FIELD_ANGLE]);
     double q[STATE] = {0};                /* the start pose: SnakeModel.initial_state */
     for (int i = 0; i < N; ++i) q[i] = v[VR_THETA_START + i];
     q[2 * N] = v[VR_W_X_START];

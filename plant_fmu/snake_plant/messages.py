@@ -27,6 +27,9 @@ MESSAGES = {
     "field_cells": "field_spacing={spacing!r} over x [{x_min!r}, {x_max!r}], y [{y_min!r}, {y_max!r}] is too "
                    "dense: its grid has more than {limit:d} cells (one peg at most in each): a larger spacing "
                    "or a smaller region",
+    "field_narrow": "field_spacing={spacing!r} is invalid over x [{x_min!r}, {x_max!r}], y [{y_min!r}, "
+                    "{y_max!r}]: the region must be at least one spacing wide and long (else it holds one "
+                    "peg, or one row of them)",
     "field_seed": "field_seed={seed:d} is invalid: a seed is a whole number >= 0",
     "patch_extent": "patch_{axis:s}_min[{k:d}]={lo!r} > patch_{axis:s}_max[{k:d}]={hi!r}: a patch's min must "
                     "be <= its max",

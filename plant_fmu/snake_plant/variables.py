@@ -4,6 +4,8 @@ Index ranges, fixed at build time: ``n`` links, ``n-1`` joints, ``K`` ground pat
 pegs. Defaults come from the model (:data:`SnakeParameters.DEFAULTS`, :data:`MAX_STEP`,
 :class:`GroundSettings`).
 """
+import math
+
 from .fmu_table import KERNEL_CODES, Inert, ModelExchange, State, Variable
 from .ground import FRICTION_LAW_TABLE, FRICTION_LAWS, MAX_COULOMB_POINTS, PATCH_COEFFICIENTS, GroundSettings
 from .model import ATOL, INTEGRATORS, MAX_STEP, RTOL, RTOL_MIN, SnakeParameters
@@ -194,6 +196,9 @@ TABLE = (
     _fixed("field_x_max", "m", "x bound of the field's region", 0.0),
     _fixed("field_y_min", "m", "y bound of the field's region", 0.0),
     _fixed("field_y_max", "m", "y bound of the field's region", 0.0),
+    _fixed("field_angle", "rad", "the field turned by this angle about the origin: its region is "
+           "field_x_min..field_x_max along the direction field_angle and field_y_min..field_y_max "
+           "across it (field.py turned)", 0.0, min=-math.pi, max=math.pi),
 )
 
 #: the model's parameters (SnakeParameters fields), as rows of the table
@@ -228,7 +233,7 @@ def _when(test, why):
 
 PATCH_ROWS = tuple(f"patch_{key}" for key in ("x_min", "x_max", "y_min", "y_max", *PATCH_COEFFICIENTS))
 LATTICE = ("lattice_x_min", "lattice_x_max", "lattice_y_min", "lattice_y_max", "lattice_r")
-FIELD = ("field_r", "field_seed", "field_x_min", "field_x_max", "field_y_min", "field_y_max")
+FIELD = ("field_r", "field_seed", "field_x_min", "field_x_max", "field_y_min", "field_y_max", "field_angle")
 CONTACT = ("body_radius", "contact_k", "contact_d", "contact_mu")
 INERT = (
     *(_unread_by_law(c) for c in PATCH_COEFFICIENTS),

@@ -71,6 +71,18 @@ def test_the_phase_follows_the_body(v):
                                   rel=1e-14)
 
 
+@pytest.mark.parametrize("v", [-0.4, 0.0, 0.25, 1.3])
+def test_without_phase_following_the_wave_runs_at_the_fixed_rate(v):
+    """Rule 1 switched off (phase_following false): omega = omega0 whatever the body's speed,
+    with the speed loop's part on top; the relief reflex stays on."""
+    s = dataclasses.replace(CONTACT, phase_following=False)
+    assert evaluate(s, np.zeros(K), v=v)[2] == s.omega0
+    closed = dataclasses.replace(s, outer_loop=True, v_ref=0.6, Kp_v=0.5, Ki_v=0.0, Kd_v=0.0)
+    assert evaluate(closed, np.zeros(K), v=v)[2] == pytest.approx(s.omega0 + 0.5 * (0.6 - v), rel=1e-14)
+    contact = (np.r_[np.zeros(K), -30.0], np.r_[np.zeros(K), -40.0])       # resisting: relieved
+    assert not np.array_equal(evaluate(s, np.zeros(K), v=v, contact=contact)[1], evaluate(s, np.zeros(K), v=v)[1])
+
+
 def test_the_link_headings_are_the_links_angles_to_their_mean():
     rng = np.random.default_rng(2)
     phi = rng.uniform(-1, 1, K)

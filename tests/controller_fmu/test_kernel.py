@@ -39,7 +39,8 @@ def random_settings(rng, outer_loop, gait_mode=0) -> ControllerSettings:
     contact = dict(link_length=rng.uniform(0.5, 3), contact_relief=rng.uniform(0, 0.05),
                    contact_force_limit=rng.uniform(0, 60), reflex_max=rng.uniform(0, 1.5),
                    jam_speed=rng.uniform(0, 1), jam_time=rng.uniform(0.01, 0.2),
-                   jam_offset=rng.uniform(-0.5, 0.5), jam_turn_time=rng.uniform(0, 0.3))
+                   jam_offset=rng.uniform(-0.5, 0.5), jam_turn_time=rng.uniform(0, 0.3),
+                   phase_following=bool(rng.integers(0, 2)))
     return ControllerSettings(alpha=rng.uniform(0, 1), beta=rng.uniform(0, 2), omega0=rng.uniform(0, 5),
                               gamma0=rng.uniform(-0.3, 0.3), v_ref=rng.uniform(0, 2),
                               xi_ref=rng.uniform(-4, 4), T_f=float(rng.choice([0.0, 0.01, 0.3])),
@@ -167,5 +168,5 @@ def test_the_settings_layout_comes_from_the_variable_table():
     assert '#include "kernel_layout.h"' in kernel.SOURCE.read_text()
     assert "enum { ALPHA, BETA" in layout_header()
     assert ("CURVATURE_PER_GAMMA, GAIT_MODE, LINK_LENGTH, CONTACT_RELIEF, CONTACT_FORCE_LIMIT, "
-            "REFLEX_MAX, JAM_SPEED, JAM_TIME, JAM_OFFSET, JAM_TURN_TIME, SETTINGS };\n"
+            "REFLEX_MAX, JAM_SPEED, JAM_TIME, JAM_OFFSET, JAM_TURN_TIME, PHASE_FOLLOWING, SETTINGS };\n"
             "#define SETTING_ROWS(X) X(ALPHA) X(BETA)") in layout_header()

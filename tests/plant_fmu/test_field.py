@@ -28,6 +28,8 @@ def c_field():
     lib = ctypes.CDLL(str(compile_c(files, ["field.c"], "field", "kernel")))
     lib.poisson_disc.restype = ctypes.c_int
     lib.poisson_disc.argtypes = [ctypes.c_uint64] + [ctypes.c_double] * 5 + [ctypes.POINTER(ctypes.c_double)]
+    lib.turn_points.restype = None
+    lib.turn_points.argtypes = [ctypes.POINTER(ctypes.c_double), ctypes.c_int, ctypes.c_double]
     return lib
 
 
@@ -67,6 +69,38 @@ def test_any_field_is_the_same_in_c_and_a_maximal_poisson_disc_sample(c_field, s
     assert gaps.max() <= 2.0 * spacing              # saturated: no disc of radius 2 d left empty
 
 
+@settings(max_examples=300, deadline=None)
+@given(angle=st.floats(-math.pi, math.pi))
+def test_the_fields_cosine_and_sine_are_within_1e_15_of_the_c_librarys(angle):
+    """field.cos_sin (+, -, *, / alone) against math.cos, math.sin: the Taylor remainder of
+    angle / 16 (below 1e-19) and the round-off of four doublings (16 x 1e-16)."""
+    c, s = field.cos_sin(angle)
+    assert abs(c - math.cos(angle)) <= 2e-15 and abs(s - math.sin(angle)) <= 2e-15
+    assert abs(c * c + s * s - 1.0) <= 4e-15
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(1, 2 ** 32), angle=st.floats(-math.pi, math.pi))
+def test_a_turned_field_is_the_same_in_c_bit_for_bit_and_the_field_turned(c_field, seed, angle):
+    """The study's region turned by any angle: field.c's pegs are field.py's bit for bit, and
+    each is the unturned peg turned about the origin (its distance from it kept)."""
+    flat = field.poisson_disc(seed, **STUDY)
+    pegs = field.field(seed, STUDY["spacing"], STUDY["x_min"], STUDY["x_max"], STUDY["y_min"], STUDY["y_max"],
+                       0.2, angle)
+    out = (ctypes.c_double * (2 * len(flat)))(*[u for p in flat for u in p])
+    c_field.turn_points(out, len(flat), angle)
+    assert [(out[2 * k], out[2 * k + 1]) for k in range(len(flat))] == [(x, y) for x, y, _ in pegs]
+    for (x, y), (u, v, r) in zip(flat, pegs):
+        assert math.hypot(u, v) == pytest.approx(math.hypot(x, y), rel=1e-14, abs=1e-14) and r == 0.2
+        assert u == pytest.approx(x * math.cos(angle) - y * math.sin(angle), abs=1e-13)
+
+
+def test_a_field_of_angle_0_is_the_unturned_field():
+    flat = field.poisson_disc(3, **STUDY)
+    assert field.field(3, STUDY["spacing"], STUDY["x_min"], STUDY["x_max"], STUDY["y_min"], STUDY["y_max"],
+                       0.2, 0.0) == [(x, y, 0.2) for x, y in flat]
+
+
 @pytest.mark.parametrize("values,said", [
     (dict(radius=0.0), "field_r=0.0 is invalid: a field's pegs need a radius > 0"),
     (dict(radius=-1.0), "field_r=-1.0 is invalid"),
@@ -74,6 +108,8 @@ def test_any_field_is_the_same_in_c_and_a_maximal_poisson_disc_sample(c_field, s
     (dict(x_max=-20.0), "field region x [-20.0, -20.0], y [-10.0, 10.0] is invalid: it is empty"),
     (dict(y_min=11.0), "is invalid: it is empty"),
     (dict(spacing=0.5), "is too dense: its grid has more than 4096 cells"),
+    (dict(spacing=21.0), "field_spacing=21.0 is invalid over x [-20.0, 40.0], y [-10.0, 10.0]: the region must "
+                         "be at least one spacing wide and long"),
     (dict(spacing=math.inf), "field_spacing=inf is invalid"),
     (dict(seed=-1), "field_seed=-1 is invalid: a seed is a whole number >= 0"),
 ])
@@ -92,14 +128,16 @@ FIELD_VALUES = {"plant.lattice_spacing": 0.0, "plant.field_spacing": 2.0, "plant
 
 
 @pytest.mark.slow
-def test_the_field_set_on_the_plant_gives_both_flavours_the_same_run(built):
-    """peg_field with the seed-1 field instead of its lattice, 10 s: the snake touches pegs, and
+@pytest.mark.parametrize("angle", [0.0, 2.2])
+def test_the_field_set_on_the_plant_gives_both_flavours_the_same_run(built, angle):
+    """peg_field with the seed-1 field (turned by ``angle``) instead of its lattice, 10 s: the snake touches pegs, and
     every plant output of the native and the pythonfmu flavour agree to 1e-12 of its scale
     (one peg placed otherwise would change the contact forces by their whole size); the field
     covers the body's start, which the plant would refuse for a peg set by hand, so the
     overlapping pegs were left out alike."""
     from cosim.master import simulate
-    runs = [simulate(built[key], "peg_field", start_values=FIELD_VALUES, stop_time=10.0)
+    values = {**FIELD_VALUES, "plant.field_angle": angle}
+    runs = [simulate(built[key], "peg_field", start_values=values, stop_time=10.0)
             for key in ("ssp", "pythonfmu_ssp")]
     assert np.max(runs[0]["plant.contact_count"]) >= 1
     for name in runs[0].dtype.names:
@@ -113,6 +151,8 @@ def test_the_field_set_on_the_plant_gives_both_flavours_the_same_run(built):
     ({"field_spacing": 2.0, "field_r": 0.0}, "field_r=0.0 is invalid"),
     ({"field_spacing": 0.3, "field_r": 0.2}, "field_spacing=0.3 is invalid with field_r=0.2"),
     ({"field_spacing": 2.0, "field_r": 0.2, "field_x_max": 0.0, "field_y_max": 5.0}, "it is empty"),
+    ({"field_spacing": 2.0, "field_r": 0.2, "field_x_max": 30.0, "field_y_max": 1.5},
+     "the region must be at least one spacing wide and long"),
     ({"field_spacing": 0.5, "field_r": 0.2, "field_x_min": -100.0, "field_x_max": 100.0, "field_y_max": 5.0},
      "is too dense"),
 ])
