@@ -17,7 +17,7 @@ REPORT_FRAMES ?= 100
 
 .PHONY: setup run build dist test test-fast cross-tool bench report design docs clean \
 	evidence evidence-accuracies evidence-timings evidence-studies mutation lock \
-	hostile-trial sanitize wrapper-trial
+	hostile-trial sanitize wrapper-trial study-obstacles
 
 # every package comes from a lock file with its hashes (make lock writes them from pyproject.toml)
 $(VENV)/.run: pyproject.toml requirements.lock
@@ -74,6 +74,13 @@ report: $(VENV)/.dist
 design: $(VENV)/.dist
 	$(CLI) build --out-dir build
 	$(CLI) design --ssp build/system.ssp --out build/design
+
+# the obstacle study on fields the gait never saw (docs/obstacles.md): about 820 runs of 60 s,
+# a few minutes on 2 cores; the runs' metrics are kept under their inputs' hash
+# (build/obstacle_study/runs.json), which make evidence-studies reads
+study-obstacles: $(VENV)/.dist
+	$(CLI) build --out-dir build
+	$(CLI) study-obstacles --ssp build/obstacle_aided.ssp --out build/obstacle_study
 
 # every figure the README and docs state, measured into docs/evidence.json (--write) and
 # rendered into the pages; a tier at a time: make evidence-accuracies (minutes), -timings

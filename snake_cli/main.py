@@ -29,6 +29,8 @@ COMMANDS = {
     "design": ("studies.design_report", "controller analysis and design report (build/design/)"),
     "bench": ("studies.bench", "benchmark: table on stdout, JSON in build/bench.json"),
     "cross-tool": ("studies.cross_tool", "the same SSP in every registered runner, side by side"),
+    "study-obstacles": ("studies.obstacle_evaluation", "the obstacle study on held-out fields "
+                                                       "(build/obstacle_study/)"),
     "evidence": ("studies.evidence.run", "measure every figure the docs state (docs/evidence.json)"),
 }
 

@@ -28,7 +28,7 @@ from cosim.system import as_system
 from experiments.obstacles import FIELD, FIELD_SEEDS, ISOTROPIC, LINK_LENGTH
 from plant_fmu.snake_plant.field import field_clear_of_body
 from plant_fmu.snake_plant.ground import lattice
-from snake_system.body import body_meta, links_in_result, snake_parameters
+from snake_system.body import body_meta, snake_parameters
 from snake_system.plots import body
 
 from .plots import animation, pyplot, save_figure
@@ -96,10 +96,13 @@ def run_cases(ssp, base_set: str, todo: list[Case], extra: dict | None = None, s
         return [described(read_result(f), snake) if f.exists() else None for f in files]
 
 
-def locomotion_metrics(r, mass: float, since: float = SINCE) -> dict:
-    """The section's four metrics of one run (see the module docstring)."""
+def locomotion_metrics(r, mass: float, since: float = SINCE, heading: float = 0.0) -> dict:
+    """The section's metrics of one run (see the module docstring), the progress measured along
+    ``heading`` (xi*): ``r`` a result or a mapping of its columns (time, the centre of mass,
+    power, every link's contact_force_t and _n). ``jams``: the length [s] of every contiguous
+    jam, in order (the last one may last to the end of the run)."""
     t = np.asarray(r["time"], float)
-    d = np.asarray(r["plant.w_x"], float)        # progress along xi* = 0
+    d = np.cos(heading) * np.asarray(r["plant.w_x"], float) + np.sin(heading) * np.asarray(r["plant.w_y"], float)
     sel = t >= since - 1e-9
     mean_v = (d[sel][-1] - d[sel][0]) / (t[sel][-1] - t[sel][0])
     h = t[1] - t[0]
@@ -107,22 +110,29 @@ def locomotion_metrics(r, mass: float, since: float = SINCE) -> dict:
     ends = np.arange(w, len(t))
     ends = ends[t[ends] >= since - 1e-9]
     jammed = (d[ends] - d[ends - w]) < JAM_SPEED * JAM_WINDOW
-    n = links_in_result(r)
+    names = r.dtype.names if hasattr(r, "dtype") else tuple(r)
+    n = sum(1 for name in names if name.startswith("plant.contact_force_t["))
     force = np.max([np.hypot(r[f"plant.contact_force_t[{i}]"], r[f"plant.contact_force_n[{i}]"])
                     for i in range(1, n + 1)], axis=0)
     cot = metrics.cost_of_transport(t, r["plant.power"], r["plant.w_x"], r["plant.w_y"], mass, t_from=since)[0]
     if not mean_v >= JAM_SPEED:
         cot = float("nan")        # slower than a jam: the work moved nothing, no cost per metre
+    jams = [k * h for k in run_lengths(jammed)]
     return {"mean_v": float(mean_v), "jammed": float(jammed.mean()) if len(jammed) else float("nan"),
-            "longest_jam": _longest_run(jammed) * h, "peak_force": float(force[sel].max()), "cot": float(cot)}
+            "longest_jam": max(jams, default=0.0), "peak_force": float(force[sel].max()), "cot": float(cot),
+            "jams": jams}
 
 
-def _longest_run(flags: np.ndarray) -> int:
-    best = run = 0
-    for flag in flags.tolist():
-        run = run + 1 if flag else 0
-        best = max(best, run)
-    return best
+def run_lengths(flags: np.ndarray) -> list[int]:
+    """The lengths of the runs of consecutive true flags, in order."""
+    runs, length = [], 0
+    for flag in np.asarray(flags, bool).tolist():
+        if flag:
+            length += 1
+        elif length:
+            runs.append(length)
+            length = 0
+    return runs + [length] if length else runs
 
 
 def field_pegs(ssp, seed: int) -> list:

@@ -35,37 +35,63 @@ def obstacles(ctx) -> dict:
     return out
 
 
-#: each rule of the contact gait switched off alone (the phase following the body has no switch:
-#: it is what gait_mode = 1 is)
-ABLATIONS = {"relief": ("the relief reflex (contact_relief = 0)", {"controller.contact_relief": 0.0}),
-             "jam_resolution": ("jam resolution (jam_speed = 0: never jammed)", {"controller.jam_speed": 0.0})}
+#: the held-out study's gaits (studies.obstacle_evaluation.GAITS): record key, label
+STUDY_GAITS = {"contact gait": "contact", "without phase following": "no_phase_following",
+               "without the relief reflex": "no_relief", "without jam resolution": "no_jam_resolution",
+               "paper gait": "paper"}
+#: per gait on the evaluation fields: record suffix, (unit, what, format), where in summary()
+STUDY_FIGURES = {
+    "v_median": (("m/s", "median mean forward speed over the 100 evaluation fields", ".3f"), ("speed", "median")),
+    "v_p5": (("m/s", "its 5th percentile", ".3f"), ("speed", "p5")),
+    "at_target": (("%", "fields at >= 0.2 m/s", ".0f"), ("at_target",)),
+    "at_stretch": (("%", "fields at >= 0.3 m/s", ".0f"), ("at_stretch",)),
+    "jam_median": (("s", "longest contiguous jam of a field, median", ".1f"), ("jam", "median")),
+    "jam_p95": (("s", "its 95th percentile", ".1f"), ("jam", "p95")),
+    "jam_within": (("%", "fields whose longest jam is <= 3 s", ".0f"), ("jam_within",)),
+    "force_median": (("N", "peak force on one link, median over the fields", ".0f"), ("force", "median")),
+    "force_p95": (("N", "its 95th percentile", ".0f"), ("force", "p95")),
+    "force_within": (("%", "fields whose peak force is <= 300 N", ".0f"), ("force_within",)),
+    "cot_median": (("", "cost of transport, median over the fields that move (>= 0.05 m/s)", ".2f"),
+                   ("cot", "median")),
+    "escape_median": (("s", "a jam's length (from its start to the escape), median over all jams", ".1f"),
+                      ("escape", "median")),
+    "escape_p95": (("s", "its 95th percentile", ".1f"), ("escape", "p95")),
+    "escape_n": (("", "jams over the 100 fields", ".0f"), ("escape", "n")),
+}
+PERCENT = {"at_target", "at_stretch", "jam_within", "force_within"}
+#: the figures the evaluation table shows (the rest are cited in the text)
+TABLE_COLUMNS = {"v_median": "median speed [m/s]", "v_p5": "5th percentile [m/s]", "at_target": ">= 0.2 m/s [%]",
+                 "jam_median": "longest jam, median [s]", "jam_within": "jam <= 3 s [%]",
+                 "force_median": "peak force, median [N]", "force_within": "<= 300 N [%]", "cot_median": "CoT, median"}
+STUDY_FIELDS = {"tuning": "the tuning fields (seeds 1-20 and the lattices)",
+                "evaluation": "the 100 evaluation fields"}
 
 
-def ablations(ctx) -> dict:
-    """The contact gait on isotropic ground over the report's ten fields (the tuning fields),
-    whole and with each rule switched off alone: the mean forward speed per field, and the mean
-    of the paired differences (whole minus ablated: what the rule adds) with its 95 % bootstrap
-    interval (scipy.stats.bootstrap, percentile, resampling the fields, seeded)."""
-    from scipy.stats import bootstrap
+def obstacle_study(ctx) -> dict:
+    """The held-out obstacle study (studies.obstacle_evaluation: about 800 runs of 60 s, read
+    from build/obstacle_study/runs.json where it holds them for the same inputs)."""
+    from studies.obstacle_evaluation import ABLATIONS, run_study, summary, write_outputs
 
-    from cosim.system import as_system
-    from snake_system.body import snake_parameters
-    from studies.obstacles import cases, locomotion_metrics, run_cases
-    fields = [c for c in cases() if c.kind == "field" and c.ground == "isotropic"]
-    mass = float(snake_parameters(as_system(ctx.obstacle_ssp), "obstacle_aided").m.sum())
-
-    def speeds(extra):
-        runs = run_cases(ctx.obstacle_ssp, "obstacle_aided", fields, extra)
-        return np.array([locomotion_metrics(r, mass)["mean_v"] if r is not None else np.nan for r in runs])
-    whole = speeds(None)
-    out = {"ablation.whole.v_mean": float(np.mean(whole))}
-    for name, (_, extra) in ABLATIONS.items():
-        without = speeds(extra)
-        gain = whole - without
-        ci = bootstrap((gain,), np.mean, confidence_level=0.95, method="percentile", n_resamples=9999,
-                       rng=np.random.default_rng(0)).confidence_interval
-        out.update({f"ablation.{name}.v_mean": float(np.mean(without)), f"ablation.{name}.gain": float(np.mean(gain)),
-                    f"ablation.{name}.gain_low": float(ci.low), f"ablation.{name}.gain_high": float(ci.high)})
+    from .store import ROOT
+    folder = ROOT / "build" / "obstacle_study"
+    figures = summary(run_study(ctx.obstacle_ssp, folder, progress=False))
+    write_outputs(figures, folder)
+    out = {}
+    for gait, key in STUDY_GAITS.items():
+        g = figures["gaits"][gait]
+        for suffix, (_, path) in STUDY_FIGURES.items():
+            value = g
+            for step in path:
+                value = value[step]
+            out[f"obstacle_study.{key}.{suffix}"] = 100.0 * value if suffix in PERCENT else value
+    for fields in STUDY_FIELDS:
+        out[f"obstacle_study.{fields}.whole.v_mean"] = figures[fields]["contact gait"]["mean"]
+        for gait in ABLATIONS:
+            a = figures[fields][gait]
+            prefix = f"obstacle_study.{fields}.{STUDY_GAITS[gait]}"
+            out.update({f"{prefix}.gain": a["gain"], f"{prefix}.low": a["low"], f"{prefix}.high": a["high"]})
+    for fields, grip in figures["grip"].items():
+        out.update({f"obstacle_study.grip.{fields}.{k}": grip[k] for k in ("contact", "paper", "ratio")})
     return out
 
 
@@ -124,23 +150,38 @@ def _register() -> None:
         "design", "gains (closed loop, 20 s)", tuple(Column(f"{text} [{unit}]", f".{suffix}")
                                                      for suffix, _, unit, text, _ in DESIGN_FIGURES),
         tuple((label, f"design.{pset}") for pset, label in DESIGN_SETS.items()), "studies")
-    ablation_specs = {"ablation.whole.v_mean": Spec("m/s", "contact gait, isotropic ground, the ten tuning fields: "
-                                                           "mean forward speed", ".3f")}
-    for name, (label, _) in ABLATIONS.items():
-        ablation_specs.update(grouped_specs(f"ablation.{name}", f"without {label}", {
-            "v_mean": ("m/s", "mean forward speed over the fields", ".3f"),
-            "gain": ("m/s", "what the rule adds: mean paired difference", "+.3f"),
-            "gain_low": ("m/s", "its 95 % bootstrap interval, low end", "+.3f"),
-            "gain_high": ("m/s", "its 95 % bootstrap interval, high end", "+.3f")}))
-    CATALOGUE.add(Probe("ablations", "studies", ablation_specs, MODEL + MASTER + ("studies/obstacles.py",
-                                                                                 "studies/sweep/*.py"), ablations,
-                        "the contact gait with each rule switched off alone, the ten tuning fields"))
-    CATALOGUE.tables["ablations"] = Table(
-        "ablations", "contact gait, isotropic ground, fields of seeds 1–10 (the tuning fields)",
-        (Column("mean speed [m/s]", ".v_mean"), Column("the rule adds [m/s]", ".gain"),
-         Column("95 % interval, low", ".gain_low"), Column("95 % interval, high", ".gain_high")),
-        (("whole gait", "ablation.whole"), *((f"without {label}", f"ablation.{name}")
-                                             for name, (label, _) in ABLATIONS.items())), "studies")
+    study_specs = {}
+    for gait, key in STUDY_GAITS.items():
+        study_specs.update(grouped_specs(f"obstacle_study.{key}", f"{gait}, isotropic ground",
+                                         {suffix: spec for suffix, (spec, _) in STUDY_FIGURES.items()}))
+    for fields, label in STUDY_FIELDS.items():
+        study_specs[f"obstacle_study.{fields}.whole.v_mean"] = Spec(
+            "m/s", f"contact gait, isotropic ground, {label}: mean forward speed", ".3f")
+        for gait, key in STUDY_GAITS.items():
+            if gait.startswith("without"):
+                study_specs.update(grouped_specs(f"obstacle_study.{fields}.{key}", f"{label}, {gait}", {
+                    "gain": ("m/s", "what the rule adds: mean paired difference", "+.3f"),
+                    "low": ("m/s", "its 95 % bootstrap interval (BCa), low end", "+.3f"),
+                    "high": ("m/s", "its 95 % bootstrap interval (BCa), high end", "+.3f")}))
+    for fields, label in (("evaluation", "among the evaluation fields"), ("open", "without pegs")):
+        study_specs.update(grouped_specs(f"obstacle_study.grip.{fields}", f"the paper's ground, {label}", {
+            "contact": ("m/s", "contact gait, mean forward speed", ".3f"),
+            "paper": ("m/s", "paper gait, mean forward speed", ".3f"),
+            "ratio": ("", "contact gait / paper gait", ".2f")}))
+    CATALOGUE.add(Probe("obstacle_study", "studies", study_specs,
+                        MODEL + MASTER + ("studies/obstacle_evaluation.py", "studies/obstacles.py"), obstacle_study,
+                        "the obstacle study on held-out fields (make study-obstacles): about 800 runs of 60 s"))
+    CATALOGUE.tables["obstacle_evaluation"] = Table(
+        "obstacle_evaluation", "gait (isotropic ground, the 100 evaluation fields)",
+        tuple(Column(heading, f".{suffix}") for suffix, heading in TABLE_COLUMNS.items()),
+        tuple((gait, f"obstacle_study.{key}") for gait, key in STUDY_GAITS.items()), "studies")
+    for fields, label in STUDY_FIELDS.items():
+        CATALOGUE.tables[f"obstacle_ablations_{fields}"] = Table(
+            f"obstacle_ablations_{fields}", f"contact gait, isotropic ground, {label}",
+            (Column("what the rule adds [m/s]", ".gain"), Column("95 % interval, low", ".low"),
+             Column("95 % interval, high", ".high")),
+            tuple((gait, f"obstacle_study.{fields}.{STUDY_GAITS[gait]}") for gait in STUDY_GAITS
+                  if gait.startswith("without")), "studies")
     CATALOGUE.tables["obstacles"] = Table(
         "obstacles", "gait, ground (fields of seeds 1–10: the tuning fields)",
         (Column("lowest [m/s]", ".v_min"), Column("median [m/s]", ".v_median"), Column("highest [m/s]", ".v_max"),

@@ -75,10 +75,11 @@ NOT_FROM_A_TEST = ("make test",)
 #: (its frames are tested in tests/studies/test_report.py; the command line is the reader's)
 QUICKER = {"REPORT_FRAMES": "8"}
 #: make targets whose work the suite runs in tests of its own (the report: test_report.py,
-#: test_beyond, test_paper_reports_every_file_it_built; the design: test_design.py): the docs'
+#: test_beyond, test_paper_reports_every_file_it_built; the design: test_design.py; the obstacle
+#: study: test_obstacle_evaluation.py): the docs'
 #: command is run as make's dry run, and every command line of its recipe must parse as the CLI
 #: takes it (options, choices, types) - a renamed option or command fails here
-DRY_RUN = ("report", "design")
+DRY_RUN = ("report", "design", "study-obstacles")
 
 #: make in the test's folder takes the set-up as done (its stamps are the repository's .venv's:
 #: a set-up run from the test's folder would install the project from it)
