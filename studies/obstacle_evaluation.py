@@ -317,6 +317,39 @@ def kept_rules(figures: dict) -> dict:
     return {gait: figures["tuning"][gait]["low"] > 0.0 for gait in ABLATIONS}
 
 
+# ------------------------------------------------------------------ the contact's convergence
+#: the contact gait on the first tuning field, 20 s, as the step is refined and the penalty
+#: contact stiffened: name -> (contact_k [N/m], max_step [s], rtol); a stiffer contact takes a
+#: step shorter by the square root of the stiffness ratio (the RK stability bound, stability.py)
+CONVERGENCE = {"k 1e4, step 0.5 ms, rtol 1e-9 (the set)": (1e4, 5e-4, 1e-9),
+               "k 1e4, step 0.25 ms, rtol 1e-11": (1e4, 2.5e-4, 1e-11),
+               "k 1e4, step 0.125 ms, rtol 1e-12": (1e4, 1.25e-4, 1e-12),
+               "k 2e4, step 0.35 ms, rtol 1e-9": (2e4, 3.5e-4, 1e-9),
+               "k 4e4, step 0.25 ms, rtol 1e-9": (4e4, 2.5e-4, 1e-9),
+               "k 8e4, step 0.125 ms, rtol 1e-9": (8e4, 1.25e-4, 1e-9)}
+CONVERGENCE_STOP = 20.0
+
+
+def contact_convergence(ssp) -> dict:
+    """{name: {"first_peak", "late_peak", "first_contact"}}: the peak force on one link within
+    1 s of the first contact (before the runs part: a chaotic contact gait's paths diverge
+    after), and from 10 s to the end (after they part), for each case of CONVERGENCE."""
+    from cosim.master import simulate
+    out = {}
+    for name, (k, max_step, rtol) in CONVERGENCE.items():
+        r = simulate(ssp, "obstacle_aided", start_values={"plant.contact_k": k, "plant.max_step": max_step,
+                                                          "plant.rtol": rtol}, stop_time=CONVERGENCE_STOP)
+        t = np.asarray(r["time"], float)
+        links = sum(1 for n in r.dtype.names if n.startswith("plant.contact_force_t["))
+        force = np.max([np.hypot(r[f"plant.contact_force_t[{i}]"], r[f"plant.contact_force_n[{i}]"])
+                        for i in range(1, links + 1)], axis=0)
+        first = int(np.argmax(force > 1.0))
+        out[name] = {"first_contact": float(t[first]),
+                     "first_peak": float(force[(t >= t[first]) & (t <= t[first] + 1.0)].max()),
+                     "late_peak": float(force[t >= SINCE].max())}
+    return out
+
+
 # ------------------------------------------------------------------ the outputs
 def speed_cdf(figures: dict, path: Path) -> Path:
     """The empirical CDF of the mean forward speed over the evaluation fields, per gait."""

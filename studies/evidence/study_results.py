@@ -95,6 +95,20 @@ def obstacle_study(ctx) -> dict:
     return out
 
 
+#: the contact's convergence cases (studies.obstacle_evaluation.CONVERGENCE): record key
+CONVERGENCE_KEYS = ("set", "step_half", "step_quarter", "k_2", "k_4", "k_8")
+
+
+def contact_convergence(ctx) -> dict:
+    """The peak force on one link as the step is refined and the contact stiffened
+    (studies.obstacle_evaluation.contact_convergence)."""
+    from studies.obstacle_evaluation import CONVERGENCE
+    from studies.obstacle_evaluation import contact_convergence as measure
+    r = measure(ctx.obstacle_ssp)
+    return {f"contact_convergence.{key}.{field}": r[name][field]
+            for key, name in zip(CONVERGENCE_KEYS, CONVERGENCE) for field in ("first_peak", "late_peak")}
+
+
 #: the closed loop's figures of merit of the design table: record suffix, metric, unit, what, format
 DESIGN_FIGURES = (("v_final", "v_final", "m/s", "phase-averaged final speed", ".3f"),
                   ("v_overshoot", "v_overshoot", "%", "speed overshoot", ".1f"),
@@ -171,6 +185,20 @@ def _register() -> None:
     CATALOGUE.add(Probe("obstacle_study", "studies", study_specs,
                         MODEL + MASTER + ("studies/obstacle_evaluation.py", "studies/obstacles.py"), obstacle_study,
                         "the obstacle study on held-out fields (make study-obstacles): about 800 runs of 60 s"))
+    from studies.obstacle_evaluation import CONVERGENCE
+    convergence = {}
+    for key, name in zip(CONVERGENCE_KEYS, CONVERGENCE):
+        convergence.update(grouped_specs(f"contact_convergence.{key}", f"contact gait, tuning field 1, {name}", {
+            "first_peak": ("N", "peak force on one link within 1 s of the first contact", ".1f"),
+            "late_peak": ("N", "peak force on one link from 10 s to 20 s", ".0f")}))
+    study_code = ("studies/obstacle_evaluation.py", "studies/obstacles.py")
+    CATALOGUE.add(Probe("contact_convergence", "studies", convergence, MODEL + MASTER + study_code,
+                        contact_convergence, "the peak contact force as the step is refined and the contact stiffened"))
+    CATALOGUE.tables["contact_convergence"] = Table(
+        "contact_convergence", "contact gait, tuning field of seed 1, 20 s",
+        (Column("peak force within 1 s of the first contact [N]", ".first_peak"),
+         Column("peak force, 10 s to 20 s [N]", ".late_peak")),
+        tuple((name, f"contact_convergence.{key}") for key, name in zip(CONVERGENCE_KEYS, CONVERGENCE)), "studies")
     CATALOGUE.tables["obstacle_evaluation"] = Table(
         "obstacle_evaluation", "gait (isotropic ground, the 100 evaluation fields)",
         tuple(Column(heading, f".{suffix}") for suffix, heading in TABLE_COLUMNS.items()),

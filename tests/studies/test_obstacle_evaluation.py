@@ -167,3 +167,18 @@ def test_the_docs_verdict_on_each_target_is_the_evidences():
     assert set(said) == set(TARGETS)
     for target, met in TARGETS.items():
         assert said[target] == met(records), target
+
+
+def test_the_docs_statement_on_the_contacts_convergence_is_the_evidences():
+    """docs/obstacles.md: the first impact's peak agrees within 0.1 N as the step is refined,
+    and grows as the contact is stiffened (the 8 times stiffer contact's at least twice the
+    set's: sqrt 8 = 2.8 for an impact)."""
+    import json
+
+    from studies.evidence.store import EVIDENCE
+    r = {k: v.get("value") for k, v in json.loads(EVIDENCE.read_text())["records"].items()}
+    first = {key: r[f"contact_convergence.{key}.first_peak"] for key in ("set", "step_half", "step_quarter", "k_2",
+                                                                         "k_4", "k_8")}
+    assert max(first["set"], first["step_half"], first["step_quarter"]) - \
+        min(first["set"], first["step_half"], first["step_quarter"]) < 0.1
+    assert first["set"] < first["k_2"] < first["k_4"] < first["k_8"] and first["k_8"] >= 2 * first["set"]
