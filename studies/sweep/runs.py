@@ -9,7 +9,7 @@ from cosim.results import RESULT_WRITERS
 from cosim.run import check_time_limit
 from cosim.system import as_system
 
-from .backends import _run_dask, _run_local
+from .backends import _run_dask, _run_local, probe_scheduler
 from .outputs import (
     Progress,
     VariantFiles,
@@ -91,6 +91,8 @@ def _plan_and_sweep(ssp, variants, out_dir, base_set, pool, executor, client, sc
     qualified, ids, distinct = plan_variants(system, variants, base_set, max_variants, preparing)
     if (out / "variants").is_dir():
         other_records(out / "variants", set(distinct))      # a file no sweep wrote: refused, nothing written
+    if scheduler is not None:
+        probe_scheduler(scheduler)                           # no scheduler there: refused, nothing written
     with locked_folder(out):
         return _sweep_in(ssp, system, base_set, ids, distinct, out, pool, executor, client,
                          scheduler, progress, time_limit, retry_failed, f".{result_format}")

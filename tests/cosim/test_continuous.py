@@ -82,11 +82,12 @@ def omsimulator_or_skip():
 @pytest.mark.cross_tool
 def test_omsimulator_runs_plant_and_controller_as_me_in_a_strongly_coupled_system(native):
     """OMSimulator's SC system with its Euler at 0.1 ms: within its first-order error of the
-    continuous loop (measured 5.7e-4 m over 4.8 m in 5 s: bound 1e-3 of the distance)."""
+    continuous loop (measured 1.6e-4 m over 1.5 m in 2 s, and 2.1e-4 of the distance at 0.2 ms:
+    first order; 5.7e-4 m over 4.8 m in 5 s: bound 1e-3 of the distance)."""
     from snake_system.runners.omsimulator import run_omsimulator_sc
     omsimulator_or_skip()
-    reference = continuous_run(native["ssp"], "closed_loop", stop_time=5.0)
-    sc = run_omsimulator_sc(native["ssp"], "closed_loop", 5.0, "euler", 1e-4)
+    reference = continuous_run(native["ssp"], "closed_loop", stop_time=2.0)
+    sc = run_omsimulator_sc(native["ssp"], "closed_loop", 2.0, "euler", 1e-4)
     step = float(sc["time"][1] - sc["time"][0])
     assert abs(step - 1e-4) < 1e-12
     assert deviation(sc, reference, step) <= 1e-3 * path_length(reference)

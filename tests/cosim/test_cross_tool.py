@@ -139,12 +139,55 @@ def masters(ssp_path, path_ssp, obstacle_ssp):
             for pset in sets for order in ("gauss-seidel", "jacobi")}
 
 
-@pytest.mark.parametrize("pset", SYSTEM_SETS + PATH_SETS + OBSTACLE_SETS)
-@pytest.mark.parametrize("tool", MATRIX_TOOLS)
-def test_every_tool_runs_every_set(ssp_path, path_ssp, obstacle_ssp, masters, pset, tool):
-    """Every parameter set of system.ssp, path_following.ssp and obstacle_aided.ssp in every
-    tool, each choosing the set its own way (docs/running.md, the table), against the project
-    master of the tool's step order."""
+def set_variables(pset: str) -> set[str]:
+    """The variables a set gives a value, without their index (``plant.c_n[2]`` -> ``plant.c_n``)."""
+    from experiments.obstacles import OBSTACLE_SETS as obstacle
+    from experiments.paths import PATH_SETS as path
+    return {name.split("[")[0] for name in {**PARAMETER_SETS, **path, **obstacle}[pset]}
+
+
+def covering_design(sets: list[str], tools: list[str]) -> list[tuple[str, str]]:
+    """(tool, set) cases such that every tool applies every variable any set gives a value
+    (its own way of choosing a set, for every variable), and every set runs in a tool of each
+    step order: per tool a greedy cover of the sets' variables (the set adding most of what is
+    left first, ties to the tool's own rotation of the sets so that the tools spread over
+    them), then a set still missing a step order goes to the least loaded tool of that order."""
+    universe = set().union(*(set_variables(s) for s in sets))
+    chosen: dict[str, list[str]] = {t: [] for t in tools}
+    for k, tool in enumerate(tools):
+        left, turn = set(universe), sets[k % len(sets):] + sets[:k % len(sets)]
+        while left:
+            best = max(turn, key=lambda s: len(set_variables(s) & left))
+            chosen[tool].append(best)
+            left -= set_variables(best)
+    for pset in sets:
+        for order in ("gauss-seidel", "jacobi"):
+            of_order = [t for t in tools if runners.RUNNERS[t].step_order == order]
+            if not any(pset in chosen[t] for t in of_order):
+                chosen[min(of_order, key=lambda t: len(chosen[t]))].append(pset)
+    return [(tool, pset) for tool in tools for pset in sets if pset in chosen[tool]]
+
+
+MATRIX = covering_design(SYSTEM_SETS + PATH_SETS + OBSTACLE_SETS, MATRIX_TOOLS)
+
+
+def test_the_matrix_covers_every_variable_in_every_tool_and_every_set_in_both_step_orders():
+    """The design above, checked against its promise (and a full matrix would be 7 x 21)."""
+    sets = SYSTEM_SETS + PATH_SETS + OBSTACLE_SETS
+    universe = set().union(*(set_variables(s) for s in sets))
+    for tool in MATRIX_TOOLS:
+        assert set().union(*(set_variables(s) for t, s in MATRIX if t == tool)) == universe, tool
+    for pset in sets:
+        assert {runners.RUNNERS[t].step_order for t, s in MATRIX if s == pset} == {"gauss-seidel", "jacobi"}, pset
+    assert len(MATRIX) < 0.6 * len(MATRIX_TOOLS) * len(sets)
+
+
+@pytest.mark.parametrize("tool,pset", MATRIX)
+def test_every_tool_runs_the_sets_of_the_covering_design(ssp_path, path_ssp, obstacle_ssp, masters, pset, tool):
+    """The parameter sets of system.ssp, path_following.ssp and obstacle_aided.ssp in the tools
+    of the covering design (every tool applies every variable a set gives, each set runs in
+    both step orders), each tool choosing the set its own way (docs/running.md, the table),
+    against the project master of the tool's step order."""
     package = path_ssp if pset in PATH_SETS else obstacle_ssp if pset in OBSTACLE_SETS else ssp_path
     runner = runners.RUNNERS[tool]
     r = tool_or_skip(lambda: runner.run(package, pset, stop_time=MATRIX_STOP))

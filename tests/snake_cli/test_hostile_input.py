@@ -211,11 +211,14 @@ def test_an_fmu_without_its_slave_script_fails_to_instantiate_with_a_message(pat
     assert "SnakePlant.py is missing" in out.stdout
 
 
-def test_an_address_that_is_no_dask_scheduler_fails_within_its_timeout(ssp_path, tmp_path):
-    """A plain TCP server on 127.0.0.1 that accepts and says nothing: the sweep ends with one
-    line naming the address well within a minute (timeout 10 s), no traceback."""
+def test_a_server_that_accepts_and_says_nothing_is_no_dask_scheduler_within_the_timeout():
+    """A plain TCP server on 127.0.0.1 that accepts and says nothing (dask's own Client would
+    wait for ever on it): the probe names the address once its timeout has passed (0.5 s here;
+    the sweep's is SCHEDULER_TIMEOUT, 10 s), not before and not much after."""
     import socket
     import threading
+
+    from studies.sweep.backends import SCHEDULER_TIMEOUT, probe_scheduler
     server = socket.socket()
     server.bind(("127.0.0.1", 0))
     server.listen(4)
@@ -223,7 +226,7 @@ def test_an_address_that_is_no_dask_scheduler_fails_within_its_timeout(ssp_path,
     stop = threading.Event()
 
     def accept():
-        server.settimeout(0.5)
+        server.settimeout(0.1)
         held = []
         while not stop.is_set():
             try:
@@ -235,12 +238,24 @@ def test_an_address_that_is_no_dask_scheduler_fails_within_its_timeout(ssp_path,
     threading.Thread(target=accept, daemon=True).start()
     try:
         t0 = time.perf_counter()
-        proc = cli("sweep", ssp_path, "--grid", "alpha=0.4", "--scheduler", f"tcp://127.0.0.1:{port}",
-                   "--out", tmp_path / "s", "--no-progress")
+        with pytest.raises(ValueError) as caught:
+            probe_scheduler(f"tcp://127.0.0.1:{port}", timeout=0.5)
         elapsed = time.perf_counter() - t0
     finally:
         stop.set()
         server.close()
+    assert f"scheduler 'tcp://127.0.0.1:{port}': no Dask scheduler answered within 0.5 s" in str(caught.value)
+    assert 0.5 <= elapsed < 5.0 and SCHEDULER_TIMEOUT == 10.0
+
+
+def test_a_sweep_on_an_address_where_nothing_listens_is_one_line_naming_it(ssp_path, tmp_path):
+    """The sweep's probe on a closed port of 127.0.0.1: one line naming the address, exit 2."""
+    import socket
+    with socket.socket() as sock:                    # a port that was free a moment ago
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    proc = cli("sweep", ssp_path, "--grid", "alpha=0.4", "--scheduler", f"tcp://127.0.0.1:{port}",
+               "--out", tmp_path / "s", "--no-progress")
     line = one_error_line(proc)
     assert f"scheduler 'tcp://127.0.0.1:{port}': no Dask scheduler answered within 10 s" in line
-    assert elapsed < 60.0
+    assert not (tmp_path / "s").exists()

@@ -116,7 +116,21 @@ def test_the_cli_writes_the_estimates_the_figure_and_a_set_the_archive_takes(ssp
 
 
 def _cli(args):
-    return subprocess.run([sys.executable, "-m", "snake_cli", "fit", *args], capture_output=True, text=True)
+    """``snake-cosim fit ARGS`` in this process (snake_cli.main.main, what the console script
+    calls): its exit code and what it printed. An interpreter's start-up per case would cost
+    more than the case; the test above runs the command as a process."""
+    import contextlib
+    import io
+    from types import SimpleNamespace
+
+    from snake_cli.main import main
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main(["fit", *args])
+        except SystemExit as stop:                  # argparse's refusals
+            code = stop.code
+    return SimpleNamespace(returncode=code, stdout=out.getvalue(), stderr=err.getvalue())
 
 
 @pytest.mark.parametrize("case,said", [
