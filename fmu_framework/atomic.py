@@ -26,6 +26,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from .faults import fault_point
+
 #: a file's path as callers give it
 PathLike = str | os.PathLike
 #: the path that means standard output
@@ -111,15 +113,18 @@ def atomic_output(dest: PathLike, suffix: str | None = None) -> Iterator[str]:
         raise OSError(exc.errno, f"{target.given!r} cannot be written: {exc.strerror}") from None
     os.close(fd)
     try:
-        yield tmp
         try:
+            fault_point("made", target.given)
+            yield tmp
+            fault_point("written", target.given)
             if target.stream:
                 _copy_to_stream(tmp, target)
             else:
                 os.chmod(tmp, _MODE)
                 os.replace(tmp, target.path)
         except OSError as exc:
-            raise OSError(exc.errno, f"{target.given!r} cannot be written: {exc.strerror}") from None
+            raise OSError(exc.errno, f"{target.given!r} cannot be written: {exc.strerror or exc}") from None
+        fault_point("renamed", target.given)
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)

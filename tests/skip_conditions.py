@@ -91,3 +91,22 @@ def not_linux64() -> bool:
     """Not x86-64 Linux (the patched wrapper is built for linux64 only)."""
     import platform
     return not (sys.platform.startswith("linux") and platform.machine() in ("x86_64", "AMD64"))
+
+
+def cannot_mount_tmpfs() -> bool:
+    """A size-limited tmpfs cannot be mounted here (not root, or no mount(8), or the kernel
+    refuses it in this container)."""
+    import shutil
+    import subprocess
+    import tempfile
+    if os.geteuid() != 0 or shutil.which("mount") is None:
+        return True
+    folder = tempfile.mkdtemp(prefix="snake_tmpfs_probe_")
+    try:
+        mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", folder],
+                                 capture_output=True).returncode == 0
+        if mounted:
+            subprocess.run(["umount", folder], capture_output=True)
+        return not mounted
+    finally:
+        os.rmdir(folder)

@@ -193,10 +193,11 @@ def locked_folder(out: Path):
             f.truncate(0)
 
 
-def remove_partial_files(vdir: Path) -> int:
-    """Remove the temporary files of atomic writes a killed sweep left (``.<id>.*.part``)."""
+def remove_partial_files(folder: Path, stem: str = "*") -> int:
+    """Remove the temporary files of atomic writes a killed sweep left in ``folder``
+    (``.<stem>.*.part``: a variant's files, or the summary's)."""
     count = 0
-    for part in vdir.glob(".*.part"):
+    for part in folder.glob(f".{stem}.*.part"):
         with contextlib.suppress(OSError):
             part.unlink()
             count += 1

@@ -104,6 +104,7 @@ def _sweep_in(ssp, system, base_set, ids, distinct, out, pool, executor, client,
     vdir = out / "variants"
     vdir.mkdir(parents=True, exist_ok=True)
     remove_partial_files(vdir)
+    remove_partial_files(out, "summary")          # a summary a kill cut short
     types = system.parameter_types()
     base = {k: (v if types[k.split(".", 1)[0]].get(k.split(".", 1)[1]) != "Boolean"
                 else v.strip().lower() == "true") for k, v in system.set_values(base_set).items()}
