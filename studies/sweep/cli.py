@@ -85,7 +85,15 @@ def _variants(args) -> list[dict]:
 
 
 def _report(args, rows) -> None:
+    """The sweep's one line: its variants, the failed ones, the ones found done before (not run
+    again); a sweep in which no variant succeeded is an error (exit 2), the summary written."""
     bad = sum(r["status"] != "ok" for r in rows)
     kept = sum(r["status"] in RETRIED for r in rows) if not args.retry_failed else 0
-    print(f"{len(rows)} variants, {bad} failed; summary: {Path(args.out) / 'summary.csv'}"
+    resumed = sum(bool(r.get("resumed")) for r in rows)
+    summary = Path(args.out) / "summary.csv"
+    found = f"; {resumed} found done in the folder, not run again" if resumed else ""
+    if rows and bad == len(rows):
+        raise ValueError(f"no variant succeeded: all {len(rows)} failed or timed out; their causes are in {summary}"
+                         + found + ("; --retry-failed runs them again" if kept else ""))
+    print(f"{len(rows)} variants, {bad} failed; summary: {summary}" + found
           + (f" ({kept} not ok: --retry-failed runs them again)" if kept else ""))

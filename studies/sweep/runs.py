@@ -9,7 +9,7 @@ from cosim.results import RESULT_WRITERS
 from cosim.run import check_time_limit
 from cosim.system import as_system
 
-from .backends import _run_dask, _run_local, probe_scheduler
+from .backends import SweepStopped, _run_dask, _run_local, probe_scheduler
 from .outputs import (
     Progress,
     VariantFiles,
@@ -108,7 +108,7 @@ def _sweep_in(ssp, system, base_set, ids, distinct, out, pool, executor, client,
     types = system.parameter_types()
     base = {k: (v if types[k.split(".", 1)[0]].get(k.split(".", 1)[1]) != "Boolean"
                 else v.strip().lower() == "true") for k, v in system.set_values(base_set).items()}
-    records, todo, previous = {}, [], {}
+    records, todo, previous, found = {}, [], {}, set()
     for vid, values in distinct.items():
         record = finished_record(vdir / f"{vid}.meta.json")
         if record is not None and retry_failed and record.get("status") in RETRIED:
@@ -116,6 +116,7 @@ def _sweep_in(ssp, system, base_set, ids, distinct, out, pool, executor, client,
             record = None
         if record is not None:                   # finished before: resume
             records[vid] = record
+            found.add(vid)
         else:
             todo.append((vid, values))
     bar = Progress(len(todo), enabled=progress)
@@ -136,6 +137,11 @@ def _sweep_in(ssp, system, base_set, ids, distinct, out, pool, executor, client,
             _run_dask(payload, base_set, todo, finish, client, scheduler, time_limit)
         elif todo:
             _run_local(payload, base_set, todo, finish, executor, pool, time_limit, files)
+    except SweepStopped as stop:                  # count what the folder kept, not what came back
+        kept = sum(finished_record(vdir / f"{vid}.meta.json") is not None for vid in ids)
+        raise SweepStopped(f"sweep interrupted ({stop.interrupted}): {kept} of {len(ids)} variants kept "
+                           f"({len(found)} of them from before); run it again to resume",
+                           interrupted=stop.interrupted) from None
     finally:                                      # also for what finished before a stop
         write_summary(_folder_records(vdir, records, ids), out / "summary.csv")
-    return [records[vid] for vid in ids]
+    return [{**records[vid], "resumed": vid in found} for vid in ids]

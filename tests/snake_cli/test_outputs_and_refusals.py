@@ -302,9 +302,11 @@ def test_paper_reports_every_file_it_built(tmp_path):
 def test_timed_out_variants_rerun_only_when_asked(ssp_path, tmp_path):
     args = ["sweep", ssp_path, "--set", "straight_gait", "--grid", "alpha=0.4", "--stop", "20",
             "--out", tmp_path, "--workers", "1", "--no-progress"]
-    first = cli(*args, "--time-limit", "0.001")
-    assert "1 variants, 1 failed" in first.stdout and "--retry-failed runs them again" in first.stdout
+    first = cli(*args, "--time-limit", "0.001")           # no variant succeeded: exit 2, the summary kept
+    line = one_error_line(first)
+    assert "no variant succeeded: all 1 failed or timed out" in line and "--retry-failed runs them again" in line
     again = cli(*args)
+    assert "1 found done in the folder, not run again" in one_error_line(again)
     assert summary_rows(tmp_path / "summary.csv")[0]["status"] == "timeout", again.stderr
     retried = cli(*args, "--retry-failed")
     assert "1 variants, 0 failed" in retried.stdout, retried.stderr

@@ -74,7 +74,11 @@ def test_ctrl_c_stops_the_sweep_and_its_workers(ssp_path, tmp_path):
     _, err = proc.communicate(timeout=30)
     assert time.monotonic() - t0 < 10
     assert proc.returncode == 130, err
-    assert err.strip().splitlines()[-1].startswith("error: sweep interrupted (SIGINT) after ")
+    last = err.strip().splitlines()[-1]
+    assert last.startswith("error: sweep interrupted (SIGINT): ") and "run it again to resume" in last
+    out = tmp_path / "sweep"
+    kept = len(list((out / "variants").glob("*.meta.json"))) if (out / "variants").is_dir() else 0
+    assert f": {kept} of " in last                        # what the folder kept, counted there
     time.sleep(0.5)
     assert not alive(workers)
     for meta in (tmp_path / "sweep" / "variants").glob("*.meta.json"):

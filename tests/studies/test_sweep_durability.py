@@ -48,7 +48,7 @@ def sweep(ssp, out: Path, fault: str | None = None, counter: Path | None = None,
         except subprocess.TimeoutExpired:
             os.killpg(proc.pid, signal.SIGKILL)
     stdout, stderr = proc.communicate(timeout=120)
-    return proc.returncode, stderr
+    return proc.returncode, stderr + stdout
 
 
 def folder_state(out: Path) -> dict:
@@ -81,8 +81,12 @@ def test_the_sweeps_writes_pass_the_points_the_harness_kills_at(reference):
 
 
 def assert_resumes_to_the_reference(ssp_path, out: Path, reference):
-    code, stderr = sweep(ssp_path, out)
-    assert code == 0, stderr
+    """The same command again: it completes, says how many variants it found done, and the
+    folder is the fault-free sweep's."""
+    done = [m for m in out.glob("variants/*.meta.json") if json.loads(m.read_text()).get("status") == "ok"]
+    code, said = sweep(ssp_path, out)
+    assert code == 0, said
+    assert (f"{len(done)} found done in the folder, not run again" in said) == bool(done), said
     assert not [p.name for p in out.rglob("*.part")]
     assert folder_state(out) == reference[0]
 
