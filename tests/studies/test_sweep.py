@@ -120,6 +120,36 @@ def test_interrupted_sweep_resumes(ssp_path, local_sweep, tmp_path):
             assert (out / "variants" / name).stat().st_mtime_ns == m
 
 
+LOOPBACK = ("127.0.0.1", "::1")
+
+
+def listening_addresses() -> list[str]:
+    """The addresses of every listening socket of this process and its children (psutil)."""
+    import psutil
+    found = []
+    for proc in [psutil.Process(), *psutil.Process().children(recursive=True)]:
+        try:
+            connections = proc.net_connections(kind="inet")
+        except psutil.Error:                          # a child that just ended
+            continue
+        found += [c.laddr.ip for c in connections if c.status == psutil.CONN_LISTEN]
+    return found
+
+
+def test_a_local_sweep_and_its_workers_listen_on_no_socket(ssp_path, tmp_path):
+    """The sweep's own pool talks to its workers through pipes: while its workers are up (a
+    sweep done, the pool not yet closed), no process of the sweep listens on any address."""
+    import psutil
+
+    from studies.sweep.pool import LocalPool
+    with LocalPool(2) as pool:
+        pool.warm(str(ssp_path))
+        run_sweep(ssp_path, [{"alpha": 0.4, "stop_time": 0.2}], tmp_path, base_set="straight_gait",
+                  progress=False, pool=pool)
+        assert len(psutil.Process().children(recursive=True)) >= 2
+        assert listening_addresses() == []
+
+
 @pytest.mark.slow
 def test_dask_cluster_gives_the_same_bits(ssp_path, local_sweep, tmp_path):
     distributed = pytest.importorskip("dask.distributed")
@@ -129,6 +159,8 @@ def test_dask_cluster_gives_the_same_bits(ssp_path, local_sweep, tmp_path):
             distributed.Client(cluster) as client:
         dask_rows = run_sweep(ssp_path, variants, tmp_path, base_set="straight_gait",
                               client=client, progress=False)
+        addresses = listening_addresses()
+    assert addresses and all(ip in LOOPBACK for ip in addresses), addresses       # the scheduler, the workers
     assert [r["status"] for r in dask_rows] == [r["status"] for r in rows]
     for r in rows:
         a = (out / "variants" / f"{r['id']}.csv").read_bytes()
