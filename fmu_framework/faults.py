@@ -15,6 +15,13 @@ workers too) in the file COUNTER, under an fcntl lock:
   workers die at once, as at a power cut or an OOM kill of the group);
 * ``enospc@K:COUNTER``: at the K-th point (``made`` or ``written``), the write fails with
   ENOSPC, "No space left on device", as on a full disk.
+
+A sweep's variant passes one more point as it starts in its worker, ``variant`` (counted apart,
+by these modes only):
+
+* ``die@K:COUNTER``: the worker that starts the K-th variant kills itself (SIGKILL), once;
+* ``die-when@TEXT``: a worker kills itself whenever it starts a variant whose values (as JSON)
+  contain TEXT: a variant that always kills its worker.
 """
 from __future__ import annotations
 
@@ -40,17 +47,26 @@ def _count(counter: str) -> int:
     return passed
 
 
-def fault_point(stage: str, path: str) -> None:
-    """Point ``stage`` of the write of ``path`` (module docstring)."""
+def fault_point(stage: str, where: str) -> None:
+    """Point ``stage`` of the write of the file ``where``, or of the start of the variant
+    ``where`` (its values as JSON) for ``variant`` (module docstring)."""
     spec = os.environ.get(FAULT)
     if not spec:
         return
+    if spec.startswith("die-when@"):                # its TEXT may hold any character
+        if stage == "variant" and spec.removeprefix("die-when@") in where:
+            os.kill(os.getpid(), signal.SIGKILL)
+        return
     what, _, counter = spec.partition(":")
     mode, _, at = what.partition("@")
+    if (stage == "variant") != (mode == "die"):   # each mode counts its own points
+        return
     passed = _count(counter)
     if mode == "count" or passed != int(at):
         return
+    if mode == "die":
+        os.kill(os.getpid(), signal.SIGKILL)
     if mode == "kill":
         os.killpg(os.getpgrp(), signal.SIGKILL)
     if mode == "enospc" and stage != "renamed":
-        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), path)
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), where)

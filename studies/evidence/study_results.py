@@ -164,6 +164,18 @@ def _register() -> None:
         "design", "gains (closed loop, 20 s)", tuple(Column(f"{text} [{unit}]", f".{suffix}")
                                                      for suffix, _, unit, text, _ in DESIGN_FIGURES),
         tuple((label, f"design.{pset}") for pset, label in DESIGN_SETS.items()), "studies")
+    _register_obstacle_study()
+    CATALOGUE.tables["obstacles"] = Table(
+        "obstacles", "gait, ground (fields of seeds 1–10: the tuning fields)",
+        (Column("lowest [m/s]", ".v_min"), Column("median [m/s]", ".v_median"), Column("highest [m/s]", ".v_max"),
+         Column("longest jam [s]", ".longest_jam"), Column("peak force [N]", ".peak_force")),
+        tuple((f"{gait}, {ground}", f"obstacles.{key}.{ground}") for gait, key in GAITS.items() for ground in GROUNDS),
+        "studies")
+
+
+
+def _register_obstacle_study() -> None:
+    """The held-out obstacle study's records and tables, and the contact's convergence."""
     study_specs = {}
     for gait, key in STUDY_GAITS.items():
         study_specs.update(grouped_specs(f"obstacle_study.{key}", f"{gait}, isotropic ground",
@@ -210,12 +222,6 @@ def _register() -> None:
              Column("95 % interval, high", ".high")),
             tuple((gait, f"obstacle_study.{fields}.{STUDY_GAITS[gait]}") for gait in STUDY_GAITS
                   if gait.startswith("without")), "studies")
-    CATALOGUE.tables["obstacles"] = Table(
-        "obstacles", "gait, ground (fields of seeds 1–10: the tuning fields)",
-        (Column("lowest [m/s]", ".v_min"), Column("median [m/s]", ".v_median"), Column("highest [m/s]", ".v_max"),
-         Column("longest jam [s]", ".longest_jam"), Column("peak force [N]", ".peak_force")),
-        tuple((f"{gait}, {ground}", f"obstacles.{key}.{ground}") for gait, key in GAITS.items() for ground in GROUNDS),
-        "studies")
 
 
 _register()

@@ -7,10 +7,12 @@ import collections
 import contextlib
 import signal
 import threading
+from pathlib import Path
 
 from cosim.master import SimulationError
 
-from .variant import _task, forget_local_archives, run_variant
+from .outputs import finished_record
+from .variant import _task, died_record, forget_local_archives, run_variant
 
 
 class SweepStopped(SimulationError):
@@ -91,37 +93,67 @@ def _run_each(executor, payload, base_set, todo, finish, time_limit, done):
 
 def _run_chunks(pool, payload, base_set, todo, finish, time_limit, files, done):
     """Chunks (chunk_size) on the sweep's own pool, two in flight a worker so that none waits
-    for this process; each chunk's records come back once its files are written."""
+    for this process; each chunk's records come back once its files are written.
+
+    A worker that dies (killed by the system, e.g. out of memory, or crashed by an FMU) breaks
+    the whole pool: the pool restarts, what the lost chunks had finished is taken from their
+    records in the folder, and every other variant of them is a suspect. Suspects run again
+    one at a time, alone on the fresh pool: one that kills its worker again, alone, is recorded
+    failed with the cause, and the sweep goes on."""
     from concurrent.futures import FIRST_COMPLETED, wait
     from concurrent.futures.process import BrokenProcessPool
-    waiting, running, walls = collections.deque(todo), {}, []
-    while waiting or running:
-        while waiting and len(running) < 2 * pool.workers:
+    waiting, suspects, running, walls = collections.deque(todo), collections.deque(), {}, []
+    alone = None                                   # the suspect running alone, if one is
+    while waiting or suspects or running:
+        if suspects and not running:               # alone on the pool: its death is its own
+            alone = suspects.popleft()
+            running[_submit(pool, payload, base_set, [alone], time_limit, files)] = [alone]
+        while waiting and not suspects and alone is None and len(running) < 2 * pool.workers:
             size = min(chunk_size(walls, len(waiting), pool.workers), len(waiting))
             chunk = [waiting.popleft() for _ in range(size)]
-            running[pool.submit("studies.sweep.backends", "_chunk", payload, base_set, chunk, time_limit,
-                                files)] = chunk
+            running[_submit(pool, payload, base_set, chunk, time_limit, files)] = chunk
         finished, _ = wait(running, return_when=FIRST_COMPLETED)
+        broken = False
         for fut in finished:
             chunk = running.pop(fut)
             try:
                 records = fut.result()
             except BrokenProcessPool:
-                raise _died(chunk, running, done[0], len(todo)) from None
+                running[fut] = chunk               # lost with the others still in flight
+                broken = True
+                continue
             for vid, record in records:
                 finish(vid, record, None, written=True)
                 walls.append(record["wall_s"])
                 done[0] += 1
+        if alone is not None and not any(alone in chunk for chunk in running.values()):
+            alone = None                           # it finished: the pool runs chunks again
+        if broken:
+            lost = [item for chunk in running.values() for item in chunk]
+            running.clear()
+            pool.restart(payload)
+            _sort_lost(lost, alone, base_set, finish, files, done, suspects)
+            alone = None
 
 
-def _died(chunk, running, done, total) -> SimulationError:
-    """The error of a worker process that died (killed by the system, or by an FMU that
-    crashed it): which variants were running, and what is kept."""
-    ids = [vid for vid, _ in chunk] + [vid for c in running.values() for vid, _ in c]
-    shown = ", ".join(ids[:4]) + (f" and {len(ids) - 4} more" if len(ids) > 4 else "")
-    return SimulationError(f"a sweep worker process died (an FMU crashed it, or the system killed it, e.g. out of "
-                           f"memory) while one of the variants {shown} ran; {done} of {total} variants finished "
-                           "and are kept: run the sweep again to resume, with --workers 1 to find the variant")
+def _sort_lost(lost, alone, base_set, finish, files, done, suspects) -> None:
+    """After a worker died: each variant of the lost chunks is finished from its record where
+    its worker wrote one, recorded failed where it ran ``alone`` (its second death), else a
+    suspect to run again alone."""
+    for vid, values in lost:
+        record = finished_record(Path(files.folder) / f"{vid}.meta.json")
+        if record is not None:                     # written before its worker died
+            finish(vid, record, None, written=True)
+            done[0] += 1
+        elif alone is not None and vid == alone[0]:
+            finish(vid, died_record(values, base_set), None, written=False)
+            done[0] += 1
+        else:
+            suspects.append((vid, values))
+
+
+def _submit(pool, payload, base_set, chunk, time_limit, files):
+    return pool.submit("studies.sweep.backends", "_chunk", payload, base_set, chunk, time_limit, files)
 
 
 class _Stop(BaseException):

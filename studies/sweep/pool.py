@@ -42,12 +42,22 @@ class LocalPool:
     temporary folder."""
 
     def __init__(self, workers: int | None = None):
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor
         self.workers = workers or os.cpu_count() or 1
         self.temp_folder = tempfile.mkdtemp(prefix="snake_sweep_workers_")
-        self.executor = ProcessPoolExecutor(max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"),
-                                            initializer=_worker_init, initargs=(self.temp_folder,))
+        self.executor = self._executor()
+
+    def _executor(self):
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+        return ProcessPoolExecutor(max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"),
+                                   initializer=_worker_init, initargs=(self.temp_folder,))
+
+    def restart(self, ssp: str) -> None:
+        """Fresh workers, loading ``ssp``, for a pool that one dying worker broke (every worker of
+        a broken concurrent.futures pool is lost with it)."""
+        self.terminate()
+        self.executor = self._executor()
+        self.warm(ssp)
 
     def submit(self, module: str, function: str, *args):
         """A future of ``module.function(*args)`` run in a worker."""

@@ -5,6 +5,7 @@ from __future__ import annotations
 import atexit
 import contextlib
 import hashlib
+import json
 import os
 import sys
 import tempfile
@@ -18,6 +19,7 @@ from cosim.batch import run_batch
 from cosim.master import SimulationError
 from cosim.system import RUN_KEYS, cached_system
 from fmu_framework import __version__
+from fmu_framework.faults import fault_point
 
 from ..parameters import received_references
 from .spec import VARIANT_TIME_LIMIT
@@ -80,6 +82,23 @@ def summary_metrics(r, xi_ref, mass) -> dict:
 
 
 
+def versions() -> dict:
+    """The versions a variant's record names: the project, fmpy, pythonfmu, numpy, Python."""
+    import fmpy
+    import pythonfmu
+    return {"snake-cosim": __version__, "fmpy": fmpy.__version__, "pythonfmu": pythonfmu.__version__,
+            "numpy": np.__version__, "python": sys.version.split()[0]}
+
+
+def died_record(values: dict, base_set: str) -> dict:
+    """The record of a variant whose worker process died twice while it ran, alone the second
+    time (studies.sweep.backends: the sweep goes on): status failed, with the cause."""
+    return {"values": values, "base_set": base_set, "status": "failed",
+            "reason": "its worker process died twice while it ran, the second time alone (killed by the "
+                      "system, e.g. out of memory, or crashed by an FMU)",
+            "versions": versions(), "warnings": [], "wall_s": 0.0}
+
+
 def run_variant(ssp, base_set: str, values: dict,
                 time_limit: float | None = VARIANT_TIME_LIMIT) -> tuple[dict, np.ndarray | None]:
     """Run one (qualified) variant; never raises: returns (record, result or None); the
@@ -87,13 +106,9 @@ def run_variant(ssp, base_set: str, values: dict,
     ok, failed (the run stopped: reason), timeout (past ``time_limit`` wall seconds of stepping;
     the rows computed so far are kept), interrupted (by a signal: not recorded as finished, so
     a resumed sweep runs it again) or error."""
-    import fmpy
-    import pythonfmu
+    fault_point("variant", json.dumps(values, sort_keys=True, default=str))
     t0 = time.perf_counter()
-    record = {"values": values, "base_set": base_set, "status": "ok", "reason": "",
-              "versions": {"snake-cosim": __version__, "fmpy": fmpy.__version__,
-                           "pythonfmu": pythonfmu.__version__, "numpy": np.__version__,
-                           "python": sys.version.split()[0]}}
+    record = {"values": values, "base_set": base_set, "status": "ok", "reason": "", "versions": versions()}
     result = None
     try:
         path = _local_ssp(ssp)

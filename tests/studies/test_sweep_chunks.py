@@ -111,11 +111,12 @@ def test_the_npz_is_what_np_savez_writes_and_np_load_reads(columns, rows, seed):
     assert back.tobytes() == result.tobytes()
 
 
-def test_a_worker_that_dies_is_one_error_naming_the_variants_in_flight():
-    """A worker process that dies (what an FMU that crashes its host does) ends the sweep with a
-    SimulationError (the command's one line, exit 2) naming the variants that were running,
-    not with concurrent.futures' BrokenProcessPool traceback."""
-    from cosim.instance import SimulationError
+def test_variants_whose_worker_always_dies_are_recorded_failed_and_the_sweep_goes_on(tmp_path):
+    """A worker process that dies at every chunk (what an FMU that crashes its host does): the
+    pool restarts, each variant runs again alone, dies again, and is recorded failed with the
+    cause; the sweep returns, no BrokenProcessPool traceback."""
+    from types import SimpleNamespace
+
     from studies.sweep.backends import _run_chunks
     from studies.sweep.pool import LocalPool
 
@@ -123,16 +124,25 @@ def test_a_worker_that_dies_is_one_error_naming_the_variants_in_flight():
         """The sweep's pool with every chunk replaced by the worker's death."""
 
         def __init__(self, pool):
-            self.pool, self.workers = pool, 1
+            self.pool, self.workers, self.restarts = pool, 1, 0
 
         def submit(self, module, function, *args):
             return self.pool.submit("os", "_exit", 3)
 
+        def restart(self, ssp):
+            self.restarts += 1
+            self.pool.restart(ssp)
+
+    finished = {}
     with LocalPool(1) as pool:
-        with pytest.raises(SimulationError, match=r"a sweep worker process died .* variants (a, b|b, a) ran; "
-                                                  r"0 of 2 variants finished"):
-            _run_chunks(Crashing(pool), "unused.ssp", None, [("a", {}), ("b", {})], lambda *a, **k: None, 10.0,
-                        None, [0])
+        crashing = Crashing(pool)
+        _run_chunks(crashing, "unused.ssp", None, [("a", {}), ("b", {})],
+                    lambda vid, record, result, written: finished.update({vid: record}), 10.0,
+                    SimpleNamespace(folder=str(tmp_path)), [0])
+    assert set(finished) == {"a", "b"}
+    for record in finished.values():
+        assert record["status"] == "failed" and "worker process died twice" in record["reason"]
+    assert crashing.restarts == 3        # the chunks in flight, then each variant alone
 
 
 DAMAGE = {

@@ -38,7 +38,7 @@ def sweep(ssp, out: Path, fault: str | None = None, counter: Path | None = None,
     ``counter``), or a SIGKILL of the group ``kill_after`` seconds after its start."""
     env = {k: v for k, v in os.environ.items() if k != "SNAKE_COSIM_FAULT"}
     if fault:
-        env["SNAKE_COSIM_FAULT"] = f"{fault}:{counter}"
+        env["SNAKE_COSIM_FAULT"] = fault if counter is None else f"{fault}:{counter}"
     proc = subprocess.Popen([sys.executable, "-m", "snake_cli", "sweep", str(ssp), *GRID, "--out", str(out)],
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
@@ -161,3 +161,32 @@ def test_a_full_disk_leaves_no_partial_result_of_a_run(ssp_path, tmp_path, k):
     lines = proc.stderr.strip().splitlines()
     assert proc.returncode == 2 and len(lines) == 1 and "No space left on device" in lines[0], proc.stderr
     assert str(out) in lines[0] and not out.exists() and not list(tmp_path.glob(".*.part"))
+
+
+def test_a_worker_that_dies_once_is_replaced_and_its_variant_run_again(ssp_path, reference, tmp_path):
+    """The worker that starts the second variant (its warm-up is the first) kills itself
+    (SIGKILL): the pool restarts, the variants lost with it run again alone, and the sweep ends
+    as the fault-free one."""
+    out = tmp_path / "sweep"
+    code, said = sweep(ssp_path, out, "die@2", tmp_path / "n")
+    assert code == 0 and "3 variants, 0 failed" in said, said
+    assert folder_state(out) == reference[0]
+
+
+def test_a_variant_that_kills_its_worker_every_time_is_recorded_failed_and_the_sweep_goes_on(
+        ssp_path, reference, tmp_path):
+    """alpha = 0.4 kills every worker that starts it: it runs twice (the second time alone),
+    is recorded failed with the cause, and the other two variants finish as in the fault-free
+    sweep."""
+    out = tmp_path / "sweep"
+    code, said = sweep(ssp_path, out, 'die-when@"controller.alpha": 0.4', None)
+    assert code == 0, said
+    assert "3 variants, 1 failed" in said
+    with open(out / "summary.csv", newline="") as f:
+        rows = {row["controller.alpha"]: row for row in csv.DictReader(f)}
+    assert rows["0.4"]["status"] == "failed" and "worker process died twice" in rows["0.4"]["reason"]
+    assert rows["0.3"]["status"] == rows["0.5"]["status"] == "ok"
+    state = folder_state(out)
+    for name, content in reference[0].items():
+        if name != "summary.csv" and not name.startswith(rows["0.4"]["id"]):
+            assert state[name] == content, name
