@@ -332,6 +332,9 @@ def _section_text(table: list[dict], heading: list[dict]) -> str:
         f"open-loop gait, over t = {SINCE:g} s to the end, in the ten seeded Poisson-disc fields and "
         "four lattices, on isotropic ground (c_t = c_n = 1) and on the paper's ground (c_t = 0.1, "
         f"c_n = 10). Jammed: less than {JAM_SPEED:g} m/s over a gait period ({JAM_WINDOW:.2f} s).", "",
+        "**These are fields the gait was tuned on** (an appendix to its evaluation): how it does on "
+        "100 fields it never saw is the held-out study, `make study-obstacles` "
+        "(docs/obstacles.md, \"Results: fields the gait never saw\").", "",
         "![bodies](obstacle_bodies.png)", "", "![speeds](obstacle_speeds.png)", "",
         "![the contact gait among the pegs](obstacles.gif)", "",
         *markdown_table(table), "",
