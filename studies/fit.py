@@ -8,9 +8,11 @@ every link, as ``-v`` does: ``plant.c_t``; ``plant.m[3]`` is one link). Its resi
 
 y_model interpolated linearly at the record's times (the model is sampled at its step, the
 record wherever it was: the model's output is interpolated, never the record). sigma_j is the
-column's noise: given (``sigmas``), else estimated from the residuals at the solution (the
-root mean square of the column's residuals, one re-weighting: so columns of different units
-weigh by their own noise). scipy.optimize.least_squares (trust region reflective, within the
+column's noise: given (``sigmas``), else estimated from the residuals (the root mean square of
+the column's residuals), and the estimate re-solved with those weights until they settle
+(iteratively re-weighted least squares, :func:`_reweighted`): so columns of different units
+weigh by their own noise, and the covariance below is that of the estimator used.
+scipy.optimize.least_squares (trust region reflective, within the
 bounds) minimises sum r^2; its Jacobian by finite differences, the perturbed runs in parallel.
 
 At the solution, with J the Jacobian of the weighted residuals: covariance C = (J^T J)^-1
@@ -416,10 +418,12 @@ class _Residuals:
 
 def fit(ssp, record_path, specs: list[str], parameter_set: str | None = None, sigmas: dict | None = None,
         workers: int = 1, force: bool = False, max_evaluations: int = 2000,
-        columns: list[str] | None = None) -> FitResult:
+        columns: list[str] | None = None, reweight: bool = True) -> FitResult:
     """Estimate the parameters ``specs`` (``NAME=LOW:HIGH[:START]``) from the record (see the
     module docstring). FitError for a record or parameter that cannot be used, or for
-    parameters the record cannot determine (unless ``force``)."""
+    parameters the record cannot determine (unless ``force``). ``reweight`` False keeps the
+    first solve's weights (the signals' spread) for the estimate: the ablation of the
+    re-weighting, for the evidence's coverage study, not for use."""
     from scipy.optimize import least_squares
     system = as_system(ssp)
     parameter_set = parameter_set or system.default_set
@@ -464,10 +468,46 @@ def fit(ssp, record_path, specs: list[str], parameter_set: str | None = None, si
                                       f"Jacobians' and the result's {reserve} included)")
                 break
             x, status, message = res.x, res.status, str(res.message)
+        if reweight and status > 0 and len(given) < len(record.columns):
+            x, status, message, scale = _reweighted(x, evaluate.on(problem), data, scale, given, record,
+                                                    (lower, upper), x0, max_evaluations)
         evaluate.budget += reserve
         return _result(x, status, message, residuals, evaluate.on(problem), problem, record, names, given, ident)
     finally:
         evaluate.close()
+
+
+#: re-weightings of the estimate at most (each re-solves with the noise the last one's
+#: residuals estimate), and the relative change of every column's noise that ends them
+REWEIGHTINGS, REWEIGHT_TOLERANCE = 4, 1e-3
+
+
+def _reweighted(x, evaluate, data, scale, given, record, bounds, x0, max_evaluations):
+    """The estimate of the noise-weighted least squares (iteratively re-weighted): the columns
+    whose noise is not given are weighed by the rms of their residuals at the last estimate,
+    and the fit solved again from it, until every column's noise changes by less than
+    REWEIGHT_TOLERANCE. The covariance (J^T J)^-1 at the end is then that of the estimator
+    used: weighted by the noise, not by the spread of the signals the first solve started from
+    (with those weights the estimates scattered up to twice their reported standard errors)."""
+    from scipy.optimize import least_squares
+    status, message = 1, ""
+    for _ in range(REWEIGHTINGS):
+        residuals = _Residuals(evaluate, data, scale, bounds)
+        rms = np.sqrt(np.mean((residuals.fun(x).reshape(data.shape) * scale) ** 2, axis=0))
+        sigma = np.array([given.get(c, max(r, QUIET)) for c, r in zip(record.columns, rms)])
+        if np.all(np.abs(sigma / scale - 1.0) < REWEIGHT_TOLERANCE):
+            break
+        scale = sigma
+        staged = _Residuals(evaluate, data, scale, bounds)
+        try:
+            res = least_squares(staged.fun, x, jac=staged.jac, bounds=bounds, method="trf",
+                                x_scale=np.where(x0 != 0, np.abs(x0), 1.0), xtol=1e-14, ftol=1e-14,
+                                gtol=1e-14, max_nfev=max_evaluations)
+        except BudgetSpent as spent:
+            return (staged.best[1] if staged.best is not None else x), 0, (
+                f"stopped re-weighting after {spent.args[0]} model runs: --max-evaluations {max_evaluations}"), scale
+        x, status, message = res.x, res.status, str(res.message)
+    return x, status, message, scale
 
 
 def _noise_scale(given: dict, record: Record) -> np.ndarray:

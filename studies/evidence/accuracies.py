@@ -167,6 +167,18 @@ def model_exchange(ctx) -> dict:
             for key, h in ME_STEPS.items()}
 
 
+def fit_coverage(ctx) -> dict:
+    """The coverage case of docs/fitting.md, 30 noise draws, with the fit's re-weighting and
+    without it (studies.fit_study.coverage)."""
+    from studies.fit_study import coverage
+    out = {}
+    for key, reweight in (("weighted", True), ("unweighted", False)):
+        for name, c in coverage(ctx.ssp, reweight=reweight).items():
+            out[f"fit_coverage.{key}.{name}.coverage"] = 100.0 * c["coverage"]
+            out[f"fit_coverage.{key}.{name}.scatter"] = c["scatter"]
+    return out
+
+
 def _register() -> None:
     run = MODEL + MASTER
     CATALOGUE.add(Probe("regression", "accuracies", {
@@ -195,6 +207,17 @@ def _register() -> None:
             tool_specs.update(grouped_specs(f"cross_tool.{pset}.{_slug(label)}", label, TOOL_FIELDS))
     CATALOGUE.add(Probe("cross_tool", "accuracies", tool_specs, run + ("studies/cross_tool.py",), cross_tool,
                         "make cross-tool: every runner on the closed loop and the straight gait"))
+    coverage_specs = {}
+    for key, label in (("weighted", "the fit (noise-weighted)"),
+                       ("unweighted", "the fit without its re-weighting (weighted by the signals' spread)")):
+        for name in ("c_t", "c_n"):
+            coverage_specs.update(grouped_specs(f"fit_coverage.{key}.{name}", f"{label}, {name}", {
+                "coverage": ("%", "95 % intervals that hold the truth, of 30 noise draws", ".0f"),
+                "scatter": ("", "the estimates' standard deviation / the mean standard error", ".2f")}))
+    CATALOGUE.add(Probe("fit_coverage", "accuracies", coverage_specs,
+                        run + ("studies/fit.py", "studies/fit_study.py"), fit_coverage,
+                        "repeated-sampling coverage of the fit's intervals, 30 noise draws, with and without "
+                        "its re-weighting"))
     CATALOGUE.add(Probe("fit", "accuracies", {
         "fit.largest_relative_error": Spec("", "largest relative error of c_t, c_n, m", ".1e"),
         "fit.model_runs": Spec("", "model runs of the fit", ".0f")}, run + ("studies/fit.py", "studies/bench/fit.py"),

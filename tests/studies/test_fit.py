@@ -64,19 +64,42 @@ def test_a_record_at_other_times_is_met_by_the_interpolated_model(ssp_path, tmp_
     assert len(result.record.time) == len(times)
 
 
+#: the coverage case (docs/fitting.md): the straight gait on c_t = 0.13, c_n = 7.5, the centre of
+#: mass, a link's angle and a joint's sampled every 0.07 s with 2 mm and 2 mrad of noise; c_t
+#: and c_n fitted from the straight_gait set's
+COVERAGE_TRUTH = {"plant.c_t": 0.13, "plant.c_n": 7.5}
+COVERAGE_NOISE = {"plant.w_x": 0.002, "plant.w_y": 0.002, "plant.theta[1]": 0.002, "plant.phi[2]": 0.002}
+COVERAGE_DRAWS = 40
+#: the 99 % binomial band of the count of 40 intervals of 95 % that hold the truth: 34 or more
+#: (P(X <= 33) = 0.005 for X ~ B(40, 0.95); the 67 % and 83 % seen before the re-weighting are
+#: 27 and 33 of 40)
+COVERAGE_LEAST = 34
+
+
 @pytest.mark.slow
-def test_the_95_percent_intervals_hold_the_truth_in_at_least_17_of_20_noisy_records(ssp_path, tmp_path):
-    noise = {**dict.fromkeys(COM, 0.01), **dict.fromkeys(JOINTS, 0.01)}
-    covered = np.zeros(3, int)
-    for seed in range(20):
-        rec = make_record(ssp_path, "closed_loop", VISCOUS, COM + JOINTS, tmp_path / f"r{seed}.csv",
-                          noise=noise, seed=seed, stop=5.0)        # 5 s: a quarter of the suite's time
-        result = fit(ssp_path, rec, VISCOUS_SPECS, "closed_loop")
-        truth = np.array([VISCOUS[n] for n in result.names])
+def test_the_95_percent_intervals_hold_the_truth_within_the_binomial_band_over_40_noise_draws(ssp_path, tmp_path):
+    """Repeated-sampling coverage: 40 records of 10 s, each with its own noise draw; each
+    parameter's 95 % interval holds the truth in at least 34 of them (the band above), and the
+    estimates' spread is the reported standard error's (their ratio within 0.7..1.4: the
+    sample standard deviation of 40 draws is within 25 % of the truth at 2.9 sigma). Before the
+    estimate was re-weighted by the noise, this case covered 57 % and 83 % (20 s records),
+    the spread 2.2 and 1.4 times the standard error."""
+    from scipy.stats import binom
+    assert binom.cdf(COVERAGE_LEAST - 1, COVERAGE_DRAWS, 0.95) < 0.005 < binom.cdf(COVERAGE_LEAST, COVERAGE_DRAWS, 0.95)
+    times = np.arange(0.0, 10.0 + 1e-9, 0.07)
+    estimates, errors, covered = [], [], np.zeros(2, int)
+    for seed in range(COVERAGE_DRAWS):
+        rec = make_record(ssp_path, "straight_gait", COVERAGE_TRUTH, list(COVERAGE_NOISE), tmp_path / f"r{seed}.csv",
+                          times=times, noise=COVERAGE_NOISE, seed=seed)
+        result = fit(ssp_path, rec, ["plant.c_t=0.01:1:0.1", "plant.c_n=1:30:10"], "straight_gait")
+        truth = np.array([COVERAGE_TRUTH[n] for n in result.names])
         lo, hi = result.interval().T
         covered += (lo <= truth) & (truth <= hi)
-        assert all(result.sigma[c] == pytest.approx(0.01, rel=0.15) for c in noise)   # the noise, estimated
-    assert np.all(covered >= 17), covered
+        estimates.append(result.estimates)
+        errors.append(result.standard_errors)
+    ratio = np.std(estimates, axis=0, ddof=1) / np.mean(errors, axis=0)
+    assert np.all(covered >= COVERAGE_LEAST), covered
+    assert np.all((ratio > 0.7) & (ratio < 1.4)), ratio
 
 
 def test_what_the_record_cannot_determine_is_named_before_the_fit(ssp_path, tmp_path):
