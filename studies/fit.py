@@ -30,6 +30,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import time
 import warnings
 from concurrent.futures import Executor
 from concurrent.futures.process import BrokenProcessPool
@@ -381,6 +382,11 @@ class FitResult:
     problem: Problem
     fitted: np.ndarray                  # the model's columns at the record's times
     at_bound: dict[str, str] = field(default_factory=dict)   # parameter -> "lower" / "upper" bound it sits on
+    #: the re-weighted solves, and how far the last one moved the estimate, per parameter, in
+    #: its standard errors (it stops once the weights settle: far below 1 at convergence)
+    reweightings: int = 0
+    last_change: list[float] = field(default_factory=list)
+    wall_s: float = 0.0
 
     def interval(self, level: float = 1.96) -> np.ndarray:
         """The 95 % intervals (estimate -+ 1.96 standard errors), one row per parameter."""
@@ -425,6 +431,7 @@ def fit(ssp, record_path, specs: list[str], parameter_set: str | None = None, si
     first solve's weights (the signals' spread) for the estimate: the ablation of the
     re-weighting, for the evidence's coverage study, not for use."""
     from scipy.optimize import least_squares
+    started = time.perf_counter()
     system = as_system(ssp)
     parameter_set = parameter_set or system.default_set
     record = read_record(record_path, system, system.experiment.stop_time, columns, parameter_set)
@@ -468,21 +475,27 @@ def fit(ssp, record_path, specs: list[str], parameter_set: str | None = None, si
                                       f"Jacobians' and the result's {reserve} included)")
                 break
             x, status, message = res.x, res.status, str(res.message)
+        moves: list[np.ndarray] = []
         if reweight and status > 0 and len(given) < len(record.columns):
             x, status, message, scale = _reweighted(x, evaluate.on(problem), data, scale, given, record,
-                                                    (lower, upper), x0, max_evaluations)
+                                                    (lower, upper), x0, max_evaluations, moves)
         evaluate.budget += reserve
-        return _result(x, status, message, residuals, evaluate.on(problem), problem, record, names, given, ident)
+        result = _result(x, status, message, residuals, evaluate.on(problem), problem, record, names, given, ident)
+        result.reweightings = len(moves)
+        result.last_change = (np.abs(moves[-1]) / np.where(result.standard_errors > 0, result.standard_errors,
+                                                           np.inf)).tolist() if moves else []
+        result.wall_s = time.perf_counter() - started
+        return result
     finally:
         evaluate.close()
 
 
 #: re-weightings of the estimate at most (each re-solves with the noise the last one's
 #: residuals estimate), and the relative change of every column's noise that ends them
-REWEIGHTINGS, REWEIGHT_TOLERANCE = 4, 1e-3
+REWEIGHTINGS, REWEIGHT_TOLERANCE = 8, 1e-5
 
 
-def _reweighted(x, evaluate, data, scale, given, record, bounds, x0, max_evaluations):
+def _reweighted(x, evaluate, data, scale, given, record, bounds, x0, max_evaluations, moves):
     """The estimate of the noise-weighted least squares (iteratively re-weighted): the columns
     whose noise is not given are weighed by the rms of their residuals at the last estimate,
     and the fit solved again from it, until every column's noise changes by less than
@@ -506,6 +519,7 @@ def _reweighted(x, evaluate, data, scale, given, record, bounds, x0, max_evaluat
         except BudgetSpent as spent:
             return (staged.best[1] if staged.best is not None else x), 0, (
                 f"stopped re-weighting after {spent.args[0]} model runs: --max-evaluations {max_evaluations}"), scale
+        moves.append(res.x - x)                    # how far this solve moved the estimate
         x, status, message = res.x, res.status, str(res.message)
     return x, status, message, scale
 
@@ -604,7 +618,10 @@ def summary_lines(result: FitResult) -> list[str]:
     lines += [f"| `{c}` | {result.residual_rms[c]:.3g} | {result.sigma[c]:.3g} |" for c in result.residual_rms]
     ident = result.identifiability
     lines += ["", f"Identifiability at the start: rank {ident['rank']} of {ident['parameters']}, scaled "
-              f"condition number {ident['condition']:.3g}; {result.evaluations} model runs; "
+              f"condition number {ident['condition']:.3g}; {result.evaluations} model runs, "
+              f"{result.reweightings} re-weighted solves" + (
+                  f" (the last moved the estimates by at most {max(result.last_change):.2g} standard errors)"
+                  if result.last_change else "") + "; "
               f"{'converged' if result.converged else 'did not converge'}: {result.message.rstrip('.')}."]
     return lines + [f"Note: {n}" for n in result.record.notes]
 
@@ -639,7 +656,9 @@ def write_outputs(result: FitResult, out: Path) -> list[Path]:
             "standard_errors": result.standard_errors.tolist(), "correlations": result.correlations.tolist(),
             "at_bound": result.at_bound,
             "sigma": result.sigma, "residual_rms": result.residual_rms, "identifiability": result.identifiability,
-            "converged": result.converged, "message": result.message, "evaluations": result.evaluations}
+            "converged": result.converged, "message": result.message, "evaluations": result.evaluations,
+            "reweightings": result.reweightings, "last_change_in_standard_errors": result.last_change,
+            "wall_s": result.wall_s}
     text = "\n".join(summary_lines(result)) + "\n"
     return [write_text(out / "fit.md", lambda f: f.write(text)),
             write_text(out / "fit.json", lambda f: json.dump(data, f, indent=1)),

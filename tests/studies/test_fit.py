@@ -97,6 +97,7 @@ def test_the_95_percent_intervals_hold_the_truth_within_the_binomial_band_over_4
         covered += (lo <= truth) & (truth <= hi)
         estimates.append(result.estimates)
         errors.append(result.standard_errors)
+        assert result.reweightings >= 1 and max(result.last_change) < 0.01      # settled: far below its precision
     ratio = np.std(estimates, axis=0, ddof=1) / np.mean(errors, axis=0)
     assert np.all(covered >= COVERAGE_LEAST), covered
     assert np.all((ratio > 0.7) & (ratio < 1.4)), ratio
@@ -130,6 +131,7 @@ def test_the_cli_writes_the_estimates_the_figure_and_a_set_the_archive_takes(ssp
     assert done.returncode == 0, done.stderr
     data = json.loads((out / "fit.json").read_text())
     assert np.allclose(data["estimates"], [VISCOUS[n] for n in data["parameters"]], rtol=1e-6)
+    assert data["wall_s"] > 0 and data["reweightings"] >= 1 and len(data["last_change_in_standard_errors"]) == 3
     assert (out / "fit.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "no .meta.json: the archive's units assumed" in (out / "fit.md").read_text()
     from lxml import etree
