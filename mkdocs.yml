@@ -16,6 +16,7 @@ nav:
   - Getting started:
       - What this is: overview.md
       - Running scenarios: running.md
+      - Seeing a run (the viewer): viewer.md
   - The system:
       - The model: model.md
       - Ground and friction laws: beyond.md

@@ -39,7 +39,7 @@ from .outputs import RESULT_FORMATS, check_output_paths, csv_outputs
 from .pool import keep_loaded, release_loaded, take_loaded
 from .results import SimulationResult, described
 from .run import ALGORITHMS, Run, check_time_limit, resolve_run
-from .system import SystemInfo
+from .system import SystemInfo, archive_digest
 
 __all__ = ["ALGORITHMS", "LoadedSystem", "SimulationError", "release_loaded", "simulate"]
 
@@ -95,11 +95,15 @@ def simulate(ssp_path: SystemInfo | str | os.PathLike, parameter_set: str | None
 
 
 def _meta(run: Run, start_values, order) -> dict:
-    """What a run was: archive, set, start values, times, step order, units, and what the
-    rules of its models record (cosim.rules; the snake's: its link half lengths and mass)."""
-    meta = {"ssp": str(run.system.path), "parameter_set": run.parameter_set,
+    """What a run was, in full: the archive (its path and SHA-256), set, start values, times,
+    step order, units, every parameter of every FMU with its value and source
+    (SystemInfo.resolved), and what the rules of its models record (cosim.rules; the snake's:
+    its link half lengths and mass). Enough to run it again, and to draw its scene."""
+    meta = {"ssp": str(run.system.path), "archive_sha256": archive_digest(run.system.path),
+            "parameter_set": run.parameter_set,
             "start_values": dict(start_values or {}), "start_time": run.start,
             "stop_time": run.stop, "step_size": run.step, "order": order,
             "algorithm": run.algorithm,
-            "units": {"time": "s", **run.system.units()}}
+            "units": {"time": "s", **run.system.units()},
+            "parameters": run.system.resolved(run.parameter_set, run.given_values())}
     return meta | rules.meta_of(run)

@@ -103,6 +103,14 @@ class SimulationResult(np.ndarray):
         from .rules import plotter_of
         return plotter_of(self).plot(self, path, title=title, **references)
 
+    def viewer(self, compare: SimulationResult | None = None) -> Any:
+        """The run's interactive page, shown inline in a Jupyter notebook (``save(path)`` writes
+        it; named viewer, not view, which is numpy's own method of an array), by the rules of
+        the package whose system made it (the snake's: snake_system.viewer; ``compare``: a
+        second run overlaid)."""
+        from .rules import plotter_of
+        return plotter_of(self).view(self, compare)
+
     def mean_of(self, name: str, last: float | None = None, since: float | None = None) -> float:
         """Mean of a column over the last ``last`` seconds, or from ``since`` (default: all)."""
         from . import metrics

@@ -10,7 +10,8 @@ object that :meth:`RunRules.applies` to the run's system:
 * ``warnings(run)``: (category, text) for each bound of the method the run is past;
 * ``meta(run)``: what the result's metadata says of the system's model;
 * ``draws(result)`` and ``plot(result, path, title, **references)``: the figure of a result of
-  the package's systems (what ``SimulationResult.plot`` writes);
+  the package's systems (what ``SimulationResult.plot`` writes); ``view(result, compare)``: its
+  interactive page (what ``SimulationResult.viewer`` shows in a notebook);
 * ``input_uses``: {FMU model identifier: its input-use rules (fmu_framework.table.InputUse)}, from
   which :func:`connection_warnings` warns where the run's values make an FMU read an input that
   the archive leaves unconnected (an FMU cannot see its connections).
@@ -57,6 +58,9 @@ class RunRules(Protocol):
 
     def plot(self, result: Any, path: str | os.PathLike, title: str = "", **references: Any) -> Path:
         """Write the result's figure to ``path``."""
+
+    def view(self, result: Any, compare: Any = None) -> Any:
+        """The result's interactive page: an object with ``_repr_html_`` and ``save(path)``."""
 
 
 _registered: list[RunRules] = []

@@ -136,6 +136,25 @@ class SystemInfo:
         number = None if value is None else as_number(value)
         return default if number is None else number
 
+    def resolved(self, parameter_set: str | None, values: dict) -> dict:
+        """{component: {parameter: [value, source]}}: every parameter of every FMU as a run with
+        ``values`` (the user's, "component.variable" -> value) on ``parameter_set`` uses it, and
+        where it came from: "override" (the user's), "set" (the parameter set's) or "default"
+        (the FMU's start). Values as numbers (Booleans 1/0), the text where not a number."""
+        chosen = self.set_values(parameter_set) if parameter_set else {}
+        found: dict = {}
+        for comp, variables in self.variables.items():
+            found[comp] = {}
+            for name, info in variables.items():
+                if info.causality != "parameter":
+                    continue
+                key = f"{comp}.{name}"
+                source = "override" if key in values else "set" if key in chosen else "default"
+                text = values[key] if source == "override" else chosen[key] if source == "set" else info.start
+                number = as_number(text)
+                found[comp][name] = [text if number is None else number, source]
+        return found
+
     def resolve(self, values: dict, unknown: str = "refuse") -> dict:
         """Names users give resolved to ``component.variable``: an index-less per-link name means
         every link, a bare name one that exactly one component has; a parameter given twice

@@ -15,20 +15,11 @@ import os
 import numpy as np
 
 from snake_plant import fmu_runtime as rt
-from snake_plant.field import field_clear_of_body
-from snake_plant.ground import (
-    DRY_COEFFICIENTS,
-    FRICTION_LAWS,
-    PATCH_COEFFICIENTS,
-    STICTION_LAWS,
-    GroundSettings,
-    Patch,
-    lattice,
-    stiction_with_rk4,
-)
+from snake_plant.ground import FRICTION_LAWS, STICTION_LAWS, stiction_with_rk4
 from snake_plant.kernel import select_plant
 from snake_plant.messages import say
 from snake_plant.model import INTEGRATORS, MAX_ADAPTIVE_STEPS, ModelInputError, OutputMap, SnakeModel, SnakeParameters
+from snake_plant.scenery import ground_settings
 from snake_plant.stability import peg_overlap, rk4_warnings
 from snake_plant.variables import MODEL_PARAMETERS, TABLE
 
@@ -66,7 +57,7 @@ class SnakePlant(rt.TableSlave):
 
     def _build_model(self):
         p = self.parameters
-        ground = rt.extension(self.build_config, "ground_law", None) or self._ground_settings().law_class()
+        ground = rt.extension(self.build_config, "ground_law", None) or ground_settings(self.parameters).law_class()
         self._model = SnakeModel(SnakeParameters(**{k: p[k].copy() for k in MODEL_PARAMETERS}),
                                  ground=ground)
         self._output_map = OutputMap(self._model, self.output_layout)
@@ -75,40 +66,6 @@ class SnakePlant(rt.TableSlave):
             folder=os.path.join(self.resources, "snake_plant"),   # this FMU's, not the first
             why_not_built=self.build_config.get("native", {}).get("reason"))
         self.calculated["kernel"][0] = rt.KERNEL_CODES[self._step.name]
-
-    def _ground_settings(self) -> GroundSettings:
-        """The ground parameters of the table as the model's GroundSettings."""
-        p = {k: v for k, v in self.parameters.items()}
-        one = {k: float(v[0]) for k, v in p.items() if v.size == 1}
-        patches = tuple(Patch(**{key: float(p[f"patch_{key}"][k]) for key in (
-            "x_min", "x_max", "y_min", "y_max", *PATCH_COEFFICIENTS)})
-            for k in range(int(one["patch_count"])))
-        pegs = [(float(p["peg_x"][k]), float(p["peg_y"][k]), float(p["peg_r"][k]))
-                for k in range(int(one["peg_count"]))]
-        pegs += lattice(one["lattice_spacing"], one["lattice_x_min"], one["lattice_x_max"],
-                        one["lattice_y_min"], one["lattice_y_max"], one["lattice_r"])
-        pegs += self._field(p, one)
-        return GroundSettings(law=FRICTION_LAWS[int(one["friction_law"])],
-                              **{key: tuple(p[key]) for key in DRY_COEFFICIENTS}, v_stick=one["v_stick"],
-                              stick_time=one["stick_time"], v_eps=one["v_eps"], g=one["g"],
-                              patches=patches, transition=one["patch_transition"],
-                              pegs=tuple(pegs), body_radius=one["body_radius"],
-                              contact_k=one["contact_k"], contact_d=one["contact_d"],
-                              contact_mu=one["contact_mu"], slope=one["slope"],
-                              slope_direction=one["slope_direction"],
-                              coulomb_points=int(one["coulomb_points"]))
-
-    def _field(self, p, one) -> list:
-        """The seeded field's pegs (field.py) without those the body would start inside."""
-        if one["field_spacing"] == 0:
-            return []
-        start = SnakeModel(SnakeParameters(**{k: p[k].copy() for k in MODEL_PARAMETERS}))
-        theta = p["theta_start"]
-        x, y = start.link_positions(theta, (p["w_x_start"][0], p["w_y_start"][0]))
-        return field_clear_of_body(int(one["field_seed"]), one["field_spacing"], one["field_x_min"],
-                                   one["field_x_max"], one["field_y_min"], one["field_y_max"],
-                                   one["field_r"], one["body_radius"], x.tolist(), y.tolist(),
-                                   theta.tolist(), p["l"].tolist(), one["field_angle"])
 
     # ------------------------------------------------------------------ FMI calls
     @rt.never_raise

@@ -21,6 +21,8 @@ COMMANDS = {
     "build": ("ssp.build", "build the plant, controller and guidance FMUs, the container FMUs, "
                           "system.ssp and path_following.ssp"),
     "run": ("studies.run", "simulate an SSP with the project master, write CSV"),
+    "view": ("studies.view", "a run's result as an HTML page: its scene played back, linked to "
+                             "time plots"),
     "paper": ("studies.paper", "build everything and run the paper's closed loop (main job)"),
     "sweep": ("studies.sweep", "run many variants of an SSP (processes or Dask)"),
     "fit": ("studies.fit", "estimate parameters from a recorded run (least squares)"),

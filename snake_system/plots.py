@@ -12,6 +12,7 @@ import numpy as np
 from cosim.plots import save_figure
 
 from .body import links_in_result
+from .scene import scene_of
 
 
 def _reference(axis, t, ref, label):
@@ -22,6 +23,23 @@ def _reference(axis, t, ref, label):
         axis.axhline(ref, color="k", ls="--", label=label)
     else:
         axis.plot(t, ref, color="k", ls="--", lw=1, label=label)
+
+
+def draw_scene(axis: Any, scene: dict) -> None:
+    """The ground and path of a scene (snake_system.scene.scene_of) on ``axis``: patches as
+    shaded rectangles, pegs as discs to scale, the path as the guidance follows it (dashed) and
+    its waypoints (squares)."""
+    from matplotlib.patches import Circle, Rectangle
+    for x_min, x_max, y_min, y_max in scene["patches"]:
+        axis.add_patch(Rectangle((x_min, y_min), x_max - x_min, y_max - y_min, color="tab:green", alpha=0.2))
+    for k, (x, y, r) in enumerate(scene["pegs"]):
+        axis.add_patch(Circle((x, y), r, color="saddlebrown", label="pegs" if k == 0 else None))
+    if scene["path"]:
+        points = np.asarray(scene["path"]["points"])
+        axis.plot(points[:, 0], points[:, 1], color="0.6", ls="--", lw=1.5, label="path")
+        if scene["path"]["waypoints"]:
+            w = np.asarray(scene["path"]["waypoints"])
+            axis.plot(w[:, 0], w[:, 1], "s", color="0.4", ms=4, label="waypoints")
 
 
 def body(result: np.ndarray, k: int, half_lengths: Any = None) -> tuple[np.ndarray, np.ndarray]:
@@ -45,8 +63,10 @@ def body(result: np.ndarray, k: int, half_lengths: Any = None) -> tuple[np.ndarr
 def plot_closed_loop(result: np.ndarray, path: str | os.PathLike, v_ref: Any = None, xi_ref: Any = None,
                      title: str = "", reference_path: Any = None) -> Path:
     """Four panels: v with v*, xi with xi*, phi_i with phi*_i, and the CoM path with the body
-    drawn at a few instants. ``v_ref``, ``xi_ref``: a constant or one value per row (the
-    set-points a guidance gave); ``reference_path``: (x, y) points of the path to follow.
+    drawn at a few instants, among the run's scene (its pegs, patches and the path the guidance
+    followed, from its metadata: snake_system.scene, the viewer's scene). ``v_ref``,
+    ``xi_ref``: a constant or one value per row (the set-points a guidance gave);
+    ``reference_path``: (x, y) points of a path to draw where the metadata names none.
     Written atomically as PNG."""
     import matplotlib  # matplotlib is loaded when a figure is drawn: a run without one is faster
     matplotlib.use("Agg")
@@ -65,7 +85,10 @@ def plot_closed_loop(result: np.ndarray, path: str | os.PathLike, v_ref: Any = N
         if f"controller.phi_ref[{i}]" in (result.dtype.names or ()):
             ax[1, 0].plot(t, result[f"controller.phi_ref[{i}]"], lw=0.7, ls=":", color=line.get_color())
     ax[1, 0].set(xlabel="t [s]", ylabel="phi [rad]", title="joint angles (Fig. 14; dotted: phi*)")
-    if reference_path is not None:
+    scene = scene_of(getattr(result, "meta", None))
+    if scene is not None:
+        draw_scene(ax[1, 1], scene)
+    if reference_path is not None and not (scene and scene["path"]):
         ax[1, 1].plot(*reference_path, color="0.6", ls="--", lw=1.5, label="path")
     ax[1, 1].plot(result["plant.w_x"], result["plant.w_y"], "k-", lw=1, label="centre of mass")
     for k in np.linspace(0, len(t) - 1, 6).astype(int):

@@ -12,7 +12,8 @@ the entry-point group ``cosim.run_rules``), checked by the master before the fir
 * ``input_uses``: the FMUs' input-use tables (``FmuSpec.input_uses``), e.g. the contact gait
   reads the contact forces: the master warns where the archive leaves them unconnected.
 * :meth:`SnakeRules.meta`: the snake's link half lengths and mass, in the result's metadata;
-  :meth:`SnakeRules.plot`: a result's four panels (snake_system.plots).
+  :meth:`SnakeRules.plot`: a result's four panels (snake_system.plots); :meth:`SnakeRules.view`:
+  its page in the viewer (snake_system.viewer).
 """
 from __future__ import annotations
 
@@ -33,6 +34,7 @@ from ssp.wiring import SPECS
 
 from .body import body_meta, has_snake, links_in_result, snake_parameters
 from .plots import plot_closed_loop
+from .viewer import Page, page
 
 #: the sampled joint loop's bound h B K_d < JOINT_LOOP_BOUND
 JOINT_LOOP_BOUND = 2.0
@@ -66,6 +68,11 @@ class SnakeRules:
     def plot(self, result: Any, path: str | os.PathLike, title: str = "", **references: Any) -> Path:
         """The four panels of snake_system.plots.plot_closed_loop."""
         return plot_closed_loop(result, path, title=title, **references)
+
+    def view(self, result: Any, compare: Any = None) -> Page:
+        """The viewer's page of the result (snake_system.viewer), ``compare`` overlaid."""
+        runs = [(result, "run")] + ([(compare, "compared run")] if compare is not None else [])
+        return Page(page(runs, "snake-cosim view")[0])
 
 
 RULES = SnakeRules()

@@ -422,6 +422,27 @@ class _Residuals:
         return jacobian(self.evaluate, x, self.data, self.sigma, *self.bounds)
 
 
+def _staged_solve(problem, system, record, evaluate, data, scale, bounds, x0, max_evaluations, reserve) -> tuple:
+    """The least-squares solve on growing horizons of the record (horizons), each starting at
+    the last one's estimate: (x, status, message); status 0 where the budget ran out."""
+    from scipy.optimize import least_squares
+    x, status, message = x0, 1, ""
+    for horizon in horizons(record.time):
+        stage = _stage(problem, horizon, system)
+        staged = _Residuals(evaluate.on(stage), data[record.time <= horizon + 1e-12], scale, bounds)
+        try:
+            res = least_squares(staged.fun, x, jac=staged.jac, bounds=bounds, method="trf",
+                                x_scale=np.where(x0 != 0, np.abs(x0), 1.0), xtol=1e-14, ftol=1e-14,
+                                gtol=1e-14, max_nfev=max_evaluations)
+        except BudgetSpent as spent:
+            x = staged.best[1] if staged.best is not None else x
+            return x, 0, (f"stopped at the {horizon:g} s horizon after {spent.args[0]} model runs: "
+                          f"--max-evaluations {max_evaluations} (every model run counted, the "
+                          f"Jacobians' and the result's {reserve} included)")
+        x, status, message = res.x, res.status, str(res.message)
+    return x, status, message
+
+
 def fit(ssp, record_path, specs: list[str], parameter_set: str | None = None, sigmas: dict | None = None,
         workers: int = 1, force: bool = False, max_evaluations: int = 2000,
         columns: list[str] | None = None, reweight: bool = True) -> FitResult:
@@ -430,7 +451,6 @@ def fit(ssp, record_path, specs: list[str], parameter_set: str | None = None, si
     parameters the record cannot determine (unless ``force``). ``reweight`` False keeps the
     first solve's weights (the signals' spread) for the estimate: the ablation of the
     re-weighting, for the evidence's coverage study, not for use."""
-    from scipy.optimize import least_squares
     started = time.perf_counter()
     system = as_system(ssp)
     parameter_set = parameter_set or system.default_set
@@ -460,21 +480,8 @@ def fit(ssp, record_path, specs: list[str], parameter_set: str | None = None, si
             raise FitError(f"the record cannot determine {ident['combination']}: scaled condition number "
                            f"{ident['condition']:.3g} (limit {IDENTIFIABILITY_LIMIT:g}), rank {ident['rank']} of "
                            f"{ident['parameters']}; record other signals, fix a parameter, or give --force")
-        x, status, message = x0, 1, ""
-        for horizon in horizons(record.time):
-            stage = _stage(problem, horizon, system)
-            staged = _Residuals(evaluate.on(stage), data[record.time <= horizon + 1e-12], scale, (lower, upper))
-            try:
-                res = least_squares(staged.fun, x, jac=staged.jac, bounds=(lower, upper), method="trf",
-                                    x_scale=np.where(x0 != 0, np.abs(x0), 1.0), xtol=1e-14, ftol=1e-14,
-                                    gtol=1e-14, max_nfev=max_evaluations)
-            except BudgetSpent as spent:
-                x = staged.best[1] if staged.best is not None else x
-                status, message = 0, (f"stopped at the {horizon:g} s horizon after {spent.args[0]} model runs: "
-                                      f"--max-evaluations {max_evaluations} (every model run counted, the "
-                                      f"Jacobians' and the result's {reserve} included)")
-                break
-            x, status, message = res.x, res.status, str(res.message)
+        x, status, message = _staged_solve(problem, system, record, evaluate, data, scale, (lower, upper), x0,
+                                           max_evaluations, reserve)
         moves: list[np.ndarray] = []
         if reweight and status > 0 and len(given) < len(record.columns):
             x, status, message, scale = _reweighted(x, evaluate.on(problem), data, scale, given, record,

@@ -5,15 +5,14 @@ import argparse
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from cosim.master import SimulationError, simulate
 from cosim.outputs import RESULT_FORMATS, check_output_paths, csv_outputs, is_stream, plot_formats
 from cosim.results import write_csv
-from cosim.system import SystemInfo, as_system
+from cosim.system import as_system
 
 from .options import AppendOnce, finite_number, positive_number
-from .parameters import check_variant, effective, received_references
+from .parameters import check_variant, received_references
+from .view import VIEW_FORMATS, view_path, write_view
 
 
 def start_value(text: str):
@@ -24,15 +23,26 @@ def start_value(text: str):
     return name.strip(), value.strip()
 
 
-def run_outputs(out=None, plot=None) -> dict:
-    """{what: path} of every file a run may write (a stream --out gets the result only)."""
+def run_outputs(out=None, plot=None, view=False) -> dict:
+    """{what: path} of every file a run may write (a stream --out gets the result only; --view:
+    the viewer's page beside --out)."""
     outputs = {f"--out{'' if what == 'output' else ' (' + what + ')'}": path
                for what, path in csv_outputs(out).items()}
     partial = partial_path(out)
     if partial is not None and partial != out:
         outputs["--out (rows kept on failure)"] = partial
     outputs["--plot"] = plot
+    if view:
+        outputs["--view"] = view_beside(out)
     return outputs
+
+
+def view_beside(out) -> Path:
+    """The viewer's page of ``run --view``: beside the result, RESULT.html; ValueError where
+    there is no result file to put it beside."""
+    if out is None or is_stream(out):
+        raise ValueError("--view writes the viewer beside the result: give --out FILE.csv (a file, not a stream)")
+    return view_path(out)
 
 
 def partial_path(out):
@@ -43,17 +53,19 @@ def partial_path(out):
     return out if is_stream(out) else Path(out).with_suffix(".partial.csv")
 
 
-def run_formats() -> dict:
-    """The formats each output option takes, by extension."""
-    return {"--out": RESULT_FORMATS, "--plot": plot_formats()}
+def run_formats(plot=None) -> dict:
+    """The formats each output option takes, by extension (the plot's asked of matplotlib only
+    where there is a plot: loading it costs a run without one a second)."""
+    return {"--out": RESULT_FORMATS, "--view": VIEW_FORMATS} | ({"--plot": plot_formats()} if plot else {})
 
 
 def run_scenario(ssp, parameter_set=None, start_values=None, step=None, start=None, stop=None,
-                 out=None, plot=None):
+                 out=None, plot=None, view=False):
     """Simulate; on failure keep the rows computed so far in ``<out>.partial.csv``. Start values
     may use bare names and per-link names without index (``v_ref``, ``plant.c_n``), as sweeps
     do; a value the run would not use (``v_ref`` while the guidance gives the set-points) and
-    outputs that would overwrite an input or each other are refused before the run."""
+    outputs that would overwrite an input or each other are refused before the run. ``view``:
+    also write the viewer's page beside ``out`` (RESULT.html)."""
     system = as_system(ssp)
     ssp = system.path
     given = dict(start_values or {})
@@ -63,8 +75,7 @@ def run_scenario(ssp, parameter_set=None, start_values=None, step=None, start=No
         runs = {"step_size": step, "stop_time": stop}
         check_variant(system, parameter_set, {**start_values, **{k: v for k, v in runs.items() if v is not None}},
                       start=start)
-    check_output_paths(run_outputs(out, plot), inputs=[ssp],
-                       formats=run_formats() if plot else {"--out": RESULT_FORMATS})
+    check_output_paths(run_outputs(out, plot, view), inputs=[ssp], formats=run_formats(plot))
     try:
         result = simulate(ssp, parameter_set, start_values, step_size=step, start_time=start,
                           stop_time=stop, output=out)
@@ -79,35 +90,20 @@ def run_scenario(ssp, parameter_set=None, start_values=None, step=None, start=No
         raise
     if plot:
         _plot(result, plot, system, parameter_set, start_values, given)
+    if view:
+        write_view(out)
     return result
 
 
-def guidance_path(system: SystemInfo, parameter_set, values, points=200):
-    """(x, y) of the guidance's path (polyline or circle) where the system has a guidance."""
-    if "guidance" not in system.components:
-        return None
-    value = effective(system, parameter_set, values)
-    g = lambda name, default: value(f"guidance.{name}", default)
-    if g("path_type", 0) == 1:
-        s = np.linspace(0.0, 2.0 * np.pi, points)
-        r = g("circle_radius", 10.0)
-        return g("circle_x", 0.0) + r * np.cos(s), g("circle_y", 10.0) + r * np.sin(s)
-    k = range(1, int(g("wp_count", 2)) + 1)
-    x, y = [g(f"wp_x[{i}]", 0.0) for i in k], [g(f"wp_y[{i}]", 0.0) for i in k]
-    if g("closed", 0) == 1:
-        x, y = x + x[:1], y + y[:1]
-    return np.array(x), np.array(y)
-
-
 def _plot(result, path, system, parameter_set, start_values, given):
-    """The four panels, with the set-points the controller received, titled with the set."""
+    """The four panels, with the set-points the controller received, titled with the set, among
+    the run's scene (pegs, patches, the filleted path: as the viewer draws it)."""
     from snake_system.plots import plot_closed_loop
     refs = received_references(result, system, parameter_set, start_values)
     title = f"{parameter_set} ({system.path.name})" + ("" if not given else ", " + ", ".join(
         f"{k}={v}" for k, v in given.items()))
     try:
-        plot_closed_loop(result, path, refs["v_ref"], refs["xi_ref"], title,
-                         guidance_path(system, parameter_set, start_values))
+        plot_closed_loop(result, path, refs["v_ref"], refs["xi_ref"], title)
     except OSError as exc:
         raise ValueError(f"--plot {str(path)!r} cannot be written: {exc.strerror or exc}") from None
 
@@ -126,6 +122,8 @@ def create_command_parser(parser):
     parser.add_argument("--plot", default=None,
                         help="also write the four-panel figure here, in the format its extension "
                              "names (.png, .svg, .pdf, ...)")
+    parser.add_argument("--view", action="store_true",
+                        help="also write the viewer's page beside --out (RESULT.html; snake-cosim view)")
     parser.add_argument("--step", type=positive_number, default=None, help="communication step [s]")
     parser.add_argument("--start", type=finite_number, default=None, help="start time [s]")
     parser.add_argument("--stop", type=finite_number, default=None, help="stop time [s]")
@@ -136,9 +134,25 @@ def create_command_parser(parser):
     parser.set_defaults(execute=_execute)
 
 
+def run_summary(result, out=None, plot=None, view=False) -> str:
+    """The one line a run ends with: its rows and times, the mean speed and heading over its
+    last 5 s, the centre of mass's final position, its warnings' count and every file written."""
+    names = set(result.dtype.names)
+    said = f"{len(result)} rows, t = {result['time'][0]:g} .. {result['time'][-1]:g} s"
+    if {"plant.v", "plant.xi", "plant.w_x", "plant.w_y"} <= names:
+        since = max(float(result["time"][0]), float(result["time"][-1]) - 5.0)
+        said += (f"; mean v {result.mean_of('plant.v', since=since):.4f} m/s and xi "
+                 f"{result.mean_of('plant.xi', since=since):.4f} rad over t >= {since:g} s; final centre of "
+                 f"mass ({result.final('plant.w_x'):.3f}, {result.final('plant.w_y'):.3f}) m")
+    said += f"; {len((result.meta or {}).get('warnings', []))} warnings"
+    written = [] if out is None else [str(out)] if is_stream(out) else \
+        [str(out), str(Path(out).with_suffix(".meta.json"))]
+    written += ([str(plot)] if plot else []) + ([str(view_path(out))] if view else [])
+    return said + ("; written: " + ", ".join(written) if written else "; nothing written (give --out FILE.csv)")
+
+
 def _execute(args):
     result = run_scenario(args.ssp, args.parameter_set, dict(args.start_value), args.step,
-                          args.start, args.stop, args.out, args.plot)
-    print(f"{len(result)} rows, t = {result['time'][0]:g} .. {result['time'][-1]:g} s"
-          + (f", written to {args.out}" if args.out else "; nothing written (give --out FILE.csv)"),
+                          args.start, args.stop, args.out, args.plot, args.view)
+    print(run_summary(result, args.out, args.plot, args.view),
           file=sys.stderr if args.out and is_stream(args.out) else sys.stdout)

@@ -53,12 +53,18 @@ def dask_missing() -> bool:
 
 
 def can_install_system_packages() -> bool:
-    """Root with apt-get: scripts/install_system_deps.sh installs wine64, qemu-user, libtbb12."""
+    """Root with apt-get: scripts/install_system_deps.sh installs wine64, qemu-user, libtbb12,
+    chromium and chromium-driver."""
     return hasattr(os, "geteuid") and os.geteuid() == 0 and shutil.which("apt-get") is not None
 
 
 def emulator_not_installable() -> bool:
     """Wine or qemu missing may only be so where the set-up could not install them."""
+    return not can_install_system_packages()
+
+
+def browser_not_installable() -> bool:
+    """Chromium and its driver missing may only be so where the set-up could not install them."""
     return not can_install_system_packages()
 
 

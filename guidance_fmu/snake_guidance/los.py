@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -163,6 +163,8 @@ class Polyline:
     points: tuple           # ((x, y), ...), at least two (three when closed)
     closed: bool = False
     corner_radius: float = 0.0      # 0: sharp corners; > 0: every corner an arc of this radius
+    #: the path's pieces in order (fillet_pieces), made from the fields above
+    pieces: tuple = field(init=False, repr=False, compare=False, default=())
 
     def __post_init__(self):
         pts = np.asarray(self.points, dtype=float).reshape(-1, 2)

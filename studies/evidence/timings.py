@@ -96,6 +96,18 @@ def contact_search(ctx) -> dict:
             "contact_search.scan_over_grid": r["scan_over_grid"]}
 
 
+def viewer(ctx) -> dict:
+    """The viewer's page of a 20 s and a 600 s closed-loop run at h = 0.01 s: sizes, and in
+    headless Chromium its first frame and playback (studies.bench.viewer)."""
+    from studies.bench.viewer import viewer_figures
+    r = viewer_figures(ctx.ssp)
+    out = {"viewer.csv_mb": r["csv_mb"], "viewer.page_mb": r["page_mb"], "viewer.long_page_mb": r["long_page_mb"]}
+    if r["first_frame_ms"] is not None:
+        out |= {"viewer.first_frame_ms": _us(r["first_frame_ms"]), "viewer.fps": _us(r["fps"]),
+                "viewer.plots": r["plots"], "viewer.long_first_frame_ms": _us(r["long_first_frame_ms"])}
+    return out
+
+
 def _clone(name: str) -> Path:
     """A fresh clone of this repository's HEAD (the committed tree: a dirty work tree is
     recorded as such, not measured), beside the repository, as CI's clone is: what the set-up
@@ -154,6 +166,20 @@ def fresh_clone_test(ctx) -> dict:
             "fresh_clone.tests_xfailed": counts["xfailed"]}
 
 
+def _register_viewer(run: tuple) -> None:
+    CATALOGUE.add(Probe("viewer", "timings", {
+        "viewer.csv_mb": Spec("MB", "the CSV of a 20 s closed-loop run at h = 0.01 s (2,001 rows)", ".2f"),
+        "viewer.page_mb": Spec("MB", "its viewer page (every column as float64)", ".2f"),
+        "viewer.long_page_mb": Spec("MB", "the page of a 600 s run at h = 0.01 s (60,001 rows)", ".0f"),
+        "viewer.first_frame_ms": Spec("ms", "the 20 s page opened in headless Chromium: navigation to first frame",
+                                      ".0f"),
+        "viewer.fps": Spec("frames/s", "its playback at 1x", ".0f"),
+        "viewer.plots": Spec("", "the plots shown during that playback", ".0f"),
+        "viewer.long_first_frame_ms": Spec("ms", "the 600 s page: navigation to first frame", ".0f")},
+        run + ("snake_system/viewer.*", "snake_system/scene.py", "studies/view.py"), viewer,
+        "the viewer's pages of a 20 s and a 600 s run, opened in headless Chromium"))
+
+
 def _register() -> None:
     run = MODEL + MASTER + ("studies/bench/*.py",)
     specs = {f"route.{k}": Spec("µs", text, ".2f") for k, text in ROUTES.items()}
@@ -194,6 +220,7 @@ def _register() -> None:
         "contact_search.contact_share": Spec("%", "the contact's share (search and law) of that step", ".0f"),
         "contact_search.scan_over_grid": Spec("×", "the scan's step / the grid's", ".1f")}, run,
         contact_search, "the plant's step among the pegs at states of the obstacle_aided run, by contact search"))
+    _register_viewer(run)
     everything = MODEL + MASTER + STUDIES + SUITE + ("snake_cli/*.py", ".ci/run")
     CATALOGUE.add(Probe("fresh_clone_run", "timings", {
         "fresh_clone.make_run_s": Spec("s", "make run on a fresh clone", ".0f")}, everything, fresh_clone_run,
