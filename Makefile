@@ -89,7 +89,7 @@ EVIDENCE_TIERS := accuracies timings studies
 evidence: $(VENV)/.test
 	$(CLI) build --out-dir build
 	$(CLI) evidence --ssp build/system.ssp --write
-	$(PY) scripts/update_docs.py
+	$(PY) scripts/update_docs.py --screenshot
 
 $(addprefix evidence-,$(EVIDENCE_TIERS)): evidence-%: $(VENV)/.test
 	$(CLI) build --out-dir build

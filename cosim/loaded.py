@@ -8,7 +8,7 @@ import shutil
 import tempfile
 import time
 import zipfile
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 
 import numpy as np
 
@@ -125,9 +125,11 @@ class LoadedSystem:
             self._plans[algorithm] = plan_exchange(self.system, self.instances, algorithm)
         return self._plans[algorithm]
 
-    def run(self, run: Run, timings: dict | None = None, time_limit: float | None = None) -> np.ndarray:
+    def run(self, run: Run, timings: dict | None = None, time_limit: float | None = None,
+            progress: Callable[[float], None] | None = None) -> np.ndarray:
         """Run ``run`` (whose system is this one) and return the structured result; stop with
-        SimulationError (``timed_out``) after ``time_limit`` wall seconds of stepping."""
+        SimulationError (``timed_out``) after ``time_limit`` wall seconds of stepping;
+        ``progress(t)``: told the time reached now and then (cosim.loop.step_loop)."""
         try:
             self._ready()
             order, instances = self.order, self.instances
@@ -143,7 +145,7 @@ class LoadedSystem:
             deadline = None if time_limit is None else time.perf_counter() + time_limit
             t0 = time.perf_counter()
             with interruptible() as stop:
-                step_loop(plan, fmus, run.times, data, spent, initial, stop, deadline)
+                step_loop(plan, fmus, run.times, data, spent, initial, stop, deadline, progress)
             spent["loop"] = time.perf_counter() - t0
         except BaseException:
             self.warnings = fmu_warnings(self.instances.values())

@@ -10,7 +10,7 @@ import math
 import signal
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 import numpy as np
 
@@ -19,6 +19,9 @@ from .plan import Plan, check_finite, exchange
 from .results import structured
 from .stepper import CALL_SECONDS, native_loop
 from .stepper import CHUNK as STEP_CHUNK
+
+#: the Python loop tells ``progress`` the time reached every this many steps
+PROGRESS_STEPS = 200
 
 
 def stopped(stop: list | None, t: float) -> SimulationError:
@@ -51,11 +54,13 @@ def interruptible() -> Iterator[list]:
 
 def step_loop(plan: Plan, fmus: list, times: np.ndarray, data: np.ndarray, spent: dict,
               initial: Plan | None = None, stop: list | None = None,
-              deadline: float | None = None) -> int:
+              deadline: float | None = None, progress: Callable[[float], None] | None = None) -> int:
     """Exchange at t_0 (with ``initial``, default ``plan``), then step every FMU and exchange at
     each t_k; ``spent`` collects the wall seconds per FMU doStep and for the exchanges. Returns
     the last row written. A failure raises SimulationError with ``partial`` = the rows computed
-    so far; so do a signal (``stop``) and passing ``deadline`` (a time.perf_counter value)."""
+    so far; so do a signal (``stop``) and passing ``deadline`` (a time.perf_counter value).
+    ``progress(t)`` is told the time reached, every PROGRESS_STEPS steps (the C loop: after each
+    of its calls)."""
     clock = time.perf_counter
     deadline = math.inf if deadline is None else deadline
     k = 0
@@ -64,7 +69,7 @@ def step_loop(plan: Plan, fmus: list, times: np.ndarray, data: np.ndarray, spent
         native = native_loop(plan, fmus, times, data, check_finite)
         if native is not None:             # the same loop in C (cosim.stepper)
             try:
-                return _native_steps(native, times, spent, stop, deadline)
+                return _native_steps(native, times, spent, stop, deadline, progress)
             except _Failed as failed:
                 k = failed.step
                 raise failed.error from None
@@ -78,9 +83,13 @@ def step_loop(plan: Plan, fmus: list, times: np.ndarray, data: np.ndarray, spent
             exchange(plan, data[k + 1], times[k + 1])
             spent["exchange"] += clock() - t0
             check_finite(plan, data[k + 1], times[k + 1])
+            if progress is not None and k % PROGRESS_STEPS == 0:
+                progress(float(times[k + 1]))
             if ((stop and stop[0]) or t0 > deadline) and k + 2 < len(times):
                 k += 1                     # (a run that has taken its last step is finished)
                 raise stopped(stop, times[k])
+        if progress is not None:
+            progress(float(times[-1]))
     except SimulationError as exc:
         exc.partial = structured(data[:k + 1], plan.columns)
         raise
@@ -103,7 +112,8 @@ def next_chunk(size: int, seconds: float) -> int:
     return max(1, min(int(size * CALL_SECONDS / max(seconds, 1e-9)), 10 * size))
 
 
-def _native_steps(native, times: np.ndarray, spent: dict, stop: list | None, deadline: float) -> int:
+def _native_steps(native, times: np.ndarray, spent: dict, stop: list | None, deadline: float,
+                  progress: Callable[[float], None] | None = None) -> int:
     """step_loop's steps by the C loop, STEP_CHUNK in the first call and then next_chunk's,
     the signals and the deadline checked between calls; a failure is raised as the Python loop
     raises it."""
@@ -127,6 +137,8 @@ def _native_steps(native, times: np.ndarray, spent: dict, stop: list | None, dea
             if k1 < n and ((stop and stop[0]) or now > deadline):
                 raise _Failed(stopped(stop, times[k1]), k1)
             size, k0 = next_chunk(k1 - k0, now - t0), k1
+            if progress is not None:
+                progress(float(times[k1]))
     finally:
         for key, seconds in native.spent().items():
             spent[key] += seconds

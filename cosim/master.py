@@ -30,6 +30,7 @@ together.
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 
 from . import rules
 from .instance import SimulationError
@@ -49,7 +50,8 @@ def simulate(ssp_path: SystemInfo | str | os.PathLike, parameter_set: str | None
              step_size: float | None = None, start_time: float | None = None,
              stop_time: float | None = None, output: str | os.PathLike | None = None,
              algorithm: str = "gauss-seidel", timings: dict | None = None,
-             reuse: bool = True, time_limit: float | None = None) -> SimulationResult:
+             reuse: bool = True, time_limit: float | None = None,
+             progress: Callable[[float], None] | None = None) -> SimulationResult:
     """Run the system (``ssp_path``: an archive's path or its :class:`SystemInfo`) and return a
     structured array: ``time`` and every connector as ``component.variable``, one row per
     communication point (t_0 ... t_end).
@@ -70,7 +72,8 @@ def simulate(ssp_path: SystemInfo | str | os.PathLike, parameter_set: str | None
     :mod:`cosim.notices`) are raised as Python warnings (``SimulationWarning``), logged on the
     ``cosim`` logger and listed in ``result.meta["warnings"]``. Raises ValueError (bad arguments or archive) or
     SimulationError (an FMU refused a value or a step; ``.partial`` holds the rows computed so
-    far).
+    far). ``progress(t)``: told the simulated time reached, now and then while it steps (a
+    progress bar's hook; ``run`` shows one on a terminal).
     """
     run = resolve_run(ssp_path, parameter_set, start_values, step_size, start_time, stop_time,
                       algorithm)
@@ -81,7 +84,7 @@ def simulate(ssp_path: SystemInfo | str | os.PathLike, parameter_set: str | None
     said = emit_each(rules.warnings_of(run))
     loaded = take_loaded(run.system)
     try:
-        rows = loaded.run(run, timings, time_limit)
+        rows = loaded.run(run, timings, time_limit, progress)
     finally:
         said += emit(loaded.warnings, FmuWarning)
     if reuse:

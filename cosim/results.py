@@ -134,14 +134,17 @@ def write_csv(result: np.ndarray, path: str | os.PathLike, meta: dict | None = N
               durable: bool = True) -> Path:
     """Write a result as CSV (header: column names) and ``<stem>.meta.json`` (units, settings),
     each atomically: a reader never sees a half-written file (``durable``: fsync'd first, as
-    fmu_framework.atomic.write_text says)."""
+    fmu_framework.atomic.write_text says). Every value reads back as the same double: the
+    ``time`` column as the shortest decimal that does (``0.03``, Python's repr), the others
+    with 17 significant digits."""
     path = Path(path)
     names = result.dtype.names or ()
 
     def write_rows(f):
         f.write(",".join(names) + "\n")
-        np.savetxt(f, result.view((np.float64, len(names))).reshape(len(result), -1),
-                   delimiter=",", fmt="%.17g")
+        line = ",".join("%r" if name == "time" else "%.17g" for name in names) + "\n"
+        rows = result.view((np.float64, len(names))).reshape(len(result), -1).tolist()
+        f.writelines(line % tuple(row) for row in rows)
     write_text(path, write_rows, durable=durable)
     _write_meta(path, meta)
     return path

@@ -73,6 +73,7 @@ class SystemInfo:
     _set_values: dict = field(default_factory=dict, repr=False, compare=False)
     _units: dict | None = field(default=None, repr=False, compare=False)
     _parameter_types: dict | None = field(default=None, repr=False, compare=False)
+    _resolved: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def default_set(self) -> str | None:
@@ -140,19 +141,20 @@ class SystemInfo:
         """{component: {parameter: [value, source]}}: every parameter of every FMU as a run with
         ``values`` (the user's, "component.variable" -> value) on ``parameter_set`` uses it, and
         where it came from: "override" (the user's), "set" (the parameter set's) or "default"
-        (the FMU's start). Values as numbers (Booleans 1/0), the text where not a number."""
-        chosen = self.set_values(parameter_set) if parameter_set else {}
-        found: dict = {}
-        for comp, variables in self.variables.items():
-            found[comp] = {}
-            for name, info in variables.items():
-                if info.causality != "parameter":
-                    continue
-                key = f"{comp}.{name}"
-                source = "override" if key in values else "set" if key in chosen else "default"
-                text = values[key] if source == "override" else chosen[key] if source == "set" else info.start
-                number = as_number(text)
-                found[comp][name] = [text if number is None else number, source]
+        (the FMU's start). Values as numbers (Booleans 1/0), the text where not a number. The
+        set's resolution is made once per set; a run's values are applied to a copy of it."""
+        if parameter_set not in self._resolved:
+            chosen = self.set_values(parameter_set) if parameter_set else {}
+            self._resolved[parameter_set] = {
+                comp: {name: _resolved_value(chosen[f"{comp}.{name}"], "set") if f"{comp}.{name}" in chosen
+                       else _resolved_value(info.start, "default")
+                       for name, info in variables.items() if info.causality == "parameter"}
+                for comp, variables in self.variables.items()}
+        found = {comp: dict(names) for comp, names in self._resolved[parameter_set].items()}
+        for key, text in values.items():
+            comp, _, name = key.partition(".")
+            if name in found.get(comp, {}):
+                found[comp][name] = _resolved_value(text, "override")
         return found
 
     def resolve(self, values: dict, unknown: str = "refuse") -> dict:
@@ -225,6 +227,12 @@ def _read_variables(path, components) -> dict:
 def _float(x):
     """A model description's min or max (xs:double: blanks around it are collapsed)."""
     return None if x is None else read_number(x.strip() if isinstance(x, str) else x)
+
+
+def _resolved_value(text, source: str) -> list:
+    """[value, source] of SystemInfo.resolved: a number where the text is one."""
+    number = as_number(text)
+    return [text if number is None else number, source]
 
 
 def as_system(system_or_path: SystemInfo | str | os.PathLike) -> SystemInfo:

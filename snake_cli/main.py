@@ -22,7 +22,8 @@ COMMANDS = {
                           "system.ssp and path_following.ssp"),
     "run": ("studies.run", "simulate an SSP with the project master, write CSV"),
     "view": ("studies.view", "a run's result as an HTML page: its scene played back, linked to "
-                             "time plots"),
+                             "time plots (or a sweep's folder: its summary and variants)"),
+    "info": ("studies.info", "an archive's parameter sets, components and variables, or an FMU's"),
     "paper": ("studies.paper", "build everything and run the paper's closed loop (main job)"),
     "sweep": ("studies.sweep", "run many variants of an SSP (processes or Dask)"),
     "fit": ("studies.fit", "estimate parameters from a recorded run (least squares)"),

@@ -386,7 +386,8 @@
     headScreen: (k) => state.heads[k || 0], worldToScreen: worldToScreen,
     bodies: () => state.drawnBodies, frames: () => state.frames, errors: errors,
     plots: () => plots.map((p) => p.canvas.getBoundingClientRect().toJSON()),
-    range: () => [tMin, tMax], plotPad: PAD,
+    plotTitles: () => plots.map((p) => p.title + (p.unit ? " [" + p.unit + "]" : "")),
+    range: () => [tMin, tMax], plotPad: PAD, pegs: (k) => runs[k || 0].scene.pegs.length,
   };
   wire();
   fitView();

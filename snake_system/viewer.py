@@ -257,3 +257,45 @@ click or hover a plot: go to its time</p>
 <script>{script}</script>
 </body></html>
 """
+
+
+#: the scatter's y axis a sweep's page opens with (the first numeric column is its x)
+SWEEP_DEFAULT_Y = "mean_v"
+
+
+def sweep_page(title: str, columns: list, rows: list, pages: dict, missing: dict) -> str:
+    """The page of a sweep: its summary (``columns``, ``rows`` of texts) as a sortable table
+    and a scatter of two numeric columns; a click on a variant opens ``pages[id]`` (a path
+    relative to the page) or shows ``missing[id]`` (why it has no page)."""
+    numeric = [c for c, name in enumerate(columns) if name != "id" and any(_is_number(r[c]) for r in rows)]
+    y = [k for k, c in enumerate(numeric) if columns[c] == SWEEP_DEFAULT_Y] or [min(1, len(numeric) - 1)]
+    data = {"columns": columns, "rows": rows, "numeric": numeric, "pages": pages, "missing": missing,
+            "axes": [0, y[0]]}
+    return SWEEP_PAGE.format(title=html.escape(title), style=(HERE / "viewer.css").read_text(),
+                             data=script_json(data), script=(HERE / "sweep.js").read_text())
+
+
+def _is_number(text: str) -> bool:
+    try:
+        return math.isfinite(float(text))
+    except ValueError:
+        return False
+
+
+SWEEP_PAGE = """<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8">
+<title>{title}</title>
+<style>{style}</style></head>
+<body class="sweep">
+<header><h1>{title}</h1>
+<p class="help">click a column's heading to sort by it; click a row or a point to open that variant's run</p>
+<p id="message"></p></header>
+<section id="plot">
+<label>x <select id="x"></select></label> <label>y <select id="y"></select></label><br>
+<canvas id="scatter" width="640" height="420"></canvas>
+</section>
+<table id="summary"><thead id="head"></thead><tbody id="body"></tbody></table>
+<script type="application/json" id="sweep-data">{data}</script>
+<script>{script}</script>
+</body></html>
+"""

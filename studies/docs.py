@@ -402,3 +402,34 @@ class MeasurementRule:
             if pattern:
                 out.append((k, line, pattern))
         return out
+
+
+#: the README's picture of the viewer (made by scripts/update_docs.py --screenshot)
+VIEWER_SCREENSHOT = Path("docs/images/viewer.png")
+
+
+def viewer_screenshot(obstacle_ssp, png=VIEWER_SCREENSHOT, at: float = 12.0) -> Path | None:
+    """The README's screenshot of the viewer: both gaits of obstacle_aided.ssp in one field,
+    20 s, the cursor at ``at`` s, in headless Chromium (None where no browser is installed)."""
+    import tempfile
+
+    from cosim.master import simulate
+    from fmu_framework.atomic import write_bytes
+    from studies.bench.viewer import browser_available, headless_chromium, open_page
+    from studies.view import write_view
+    if not browser_available():
+        return None
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        for name, gait in (("contact_gait", 1), ("paper_gait", 0)):
+            simulate(obstacle_ssp, "obstacle_aided", {"controller.gait_mode": gait}, stop_time=20.0,
+                     output=folder / f"{name}.csv")
+        page, _notes = write_view(folder / "contact_gait.csv", folder / "paper_gait.csv", folder / "viewer.html")
+        driver = headless_chromium(folder / "profile")
+        try:
+            open_page(driver, page)
+            driver.execute_script(f"window.snakeViewer.setTime({at!r})")
+            shot = driver.get_screenshot_as_png()
+        finally:
+            driver.quit()
+    return write_bytes(png, shot)

@@ -24,6 +24,11 @@ Its singular values s_1 >= ... >= s_p: rank (s_i > s_1 p eps_fd) and the scaled 
 s_1 / s_p. Past IDENTIFIABILITY_LIMIT (1e8) or rank-deficient, the right singular vector of s_p
 names the combination of parameters the record cannot determine (e.g. c_t + c_n on isotropic
 ground seen only through the centre of mass), and the fit is refused (``force`` fits anyway).
+
+The residual model behind the intervals: independent Gaussian noise per column, sigma_j
+estimated per column (or given), N samples per column, p parameters. At the solution the
+residuals are checked against it (studies.fit_diagnostics: their lag-1 autocorrelation, chi^2
+against a given sigma, a record with no noise) and what fails is noted and warned.
 """
 from __future__ import annotations
 
@@ -44,6 +49,8 @@ from cosim.records import read_csv_table, read_text_file
 from cosim.system import as_system
 from fmu_framework.numbers import read_number
 
+from .fit_diagnostics import diagnostics
+from .fit_diagnostics import notes as residual_notes
 from .options import AppendOnce, positive_int
 from .sweep.pool import LocalPool
 
@@ -387,6 +394,8 @@ class FitResult:
     reweightings: int = 0
     last_change: list[float] = field(default_factory=list)
     wall_s: float = 0.0
+    #: {column: the residuals' checks} (studies.fit_diagnostics: correlation, chi^2, no noise)
+    diagnostics: dict = field(default_factory=dict)
 
     def interval(self, level: float = 1.96) -> np.ndarray:
         """The 95 % intervals (estimate -+ 1.96 standard errors), one row per parameter."""
@@ -580,20 +589,23 @@ def _result(x, status, message, residuals, evaluate, problem, record, names, giv
     if y is None:
         raise FitError(f"the model fails at the last estimate {dict(zip(names, x.tolist()))}")
     rms = np.sqrt(np.mean((y - data) ** 2, axis=0))
-    sigma = np.array([given.get(c, max(r, 1e-300)) for c, r in zip(record.columns, rms)])
+    sigma = np.array([given.get(c, max(r, QUIET)) for c, r in zip(record.columns, rms)])   # the weights used
     J = jacobian(evaluate, x, data, sigma, *residuals.bounds)
     cov = np.linalg.pinv(J.T @ J)
     se = np.sqrt(np.maximum(np.diag(cov), 0.0))
     corr = cov / np.outer(np.where(se > 0, se, 1.0), np.where(se > 0, se, 1.0))
     at_bound = active_bounds(names, x, *residuals.bounds)
-    for name, side in at_bound.items():
-        text = (f"{name} = {float(x[names.index(name)]):.9g} sits on its {side} bound: its interval assumes a "
-                "minimum inside the bounds and is not valid for it; widen the bound, or fix the parameter")
+    said = [f"{name} = {float(x[names.index(name)]):.9g} sits on its {side} bound: its interval assumes a "
+            "minimum inside the bounds and is not valid for it; widen the bound, or fix the parameter"
+            for name, side in at_bound.items()]
+    # the residuals' checks: of a converged fit only (an estimate the budget stopped says nothing)
+    checks = diagnostics(data - y, data, list(record.columns), given, len(names)) if status > 0 else {}
+    for text in said + residual_notes(checks):
         record.notes.append(text)
         warnings.warn(text, UserWarning, stacklevel=2)
     return FitResult(names, x, se, corr, dict(zip(record.columns, sigma.tolist())),
                      dict(zip(record.columns, rms.tolist())), ident, bool(status > 0), message,
-                     evaluate.count, record, problem, y, at_bound)
+                     evaluate.count, record, problem, y, at_bound, diagnostics=checks)
 
 
 def active_bounds(names: list[str], x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> dict[str, str]:
@@ -621,8 +633,11 @@ def summary_lines(result: FitResult) -> list[str]:
     lines += ["", "Correlations: " + "; ".join(
         f"{a} ~ {b}: {result.correlations[i, j]:+.3f}" for i, a in enumerate(result.names)
         for j, b in enumerate(result.names) if j > i) if len(result.names) > 1 else "", "",
-        "| column | residual rms | noise sigma used |", "|---|---|---|"]
-    lines += [f"| `{c}` | {result.residual_rms[c]:.3g} | {result.sigma[c]:.3g} |" for c in result.residual_rms]
+        "| column | residual rms | noise sigma used | lag-1 autocorrelation (independent: within) |",
+        "|---|---|---|---|"]
+    lines += [f"| `{c}` | {result.residual_rms[c]:.3g} | {result.sigma[c]:.3g} | "
+              + (f"{d['lag1']:+.3f} (+-{d['lag1_limit']:.3f})" if (d := result.diagnostics.get(c)) else "")
+              + " |" for c in result.residual_rms]
     ident = result.identifiability
     lines += ["", f"Identifiability at the start: rank {ident['rank']} of {ident['parameters']}, scaled "
               f"condition number {ident['condition']:.3g}; {result.evaluations} model runs, "
@@ -665,7 +680,7 @@ def write_outputs(result: FitResult, out: Path) -> list[Path]:
             "sigma": result.sigma, "residual_rms": result.residual_rms, "identifiability": result.identifiability,
             "converged": result.converged, "message": result.message, "evaluations": result.evaluations,
             "reweightings": result.reweightings, "last_change_in_standard_errors": result.last_change,
-            "wall_s": result.wall_s}
+            "wall_s": result.wall_s, "residual_diagnostics": result.diagnostics}
     text = "\n".join(summary_lines(result)) + "\n"
     return [write_text(out / "fit.md", lambda f: f.write(text)),
             write_text(out / "fit.json", lambda f: json.dump(data, f, indent=1)),

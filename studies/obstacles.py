@@ -31,8 +31,9 @@ from plant_fmu.snake_plant.ground import lattice
 from snake_system.body import body_meta, snake_parameters
 from snake_system.plots import body
 
-from .plots import animation, pyplot, save_figure
+from .plots import animation, pyplot, save_figure, viewer_link
 from .sweep import run_sweep
+from .sweep.outputs import read_runs, variant_meta
 
 _PAPER = ControllerSettings()
 SINCE = 10.0
@@ -93,7 +94,10 @@ def run_cases(ssp, base_set: str, todo: list[Case], extra: dict | None = None, s
                          result_format="npz")
         files = [Path(tmp) / "variants" / f"{r['id']}.npz" for r in rows]
         snake = body_meta(as_system(ssp), base_set)     # the variants change no link
-        return [described(read_result(f), snake) if f.exists() else None for f in files]
+        runs = read_runs(Path(tmp))                       # the one sweep of this folder
+        key = next(iter(runs), "")
+        return [described(read_result(f), snake | variant_meta(runs, key, r["values"]))
+                if f.exists() else None for f, r in zip(files, rows)]
 
 
 def locomotion_metrics(r, mass: float, since: float = SINCE, heading: float = 0.0) -> dict:
@@ -303,7 +307,10 @@ def obstacle_section(ssp, out, frames: int = 100, seeds=FIELD_SEEDS, lattices=LA
              figure_speeds(table, out),
              animation(first["contact gait"], out, frames=frames, name="obstacles.gif",
                        label="contact gait", pegs=pegs)]
-    return files, _section_text(table, heading)
+    page, link = viewer_link([(first[g], g) for g in ("contact gait", "paper gait") if g in first],
+                             out / "obstacles.html",
+                             f"both gaits in the field of {todo[0].label}")
+    return files + [page], _section_text(table, heading) + link
 
 
 def _mean(rows, gait, ground, key="mean_v") -> float:

@@ -16,7 +16,7 @@ from cosim.master import simulate
 from experiments.paths import PATH_SETS
 from guidance_fmu.snake_guidance.los import Polyline
 
-from .plots import pyplot, save_figure, write_table
+from .plots import pyplot, save_figure, viewer_link, write_table
 
 #: (path, the best law's set, plain LOS's set)
 PATHS = (("line", "line", "line_los"), ("zigzag", "zigzag", "zigzag_los"),
@@ -314,7 +314,8 @@ def path_following_section(ssp, out, lookaheads=LOOKAHEADS, sigmas=SIGMAS):
     delta_rows, sigma_rows = lookahead_sweep(ssp, lookaheads), sigma_sweep(ssp, sigmas)
     files = [figure_paths(runs, out), figure_signals(runs, out),
              figure_sweeps(delta_rows, sigma_rows, out)]
-    return files, render(measured, delta_rows, sigma_rows)
+    page, link = viewer_link([(runs["zigzag"], "zigzag")], out / "path_zigzag.html", "the zigzag, best law")
+    return files + [page], render(measured, delta_rows, sigma_rows) + link
 
 
 # ------------------------------------------------------------------ text

@@ -94,3 +94,11 @@ def animation(r, out, frames=100, name="snake.gif", label="closed loop", pegs=()
     finally:
         plt.close(fig)
     return path_out
+
+
+def viewer_link(runs: list, page: Path, what: str) -> tuple[Path, str]:
+    """A report section's viewer page of its main run (``runs``: [(result, label)], a second
+    one compared with the first) and the Markdown line that links it (snake_system.viewer)."""
+    from snake_system.viewer import write_page
+    written, _notes = write_page(page, runs, f"snake-cosim report: {what}")
+    return written, f"\n[Play {what} in the viewer]({written.name}) (the body among its scene, linked to its plots).\n"

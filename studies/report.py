@@ -31,7 +31,7 @@ from snake_system.body import links_in_result, snake_parameters
 from snake_system.plots import body
 
 from .options import positive_int
-from .plots import animation, pyplot, save_figure, write_table
+from .plots import animation, pyplot, save_figure, viewer_link, write_table
 
 PAPER = {"v_overshoot": 30.0, "v_settling": 5.0, "xi_overshoot": 15.0, "xi_settling": 8.0}
 TURNING_STOP = 60.0
@@ -245,6 +245,9 @@ def build_report(ssp, out="build/report", frames=100, variants=True, beyond=True
             r = simulate(ssp, "closed_loop", start_values=change, step_size=step)
             rows.append((label, closed_loop_metrics(r, closed_values["v_ref"], closed_values["xi_ref"], mass)))
     text = render(m, ol, rows, snake_parameters(system, "closed_loop"))
+    page, link = viewer_link([(cl, "closed loop")], out / "closed_loop.html", "the closed loop")
+    files.append(page)
+    text = text.replace("![the closed loop](snake.gif)\n", "![the closed loop](snake.gif)\n" + link, 1)
     if beyond:
         more, section = _beyond(ssp, out, frames)
         files += more

@@ -2,17 +2,23 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import shutil
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 from cosim.master import SimulationError, simulate
 from cosim.outputs import RESULT_FORMATS, check_output_paths, csv_outputs, is_stream, plot_formats
 from cosim.results import write_csv
-from cosim.system import as_system
+from cosim.system import SystemInfo, as_system
 
 from .options import AppendOnce, finite_number, positive_number
 from .parameters import check_variant, received_references
 from .view import VIEW_FORMATS, view_path, write_view
+
+#: wall seconds after which a run on a terminal shows its progress bar
+PROGRESS_DELAY = 2.0
 
 
 def start_value(text: str):
@@ -77,8 +83,9 @@ def run_scenario(ssp, parameter_set=None, start_values=None, step=None, start=No
                       start=start)
     check_output_paths(run_outputs(out, plot, view), inputs=[ssp], formats=run_formats(plot))
     try:
-        result = simulate(ssp, parameter_set, start_values, step_size=step, start_time=start,
-                          stop_time=stop, output=out)
+        with progress_bar(system, start, stop) as progress:
+            result = simulate(ssp, parameter_set, start_values, step_size=step, start_time=start,
+                              stop_time=stop, output=out, progress=progress)
     except SimulationError as exc:
         if out and exc.partial is not None and len(exc.partial):
             partial = partial_path(out)
@@ -132,6 +139,22 @@ def create_command_parser(parser):
                         help="override a parameter, e.g. controller.v_ref=0.5, v_ref=0.5 (one component "
                              "has it) or plant.c_n=5 (every link)")
     parser.set_defaults(execute=_execute)
+
+
+@contextlib.contextmanager
+def progress_bar(system: SystemInfo, start=None, stop=None) -> Iterator:
+    """A progress bar of the simulated time on a terminal (stderr), shown once a run has taken
+    PROGRESS_DELAY s; yields simulate()'s ``progress`` hook (None where stderr is no terminal)."""
+    if not sys.stderr.isatty():
+        yield None
+        return
+    from tqdm import tqdm
+    t0 = system.experiment.start_time if start is None else start
+    t1 = system.experiment.stop_time if stop is None else stop
+    with tqdm(total=round(t1 - t0, 9), unit="s", delay=PROGRESS_DELAY, file=sys.stderr,
+              ncols=min(100, shutil.get_terminal_size((80, 24)).columns),
+              bar_format="{l_bar}{bar}| t = {n:.1f} of {total:g} s [{elapsed}<{remaining}]", leave=False) as bar:
+        yield lambda t: bar.update(round(t - t0, 9) - bar.n)
 
 
 def run_summary(result, out=None, plot=None, view=False) -> str:

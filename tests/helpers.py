@@ -1,9 +1,10 @@
-"""Test helpers: drive one FMU directly with fmpy, keeping its log messages."""
+"""Test helpers: drive one FMU directly with fmpy, keeping its log messages; read a viewer page's data."""
 from __future__ import annotations
 
 import contextlib
 import shutil
 import tempfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -68,3 +69,13 @@ def compiled_kernel(tmp_path_factory, kernel_module, spec_module):
     loaded, reason = kernel_module.load_kernel(folder)
     assert loaded is not None, reason
     return loaded
+
+
+def page_data(page) -> dict:
+    """The JSON data a viewer page (snake_system.viewer) carries in its data script."""
+    import json
+    import re
+    text = Path(page).read_text(encoding="utf-8")
+    found = re.search(r'<script type="application/json" id="(?:viewer|sweep)-data">(.*?)</script>', text, re.S)
+    assert found, f"{page} holds no viewer data"
+    return json.loads(found.group(1))

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from cosim.results import write_result
+from cosim.system import archive_digest
 from fmu_framework.atomic import write_bytes, write_text
 
 from .resolve import variant_ssv
@@ -40,6 +41,8 @@ class VariantFiles:
     base: dict
     types: dict
     retried: dict = field(default_factory=dict)
+    #: the key of the sweep's archive and base set in the folder's runs.json (record_run)
+    run: str = ""
 
     def write(self, vid: str, record: dict, result) -> None:
         """The files of variant ``vid``; ``record`` gets its ``id``, ``files`` (and
@@ -48,6 +51,8 @@ class VariantFiles:
         record["id"] = vid
         if vid in self.retried:
             record["retried_after"] = self.retried[vid]
+        if self.run:
+            record["run"] = self.run
         files = {f"{vid}.ssv": write_bytes(folder / f"{vid}.ssv", variant_ssv(
             f"variant_{vid}", self.base, record["values"], self.types), durable=False)}
         if result is not None and len(result):
@@ -55,6 +60,64 @@ class VariantFiles:
         record["files"] = {name: path.stat().st_size for name, path in files.items()}
         write_text(folder / f"{vid}.meta.json", lambda f: json.dump(record, f, indent=1, default=float),
                    durable=False)
+
+
+#: the folder's file of what its sweeps ran: per archive and base set, every parameter resolved
+RUNS_FILE = "runs.json"
+
+
+def record_run(out: Path, system, base_set: str) -> str:
+    """Write, once per sweep, what its variants run on into ``out``/runs.json: under the key
+    ``<archive SHA-256, 12 digits>:<base set>``, the archive's path and SHA-256, the base set,
+    its units and every parameter of every FMU resolved on the base set, with its source
+    (cosim.system.SystemInfo.resolved); a variant's record keeps only its own values and this
+    key (``run``). Earlier sweeps' entries are kept. Returns the key."""
+    digest = archive_digest(system.path)
+    key = f"{digest[:12]}:{base_set}"
+    path = out / RUNS_FILE
+    runs = read_runs(out)
+    runs[key] = {"ssp": str(system.path), "archive_sha256": digest, "base_set": base_set,
+                 "units": {"time": "s", **system.units()}, "parameters": system.resolved(base_set, {})}
+    write_text(path, lambda f: json.dump(runs, f, indent=1), durable=False)
+    return key
+
+
+def read_runs(out: Path) -> dict:
+    """The folder's runs.json ({} where there is none); ValueError naming it where it is not JSON."""
+    path = Path(out) / RUNS_FILE
+    if not path.exists():
+        return {}
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{str(path)!r} is not JSON: {exc}") from None
+
+
+def with_values(parameters: dict, values: dict) -> dict:
+    """``parameters`` ({component: {name: [value, source]}}, resolved on a base set) with a
+    variant's ``values`` as overrides: "component.name", a per-link name without index (every
+    link) or a bare name one component has; step_size and stop_time are no parameters."""
+    changed = {component: dict(names) for component, names in parameters.items()}
+    for key, value in values.items():
+        if key in ("step_size", "stop_time"):
+            continue
+        component, _, name = key.rpartition(".")
+        for comp in [component] if component else [c for c in changed if key in changed[c]]:
+            names = changed.get(comp, {})
+            for found in [name] if name in names else [n for n in names if n.startswith(name + "[")]:
+                names[found] = [value, "override"]
+    return changed
+
+
+def variant_meta(runs: dict, key: str, values: dict) -> dict:
+    """What a run's metadata says of a variant run on ``runs[key]`` (the folder's runs.json)
+    with ``values``: the archive, its base set, the variant's values and every parameter
+    resolved ({} where the folder does not know the run)."""
+    run = runs.get(key)
+    if run is None:
+        return {}
+    return {"ssp": run["ssp"], "archive_sha256": run["archive_sha256"], "parameter_set": run["base_set"],
+            "start_values": dict(values), "units": run["units"], "parameters": with_values(run["parameters"], values)}
 
 
 def finished_record(meta: Path) -> dict | None:

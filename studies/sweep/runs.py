@@ -17,6 +17,7 @@ from .outputs import (
     finished_record,
     locked_folder,
     other_records,
+    record_run,
     remove_partial_files,
     write_summary,
 )
@@ -105,6 +106,7 @@ def _sweep_in(ssp, system, base_set, ids, distinct, out, pool, executor, client,
     vdir.mkdir(parents=True, exist_ok=True)
     remove_partial_files(vdir)
     remove_partial_files(out, "summary")          # a summary a kill cut short
+    remove_partial_files(out, "runs")             # and the folder's runs.json
     types = system.parameter_types()
     base = {k: (v if types[k.split(".", 1)[0]].get(k.split(".", 1)[1]) != "Boolean"
                 else v.strip().lower() == "true") for k, v in system.set_values(base_set).items()}
@@ -122,7 +124,7 @@ def _sweep_in(ssp, system, base_set, ids, distinct, out, pool, executor, client,
     bar = Progress(len(todo), enabled=progress)
     dask = client is not None or scheduler is not None
     payload = ssp.read_bytes() if dask else str(ssp)
-    files = VariantFiles(str(vdir), suffix, base, types, previous)
+    files = VariantFiles(str(vdir), suffix, base, types, previous, record_run(out, system, base_set))
 
     def finish(vid, record, result, written):
         if record["status"] == "interrupted":     # not finished: a resumed sweep runs it again

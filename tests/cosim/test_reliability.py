@@ -136,9 +136,14 @@ def test_failed_write_keeps_the_previous_file(ssp_path, tmp_path, monkeypatch):
     first = simulate(ssp_path, "straight_gait", stop_time=0.5, output=out)
     before = out.read_bytes()
 
-    def broken(*args, **kwargs):
-        raise OSError("disk full")
-    monkeypatch.setattr(results.np, "savetxt", broken)
+    real = results.write_text
+
+    def broken(path, write, **kwargs):          # the disk fills after the header
+        def half(f):
+            f.write("time,plant.w_x\n")
+            raise OSError("disk full")
+        return real(path, half, **kwargs)
+    monkeypatch.setattr(results, "write_text", broken)
     with pytest.raises(OSError, match="disk full"):
         results.write_csv(first, out)
     assert out.read_bytes() == before and not list(tmp_path.glob("*.part"))

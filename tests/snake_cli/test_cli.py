@@ -96,7 +96,7 @@ def test_every_command_and_every_option_has_help_text():
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     assert set(sub.choices) == {"build", "run", "paper", "sweep", "sweep-example", "report",
                                 "design", "bench", "cross-tool", "fit", "evidence", "study-obstacles",
-                                "view"} == set(COMMANDS)
+                                "view", "info"} == set(COMMANDS)
     undocumented = [f"{name} {action.dest}" for name, command in sub.choices.items()
                     for action in command._actions
                     if not isinstance(action, argparse._HelpAction) and not action.help]

@@ -126,14 +126,14 @@ def test_heading_error_is_measured_against_the_reference_the_controller_received
 def test_the_plot_of_a_path_following_run_shows_the_guidance_reference(path_ssp, tmp_path):
     from cosim.master import simulate
     from cosim.system import cached_system
+    from snake_system.scene import scene_of
     from studies.parameters import received_references
-    from studies.run import guidance_path
     system = cached_system(path_ssp)
     r = simulate(path_ssp, "zigzag", stop_time=2.0)
     refs = received_references(r, system, "zigzag", {})
     np.testing.assert_array_equal(refs["xi_ref"], r["controller.xi_ref_in"])
-    x, y = guidance_path(system, "zigzag", {})
-    assert list(x) == [0, 20, 40, 60, 80] and list(y) == [0, 10, -10, 10, -10]
+    path = scene_of(r.meta)["path"]                  # the path the plot draws, from the run's metadata
+    assert path["waypoints"] == [[0, 0], [20, 10], [40, -10], [60, 10], [80, -10]]
     png = tmp_path / "z.png"
     proc = cli("run", path_ssp, "--set", "zigzag", "--stop", "2", "--plot", png)
     assert proc.returncode == 0, proc.stderr

@@ -205,3 +205,97 @@ def test_no_name_in_a_run_can_end_the_pages_script(gait_runs, tmp_path):
     data = text[text.index(opening) + len(opening):text.index("</script>")]
     assert "\u2028" not in data and "<" not in data
     assert hostile in json.loads(data)["runs"][0]["columns"]
+
+
+def test_a_sweep_records_its_base_sets_parameters_once_and_each_variant_its_own_values(obstacle_ssp, tmp_path):
+    """runs.json holds what simulate() resolves on the base set; a variant's record names that
+    entry and keeps its values only; the two give the parameters simulate() resolves for the
+    variant itself (so its page draws its own field)."""
+    from studies.sweep import run_sweep
+    from studies.sweep.outputs import read_runs, variant_meta
+    rows = run_sweep(obstacle_ssp, [{"plant.field_seed": 3}, {"plant.field_seed": 4, "plant.c_t": 0.5}], tmp_path,
+                     base_set="obstacle_aided", workers=1, progress=False)
+    runs = read_runs(tmp_path)
+    (key, entry), = runs.items()
+    assert entry["parameters"] == simulate(obstacle_ssp, "obstacle_aided", stop_time=0.01).meta["parameters"]
+    for row in rows:
+        record = json.loads((tmp_path / "variants" / f"{row['id']}.meta.json").read_text())
+        assert record["run"] == key and "parameters" not in record
+        values = {k: v for k, v in record["values"].items()}
+        mine = simulate(obstacle_ssp, "obstacle_aided", obstacle_ssp_values(obstacle_ssp, values), stop_time=0.01)
+        assert variant_meta(runs, key, values)["parameters"] == mine.meta["parameters"]
+
+
+def obstacle_ssp_values(ssp, values):
+    from cosim.system import as_system
+    return as_system(ssp).resolve(values)
+
+
+def test_viewing_a_sweep_writes_its_page_and_a_page_per_variant_with_a_result(obstacle_ssp, tmp_path):
+    from studies.sweep import run_sweep
+    from tests.helpers import page_data
+    rows = run_sweep(obstacle_ssp, [{"plant.field_seed": s, "stop_time": 1.0} for s in (5, 6, 7)], tmp_path,
+                     base_set="obstacle_aided", workers=1, progress=False)
+    gone = rows[2]["id"]
+    (tmp_path / "variants" / f"{gone}.csv").unlink()
+    proc = cli("view", tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "1 of 3 variants have no result file" in proc.stdout
+    data = page_data(tmp_path / "sweep.html")
+    assert set(data["pages"]) == {rows[0]["id"], rows[1]["id"]} and "no result file" in data["missing"][gone]
+    from studies.obstacles import field_pegs
+    for row, seed in zip(rows[:2], (5, 6)):
+        page = page_data(tmp_path / data["pages"][row["id"]])
+        assert page["runs"][0]["scene"]["pegs"] == [list(p) for p in field_pegs(obstacle_ssp, seed)]
+
+
+def test_the_csv_time_column_is_the_shortest_decimal_that_reads_back(ssp_path, tmp_path):
+    """0.03, not 0.029999999999999999; every other column to 17 digits; all read back exactly."""
+    out = tmp_path / "r.csv"
+    r = simulate(ssp_path, "closed_loop", stop_time=1.0, output=out)
+    cells = [line.split(",", 1)[0] for line in out.read_text().splitlines()[1:]]
+    assert cells == [repr(float(t)) for t in r["time"]] and "0.03" in cells
+    back = read_csv(out)
+    assert all(np.array_equal(back[name], r[name]) for name in r.dtype.names)
+
+
+@pytest.mark.parametrize("flavour", ["native", "pythonfmu"])
+def test_the_progress_hook_is_told_the_time_reached_up_to_the_stop(built, flavour):
+    """The C loop (native) and the Python loop (pythonfmu) both tell it, in order, ending at stop."""
+    from tests.helpers import flavour_build
+    told = []
+    simulate(flavour_build(built, flavour)["ssp"], "closed_loop", stop_time=6.0, progress=told.append)
+    assert told == sorted(told) and told[-1] == 6.0 and len(told) >= 2
+
+
+def test_the_progress_bar_shows_on_a_terminal_only(ssp_path, capsys, monkeypatch):
+    import io
+
+    from cosim.system import as_system
+    from studies.run import progress_bar
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+    screen = Terminal()
+    monkeypatch.setattr(sys, "stderr", screen)
+    monkeypatch.setattr("studies.run.PROGRESS_DELAY", 0.0)
+    import time
+    with progress_bar(as_system(ssp_path), 0.0, 10.0) as told:
+        for t in (2.5, 5.0, 10.0):
+            time.sleep(0.15)                       # tqdm redraws at most every 0.1 s
+            told(t)
+    assert "t = 5.0 of 10 s" in screen.getvalue()
+    monkeypatch.setattr(sys, "stderr", io.StringIO())
+    with progress_bar(as_system(ssp_path), 0.0, 10.0) as told:
+        assert told is None
+
+
+def test_compared_runs_of_other_fields_and_lengths_are_drawn_with_the_difference_stated(obstacle_ssp, tmp_path):
+    from cosim.results import read_result
+    from snake_system.viewer import page
+    a, b = tmp_path / "a.csv", tmp_path / "b.csv"
+    simulate(obstacle_ssp, "obstacle_aided", stop_time=2.0, output=a)
+    simulate(obstacle_ssp, "obstacle_aided", {"plant.field_seed": 9}, stop_time=1.0, step_size=0.02, output=b)
+    _text, notes = page([(read_result(a), "a"), (read_result(b), "b")], "t")
+    assert any("scenes differ (pegs)" in n for n in notes) and any("times differ" in n for n in notes)

@@ -141,3 +141,71 @@ def test_a_hostile_column_name_cannot_script_the_page(browser, gait_runs, tmp_pa
     opened(browser, page)
     assert browser.execute_script("return typeof window.pwned") == "undefined"
     assert hook(browser, "errors") == []
+
+
+@pytest.fixture(scope="module")
+def sweep_page(obstacle_ssp, tmp_path_factory):
+    """A sweep of three fields (1 s each), one variant's result file removed, and its page."""
+    from studies.sweep import run_sweep
+    from studies.view import write_view
+    folder = tmp_path_factory.mktemp("sweep")
+    rows = run_sweep(obstacle_ssp, [{"plant.field_seed": s, "stop_time": 1.0} for s in (11, 12, 13)], folder,
+                     base_set="obstacle_aided", workers=1, progress=False)
+    (folder / "variants" / f"{rows[2]['id']}.csv").unlink()
+    return write_view(folder)[0], rows
+
+
+def test_the_sweep_page_opens_a_variant_and_says_where_there_is_none(browser, sweep_page):
+    from selenium.webdriver.common.by import By
+    page, rows = sweep_page
+    browser.get(page.resolve().as_uri())
+    assert browser.execute_script("return document.body.dataset.ready") == "1"
+    assert browser.execute_script("return window.sweepViewer.errors") == []
+    browser.find_element(By.CSS_SELECTOR, f'tr[data-id="{rows[2]["id"]}"]').click()
+    assert "no result file" in browser.find_element(By.ID, "message").text
+    assert browser.current_url == page.resolve().as_uri()                     # stayed
+    browser.find_element(By.CSS_SELECTOR, f'tr[data-id="{rows[0]["id"]}"]').click()
+    for _ in range(200):
+        if browser.execute_script("return document.body.dataset.ready === '1' && !!window.snakeViewer"):
+            break
+        time.sleep(0.05)
+    assert browser.current_url.endswith(f"/variants/{rows[0]['id']}.html")
+    assert hook(browser, "pegs(0)") > 0 and hook(browser, "errors") == []      # drawn among its field
+
+
+def test_the_sweep_table_sorts_by_a_clicked_column(browser, sweep_page):
+    from selenium.webdriver.common.by import By
+    page, rows = sweep_page
+    browser.get(page.resolve().as_uri())
+    def mean_v_heading():            # the table is drawn anew at each sort
+        return next(th for th in browser.find_elements(By.CSS_SELECTOR, "#head th") if th.text.startswith("mean_v"))
+    mean_v_heading().click()
+    ascending = [r["id"] for r in sorted(rows, key=lambda r: r["mean_v"])]
+    assert browser.execute_script("return window.sweepViewer.order()") == ascending
+    mean_v_heading().click()
+    assert browser.execute_script("return window.sweepViewer.order()") == ascending[::-1]
+
+
+def test_a_column_added_from_the_list_gets_a_plot_with_its_unit(browser, pages):
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.common.keys import Keys
+    opened(browser, pages["contact"])
+    before = len(hook(browser, "plots()"))
+    field = browser.find_element(By.ID, "add")
+    field.send_keys("plant.theta_dot[2]")
+    field.send_keys(Keys.ENTER)
+    browser.execute_script("arguments[0].dispatchEvent(new Event('change'))", field)
+    assert len(hook(browser, "plots()")) == before + 1
+    assert hook(browser, "plotTitles()")[-1] == "plant.theta_dot[2] [rad/s]"
+
+
+def test_the_frame_is_saved_as_a_png_of_the_scene(browser, pages):
+    from selenium.webdriver.common.by import By
+    opened(browser, pages["contact"])
+    browser.execute_script("window.__saved = []; HTMLAnchorElement.prototype.click = function () {"
+                           " window.__saved.push([this.download, this.href]); };")
+    browser.find_element(By.ID, "png").click()
+    (name, href), = browser.execute_script("return window.__saved")
+    assert name.endswith(".png") and href.startswith("data:image/png;base64,")
+    import base64
+    assert base64.b64decode(href.split(",", 1)[1])[:8] == b"\x89PNG\r\n\x1a\n"

@@ -85,6 +85,12 @@ def test_the_report_section_writes_its_figures_and_its_table_from_the_runs(obsta
                                              stop_time=12.0)
     for name in ("obstacle_bodies.png", "obstacle_speeds.png"):
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    from tests.helpers import page_data
+    assert "(obstacles.html)" in text
+    page = page_data(tmp_path / "obstacles.html")        # both gaits, in the field the plant made
+    assert [run["label"] for run in page["runs"]] == ["contact gait", "paper gait"]
+    for run in page["runs"]:
+        assert run["scene"]["pegs"] == [list(peg) for peg in obstacles.field_pegs(obstacle_ssp, 1)]
     from PIL import Image
     with Image.open(tmp_path / "obstacles.gif") as gif:
         assert gif.n_frames == 4

@@ -36,6 +36,15 @@ def test_every_file_is_written(report):
         assert (report / "data" / f"{scenario}.meta.json").exists()
 
 
+def test_the_report_links_a_viewer_of_its_closed_loop(report):
+    from tests.helpers import page_data
+    assert "(closed_loop.html)" in (report / "index.md").read_text()
+    data = page_data(report / "closed_loop.html")
+    closed = read_csv(report / "data" / "closed_loop.csv")
+    assert [run["label"] for run in data["runs"]] == ["closed loop"]
+    assert data["runs"][0]["scene"]["half_lengths"] == closed.link_half_lengths.tolist()
+
+
 def test_figure_data_are_the_run_data(report):
     closed = read_csv(report / "data" / "closed_loop.csv")
     fig12 = read_csv(report / "data" / "fig12.csv")

@@ -25,11 +25,12 @@ import pytest
 #: three variants of 0.5 s, one worker (the points of its writes come in one order)
 GRID = ["--set", "straight_gait", "--grid", "alpha=0.3,0.4,0.5", "--stop", "0.5", "--workers", "1",
         "--format", "npz", "--no-progress"]
-#: the points of that sweep's writes: 3 variants x 3 files x 3 points, then the summary's 3
-POINTS = 30
-#: the kill points make test takes: every point of the first two variants' files (each stage of
-#: each kind of file) and of the summary
-KILL_AT = [*range(1, 19), 28, 29, 30]
+#: the points of that sweep's writes: the folder's runs.json's 3, 3 variants x 3 files x 3
+#: points, then the summary's 3
+POINTS = 33
+#: the kill points make test takes: every point of runs.json, of the first two variants' files
+#: (each stage of each kind of file) and of the summary
+KILL_AT = [*range(1, 22), 31, 32, 33]
 TIME_FIELDS = {"wall_s"}
 
 
@@ -62,6 +63,7 @@ def folder_state(out: Path) -> dict:
             state[path.name] = {k: v for k, v in json.loads(path.read_text()).items() if k not in TIME_FIELDS}
         else:
             state[path.name] = path.read_bytes()
+    state["runs.json"] = json.loads((out / "runs.json").read_text())
     with open(out / "summary.csv", newline="") as f:
         state["summary.csv"] = [{k: v for k, v in row.items() if k not in TIME_FIELDS} for row in csv.DictReader(f)]
     return state
@@ -109,10 +111,10 @@ def test_a_sweep_killed_at_a_random_instant_resumes_to_the_fault_free_folder(ssp
         assert_resumes_to_the_reference(ssp_path, tmp_path / "sweep", reference)
 
 
-@pytest.mark.parametrize("k", [1, 5, 11, 29])
+@pytest.mark.parametrize("k", [1, 8, 14, 32])
 def test_a_full_disk_stops_the_sweep_with_one_line_and_the_rerun_completes_it(ssp_path, reference, tmp_path, k):
-    """ENOSPC at the K-th point (a result file being written, an .ssv made, a record written,
-    the summary written): one line naming the file and the cause, exit 2; every variant the
+    """ENOSPC at the K-th point (the folder's runs.json made, a result file being written, a
+    record made, the summary written): one line naming the file and the cause, exit 2; every variant the
     folder records as done has its files whole; run again, the sweep completes, equal to the
     fault-free one."""
     out = tmp_path / "sweep"
