@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from fmu_framework.atomic import write_text
+from fmu_framework.numbers import read_number
 
 from .body import links_in_result
 from .scene import scene_of
@@ -123,9 +124,9 @@ def run_data(result: Any, label: str, notes: list) -> dict:
     return {"label": label, "columns": columns, "units": units, "scene": run_scene(result, n, notes, label)}
 
 
-def default_plots(result: Any) -> list:
+def default_plots(result: Any, scene: dict) -> list:
     """The plots the page opens with: speed against v*, heading against xi*, joint angles
-    against their references, joint torques and (where the run has pegs) contact forces."""
+    against their references, joint torques and (where its ``scene`` has pegs) contact forces."""
     names = set(result.dtype.names) | set(references(result))
     have = lambda cols: [c for c in cols if c["column"] in names]
     n = links_in_result(result)
@@ -149,15 +150,9 @@ def default_plots(result: Any) -> list:
         {"title": "contact forces on the links (normal)", "unit": "N",
          "series": have([{"column": f"plant.contact_force_n[{i}]", "label": f"F{i}"} for i in range(1, n + 1)])},
     ]
-    if not (result.meta or {}).get("parameters") or not scene_pegs(result):
+    if not scene["pegs"]:
         plots.pop()
     return [p for p in plots if p["series"]]
-
-
-def scene_pegs(result: Any) -> bool:
-    """Whether the run's ground has pegs (by its scene)."""
-    scene = scene_of(result.meta)
-    return bool(scene and scene["pegs"])
 
 
 def scene_differences(a: dict, b: dict) -> list:
@@ -187,7 +182,7 @@ def page(results: list, title: str) -> tuple:
         if not np.array_equal(ra["time"], rb["time"]):
             notes.append(f"the runs' times differ ({ra['time'][-1]:g} s against {rb['time'][-1]:g} s, "
                          "or their steps): each is drawn at its last sample at or before the cursor")
-    data = {"runs": runs, "plots": default_plots(results[0][0]), "digits": CURSOR_DIGITS}
+    data = {"runs": runs, "plots": default_plots(results[0][0], runs[0]["scene"]), "digits": CURSOR_DIGITS}
     text = PAGE.format(title=html.escape(title), notes="".join(f"<li>{html.escape(n)}</li>" for n in notes),
                        style=(HERE / "viewer.css").read_text(), data=script_json(data),
                        script=(HERE / "viewer.js").read_text())
@@ -267,7 +262,7 @@ def sweep_page(title: str, columns: list, rows: list, pages: dict, missing: dict
     """The page of a sweep: its summary (``columns``, ``rows`` of texts) as a sortable table
     and a scatter of two numeric columns; a click on a variant opens ``pages[id]`` (a path
     relative to the page) or shows ``missing[id]`` (why it has no page)."""
-    numeric = [c for c, name in enumerate(columns) if name != "id" and any(_is_number(r[c]) for r in rows)]
+    numeric = [c for c, name in enumerate(columns) if name != "id" and any(_is_finite_number(r[c]) for r in rows)]
     y = [k for k, c in enumerate(numeric) if columns[c] == SWEEP_DEFAULT_Y] or [min(1, len(numeric) - 1)]
     data = {"columns": columns, "rows": rows, "numeric": numeric, "pages": pages, "missing": missing,
             "axes": [0, y[0]]}
@@ -275,11 +270,13 @@ def sweep_page(title: str, columns: list, rows: list, pages: dict, missing: dict
                              data=script_json(data), script=(HERE / "sweep.js").read_text())
 
 
-def _is_number(text: str) -> bool:
+def _is_finite_number(text: str) -> bool:
+    """Whether a summary cell is a finite number by the project's one grammar."""
     try:
-        return math.isfinite(float(text))
+        read_number(text, finite=True)
     except ValueError:
         return False
+    return True
 
 
 SWEEP_PAGE = """<!DOCTYPE html>

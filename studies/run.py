@@ -9,7 +9,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from cosim.master import SimulationError, simulate
-from cosim.outputs import RESULT_FORMATS, check_output_paths, csv_outputs, is_stream, plot_formats
+from cosim.outputs import RESULT_FORMATS, check_output_paths, csv_outputs, is_stream, meta_path, plot_formats
 from cosim.results import write_csv
 from cosim.system import SystemInfo, as_system
 
@@ -168,8 +168,7 @@ def run_summary(result, out=None, plot=None, view=False) -> str:
                  f"{result.mean_of('plant.xi', since=since):.4f} rad over t >= {since:g} s; final centre of "
                  f"mass ({result.final('plant.w_x'):.3f}, {result.final('plant.w_y'):.3f}) m")
     said += f"; {len((result.meta or {}).get('warnings', []))} warnings"
-    written = [] if out is None else [str(out)] if is_stream(out) else \
-        [str(out), str(Path(out).with_suffix(".meta.json"))]
+    written = [] if out is None else [str(path) for path in (out, meta_path(out)) if path is not None]
     written += ([str(plot)] if plot else []) + ([str(view_path(out))] if view else [])
     return said + ("; written: " + ", ".join(written) if written else "; nothing written (give --out FILE.csv)")
 
